@@ -1,0 +1,71 @@
+"""Solve the paper scenario at 1 kHz: vectorised path against a per-sample loop.
+
+Run: ``python benchmarks/bench_solve.py [--rate HZ] [--repeat N]``
+
+Both paths run in this process on the same samples: the project's vectorised
+path (one mapped CasADi call for kinematics and tau, then the closed-form split
+in numpy over the batch) and a plain Python loop of per-sample CasADi Function
+calls that return F directly. Prints samples per second and the ratio, and checks
+that both give the same forces.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import casadi as ca
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+from common import best_of, machine  # noqa: E402
+
+from rpm_casadi import DEFAULT_PARAMETERS, paper_scenario, solve_trajectories  # noqa: E402
+from rpm_casadi.distribution import pinv_sx  # noqa: E402
+from rpm_casadi.model import symbolic_model  # noqa: E402
+
+
+def per_sample_function(mode: str) -> ca.Function:
+    s = symbolic_model(DEFAULT_PARAMETERS, mode)
+    w = ca.SX.sym("w", 4)
+    return ca.Function(f"forces_{mode}", [s.q, s.qd, s.qdd, w], ca.cse([pinv_sx(s.J, s.tau, w)]))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rate", type=float, default=1000.0)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+
+    trajs = [m.sample(args.rate) for m in paper_scenario()]
+    n = sum(len(t) for t in trajs)
+    solve_trajectories(trajs)  # build and cache the graphs outside the timing
+    t_vec = best_of(lambda: solve_trajectories(trajs), args.repeat)
+
+    fns = {t.mode.name: per_sample_function(t.mode.name) for t in trajs}
+    w = np.ones(4)
+
+    def loop():
+        out = []
+        for tr in trajs:
+            f = fns[tr.mode.name]
+            for k in range(len(tr)):
+                out.append(np.asarray(f(tr.q[k], tr.qd[k], tr.qdd[k], w)).ravel())
+        return np.array(out)
+
+    t_loop = best_of(loop, max(1, args.repeat // 2))
+    F_vec = np.vstack([s.F for s in solve_trajectories(trajs)])
+    err = np.max(np.abs(loop() - F_vec))
+
+    print(f"machine: {machine()}")
+    print(f"paper scenario at {args.rate:g} Hz: {n} samples; best of {args.repeat} runs")
+    print(f"{'path':<46} {'time [ms]':>10} {'samples/s':>12} {'us/sample':>10}")
+    for name, t in [("vectorised (mapped CasADi call + numpy split)", t_vec),
+                    ("per-sample loop of CasADi Function calls", t_loop)]:
+        print(f"{name:<46} {t * 1e3:>10.2f} {n / t:>12.0f} {t / n * 1e6:>10.2f}")
+    print(f"speed-up of the vectorised path: {t_loop / t_vec:.1f}x; max |dF| between paths {err:.2e}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,32 @@
+"""rpm-casadi: dynamics and actuator-force distribution of the 2PRU-PUU
+reconfigurable parallel mechanism, on CasADi.
+
+Quick start::
+
+    import numpy as np
+    import rpm_casadi as rc
+
+    mech = rc.Mechanism("1R2T")                 # q = (theta, x, z) [rad, m, m]
+    q = np.array([0.1, -0.02, 0.25])
+    F = mech.forces(q, qd=np.zeros(3), qdd=np.zeros(3))   # (4,) [N, N, N, N m]
+
+Subpackages: ``model`` (parameters, modes, kinematics, dynamics), ``distribution``
+(force splits), ``trajectories`` (quintic and paper motions), ``io`` (CSV, atomic
+writes), ``plotting``, ``cli``.
+"""
+
+__version__ = "0.1.0"
+
+from .errors import InputError, ParameterError, RpmError, SingularityError, SolverError, WorkspaceError
+from .model import DEFAULT_PARAMETERS, MODES, Mechanism, Mode, Parameters, get_mode, load_parameters
+from .distribution import ForceDistribution, distribute
+from .trajectories import QuinticMotion, Trajectory, paper_motion, paper_scenario, quintic
+from .solution import ForceSolution, solve_trajectories, solve_trajectory
+
+__all__ = [
+    "DEFAULT_PARAMETERS", "ForceDistribution", "ForceSolution", "InputError", "MODES", "Mechanism",
+    "Mode", "ParameterError", "Parameters", "QuinticMotion", "RpmError", "SingularityError",
+    "SolverError", "Trajectory", "WorkspaceError", "__version__", "distribute", "get_mode",
+    "load_parameters", "paper_motion", "paper_scenario", "quintic", "solve_trajectories",
+    "solve_trajectory",
+]

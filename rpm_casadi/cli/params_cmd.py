@@ -1,0 +1,21 @@
+"""``rpm-casadi params``: print the default (or a loaded) parameter set as TOML."""
+
+from __future__ import annotations
+
+import sys
+
+from ..model.parameters import DEFAULT_PARAMETERS, load_parameters
+
+
+def register(sub) -> None:
+    p = sub.add_parser("params", help="print the mechanism parameters as TOML",
+                       description="Print the mechanism parameters as a TOML file that "
+                       "--params FILE loads back unchanged.")
+    p.add_argument("--params", metavar="FILE", help="print this file's parameters (with defaults filled in)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    params = load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
+    sys.stdout.write(params.to_toml())
+    return 0

@@ -1,0 +1,74 @@
+"""Unit-aware parsing at the command-line edge: ``250mm``, ``10deg``, bare numbers are SI."""
+
+from __future__ import annotations
+
+import math
+import re
+
+from ..errors import InputError
+from ..model.modes import Mode
+
+__all__ = ["parse_quantity", "parse_pose", "parse_floats"]
+
+_LENGTH = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
+_ANGLE = {"rad": 1.0, "deg": math.pi / 180}
+_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_RE = re.compile(rf"^\s*({_NUM})\s*([a-zA-Z]*)\s*$")
+
+
+def parse_quantity(text: str, kind: str, name: str = "value") -> float:
+    """Parse ``"250mm"``, ``"0.25m"``, ``"10deg"``, ``"0.1rad"`` or a bare SI number.
+
+    ``kind`` is ``"m"`` (length) or ``"rad"`` (angle); a unit of the other kind is an error.
+    """
+    m = _RE.match(text)
+    if not m:
+        raise InputError(f"{name}: cannot read {text!r} as a number with an optional unit")
+    value, unit = float(m.group(1)), m.group(2).lower()
+    table = _LENGTH if kind == "m" else _ANGLE
+    if unit == "":
+        return value
+    if unit not in table:
+        raise InputError(f"{name}: unit {unit!r} is not a unit of {'length' if kind == 'm' else 'angle'}; "
+                         f"use one of {', '.join(table)}")
+    return value * table[unit]
+
+
+def parse_pose(text: str, mode: Mode) -> tuple[float, ...]:
+    """Parse ``theta=10deg,x=-30mm,z=250mm`` into the mode's coordinates (SI).
+
+    Every coordinate of the mode must be given exactly once.
+    """
+    values: dict[str, float] = {}
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        if "=" not in part:
+            raise InputError(f"pose {text!r}: expected name=value, got {part!r}")
+        key, val = (s.strip().lower() for s in part.split("=", 1))
+        if key not in mode.coordinates:
+            raise InputError(f"pose {text!r}: {key!r} is not a {mode.name} coordinate; "
+                             f"use {', '.join(mode.coordinates)}")
+        if key in values:
+            raise InputError(f"pose {text!r}: {key} given twice")
+        kind = "rad" if key in ("theta", "phi") else "m"
+        values[key] = parse_quantity(val, kind, key)
+    missing = [c for c in mode.coordinates if c not in values]
+    if missing:
+        raise InputError(f"pose {text!r}: missing {', '.join(missing)} (a {mode.name} pose is "
+                         f"{','.join(c + '=...' for c in mode.coordinates)})")
+    return tuple(values[c] for c in mode.coordinates)
+
+
+def parse_floats(text: str, count: int, name: str, *, allow_single: bool = False) -> tuple[float, ...]:
+    """Parse ``count`` comma-separated finite numbers (or one, broadcast, if ``allow_single``)."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"{name}: expected {count} comma-separated numbers, got {text!r}") from None
+    if allow_single and len(vals) == 1:
+        vals = vals * count
+    if len(vals) != count:
+        raise InputError(f"{name}: expected {count} comma-separated numbers, got {len(vals)} in {text!r}")
+    if not all(math.isfinite(v) for v in vals):
+        raise InputError(f"{name}: values must be finite, got {text!r}")
+    return tuple(vals)

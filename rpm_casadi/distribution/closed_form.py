@@ -1,0 +1,79 @@
+"""The paper's weighted minimum-norm split, Eq. (35): ``F = W^-1 J (J^T W^-1 J)^-1 tau``.
+
+``W`` is a positive diagonal weight, given by its diagonal ``w`` (4,); the result
+minimises ``F^T W F`` subject to ``J^T F = tau``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InputError, SingularityError
+
+__all__ = ["DEFAULT_COND_MAX", "check_weights", "pinv_forces", "pinv_sx"]
+
+#: Largest condition number of ``J^T W^-1 J`` accepted before a SingularityError.
+DEFAULT_COND_MAX = 1e8
+
+
+def check_weights(weights, n_act: int = 4) -> np.ndarray:
+    """Validate the diagonal of W: ``n_act`` positive finite numbers (default all ones)."""
+    if weights is None:
+        return np.ones(n_act)
+    w = np.asarray(weights, dtype=float).reshape(-1)
+    if w.shape != (n_act,):
+        raise InputError(f"weights must be {n_act} numbers (the diagonal of W), got {np.shape(weights)}")
+    if not np.all(np.isfinite(w)) or np.any(w <= 0):
+        raise InputError(f"weights must be positive and finite, got {w.tolist()}")
+    return w
+
+
+def pinv_forces(J: np.ndarray, tau: np.ndarray, weights=None, *, cond_max: float = DEFAULT_COND_MAX):
+    """Closed-form distribution for a batch.
+
+    Parameters
+    ----------
+    J : array, shape (N, 4, n)
+        Actuator Jacobians ``dd/dq``.
+    tau : array, shape (N, n)
+        Generalised forces in the mode's coordinates.
+    weights : array, shape (4,), optional
+        Diagonal of W (positive). Default: identity.
+    cond_max : float
+        Largest accepted condition number of ``J^T W^-1 J``.
+
+    Returns
+    -------
+    F : array, shape (N, 4) [N, N, N, N m]
+    cond : array, shape (N,)
+        Condition number of ``J^T W^-1 J`` per sample.
+
+    Raises
+    ------
+    SingularityError
+        If ``J^T W^-1 J`` has a condition number above ``cond_max`` at some sample.
+    """
+    w = check_weights(weights, J.shape[1])
+    WiJ = J / w[None, :, None]
+    A = np.einsum("nki,nkj->nij", J, WiJ)
+    with np.errstate(all="ignore"):
+        cond = np.linalg.cond(A)
+    bad = ~(cond <= cond_max)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise SingularityError(
+            f"near-singular pose at sample {i}: J^T W^-1 J has condition number {cond[i]:.3g} "
+            f"(limit {cond_max:.3g}); move away from the singularity or raise cond_max",
+            condition_number=float(cond[i]), index=i,
+        )
+    lam = np.linalg.solve(A, tau[:, :, None])[:, :, 0]
+    F = np.einsum("nki,ni->nk", WiJ, lam)
+    return F, cond
+
+
+def pinv_sx(J: ca.SX, tau: ca.SX, w: ca.SX) -> ca.SX:
+    """The same split as an SX expression: J (4, n), tau (n,), w (4,) -> F (4,)."""
+    WiJ = ca.diag(1 / w) @ J
+    A = ca.mtimes(J.T, WiJ)
+    return ca.mtimes(WiJ, ca.solve(A, tau))

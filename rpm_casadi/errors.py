@@ -1,0 +1,85 @@
+"""The package's exception tree.
+
+Every error the package raises on purpose derives from :class:`RpmError`, so a
+caller can catch the whole family with one ``except``. Errors raised by CasADi or
+by a QP solver inside the package are re-raised as :class:`SolverError` (with the
+original as ``__cause__``).
+
+::
+
+    RpmError
+    ├── InputError (also a ValueError)      bad shape, NaN/inf, unknown name, bad option
+    │   └── ParameterError                  invalid mechanism parameter, names the key
+    ├── WorkspaceError                      pose out of reach, names the limb and shortfall
+    ├── SingularityError                    near-singular pose, carries the condition number
+    └── SolverError                         CasADi or QP solver failure
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "RpmError",
+    "InputError",
+    "ParameterError",
+    "WorkspaceError",
+    "SingularityError",
+    "SolverError",
+]
+
+
+class RpmError(Exception):
+    """Base class of every error raised by rpm_casadi."""
+
+
+class InputError(RpmError, ValueError):
+    """An argument has the wrong shape, a non-finite value, or an unknown name."""
+
+
+class ParameterError(InputError):
+    """A mechanism parameter is invalid. ``key`` names the offending parameter."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(f"parameter {key!r}: {message}")
+
+
+class WorkspaceError(RpmError):
+    """A pose is out of reach of a limb.
+
+    Attributes
+    ----------
+    limb : int
+        The limb (1, 2 or 3) that cannot reach the pose.
+    shortfall : float
+        How much too short the limb is [m]: the distance the link would have to
+        span in the plane normal to its slider axis, minus the link length L.
+    index : int or None
+        Index of the first offending sample in a batch, if the input was a batch.
+    """
+
+    def __init__(self, message: str, *, limb: int, shortfall: float, index: int | None = None):
+        self.limb = limb
+        self.shortfall = shortfall
+        self.index = index
+        super().__init__(message)
+
+
+class SingularityError(RpmError):
+    """A pose is at or near a singularity of ``J^T W^-1 J``.
+
+    Attributes
+    ----------
+    condition_number : float
+        2-norm condition number of ``J^T W^-1 J`` at the offending sample (inf if singular).
+    index : int or None
+        Index of the first offending sample in a batch.
+    """
+
+    def __init__(self, message: str, *, condition_number: float, index: int | None = None):
+        self.condition_number = condition_number
+        self.index = index
+        super().__init__(message)
+
+
+class SolverError(RpmError):
+    """CasADi or a numerical solver failed; the original exception is ``__cause__``."""

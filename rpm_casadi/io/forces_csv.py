@@ -1,0 +1,49 @@
+"""The force CSV: one row a sample, SI units.
+
+Header: ``t,mode,theta,phi,x,z,d1,d2,d3,d4,tau1,tau2,tau3,f1,f2,f3,f4``.
+``tau`` is in the mode's own coordinates ((theta, x, z) or (theta, phi, z)).
+For a scenario, t runs on across the switch and the switch instant appears once
+per mode.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+
+import numpy as np
+
+from .atomic import atomic_write_text
+
+__all__ = ["FORCES_HEADER", "forces_csv_text", "write_forces_csv", "read_forces_csv"]
+
+FORCES_HEADER = ("t", "mode", "theta", "phi", "x", "z", "d1", "d2", "d3", "d4",
+                 "tau1", "tau2", "tau3", "f1", "f2", "f3", "f4")
+
+
+def forces_csv_text(solutions) -> str:
+    """The CSV text for a list of :class:`~rpm_casadi.solution.ForceSolution`."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(FORCES_HEADER)
+    for sol in solutions:
+        block = np.column_stack([sol.t, sol.q4, sol.d, sol.tau, sol.F])
+        name = sol.mode.name
+        for row in block:
+            w.writerow([repr(float(row[0])), name] + [repr(float(v)) for v in row[1:]])
+    return buf.getvalue()
+
+
+def write_forces_csv(path: str | os.PathLike, solutions) -> None:
+    """Write the CSV whole (temporary file, then rename)."""
+    atomic_write_text(path, forces_csv_text(solutions))
+
+
+def read_forces_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read a force CSV back: a dict of columns (``mode`` as strings, others as floats)."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    cols = list(zip(*body)) if body else [()] * len(header)
+    return {h: (np.array(c, dtype=str) if h == "mode" else np.array(c, dtype=float)) for h, c in zip(header, cols)}

@@ -1,0 +1,162 @@
+"""Lagrangian dynamics as CasADi SX graphs, built once per (parameters, mode).
+
+The kinetic energy is assembled from body positions; every velocity is the
+directional derivative of a position along ``qd`` (``jtimes``), never a
+hand-written velocity formula. Then
+
+- ``M(q) = d^2 T / d qd^2`` (Hessian of T in qd),
+- ``C(q, qd) qd = d/dq (dT/dqd) qd - dT/dq`` (the velocity terms of the
+  Euler-Lagrange equation),
+- ``G(q) = dU/dq``,
+- ``tau = M qdd + C qd + G``.
+
+Bodies (ERRATA assumptions): platform (mass at o', inertia tensor in the platform
+frame), three links (mass at mid-length, transverse inertia ``I_link``, so the
+rotational energy is ``1/2 I_link |d(n_i)/dt|^2``), three sliders (translation
+only), the rotor of actuator 4 (rotation about y only). Gravity ``g`` along -z,
+zero potential at o.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+
+from .kinematics import geometry
+from .modes import Mode, get_mode
+from .parameters import Parameters
+
+__all__ = ["Symbolic", "symbolic_model", "model_functions"]
+
+
+@dataclass
+class Symbolic:
+    """The SX expressions of one (parameters, mode) pair.
+
+    Shapes: ``q``, ``qd``, ``qdd`` (n,), ``q4`` (4,), ``d`` (4,), ``J`` (4, n),
+    ``K`` (6, n), ``M`` (n, n), ``Cqd`` (n,), ``G`` (n,), ``tau`` (n,), ``T`` and ``U``
+    scalars, ``radicands`` (3,), ``reach`` (3,), ``J4`` (4, 4) = dd/dq4 and ``dq4`` (4, n) = dq4/dq.
+    """
+
+    mode: Mode
+    params: Parameters
+    q: ca.SX
+    qd: ca.SX
+    qdd: ca.SX
+    q4: ca.SX
+    d: ca.SX
+    J: ca.SX
+    K: ca.SX
+    M: ca.SX
+    Cqd: ca.SX
+    G: ca.SX
+    tau: ca.SX
+    T: ca.SX
+    U: ca.SX
+    radicands: ca.SX
+    reach: ca.SX
+    dq4: ca.SX
+
+
+def _vee(S: ca.SX) -> ca.SX:
+    """Axial vector of the skew-symmetric part of a 3x3 matrix."""
+    return 0.5 * ca.vertcat(S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1])
+
+
+@functools.lru_cache(maxsize=32)
+def symbolic_model(params: Parameters, mode: str) -> Symbolic:
+    """Build (once, then cached) the SX expressions for ``mode`` and ``params``."""
+    m = get_mode(mode)
+    n = m.dof
+    q = ca.SX.sym("q", n)
+    qd = ca.SX.sym("qd", n)
+    qdd = ca.SX.sym("qdd", n)
+    q4 = m.to_q4(q)
+    geo = geometry(q4, params)
+
+    def vel(expr: ca.SX) -> ca.SX:
+        return ca.jtimes(expr, q, qd)
+
+    # Platform: translation of o', rotation from dR/dt.
+    v_o = vel(geo.origin)
+    Rdot = ca.reshape(vel(ca.reshape(geo.R, 9, 1)), 3, 3)
+    omega_world = _vee(ca.mtimes(Rdot, geo.R.T))
+    omega_body = ca.mtimes(geo.R.T, omega_world)
+    I_p = ca.DM(params.I_platform)
+    T = 0.5 * params.m_platform * ca.dot(v_o, v_o) + 0.5 * ca.dot(omega_body, ca.mtimes(I_p, omega_body))
+    U = params.m_platform * params.g * geo.origin[2]
+
+    # Links: centre of mass at mid-length, slender-rod rotation.
+    for i in range(3):
+        centre = 0.5 * (geo.P[i] + geo.B[i])
+        n_i = (geo.B[i] - geo.P[i]) / params.L
+        v_c = vel(centre)
+        n_dot = vel(n_i)
+        T += 0.5 * params.m_links[i] * ca.dot(v_c, v_c) + 0.5 * params.I_links[i] * ca.dot(n_dot, n_dot)
+        U += params.m_links[i] * params.g * centre[2]
+        # Sliders translate along their axes (their z is 0, kept for generality).
+        v_s = vel(geo.P[i])
+        T += 0.5 * params.m_sliders[i] * ca.dot(v_s, v_s)
+        U += params.m_sliders[i] * params.g * geo.P[i][2]
+    # Rotor of actuator 4: rotation about y at rate d(d4)/dt.
+    d4_dot = vel(geo.d[3])
+    T += 0.5 * params.I_rotor * d4_dot**2
+
+    J = ca.jacobian(geo.d, q)
+    K = ca.jacobian(ca.vertcat(omega_world, v_o), qd)
+    dTdqd = ca.gradient(T, qd)
+    M = ca.jacobian(dTdqd, qd)
+    M = 0.5 * (M + M.T)
+    Cqd = ca.jtimes(dTdqd, q, qd) - ca.gradient(T, q)
+    G = ca.gradient(U, q)
+    tau = ca.mtimes(M, qdd) + Cqd + G
+    return Symbolic(
+        mode=m, params=params, q=q, qd=qd, qdd=qdd, q4=q4, d=geo.d, J=J, K=K, M=M,
+        Cqd=Cqd, G=G, tau=tau, T=T, U=U, radicands=geo.radicands, reach=geo.reach,
+        dq4=ca.jacobian(q4, q),
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def model_functions(params: Parameters, mode: str) -> dict[str, ca.Function]:
+    """CasADi Functions of one (parameters, mode), built once and cached.
+
+    Keys and signatures (n = number of coordinates of the mode):
+
+    ``ik``        q -> d (4,)
+    ``reach``     q -> radicands (3,), reach (3,)
+    ``jacobian``  q -> J (4, n)
+    ``twist``     q -> K (6, n)       angular rows first, then linear
+    ``q4``        q -> q4 (4,)
+    ``mass``      q -> M (n, n)
+    ``coriolis``  q, qd -> C qd (n,)
+    ``gravity``   q -> G (n,)
+    ``inverse_dynamics`` q, qd, qdd -> tau (n,)
+    ``energy``    q, qd -> T, U
+    ``kinematics`` q, qd, qdd -> radicands (3,), q4 (4,), d (4,), J (4, n), tau (n,)
+    """
+    s = symbolic_model(params, get_mode(mode).name)
+    q, qd, qdd = s.q, s.qd, s.qdd
+
+    def f(name, inputs, outputs, in_names, out_names):
+        # Common-subexpression elimination shrinks the graphs by about a third.
+        return ca.Function(name, inputs, ca.cse(outputs), in_names, out_names)
+
+    return {
+        "ik": f("ik", [q], [s.d], ["q"], ["d"]),
+        "reach": f("reach", [q], [s.radicands, s.reach], ["q"], ["radicands", "reach"]),
+        "jacobian": f("jacobian", [q], [s.J], ["q"], ["J"]),
+        "twist": f("twist", [q], [s.K], ["q"], ["K"]),
+        "q4": f("q4", [q], [s.q4], ["q"], ["q4"]),
+        "mass": f("mass", [q], [s.M], ["q"], ["M"]),
+        "coriolis": f("coriolis", [q, qd], [s.Cqd], ["q", "qd"], ["Cqd"]),
+        "gravity": f("gravity", [q], [s.G], ["q"], ["G"]),
+        "inverse_dynamics": f("inverse_dynamics", [q, qd, qdd], [s.tau], ["q", "qd", "qdd"], ["tau"]),
+        "energy": f("energy", [q, qd], [s.T, s.U], ["q", "qd"], ["T", "U"]),
+        "kinematics": f(
+            "kinematics", [q, qd, qdd], [s.radicands, s.q4, s.d, s.J, s.tau],
+            ["q", "qd", "qdd"], ["radicands", "q4", "d", "J", "tau"],
+        ),
+    }

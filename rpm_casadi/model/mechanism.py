@@ -1,0 +1,226 @@
+"""The numpy-facing model: one object per (parameters, mode), batched evaluation.
+
+Every method accepts one sample, shape (n,), or a batch, shape (N, n), and returns
+the matching shape (leading N dropped for a single sample). Inputs are checked:
+non-finite values raise :class:`~rpm_casadi.errors.InputError`, a pose out of
+reach raises :class:`~rpm_casadi.errors.WorkspaceError` naming the limb and the
+shortfall in metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, WorkspaceError
+from .batch import as_batch, call, unstack
+from .dynamics import Symbolic, model_functions, symbolic_model
+from .modes import Mode, get_mode
+from .parameters import DEFAULT_PARAMETERS, Parameters
+
+__all__ = ["Mechanism", "KinematicState"]
+
+
+@dataclass(frozen=True)
+class KinematicState:
+    """Everything the force solve needs at N samples (see :meth:`Mechanism.state`).
+
+    Attributes
+    ----------
+    q4 : array, shape (N, 4) [rad, rad, m, m]   base coordinates (theta, phi, x, z)
+    d : array, shape (N, 4) [m, m, m, rad]      actuator values
+    J : array, shape (N, 4, n)                  actuator Jacobian dd/dq
+    tau : array, shape (N, n)                   generalised forces M qdd + C qd + G
+    """
+
+    q4: np.ndarray
+    d: np.ndarray
+    J: np.ndarray
+    tau: np.ndarray
+
+
+class Mechanism:
+    """The 2PRU-PUU mechanism in one operation mode.
+
+    Parameters
+    ----------
+    mode : str or Mode
+        ``"1R2T"`` (q = theta, x, z), ``"2R1T"`` (q = theta, phi, z) or ``"4DOF"``
+        (q = theta, phi, x, z); any letter case.
+    params : Parameters, optional
+        Geometry and inertia; default :data:`DEFAULT_PARAMETERS`.
+
+    The CasADi graphs are built on first use and cached per (parameters, mode), so
+    creating many Mechanism objects is cheap.
+
+    Examples
+    --------
+    >>> m = Mechanism("1R2T")
+    >>> m.ik([0.1, -0.02, 0.25]).shape
+    (4,)
+    """
+
+    def __init__(self, mode: "str | Mode" = "1R2T", params: Parameters | None = None):
+        self.mode: Mode = get_mode(mode)
+        if params is None:
+            params = DEFAULT_PARAMETERS
+        if not isinstance(params, Parameters):
+            raise InputError(f"params must be a Parameters object, got {type(params).__name__}")
+        self.params: Parameters = params
+        self._fn = model_functions(params, self.mode.name)
+
+    def __repr__(self) -> str:
+        return f"Mechanism(mode={self.mode.name!r})"
+
+    @property
+    def dof(self) -> int:
+        """Number of generalised coordinates n."""
+        return self.mode.dof
+
+    @property
+    def symbolic(self) -> Symbolic:
+        """The CasADi SX expressions (q, qd, qdd, d, J, K, M, Cqd, G, tau, T, U)."""
+        return symbolic_model(self.params, self.mode.name)
+
+    @property
+    def functions(self) -> dict:
+        """The cached CasADi Functions (see :func:`rpm_casadi.model.model_functions`)."""
+        return self._fn
+
+    # -- input handling ----------------------------------------------------------------
+    def _q(self, q) -> tuple[np.ndarray, bool]:
+        arr, single = as_batch(q, self.dof, "q")
+        self._check_reach(arr, single)
+        return arr, single
+
+    def _qv(self, name: str, value, n: int) -> np.ndarray:
+        arr, _ = as_batch(value, self.dof, name)
+        if arr.shape[0] != n:
+            if arr.shape[0] == 1:
+                return np.repeat(arr, n, axis=0)
+            raise InputError(f"{name} has {arr.shape[0]} samples, q has {n}")
+        return arr
+
+    def check_reach(self, q) -> None:
+        """Raise :class:`WorkspaceError` if any pose in ``q`` (n,) or (N, n) is out of reach."""
+        self._check_reach(*as_batch(q, self.dof, "q"))
+
+    def _check_reach(self, arr: np.ndarray, single: bool) -> None:
+        rad, reach = (r.T for r in call(self._fn["reach"], arr))
+        if not np.all(np.isfinite(rad)):
+            i = int(np.argwhere(~np.isfinite(rad))[0, 0])
+            raise InputError(f"pose {arr[i].tolist()} is not a valid {self.mode.name} pose")
+        bad = rad < 0
+        if bad.any():
+            i = int(np.argmax(bad.any(axis=1)))
+            limb = int(np.argmin(rad[i])) + 1
+            short = float(reach[i, limb - 1] - self.params.L)
+            where = "" if single else f" at sample {i}"
+            pose = ", ".join(f"{c}={v:.6g}" for c, v in zip(self.mode.coordinates, arr[i]))
+            raise WorkspaceError(
+                f"pose ({pose}){where} is out of reach of limb {limb}: link {limb} would have to "
+                f"span {reach[i, limb - 1]:.6g} m but is only L = {self.params.L:.6g} m long "
+                f"(short by {short:.6g} m)",
+                limb=limb, shortfall=short, index=None if single else i,
+            )
+        proj = reach[:, 2]  # length of link 3's projection on the x-z plane [m]
+        if np.any(proj < 1e-12):
+            i = int(np.argmax(proj < 1e-12))
+            raise WorkspaceError(
+                f"pose {arr[i].tolist()}: link 3 is parallel to y, the rotary input d4 is undefined",
+                limb=3, shortfall=0.0, index=None if single else i,
+            )
+
+    @staticmethod
+    def _out(arr: np.ndarray, single: bool) -> np.ndarray:
+        return arr[0] if single else arr
+
+    # -- kinematics --------------------------------------------------------------------
+    def to_q4(self, q) -> np.ndarray:
+        """Base coordinates (theta, phi, x, z): (N, 4) [rad, rad, m, m]."""
+        arr, single = as_batch(q, self.dof, "q")
+        return self._out(call(self._fn["q4"], arr)[0].T, single)
+
+    def ik(self, q) -> np.ndarray:
+        """Actuator values d = (d1, d2, d3, d4): shape (4,) or (N, 4) [m, m, m, rad]."""
+        arr, single = self._q(q)
+        return self._out(call(self._fn["ik"], arr)[0].T, single)
+
+    def jacobian(self, q) -> np.ndarray:
+        """Actuator Jacobian J = dd/dq: shape (4, n) or (N, 4, n)."""
+        arr, single = self._q(q)
+        raw = call(self._fn["jacobian"], arr)[0]
+        return self._out(unstack(raw, 4, self.dof, len(arr)), single)
+
+    def twist_map(self, q) -> np.ndarray:
+        """Platform twist map K: (omega, v) = K qd, shape (6, n) or (N, 6, n).
+
+        Rows 0-2: angular velocity of the platform [rad/s] in the base frame;
+        rows 3-5: velocity of o' [m/s].
+        """
+        arr, single = self._q(q)
+        raw = call(self._fn["twist"], arr)[0]
+        return self._out(unstack(raw, 6, self.dof, len(arr)), single)
+
+    # -- dynamics ----------------------------------------------------------------------
+    def mass_matrix(self, q) -> np.ndarray:
+        """Mass matrix M(q): shape (n, n) or (N, n, n), symmetric positive definite."""
+        arr, single = self._q(q)
+        raw = call(self._fn["mass"], arr)[0]
+        return self._out(unstack(raw, self.dof, self.dof, len(arr)), single)
+
+    def coriolis(self, q, qd) -> np.ndarray:
+        """Velocity term C(q, qd) qd: shape (n,) or (N, n)."""
+        arr, single = self._q(q)
+        v = self._qv("qd", qd, len(arr))
+        return self._out(call(self._fn["coriolis"], arr, v)[0].T, single)
+
+    def gravity(self, q) -> np.ndarray:
+        """Gravity term G(q) = dU/dq: shape (n,) or (N, n)."""
+        arr, single = self._q(q)
+        return self._out(call(self._fn["gravity"], arr)[0].T, single)
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """tau = M qdd + C qd + G in the mode's coordinates: shape (n,) or (N, n)."""
+        arr, single = self._q(q)
+        v, a = self._qv("qd", qd, len(arr)), self._qv("qdd", qdd, len(arr))
+        return self._out(call(self._fn["inverse_dynamics"], arr, v, a)[0].T, single)
+
+    def energy(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """Kinetic and potential energy (T, U) [J]: scalars or shape (N,) each."""
+        arr, single = self._q(q)
+        v = self._qv("qd", qd, len(arr))
+        T, U = (o.ravel() for o in call(self._fn["energy"], arr, v))
+        return (T[0], U[0]) if single else (T, U)
+
+    def state(self, q, qd, qdd) -> KinematicState:
+        """q4, d, J and tau for a batch (N, n) in one CasADi call."""
+        arr, single = as_batch(q, self.dof, "q")
+        v, a = self._qv("qd", qd, len(arr)), self._qv("qdd", qdd, len(arr))
+        rad, q4, d, J, tau = call(self._fn["kinematics"], arr, v, a)
+        if not np.all(rad >= 0):
+            self._check_reach(arr, single)  # raises, naming the limb and the shortfall
+        return KinematicState(q4=q4.T, d=d.T, J=unstack(J, 4, self.dof, len(arr)), tau=tau.T)
+
+    def forces(self, q, qd, qdd, weights=None) -> np.ndarray:
+        """Actuator forces by the closed-form split (Eq. 35).
+
+        Parameters
+        ----------
+        q, qd, qdd : array, shape (n,) or (N, n)
+            Pose [rad, m], velocity [rad/s, m/s] and acceleration [rad/s^2, m/s^2].
+        weights : array, shape (4,), optional
+            Diagonal of W (positive); default identity.
+
+        Returns
+        -------
+        F : array, shape (4,) or (N, 4) [N, N, N, N m]
+            Positive along increasing d_i.
+        """
+        from ..distribution.closed_form import pinv_forces
+
+        single = np.asarray(q).ndim == 1
+        st = self.state(q, qd, qdd)
+        F, _ = pinv_forces(st.J, st.tau, weights)
+        return self._out(F, single)

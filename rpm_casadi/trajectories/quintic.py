@@ -1,0 +1,91 @@
+"""The quintic time law and point-to-point motions between two poses of one mode."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..model.modes import Mode, get_mode
+from .trajectory import Trajectory, sample_times
+
+__all__ = ["quintic", "QuinticMotion"]
+
+
+def quintic(u):
+    """The quintic ``s(u) = 6u^5 - 15u^4 + 10u^3`` and its derivatives.
+
+    Parameters
+    ----------
+    u : float or array
+        Normalised time in [0, 1] (values outside are clamped: the motion rests).
+
+    Returns
+    -------
+    s, ds, dds : arrays like u
+        ``s(u)``, ``s'(u) = 30u^4 - 60u^3 + 30u^2``, ``s''(u) = 120u^3 - 180u^2 + 60u``.
+    """
+    u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+    s = u**3 * (10 + u * (-15 + 6 * u))
+    ds = 30 * u**2 * (1 - u) ** 2
+    dds = 60 * u * (1 - u) * (1 - 2 * u)
+    return s, ds, dds
+
+
+@dataclass(frozen=True)
+class QuinticMotion:
+    """Rest-to-rest quintic motion ``q(t) = q0 + (q1 - q0) s((t - t0) / T)``.
+
+    Parameters
+    ----------
+    mode : str or Mode
+        The operation mode whose coordinates ``start`` and ``end`` are written in.
+    start, end : array, shape (n,) [rad, m]
+        Poses at ``t0`` and ``t0 + duration``.
+    duration : float [s]
+        T > 0.
+    t0 : float [s]
+        Start time.
+
+    Velocities and accelerations are analytic (zero at both ends).
+    """
+
+    mode: Mode
+    start: tuple
+    end: tuple
+    duration: float
+    t0: float = 0.0
+
+    def __post_init__(self):
+        mode = get_mode(self.mode)
+        object.__setattr__(self, "mode", mode)
+        for name in ("start", "end"):
+            v = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if v.shape != (mode.dof,) or not np.all(np.isfinite(v)):
+                raise InputError(f"{name} pose must be {mode.dof} finite numbers {mode.coordinates}, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, tuple(float(x) for x in v))
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise InputError(f"duration must be a positive number of seconds, got {self.duration!r}")
+        if not math.isfinite(self.t0):
+            raise InputError(f"t0 must be finite, got {self.t0!r}")
+
+    @property
+    def t_end(self) -> float:
+        """End time t0 + duration [s]."""
+        return self.t0 + self.duration
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pose, velocity and acceleration at times ``t`` (N,): three arrays (N, n)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        T = self.duration
+        s, ds, dds = quintic((t - self.t0) / T)
+        q0, dq = np.array(self.start), np.array(self.end) - np.array(self.start)
+        return q0 + s[:, None] * dq, (ds / T)[:, None] * dq, (dds / T**2)[:, None] * dq
+
+    def sample(self, rate: float = 1000.0) -> Trajectory:
+        """Sample at ``rate`` [Hz], both ends included (see :func:`sample_times`)."""
+        t = sample_times(self.t0, self.t_end, rate)
+        q, qd, qdd = self.evaluate(t)
+        return Trajectory(mode=self.mode, t=t, q=q, qd=qd, qdd=qdd)

@@ -1,0 +1,108 @@
+"""rpm-casadi solve / params end to end, in a temporary folder."""
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rpm_casadi.io import FORCES_HEADER, read_forces_csv
+
+HEADER = "t,mode,theta,phi,x,z,d1,d2,d3,d4,tau1,tau2,tau3,f1,f2,f3,f4"
+
+
+def run(args, cwd):
+    return subprocess.run([sys.executable, "-m", "rpm_casadi", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_header_constant():
+    assert ",".join(FORCES_HEADER) == HEADER
+
+
+def test_paper_scenario(tmp_path):
+    r = run(["solve"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "forces.png").stat().st_size > 10_000
+    with open(tmp_path / "forces.csv") as fh:
+        assert fh.readline().strip() == HEADER
+    c = read_forces_csv(tmp_path / "forces.csv")
+    assert len(c["t"]) == 2 * 5001
+    assert list(c["mode"][[0, 5000, 5001, -1]]) == ["1R2T", "1R2T", "2R1T", "2R1T"]
+    # The switch instant appears once per mode; t runs on over the switch.
+    assert c["t"][5000] == c["t"][5001] == 5.0 and c["t"][-1] == 10.0
+    assert np.all(np.diff(c["t"]) >= 0)
+    # At t = 0 the platform rests at Eq. 37's start: theta = 10 deg, x = -30 mm, z = 250 mm.
+    a, L, th, x, z = 0.09, 0.33, np.radians(10), -0.030, 0.250
+    assert c["theta"][0] == pytest.approx(th) and c["x"][0] == pytest.approx(x) and c["phi"][0] == 0
+    assert c["d1"][0] == pytest.approx(a * np.cos(th) - x + np.sqrt(L**2 - (z + a * np.sin(th)) ** 2), rel=1e-12)
+    # At rest tau is the gravity load: the z-force is the platform's weight plus half of each link's.
+    assert c["tau3"][0] == pytest.approx(9.81 * (0.254 + (0.238 + 0.238 + 0.393) / 2), rel=1e-12)
+    assert c["tau1"][0] == pytest.approx(0, abs=1e-12) and c["tau2"][0] == pytest.approx(0, abs=1e-12)
+    # The summary names the peaks per mode.
+    assert "1R2T  f1 [N]" in r.stdout and "2R1T  f4 [N m]" in r.stdout
+
+
+def test_one_mode_with_options(tmp_path):
+    r = run(["solve", "--mode", "2r1t", "--duration", "0.5", "--rate", "200", "--weights", "1,1,1,2",
+             "--out", "a.csv", "--no-plot"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert not (tmp_path / "forces.png").exists()
+    c = read_forces_csv(tmp_path / "a.csv")
+    assert len(c["t"]) == 101 and set(c["mode"]) == {"2R1T"}
+    # 2R1T: x = z tan(theta), d4 = theta.
+    assert np.allclose(c["x"], c["z"] * np.tan(c["theta"]), atol=1e-15)
+    assert np.allclose(c["d4"], c["theta"], atol=1e-13)
+
+
+def test_start_end_pose_with_units(tmp_path):
+    r = run(["solve", "--mode", "1R2T", "--start", "theta=10deg,x=-30mm,z=250mm",
+             "--end", "theta=0,x=0,z=0.23", "--no-plot", "--rate", "100"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    c = read_forces_csv(tmp_path / "forces.csv")
+    ref = run(["solve", "--mode", "1R2T", "--no-plot", "--rate", "100", "--out", "paper.csv"], tmp_path)
+    assert ref.returncode == 0
+    p = read_forces_csv(tmp_path / "paper.csv")
+    assert np.allclose(c["f1"], p["f1"], rtol=1e-12) and np.allclose(c["f4"], p["f4"], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("args, text", [
+    (["solve", "--mode", "1R2T", "--start", "theta=0,x=0,z=400mm", "--end", "theta=0,x=0,z=230mm"], "limb 1"),
+    (["solve", "--mode", "1R2T", "--start", "theta=0,x=0,z=230mm"], "--start and --end"),
+    (["solve", "--mode", "2R1T", "--start", "theta=0,x=0,z=0.23", "--end", "theta=0,phi=0,z=0.23"], "'x'"),
+    (["solve", "--mode", "3R"], "unknown mode"),
+    (["solve", "--weights", "1,1,0,1"], "weights"),
+    (["solve", "--duration", "0"], "--duration"),
+    (["solve", "--rate", "abc"], "invalid float"),
+    (["solve", "--start", "theta=0,x=0,z=0.23", "--end", "theta=0,x=0,z=0.23"], "--mode"),
+])
+def test_failures_exit_nonzero_with_one_line_and_no_file(tmp_path, args, text):
+    r = run(args, tmp_path)
+    assert r.returncode != 0
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and text in lines[0], r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_out_of_reach_is_status_1_and_names_time(tmp_path):
+    r = run(["solve", "--mode", "1R2T", "--start", "theta=0,x=0,z=230mm", "--end", "theta=0,x=0,z=340mm"], tmp_path)
+    assert r.returncode == 1
+    assert "limb 1" in r.stderr and "t = " in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_params_file_is_used(tmp_path):
+    (tmp_path / "p.toml").write_text("m_platform = 1.254\n")
+    r = run(["solve", "--mode", "1R2T", "--rate", "10", "--no-plot", "--params", "p.toml"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    c = read_forces_csv(tmp_path / "forces.csv")
+    assert c["tau3"][0] == pytest.approx(9.81 * (1.254 + (0.238 + 0.238 + 0.393) / 2), rel=1e-12)
+    (tmp_path / "bad.toml").write_text("mass = 1\n")
+    r = run(["solve", "--params", "bad.toml"], tmp_path)
+    assert r.returncode == 2 and "'mass'" in r.stderr
+
+
+def test_params_prints_loadable_toml(tmp_path):
+    r = run(["params"], tmp_path)
+    assert r.returncode == 0 and "L = 0.33" in r.stdout

@@ -1,0 +1,77 @@
+import math
+
+import numpy as np
+import pytest
+
+from rpm_casadi import ParameterError, Parameters, load_parameters
+from rpm_casadi.cli.main import main
+
+
+def test_defaults_are_the_papers_values():
+    p = Parameters()
+    assert (p.a, p.L, p.m_platform) == (0.09, 0.33, 0.254)
+    assert p.m_links == (0.238, 0.238, 0.393)
+    assert p.m_sliders == (0.053, 0.053, 0.041)
+    assert p.I_rotor == 1.0e-4 and p.g == 9.81
+    # ERRATA: thin disc of radius a about o', slender rods.
+    assert np.allclose(p.I_platform, np.diag([0.254 * 0.09**2 / 4, 0.254 * 0.09**2 / 4, 0.254 * 0.09**2 / 2]))
+    assert np.allclose(p.I_links, [m * 0.33**2 / 12 for m in (0.238, 0.238, 0.393)])
+
+
+def test_toml_round_trip(tmp_path, capsys):
+    assert main(["params"]) == 0
+    text = capsys.readouterr().out
+    f = tmp_path / "p.toml"
+    f.write_text(text)
+    assert load_parameters(f) == Parameters()
+    odd = Parameters(a=0.1 / 3, m_links=(0.1, 0.2, 0.30000000000000004), g=0.0)
+    odd.save(f)
+    assert load_parameters(f) == odd
+
+
+def test_partial_file_derives_inertias(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("m_platform = 0.5\nL = 0.4\n")
+    p = load_parameters(f)
+    assert p.m_platform == 0.5 and p.a == 0.09
+    assert math.isclose(p.I_platform[2][2], 0.5 * 0.09**2 / 2)
+    assert math.isclose(p.I_links[2], 0.393 * 0.4**2 / 12)
+
+
+@pytest.mark.parametrize("text, key", [
+    ("a = 0.0", "a"),
+    ("L = -0.3", "L"),
+    ("m_platform = 0", "m_platform"),
+    ("m_links = [0.2, -0.1, 0.3]", "m_links"),
+    ("m_sliders = [0.2, 0.1]", "m_sliders"),
+    ("I_links = [0.1, -1e-3, 0.1]", "I_links"),
+    ("I_rotor = -1e-4", "I_rotor"),
+    ("I_platform = [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]", "I_platform"),
+    ("I_platform = [[1, 0, 0], [0, -1, 0], [0, 0, 1]]", "I_platform"),
+    ("g = nan", "g"),
+    ("a = 'big'", "a"),
+    ("lenght = 0.3", "lenght"),
+])
+def test_invalid_values_name_the_key(tmp_path, text, key):
+    f = tmp_path / "p.toml"
+    f.write_text(text + "\n")
+    with pytest.raises(ParameterError) as ei:
+        load_parameters(f)
+    assert ei.value.key == key
+    assert repr(key) in str(ei.value)
+
+
+def test_parameters_are_immutable_and_hashable():
+    p = Parameters()
+    with pytest.raises(Exception):
+        p.a = 1.0
+    assert hash(p) == hash(Parameters()) and p.replace(a=0.1) != p
+
+
+def test_bad_toml_file(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("a = = 1\n")
+    with pytest.raises(ParameterError, match="not valid TOML"):
+        load_parameters(f)
+    with pytest.raises(ParameterError, match="cannot read"):
+        load_parameters(tmp_path / "missing.toml")
