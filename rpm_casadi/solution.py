@@ -6,13 +6,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .distribution import distribute
+from .distribution import ForceDistribution, distribute
 from .errors import SingularityError, WorkspaceError
 from .model.mechanism import Mechanism
 from .model.parameters import Parameters
 from .trajectories.trajectory import Trajectory
 
-__all__ = ["ForceSolution", "solve_trajectory", "solve_trajectories"]
+__all__ = ["ForceSolution", "solve_trajectory", "solve_trajectories", "infeasible_spans"]
+
+
+def infeasible_spans(t: np.ndarray, feasible: np.ndarray) -> list[tuple[float, float]]:
+    """Maximal runs of infeasible samples as (first time, last time) pairs [s]."""
+    bad = ~np.asarray(feasible, dtype=bool)
+    if not bad.any():
+        return []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
 
 
 @dataclass(frozen=True)
@@ -25,18 +34,14 @@ class ForceSolution:
     q4 : array, shape (N, 4)          base coordinates (theta, phi, x, z) [rad, rad, m, m]
     d : array, shape (N, 4)           actuator values [m, m, m, rad]
     tau : array, shape (N, n)         generalised forces in the mode's coordinates
-    F : array, shape (N, 4)           actuator forces [N, N, N, N m]
-    method : str                      distribution method
-    weights : array, shape (4,)       diagonal of W
+    distribution : ForceDistribution  F (N, 4) [N, N, N, N m], feasible, s, margin, reaction, ...
     """
 
     trajectory: Trajectory
     q4: np.ndarray
     d: np.ndarray
     tau: np.ndarray
-    F: np.ndarray
-    method: str
-    weights: np.ndarray
+    distribution: ForceDistribution
 
     @property
     def mode(self):
@@ -46,6 +51,18 @@ class ForceSolution:
     def t(self) -> np.ndarray:
         return self.trajectory.t
 
+    @property
+    def F(self) -> np.ndarray:
+        return self.distribution.F
+
+    @property
+    def method(self) -> str:
+        return self.distribution.method
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self.distribution.weights
+
     def peaks(self) -> list[tuple[float, float, int]]:
         """Per actuator: (signed peak force, time [s], sample index) of the largest |f_i|."""
         out = []
@@ -54,23 +71,31 @@ class ForceSolution:
             out.append((float(self.F[k, i]), float(self.t[k]), k))
         return out
 
+    def infeasible_spans(self) -> list[tuple[float, float]]:
+        """Time spans [s] where the forces violate the bounds (or no F within them exists)."""
+        return infeasible_spans(self.t, self.distribution.feasible)
+
 
 def solve_trajectory(
     trajectory: Trajectory,
     params: Parameters | None = None,
     *,
-    weights=None,
     method: str = "pinv",
+    weights=None,
+    fmin=None,
+    fmax=None,
 ) -> ForceSolution:
     """Inverse dynamics and force distribution at every sample of ``trajectory``.
 
-    Errors name the time of the offending sample: :class:`WorkspaceError` (out of
-    reach) and :class:`SingularityError` (``J^T W^-1 J`` near singular).
+    ``method``, ``weights``, ``fmin`` and ``fmax`` are those of
+    :func:`rpm_casadi.distribution.distribute`. Errors name the time of the
+    offending sample: :class:`WorkspaceError` (out of reach) and
+    :class:`SingularityError` (``J^T W^-1 J`` near singular).
     """
     mech = Mechanism(trajectory.mode, params)
     try:
         st = mech.state(trajectory.q, trajectory.qd, trajectory.qdd)
-        dist = distribute(st.J, st.tau, method=method, weights=weights)
+        dist = distribute(st, method=method, weights=weights, fmin=fmin, fmax=fmax)
     except (WorkspaceError, SingularityError) as exc:
         if exc.index is None:
             raise
@@ -78,10 +103,7 @@ def solve_trajectory(
         if isinstance(exc, WorkspaceError):
             raise WorkspaceError(msg, limb=exc.limb, shortfall=exc.shortfall, index=exc.index) from None
         raise SingularityError(msg, condition_number=exc.condition_number, index=exc.index) from None
-    return ForceSolution(
-        trajectory=trajectory, q4=st.q4, d=st.d, tau=st.tau, F=dist.F,
-        method=dist.method, weights=dist.weights,
-    )
+    return ForceSolution(trajectory=trajectory, q4=st.q4, d=st.d, tau=st.tau, distribution=dist)
 
 
 def solve_trajectories(trajectories, params: Parameters | None = None, **kwargs) -> list[ForceSolution]:

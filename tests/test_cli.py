@@ -9,7 +9,7 @@ import pytest
 
 from rpm_casadi.io import FORCES_HEADER, read_forces_csv
 
-HEADER = "t,mode,theta,phi,x,z,d1,d2,d3,d4,tau1,tau2,tau3,f1,f2,f3,f4"
+HEADER = "t,mode,theta,phi,x,z,d1,d2,d3,d4,tau1,tau2,tau3,f1,f2,f3,f4,feasible,s,reaction"
 
 
 def run(args, cwd):
@@ -106,3 +106,58 @@ def test_params_file_is_used(tmp_path):
 def test_params_prints_loadable_toml(tmp_path):
     r = run(["params"], tmp_path)
     assert r.returncode == 0 and "L = 0.33" in r.stdout
+
+
+def test_bounded_method_columns(tmp_path):
+    r = run(["solve", "--mode", "1R2T", "--method", "exact", "--fmin", "-2.35", "--fmax", "1",
+             "--rate", "100", "--no-plot"], tmp_path)
+    assert r.returncode == 0, r.stderr + r.stdout
+    c = read_forces_csv(tmp_path / "forces.csv")
+    assert np.all(c["feasible"] == 1) and np.min(np.stack([c[f"f{i}"] for i in range(1, 5)])) >= -2.35 - 1e-9
+    assert np.any(c["s"] != 0)  # the bound is active somewhere
+    assert np.isinf(c["reaction"][-1])  # the 1R2T motion ends at the switch with a loaded joint
+
+
+def test_infeasible_motion_exit_3_lists_spans_and_writes_csv(tmp_path):
+    r = run(["solve", "--mode", "2R1T", "--duration", "0.5", "--method", "exact", "--fmin", "-2.5",
+             "--fmax", "2.5", "--rate", "200", "--no-plot"], tmp_path)
+    assert r.returncode == 3, r.stderr + r.stdout
+    assert "INFEASIBLE" in r.stdout and "2R1T t = " in r.stdout
+    c = read_forces_csv(tmp_path / "forces.csv")
+    assert len(c["t"]) == 101 and 0 < np.sum(c["feasible"] == 0) < 101
+    # A listed span starts at the first infeasible sample.
+    first = c["t"][np.argmax(c["feasible"] == 0)]
+    assert f"t = {first:.4f}.." in r.stdout
+
+
+@pytest.mark.slow
+def test_min_duration_is_the_shortest_feasible(tmp_path):
+    args = ["solve", "--mode", "1R2T", "--method", "exact", "--fmin", "-3", "--fmax", "3", "--rate", "500"]
+    r = run(args + ["--min-duration", "--duration", "1", "--no-plot"], tmp_path)
+    assert r.returncode == 0, r.stderr + r.stdout
+    td = float(r.stdout.split("minimum duration td = ")[1].split()[0])
+    ok = run(args + ["--duration", str(td), "--no-plot", "--out", "a.csv"], tmp_path)
+    short = run(args + ["--duration", str(round(td * 0.98, 6)), "--no-plot", "--out", "b.csv"], tmp_path)
+    assert ok.returncode == 0 and short.returncode == 3, (td, ok.stdout, short.stdout)
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--method", "exact", "--fmin", "2", "--fmax", "1"], "fmin"),
+    (["--method", "exact", "--fmin", "nan"], "finite"),
+    (["--method", "exact", "--fmin", "1,2"], "4 comma-separated"),
+    (["--method", "magic"], "unknown --method"),
+    (["--method", "qp:nosuch"], "unknown --method"),
+    (["--min-duration"], "--fmin"),
+])
+def test_bad_bounds_and_methods(tmp_path, args, text):
+    r = run(["solve", "--mode", "1R2T", "--rate", "10"] + args, tmp_path)
+    assert r.returncode == 2 and text in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_compare_methods_table(tmp_path):
+    r = run(["solve", "--mode", "1R2T", "--compare-methods", "--rate", "20", "--fmin", "-3", "--fmax", "3"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    for m in ("pinv", "exact", "max-margin", "min-max", "zero-reaction", "qp:osqp", "qp:clarabel"):
+        assert f"\n{m} " in r.stdout
+    assert list(tmp_path.iterdir()) == []

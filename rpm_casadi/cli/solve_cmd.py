@@ -5,6 +5,9 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
+
+from ..distribution import available_methods, check_bounds
 from ..errors import InputError
 from ..io.atomic import atomic_write_files
 from ..io.forces_csv import forces_csv_text
@@ -14,6 +17,9 @@ from ..solution import solve_trajectories
 from ..trajectories import PAPER_DURATION, QuinticMotion, paper_motion, paper_scenario
 from .units import parse_floats, parse_pose
 
+#: Longest duration tried by --min-duration [s].
+MAX_DURATION = 10_000.0
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -21,7 +27,8 @@ def register(sub) -> None:
         description="Solve the actuator forces along the paper's reconfiguration scenario "
         "(1R2T on [0, td], then 2R1T on [td, 2 td]), one mode's paper motion (--mode), "
         "or a quintic between two poses (--mode with --start and --end). Writes a CSV "
-        "(SI units) and a plot, and prints the peak forces.")
+        "(SI units) and a plot, and prints the peak forces. Exit status 3: the forces "
+        "violate the bounds somewhere (the output is still written).")
     p.add_argument("--mode", help="1R2T or 2R1T (any case); omitted: the paper scenario")
     p.add_argument("--duration", type=float, default=PAPER_DURATION, metavar="S",
                    help="duration td of each motion [s] (default 5)")
@@ -30,6 +37,16 @@ def register(sub) -> None:
     p.add_argument("--start", metavar="POSE", help="start pose, e.g. theta=10deg,x=-30mm,z=250mm (with --mode)")
     p.add_argument("--end", metavar="POSE", help="end pose, e.g. theta=0,x=0,z=0.23 (with --mode)")
     p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (positive; default 1,1,1,1)")
+    p.add_argument("--method", default="pinv", metavar="NAME",
+                   help="distribution method: pinv (default), exact, max-margin, min-max, zero-reaction, "
+                        "qp:<solver> (see --compare-methods for those installed)")
+    p.add_argument("--fmin", metavar="V", help="lower force bound: one number or four (N for f1-f3, N m for f4)")
+    p.add_argument("--fmax", metavar="V", help="upper force bound: one number or four (N for f1-f3, N m for f4)")
+    p.add_argument("--min-duration", action="store_true",
+                   help="find the shortest td (to 1 ms) for which the motion stays within the bounds, "
+                        "and write the forces at that duration")
+    p.add_argument("--compare-methods", action="store_true",
+                   help="print one table comparing every method on the motion (writes no files)")
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
     p.add_argument("--out", default="forces.csv", metavar="FILE", help="CSV output (default forces.csv)")
     g = p.add_mutually_exclusive_group()
@@ -38,10 +55,11 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def motions_from_args(args) -> tuple[list[QuinticMotion], str]:
-    """The motions the options ask for, and a one-line description."""
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise InputError(f"--duration must be a positive number of seconds, got {args.duration}")
+def motions_from_args(args, duration: float | None = None) -> tuple[list[QuinticMotion], str]:
+    """The motions the options ask for (with td = ``duration`` if given), and a description."""
+    td = args.duration if duration is None else duration
+    if not (math.isfinite(td) and td > 0):
+        raise InputError(f"--duration must be a positive number of seconds, got {td}")
     if not (math.isfinite(args.rate) and args.rate > 0):
         raise InputError(f"--rate must be a positive number of samples per second, got {args.rate}")
     if (args.start is None) != (args.end is None):
@@ -49,15 +67,15 @@ def motions_from_args(args) -> tuple[list[QuinticMotion], str]:
     if args.mode is None:
         if args.start is not None:
             raise InputError("--start/--end need --mode (1R2T or 2R1T)")
-        return paper_scenario(args.duration), f"paper scenario (1R2T then 2R1T), td = {args.duration:g} s"
+        return paper_scenario(td), f"paper scenario (1R2T then 2R1T), td = {td:g} s"
     mode = get_mode(args.mode)
     if mode.name not in OPERATION_MODES:
         raise InputError(f"--mode must be one of {', '.join(OPERATION_MODES)}, got {args.mode!r}")
     if args.start is None:
         eq = "37" if mode.name == "1R2T" else "38"
-        return [paper_motion(mode.name, args.duration)], f"{mode.name} paper motion (Eq. {eq}), td = {args.duration:g} s"
+        return [paper_motion(mode.name, td)], f"{mode.name} paper motion (Eq. {eq}), td = {td:g} s"
     start, end = parse_pose(args.start, mode), parse_pose(args.end, mode)
-    return [QuinticMotion(mode, start, end, args.duration)], f"{mode.name} quintic, td = {args.duration:g} s"
+    return [QuinticMotion(mode, start, end, td)], f"{mode.name} quintic, td = {td:g} s"
 
 
 def _pose_text(mode, q) -> str:
@@ -79,15 +97,120 @@ def summary(solutions, header: str) -> str:
     return "\n".join(lines)
 
 
+def _solve(args, params, weights, lo, hi, duration=None):
+    motions, what = motions_from_args(args, duration)
+    trajectories = [m.sample(args.rate) for m in motions]
+    sols = solve_trajectories(trajectories, params, method=args.method, weights=weights, fmin=lo, fmax=hi)
+    return sols, what
+
+
+def _feasible(sols) -> bool:
+    return all(s.distribution.all_feasible for s in sols)
+
+
+def _min_duration(args, params, weights, lo, hi):
+    """Bisection on whole milliseconds; feasibility is monotone in td (see README)."""
+    def ok(ms: int):
+        sols, what = _solve(args, params, weights, lo, hi, ms / 1000)
+        return _feasible(sols), sols, what
+
+    hi_ms = max(1, round(args.duration * 1000))
+    good, sols, what = ok(hi_ms)
+    while not good:
+        if hi_ms >= MAX_DURATION * 1000:
+            raise _Infeasible(f"the motion violates the bounds at every duration up to {MAX_DURATION:g} s: "
+                              "the static load alone exceeds them")
+        hi_ms *= 2
+        good, sols, what = ok(hi_ms)
+    lo_ms = hi_ms // 2
+    while lo_ms >= 1 and ok(lo_ms)[0]:
+        hi_ms, lo_ms = lo_ms, lo_ms // 2
+    if lo_ms < 1:
+        lo_ms = 0
+    best = None
+    while hi_ms - lo_ms > 1:
+        mid = (lo_ms + hi_ms) // 2
+        g, s, w = ok(mid)
+        if g:
+            hi_ms, best = mid, (s, w)
+        else:
+            lo_ms = mid
+    if best is None:
+        _, s, w = ok(hi_ms)
+        best = (s, w)
+    return hi_ms / 1000, best[0], best[1]
+
+
+class _Infeasible(Exception):
+    pass
+
+
+def _compare(args, params, weights, lo, hi) -> int:
+    motions, what = motions_from_args(args)
+    trajectories = [m.sample(args.rate) for m in motions]
+    n = sum(len(t) for t in trajectories)
+    print(f"{what}, {args.rate:g} Hz, {n} samples; bounds fmin = {_fmt4(lo)}, fmax = {_fmt4(hi)}")
+    head = (f"{'method':<14} {'|f1| [N]':>9} {'|f2| [N]':>9} {'|f3| [N]':>9} {'|f4| [N m]':>10} "
+            f"{'|reaction| [N m]':>17} {'infeasible':>10} {'us/sample':>10}")
+    print(head)
+    print("-" * len(head))
+    for method in available_methods():
+        if method == "max-margin" and not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            print(f"{method:<14} (needs finite --fmin and --fmax)")
+            continue
+        warm = [type(t)(mode=t.mode, t=t.t[:2], q=t.q[:2], qd=t.qd[:2], qdd=t.qdd[:2]) for t in trajectories]
+        solve_trajectories(warm, params, method=method, weights=weights, fmin=lo, fmax=hi)  # build graphs
+        t0 = time.perf_counter()
+        sols = solve_trajectories(trajectories, params, method=method, weights=weights, fmin=lo, fmax=hi)
+        dt = time.perf_counter() - t0
+        F = np.vstack([s.F for s in sols])
+        mu = np.concatenate([s.distribution.reaction for s in sols])
+        fin = np.isfinite(mu)
+        react = f"{np.max(np.abs(mu[fin])):.3g}" + ("" if fin.all() else f" (+{(~fin).sum()} inf)")
+        bad = sum(int((~s.distribution.feasible).sum()) for s in sols)
+        peaks = np.max(np.abs(F), axis=0)
+        print(f"{method:<14} {peaks[0]:>9.4f} {peaks[1]:>9.4f} {peaks[2]:>9.4f} {peaks[3]:>10.4f} "
+              f"{react:>17} {bad:>10d} {dt / n * 1e6:>10.2f}")
+    print("reaction: load on the reconfigurable joint of limb 3; inf where the motion reaches the "
+          "switch configuration with a split that loads it. Time per sample includes inverse dynamics.")
+    return 0
+
+
+def _fmt4(v) -> str:
+    return ",".join(f"{x:g}" for x in v)
+
+
 def run(args) -> int:
-    from .main import EXIT_OK
+    from .main import EXIT_INFEASIBLE, EXIT_OK
 
     params = load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
     weights = parse_floats(args.weights, 4, "--weights") if args.weights else None
-    motions, what = motions_from_args(args)
+    lo, hi = check_bounds(
+        parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None,
+        parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None)
+    if args.compare_methods:
+        if args.min_duration:
+            raise InputError("--compare-methods and --min-duration do not go together")
+        return _compare(args, params, weights, lo, hi)
+    if args.method not in available_methods():
+        raise InputError(f"unknown --method {args.method!r}; available here: {', '.join(available_methods())}")
+
     t0 = time.perf_counter()
-    trajectories = [m.sample(args.rate) for m in motions]
-    solutions = solve_trajectories(trajectories, params, weights=weights)
+    prefix = ""
+    if args.min_duration:
+        if args.fmin is None and args.fmax is None:
+            raise InputError("--min-duration needs --fmin and/or --fmax")
+        try:
+            td, solutions, what = _min_duration(args, params, weights, lo, hi)
+        except _Infeasible as exc:
+            import sys
+
+            print(f"rpm-casadi solve: infeasible: {exc}", file=sys.stderr)
+            return EXIT_INFEASIBLE
+        below = f"not at {td - 0.001:.3f} s" if td > 0.001 else "the shortest duration tried"
+        prefix = f"minimum duration td = {td:.3f} s (to 1 ms; feasible there, {below})\n"
+    else:
+        solutions, what = _solve(args, params, weights, lo, hi)
     elapsed = time.perf_counter() - t0
     n = sum(len(s.t) for s in solutions)
 
@@ -99,11 +222,17 @@ def run(args) -> int:
         items.append((args.plot, lambda tmp: render_forces(solutions, tmp, fmt=fmt)))
     atomic_write_files(items)
 
-    w = ",".join(f"{x:g}" for x in (weights or (1, 1, 1, 1)))
-    print(summary(solutions, f"{what}, {args.rate:g} Hz, {n} samples, method pinv, weights {w}; "
-                             f"solved in {elapsed * 1e3:.1f} ms"))
+    w = _fmt4(weights or (1, 1, 1, 1))
+    bounds = "" if (np.all(np.isinf(lo)) and np.all(np.isinf(hi))) else f", bounds [{_fmt4(lo)}] .. [{_fmt4(hi)}]"
+    print(prefix + summary(solutions, f"{what}, {args.rate:g} Hz, {n} samples, method {args.method}, "
+                                      f"weights {w}{bounds}; solved in {elapsed * 1e3:.1f} ms"))
     outs = [args.out] + ([] if args.no_plot else [args.plot])
     print("wrote " + ", ".join(outs))
+    spans = [(s.mode.name, a, b) for s in solutions for a, b in s.infeasible_spans()]
+    if spans:
+        print("INFEASIBLE: the forces violate the bounds on " + "; ".join(
+            f"{m} t = {a:.4f}..{b:.4f} s" for m, a, b in spans))
+        return EXIT_INFEASIBLE
     return EXIT_OK
 
 

@@ -58,8 +58,12 @@ def parse_pose(text: str, mode: Mode) -> tuple[float, ...]:
     return tuple(values[c] for c in mode.coordinates)
 
 
-def parse_floats(text: str, count: int, name: str, *, allow_single: bool = False) -> tuple[float, ...]:
-    """Parse ``count`` comma-separated finite numbers (or one, broadcast, if ``allow_single``)."""
+def parse_floats(text: str, count: int, name: str, *, allow_single: bool = False,
+                 allow_inf: bool = False) -> tuple[float, ...]:
+    """Parse ``count`` comma-separated numbers (or one, broadcast, if ``allow_single``).
+
+    Values must be finite unless ``allow_inf`` (then ``inf`` and ``-inf`` are accepted).
+    """
     parts = [p.strip() for p in text.split(",")]
     try:
         vals = [float(p) for p in parts]
@@ -69,6 +73,6 @@ def parse_floats(text: str, count: int, name: str, *, allow_single: bool = False
         vals = vals * count
     if len(vals) != count:
         raise InputError(f"{name}: expected {count} comma-separated numbers, got {len(vals)} in {text!r}")
-    if not all(math.isfinite(v) for v in vals):
+    if any(math.isnan(v) for v in vals) or not (allow_inf or all(math.isfinite(v) for v in vals)):
         raise InputError(f"{name}: values must be finite, got {text!r}")
     return tuple(vals)

@@ -1,9 +1,21 @@
-"""Actuator-force distribution: all methods behind :func:`distribute`."""
+"""Actuator-force distribution: every method behind :func:`distribute`.
 
-from .closed_form import DEFAULT_COND_MAX, check_weights, pinv_forces, pinv_sx
-from .api import METHODS, ForceDistribution, distribute
+Closed-form methods (each also a CasADi SX graph, see :mod:`.split`): ``pinv``,
+``exact``, ``max-margin``, ``min-max``, ``zero-reaction``; general QP solvers
+through qpsolvers as ``qp:<solver>``.
+"""
+
+from .api import METHODS, available_methods, distribute
+from .bounds import check_bounds
+from .closed_form import DEFAULT_COND_MAX, check_conditioning, check_weights, pinv_sx
+from .nullspace import cofactor_null_sx, null_vectors
+from .qp import available_qp_solvers
+from .result import ForceDistribution
+from .split import SX_METHODS, assess_function, method_function, method_sx
 
 __all__ = [
-    "DEFAULT_COND_MAX", "METHODS", "ForceDistribution", "check_weights", "distribute",
-    "pinv_forces", "pinv_sx",
+    "DEFAULT_COND_MAX", "METHODS", "SX_METHODS", "ForceDistribution", "assess_function",
+    "available_methods", "available_qp_solvers", "check_bounds", "check_conditioning",
+    "check_weights", "cofactor_null_sx", "distribute", "method_function", "method_sx", "null_vectors",
+    "pinv_sx",
 ]

@@ -2,72 +2,127 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
 
 import numpy as np
 
 from ..errors import InputError
-from ..model.batch import as_batch
-from .closed_form import DEFAULT_COND_MAX, check_weights, pinv_forces
+from ..model.batch import as_batch, evaluate
+from .bounds import check_bounds
+from .closed_form import DEFAULT_COND_MAX, check_conditioning, check_weights
+from .qp import SOLVED, available_qp_solvers, solve_qp_batch
+from .result import ForceDistribution
+from .split import SX_METHODS, assess_function, method_function
 
-__all__ = ["METHODS", "ForceDistribution", "distribute"]
+__all__ = ["METHODS", "ForceDistribution", "distribute", "available_methods"]
 
-#: Names of the available methods.
-METHODS = ("pinv",)
-
-
-@dataclass(frozen=True)
-class ForceDistribution:
-    """Result of :func:`distribute`.
-
-    Attributes
-    ----------
-    F : array, shape (4,) or (N, 4) [N, N, N, N m]
-        Actuator forces, positive along increasing d_i.
-    method : str
-        The method's name.
-    weights : array, shape (4,)
-        Diagonal of W used.
-    condition_number : array, shape () or (N,)
-        Condition number of ``J^T W^-1 J``.
-    """
-
-    F: np.ndarray
-    method: str
-    weights: np.ndarray
-    condition_number: np.ndarray
+#: The closed-form methods; ``qp:<solver>`` adds one per installed QP solver.
+METHODS = SX_METHODS
 
 
-def distribute(J, tau, *, method: str = "pinv", weights=None, cond_max: float = DEFAULT_COND_MAX) -> ForceDistribution:
-    """Split generalised forces ``tau`` over the four actuators, ``J^T F = tau``.
+def available_methods() -> list[str]:
+    """Every method name usable here: the closed-form ones, then ``qp:<solver>``."""
+    return list(SX_METHODS) + [f"qp:{s}" for s in available_qp_solvers()]
+
+
+def distribute(J, tau=None, *, method: str = "pinv", weights=None, fmin=None, fmax=None,
+               cond_max: float = DEFAULT_COND_MAX) -> ForceDistribution:
+    """Split generalised forces over the four actuators, ``J^T F = tau``.
 
     Parameters
     ----------
-    J : array, shape (4, n) or (N, 4, n)
-        Actuator Jacobian dd/dq.
+    J : KinematicState, or array of shape (4, n) or (N, 4, n)
+        Either the state from :meth:`Mechanism.state` (which carries J, tau and the
+        base-coordinate quantities; then leave ``tau`` out), or the Jacobian dd/dq.
     tau : array, shape (n,) or (N, n)
-        Generalised forces in the mode's coordinates.
+        Generalised forces, when J is an array.
     method : str
-        ``"pinv"``: the weighted minimum-norm split of Eq. (35).
+        ``pinv`` (Eq. 35, default), ``exact`` (min F^T W F within the bounds),
+        ``max-margin`` (largest smallest distance to the bounds, relative to each
+        range; needs finite bounds), ``min-max`` (min max_i w_i |f_i| within the
+        bounds), ``zero-reaction`` (F = J4^-T tau4, no load on the reconfigurable
+        joint; needs a state), or ``qp:<solver>`` (the ``exact`` problem through
+        qpsolvers, see :func:`available_methods`).
     weights : array, shape (4,), optional
         Diagonal of W, positive; default identity.
+    fmin, fmax : float or array of 4, optional
+        Bounds [N, N, N, N m]; default unbounded.
     cond_max : float
         Largest accepted condition number of ``J^T W^-1 J``.
+
+    Returns
+    -------
+    ForceDistribution
+
+    Raises
+    ------
+    InputError
+        Unknown method, bad weights or bounds, missing solver, wrong shapes.
+    SingularityError
+        ``J^T W^-1 J`` is near singular at some sample.
     """
+    t0 = time.perf_counter()
+    state = None
+    if hasattr(J, "J") and hasattr(J, "tau"):
+        if tau is not None:
+            raise InputError("give either a KinematicState or J and tau, not both")
+        state, J, tau = J, J.J, J.tau
     J = np.asarray(J, dtype=float)
-    single = J.ndim == 2
-    Jb = J[None] if single else J
-    if Jb.ndim != 3 or Jb.shape[1] != 4:
-        raise InputError(f"J must have shape (4, n) or (N, 4, n), got {J.shape}")
-    tau_b, _ = as_batch(tau, Jb.shape[2], "tau")
-    if not np.all(np.isfinite(Jb)):
-        raise InputError("J has non-finite entries")
+    single = J.ndim == 2 and (state is None)
+    Jb = J[None] if J.ndim == 2 else J
+    if Jb.ndim != 3 or Jb.shape[1] != 4 or Jb.shape[2] not in (3, 4):
+        raise InputError(f"J must have shape (4, n) or (N, 4, n) with n = 3 or 4, got {J.shape}")
+    if tau is None:
+        raise InputError("tau is missing")
+    n = Jb.shape[2]
+    tau_b, _ = as_batch(tau, n, "tau")
     if tau_b.shape[0] != Jb.shape[0]:
         raise InputError(f"J has {Jb.shape[0]} samples, tau has {tau_b.shape[0]}")
+    if not np.all(np.isfinite(Jb)):
+        raise InputError("J has non-finite entries")
     w = check_weights(weights)
-    if method != "pinv":
-        raise InputError(f"unknown distribution method {method!r}; valid methods are {', '.join(METHODS)}")
-    F, cond = pinv_forces(Jb, tau_b, w, cond_max=cond_max)
-    if single:
-        F, cond = F[0], cond[0]
-    return ForceDistribution(F=F, method=method, weights=w, condition_number=np.asarray(cond))
+    lo, hi = check_bounds(fmin, fmax)
+    methods = available_methods()
+    if method not in methods and not method.startswith("qp:"):
+        raise InputError(f"unknown distribution method {method!r}; valid methods are {', '.join(methods)}")
+    if method == "max-margin" and not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise InputError("max-margin needs finite fmin and fmax for all four actuators")
+    have_base = state is not None and state.J4 is not None
+    if method == "zero-reaction" and not have_base:
+        raise InputError("zero-reaction needs the base-coordinate state: pass Mechanism.state(q, qd, qdd)")
+    cond = check_conditioning(Jb, w, cond_max)
+
+    N = len(Jb)
+    if have_base:
+        base, shared = [state.J4, state.tau4, state.grad_g], (2, 3, 4)
+    else:
+        base, shared = [np.zeros((4, 4)), np.zeros(4), np.zeros(4)], (2, 3, 4, 5, 6, 7)
+    common = [Jb, tau_b, w, lo, hi]
+
+    def run(fn, *extra):
+        sh = tuple(i + len(extra) for i in shared)
+        return evaluate(fn, N, *extra, *common, *base, shared=sh)
+
+    if method.startswith("qp:"):
+        F0 = run(method_function("pinv", n))[0]
+        Fq, status = solve_qp_batch(method[3:], Jb, tau_b, w, lo, hi, warm=F0)
+        found = status == SOLVED
+        Ffb = run(method_function("exact", n))[0]
+        F = np.where(found[:, None], Fq, Ffb)
+        s, feas, margin, reaction = run(assess_function(n), F)
+        feas = (feas > 0.5) & found
+        solver_status = np.array(["solved", "infeasible", "failed"])[status]
+    else:
+        F, s, feas, margin, reaction = run(method_function(method, n))
+        feas = feas > 0.5
+        solver_status = None
+
+    def pick(a):
+        return a[0] if single else a
+
+    return ForceDistribution(
+        F=pick(F), feasible=pick(feas), s=pick(s), margin=pick(margin),
+        reaction=pick(reaction) if have_base else None, condition_number=pick(cond),
+        method=method, weights=w, fmin=lo, fmax=hi, solve_time=time.perf_counter() - t0,
+        solver_status=pick(solver_status) if solver_status is not None else None,
+    )

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import InputError, SingularityError
 
-__all__ = ["DEFAULT_COND_MAX", "check_weights", "pinv_forces", "pinv_sx"]
+__all__ = ["DEFAULT_COND_MAX", "check_weights", "check_conditioning", "pinv_sx"]
 
 #: Largest condition number of ``J^T W^-1 J`` accepted before a SingularityError.
 DEFAULT_COND_MAX = 1e8
@@ -29,34 +29,15 @@ def check_weights(weights, n_act: int = 4) -> np.ndarray:
     return w
 
 
-def pinv_forces(J: np.ndarray, tau: np.ndarray, weights=None, *, cond_max: float = DEFAULT_COND_MAX):
-    """Closed-form distribution for a batch.
-
-    Parameters
-    ----------
-    J : array, shape (N, 4, n)
-        Actuator Jacobians ``dd/dq``.
-    tau : array, shape (N, n)
-        Generalised forces in the mode's coordinates.
-    weights : array, shape (4,), optional
-        Diagonal of W (positive). Default: identity.
-    cond_max : float
-        Largest accepted condition number of ``J^T W^-1 J``.
-
-    Returns
-    -------
-    F : array, shape (N, 4) [N, N, N, N m]
-    cond : array, shape (N,)
-        Condition number of ``J^T W^-1 J`` per sample.
+def check_conditioning(J: np.ndarray, w: np.ndarray, cond_max: float = DEFAULT_COND_MAX) -> np.ndarray:
+    """Condition numbers of ``J^T W^-1 J`` for a batch J (N, 4, n); raise if any exceeds ``cond_max``.
 
     Raises
     ------
     SingularityError
-        If ``J^T W^-1 J`` has a condition number above ``cond_max`` at some sample.
+        Naming the first offending sample and its condition number.
     """
-    w = check_weights(weights, J.shape[1])
-    WiJ = J / w[None, :, None]
-    A = np.einsum("nki,nkj->nij", J, WiJ)
+    A = np.einsum("nki,nkj->nij", J, J / w[None, :, None])
     with np.errstate(all="ignore"):
         cond = np.linalg.cond(A)
     bad = ~(cond <= cond_max)
@@ -67,13 +48,11 @@ def pinv_forces(J: np.ndarray, tau: np.ndarray, weights=None, *, cond_max: float
             f"(limit {cond_max:.3g}); move away from the singularity or raise cond_max",
             condition_number=float(cond[i]), index=i,
         )
-    lam = np.linalg.solve(A, tau[:, :, None])[:, :, 0]
-    F = np.einsum("nki,ni->nk", WiJ, lam)
-    return F, cond
+    return cond
 
 
 def pinv_sx(J: ca.SX, tau: ca.SX, w: ca.SX) -> ca.SX:
-    """The same split as an SX expression: J (4, n), tau (n,), w (4,) -> F (4,)."""
+    """The split as an SX expression: J (4, n), tau (n,), w (4,) -> F (4,)."""
     WiJ = ca.diag(1 / w) @ J
     A = ca.mtimes(J.T, WiJ)
     return ca.mtimes(WiJ, ca.solve(A, tau))

@@ -1,7 +1,10 @@
 """The force CSV: one row a sample, SI units.
 
-Header: ``t,mode,theta,phi,x,z,d1,d2,d3,d4,tau1,tau2,tau3,f1,f2,f3,f4``.
+Header: ``t,mode,theta,phi,x,z,d1,d2,d3,d4,tau1,tau2,tau3,f1,f2,f3,f4,feasible,s,reaction``.
 ``tau`` is in the mode's own coordinates ((theta, x, z) or (theta, phi, z)).
+``feasible`` is 1 or 0 (the forces are within the bounds), ``s`` the null-space
+parameter (F = F0 + s n), ``reaction`` the load on the reconfigurable joint [N m]
+(``inf`` at the switch configuration unless zero).
 For a scenario, t runs on across the switch and the switch instant appears once
 per mode.
 """
@@ -19,7 +22,7 @@ from .atomic import atomic_write_text
 __all__ = ["FORCES_HEADER", "forces_csv_text", "write_forces_csv", "read_forces_csv"]
 
 FORCES_HEADER = ("t", "mode", "theta", "phi", "x", "z", "d1", "d2", "d3", "d4",
-                 "tau1", "tau2", "tau3", "f1", "f2", "f3", "f4")
+                 "tau1", "tau2", "tau3", "f1", "f2", "f3", "f4", "feasible", "s", "reaction")
 
 
 def forces_csv_text(solutions) -> str:
@@ -28,10 +31,13 @@ def forces_csv_text(solutions) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(FORCES_HEADER)
     for sol in solutions:
+        dist = sol.distribution
         block = np.column_stack([sol.t, sol.q4, sol.d, sol.tau, sol.F])
         name = sol.mode.name
-        for row in block:
-            w.writerow([repr(float(row[0])), name] + [repr(float(v)) for v in row[1:]])
+        reaction = dist.reaction if dist.reaction is not None else np.full(len(block), np.nan)
+        for row, ok, s, mu in zip(block, dist.feasible, dist.s, reaction):
+            w.writerow([repr(float(row[0])), name] + [repr(float(v)) for v in row[1:]]
+                       + ["1" if ok else "0", repr(float(s)), repr(float(mu))])
     return buf.getvalue()
 
 

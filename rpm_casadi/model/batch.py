@@ -1,16 +1,22 @@
-"""Input validation and CasADi batch evaluation helpers (numpy in, numpy out)."""
+"""Input validation and fast batch evaluation of CasADi Functions (numpy in, numpy out).
+
+Batches go through a cached serial ``map`` of the Function, called through
+CasADi's buffer interface (``Function.buffer()``) on contiguous numpy arrays, so
+no per-element conversion to and from ``DM`` takes place (that conversion costs
+about 0.1 us per number, more than evaluating the graphs).
+"""
 
 from __future__ import annotations
 
 import functools
-import os
+import threading
 
 import casadi as ca
 import numpy as np
 
 from ..errors import InputError, SolverError
 
-__all__ = ["as_batch", "call", "unstack"]
+__all__ = ["as_batch", "evaluate", "unstack"]
 
 
 def as_batch(value, width: int, name: str) -> tuple[np.ndarray, bool]:
@@ -38,29 +44,78 @@ def as_batch(value, width: int, name: str) -> tuple[np.ndarray, bool]:
     return arr, single
 
 
-#: Batches at least this long are evaluated on all cores (CasADi's threaded map).
-THREADED_BATCH = 1000
+class _Mapped:
+    """A serial map of ``fn`` over n samples with its buffer, guarded by a lock."""
+
+    def __init__(self, fn: ca.Function, n: int, shared: tuple[int, ...]):
+        for i in range(fn.n_out()):
+            if not fn.sparsity_out(i).is_dense():
+                raise ValueError(f"{fn.name()}: output {i} must be dense for buffer evaluation")
+        self.fn = fn
+        self.n = n
+        self.shared = shared
+        mapped = fn if n == 1 else fn.map(f"{fn.name()}_map{n}", "serial", n, list(shared), [])
+        self.buffer, self.trigger = mapped.buffer()
+        self.lock = threading.Lock()
+        self.in_shapes = [fn.size_in(i) for i in range(fn.n_in())]
+        self.in_names = fn.name_in()
+        self.out_shapes = [fn.size_out(i) for i in range(fn.n_out())]
 
 
-@functools.lru_cache(maxsize=64)
-def _threaded(fn: ca.Function, n: int) -> ca.Function:
-    return fn.map(n, "thread", os.cpu_count() or 1)
+@functools.lru_cache(maxsize=128)
+def _mapped(fn: ca.Function, n: int, shared: tuple[int, ...]) -> _Mapped:
+    return _Mapped(fn, n, shared)
 
 
-def call(fn: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
-    """Evaluate ``fn`` on batches given as (N, k) arrays; returns the raw (rows, cols*N) outputs.
+def _layout_in(arr: np.ndarray, shape: tuple[int, int], batched: bool, n: int, name: str) -> np.ndarray:
+    """Contiguous array whose memory order is CasADi's column-major (per sample)."""
+    r, c = shape
+    a = np.asarray(arr, dtype=float)
+    if batched:
+        a = a.reshape(n, r, c) if a.size == n * r * c else None
+        if a is None:
+            raise InputError(f"{name}: expected {n} samples of shape ({r}, {c}), got {np.shape(arr)}")
+        return np.ascontiguousarray(a.transpose(0, 2, 1))
+    if a.size != r * c:
+        raise InputError(f"{name}: expected shape ({r}, {c}), got {np.shape(arr)}")
+    return np.ascontiguousarray(a.reshape(r, c).T)
 
-    Long batches run through a cached threaded map of ``fn`` (one thread a core).
+
+def evaluate(fn: ca.Function, n: int, *args, shared: tuple[int, ...] = ()) -> list[np.ndarray]:
+    """Evaluate ``fn`` at n samples.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        With dense outputs.
+    n : int
+        Number of samples.
+    *args : arrays
+        One per input: shape (n, rows, cols) or (n, rows) for a batched input, or
+        the input's own shape for one listed in ``shared`` (used by every sample).
+
+    Returns
+    -------
+    list of arrays
+        Output i with shape (n, rows, cols), (n, rows) for a column vector, or (n,)
+        for a scalar.
     """
-    n = args[0].shape[0]
-    f = _threaded(fn, n) if n >= THREADED_BATCH and (os.cpu_count() or 1) > 1 else fn
-    try:
-        out = f(*[a.T for a in args])
-    except RuntimeError as exc:  # CasADi errors surface as RuntimeError
-        raise SolverError(f"CasADi evaluation of {fn.name()} failed: {exc}") from exc
-    if not isinstance(out, (tuple, list)):
-        out = [out]
-    return [np.asarray(o, dtype=float) for o in out]
+    m = _mapped(fn, n, tuple(shared))
+    ins = [_layout_in(a, m.in_shapes[i], i not in shared, n, m.in_names[i]) for i, a in enumerate(args)]
+    outs = [np.empty((n, c, r)) for r, c in m.out_shapes]
+    with m.lock:
+        for i, a in enumerate(ins):
+            m.buffer.set_arg(i, memoryview(a))
+        for i, a in enumerate(outs):
+            m.buffer.set_res(i, memoryview(a))
+        try:
+            m.trigger()
+        except RuntimeError as exc:  # CasADi errors surface as RuntimeError
+            raise SolverError(f"CasADi evaluation of {fn.name()} failed: {exc}") from exc
+        if m.buffer.ret() != 0:
+            raise SolverError(f"CasADi evaluation of {fn.name()} returned status {m.buffer.ret()}")
+    return [a[:, 0, 0] if r == c == 1 else (a[:, 0, :] if c == 1 else a.transpose(0, 2, 1))
+            for a, (r, c) in zip(outs, m.out_shapes)]
 
 
 def unstack(raw: np.ndarray, rows: int, cols: int, n: int) -> np.ndarray:

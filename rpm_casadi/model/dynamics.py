@@ -37,7 +37,13 @@ class Symbolic:
 
     Shapes: ``q``, ``qd``, ``qdd`` (n,), ``q4`` (4,), ``d`` (4,), ``J`` (4, n),
     ``K`` (6, n), ``M`` (n, n), ``Cqd`` (n,), ``G`` (n,), ``tau`` (n,), ``T`` and ``U``
-    scalars, ``radicands`` (3,), ``reach`` (3,), ``J4`` (4, 4) = dd/dq4 and ``dq4`` (4, n) = dq4/dq.
+    scalars, ``radicands`` (3,), ``reach`` (3,), ``dq4`` (4, n) = dq4/dq.
+
+    The same motion seen in the four base coordinates, as expressions of the
+    mode's (q, qd, qdd): ``J4`` (4, 4) = dd/dq4, ``tau4`` (4,) = M4 qdd4 + C4 qd4 + G4
+    (the forces the unconstrained 4-DOF mechanism would need), and ``grad_g`` (4,),
+    the gradient in q4 of the reconfigurable joint's constraint
+    ``g(q4) = sin(phi) sin(theta - d4) = 0`` (ERRATA, limb 3).
     """
 
     mode: Mode
@@ -58,6 +64,9 @@ class Symbolic:
     radicands: ca.SX
     reach: ca.SX
     dq4: ca.SX
+    J4: ca.SX
+    tau4: ca.SX
+    grad_g: ca.SX
 
 
 def _vee(S: ca.SX) -> ca.SX:
@@ -112,10 +121,22 @@ def symbolic_model(params: Parameters, mode: str) -> Symbolic:
     Cqd = ca.jtimes(dTdqd, q, qd) - ca.gradient(T, q)
     G = ca.gradient(U, q)
     tau = ca.mtimes(M, qdd) + Cqd + G
+
+    # The motion in base coordinates: q4 = map(q), qd4 = dq4/dq qd, qdd4 = dq4/dq qdd + d/dt(dq4/dq) qd.
+    dq4 = ca.jacobian(q4, q)
+    qd4 = ca.mtimes(dq4, qd)
+    qdd4 = ca.mtimes(dq4, qdd) + ca.jtimes(qd4, q, qd)
+    if m.name == "4DOF":
+        J4, tau4, g4 = J, tau, ca.sin(q[1]) * ca.sin(q[0] - geo.d[3])
+        grad_g = ca.gradient(g4, q)
+    else:
+        base = symbolic_model(params, "4DOF")
+        f4 = ca.Function("base4", [base.q, base.qd, base.qdd], [base.J, base.tau, base.grad_g])
+        J4, tau4, grad_g = f4(q4, qd4, qdd4)
     return Symbolic(
         mode=m, params=params, q=q, qd=qd, qdd=qdd, q4=q4, d=geo.d, J=J, K=K, M=M,
         Cqd=Cqd, G=G, tau=tau, T=T, U=U, radicands=geo.radicands, reach=geo.reach,
-        dq4=ca.jacobian(q4, q),
+        dq4=dq4, J4=J4, tau4=tau4, grad_g=grad_g,
     )
 
 
@@ -136,13 +157,14 @@ def model_functions(params: Parameters, mode: str) -> dict[str, ca.Function]:
     ``inverse_dynamics`` q, qd, qdd -> tau (n,)
     ``energy``    q, qd -> T, U
     ``kinematics`` q, qd, qdd -> radicands (3,), q4 (4,), d (4,), J (4, n), tau (n,)
+    ``kinematics4`` q, qd, qdd -> the same, then J4 (4, 4), tau4 (4,), grad_g (4,)
     """
     s = symbolic_model(params, get_mode(mode).name)
     q, qd, qdd = s.q, s.qd, s.qdd
 
     def f(name, inputs, outputs, in_names, out_names):
         # Common-subexpression elimination shrinks the graphs by about a third.
-        return ca.Function(name, inputs, ca.cse(outputs), in_names, out_names)
+        return ca.Function(name, inputs, [ca.densify(o) for o in ca.cse(outputs)], in_names, out_names)
 
     return {
         "ik": f("ik", [q], [s.d], ["q"], ["d"]),
@@ -158,5 +180,9 @@ def model_functions(params: Parameters, mode: str) -> dict[str, ca.Function]:
         "kinematics": f(
             "kinematics", [q, qd, qdd], [s.radicands, s.q4, s.d, s.J, s.tau],
             ["q", "qd", "qdd"], ["radicands", "q4", "d", "J", "tau"],
+        ),
+        "kinematics4": f(
+            "kinematics4", [q, qd, qdd], [s.radicands, s.q4, s.d, s.J, s.tau, s.J4, s.tau4, s.grad_g],
+            ["q", "qd", "qdd"], ["radicands", "q4", "d", "J", "tau", "J4", "tau4", "grad_g"],
         ),
     }

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, WorkspaceError
-from .batch import as_batch, call, unstack
+from .batch import as_batch, evaluate
 from .dynamics import Symbolic, model_functions, symbolic_model
 from .modes import Mode, get_mode
 from .parameters import DEFAULT_PARAMETERS, Parameters
@@ -32,12 +32,23 @@ class KinematicState:
     d : array, shape (N, 4) [m, m, m, rad]      actuator values
     J : array, shape (N, 4, n)                  actuator Jacobian dd/dq
     tau : array, shape (N, n)                   generalised forces M qdd + C qd + G
+    J4 : array, shape (N, 4, 4) or None         dd/dq4 in the base coordinates
+    tau4 : array, shape (N, 4) or None          generalised forces of the same motion in q4
+    grad_g : array, shape (N, 4) or None        gradient of the reconfigurable joint's
+                                                constraint sin(phi) sin(theta - d4) in q4
+    The last three are None when the state was computed with ``base=False``.
     """
 
     q4: np.ndarray
     d: np.ndarray
     J: np.ndarray
     tau: np.ndarray
+    J4: np.ndarray | None = None
+    tau4: np.ndarray | None = None
+    grad_g: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.tau)
 
 
 class Mechanism:
@@ -107,7 +118,7 @@ class Mechanism:
         self._check_reach(*as_batch(q, self.dof, "q"))
 
     def _check_reach(self, arr: np.ndarray, single: bool) -> None:
-        rad, reach = (r.T for r in call(self._fn["reach"], arr))
+        rad, reach = evaluate(self._fn["reach"], len(arr), arr)
         if not np.all(np.isfinite(rad)):
             i = int(np.argwhere(~np.isfinite(rad))[0, 0])
             raise InputError(f"pose {arr[i].tolist()} is not a valid {self.mode.name} pose")
@@ -140,18 +151,17 @@ class Mechanism:
     def to_q4(self, q) -> np.ndarray:
         """Base coordinates (theta, phi, x, z): (N, 4) [rad, rad, m, m]."""
         arr, single = as_batch(q, self.dof, "q")
-        return self._out(call(self._fn["q4"], arr)[0].T, single)
+        return self._out(evaluate(self._fn["q4"], len(arr), arr)[0], single)
 
     def ik(self, q) -> np.ndarray:
         """Actuator values d = (d1, d2, d3, d4): shape (4,) or (N, 4) [m, m, m, rad]."""
         arr, single = self._q(q)
-        return self._out(call(self._fn["ik"], arr)[0].T, single)
+        return self._out(evaluate(self._fn["ik"], len(arr), arr)[0], single)
 
     def jacobian(self, q) -> np.ndarray:
         """Actuator Jacobian J = dd/dq: shape (4, n) or (N, 4, n)."""
         arr, single = self._q(q)
-        raw = call(self._fn["jacobian"], arr)[0]
-        return self._out(unstack(raw, 4, self.dof, len(arr)), single)
+        return self._out(evaluate(self._fn["jacobian"], len(arr), arr)[0], single)
 
     def twist_map(self, q) -> np.ndarray:
         """Platform twist map K: (omega, v) = K qd, shape (6, n) or (N, 6, n).
@@ -160,51 +170,91 @@ class Mechanism:
         rows 3-5: velocity of o' [m/s].
         """
         arr, single = self._q(q)
-        raw = call(self._fn["twist"], arr)[0]
-        return self._out(unstack(raw, 6, self.dof, len(arr)), single)
+        return self._out(evaluate(self._fn["twist"], len(arr), arr)[0], single)
 
     # -- dynamics ----------------------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
         """Mass matrix M(q): shape (n, n) or (N, n, n), symmetric positive definite."""
         arr, single = self._q(q)
-        raw = call(self._fn["mass"], arr)[0]
-        return self._out(unstack(raw, self.dof, self.dof, len(arr)), single)
+        return self._out(evaluate(self._fn["mass"], len(arr), arr)[0], single)
 
     def coriolis(self, q, qd) -> np.ndarray:
         """Velocity term C(q, qd) qd: shape (n,) or (N, n)."""
         arr, single = self._q(q)
         v = self._qv("qd", qd, len(arr))
-        return self._out(call(self._fn["coriolis"], arr, v)[0].T, single)
+        return self._out(evaluate(self._fn["coriolis"], len(arr), arr, v)[0], single)
 
     def gravity(self, q) -> np.ndarray:
         """Gravity term G(q) = dU/dq: shape (n,) or (N, n)."""
         arr, single = self._q(q)
-        return self._out(call(self._fn["gravity"], arr)[0].T, single)
+        return self._out(evaluate(self._fn["gravity"], len(arr), arr)[0], single)
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """tau = M qdd + C qd + G in the mode's coordinates: shape (n,) or (N, n)."""
         arr, single = self._q(q)
         v, a = self._qv("qd", qd, len(arr)), self._qv("qdd", qdd, len(arr))
-        return self._out(call(self._fn["inverse_dynamics"], arr, v, a)[0].T, single)
+        return self._out(evaluate(self._fn["inverse_dynamics"], len(arr), arr, v, a)[0], single)
 
     def energy(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
         """Kinetic and potential energy (T, U) [J]: scalars or shape (N,) each."""
         arr, single = self._q(q)
         v = self._qv("qd", qd, len(arr))
-        T, U = (o.ravel() for o in call(self._fn["energy"], arr, v))
+        T, U = evaluate(self._fn["energy"], len(arr), arr, v)
         return (T[0], U[0]) if single else (T, U)
 
-    def state(self, q, qd, qdd) -> KinematicState:
-        """q4, d, J and tau for a batch (N, n) in one CasADi call."""
+    def state(self, q, qd, qdd, *, base: bool = True) -> KinematicState:
+        """q4, d, J and tau (and with ``base`` J4, tau4, grad_g) for a batch, in one CasADi call.
+
+        Parameters
+        ----------
+        q, qd, qdd : array, shape (n,) or (N, n)
+        base : bool
+            Also compute the motion's forces in the four base coordinates, which the
+            zero-reaction split and the joint reaction need (about 30 % more work).
+
+        Returns
+        -------
+        KinematicState
+            Always batched (leading dimension N, N = 1 for a single sample).
+        """
         arr, single = as_batch(q, self.dof, "q")
-        v, a = self._qv("qd", qd, len(arr)), self._qv("qdd", qdd, len(arr))
-        rad, q4, d, J, tau = call(self._fn["kinematics"], arr, v, a)
+        n = len(arr)
+        v, a = self._qv("qd", qd, n), self._qv("qdd", qdd, n)
+        out = evaluate(self._fn["kinematics4" if base else "kinematics"], n, arr, v, a)
+        rad, q4, d, J, tau = out[:5]
         if not np.all(rad >= 0):
             self._check_reach(arr, single)  # raises, naming the limb and the shortfall
-        return KinematicState(q4=q4.T, d=d.T, J=unstack(J, 4, self.dof, len(arr)), tau=tau.T)
+        extra = dict(J4=out[5], tau4=out[6], grad_g=out[7]) if base else {}
+        return KinematicState(q4=q4, d=d, J=J, tau=tau, **extra)
 
-    def forces(self, q, qd, qdd, weights=None) -> np.ndarray:
-        """Actuator forces by the closed-form split (Eq. 35).
+    def distribute(self, q, qd, qdd, *, method: str = "pinv", weights=None, fmin=None, fmax=None, **kw):
+        """Inverse dynamics and force distribution in one call.
+
+        Parameters
+        ----------
+        q, qd, qdd : array, shape (n,) or (N, n)
+            Pose [rad, m], velocity [rad/s, m/s] and acceleration [rad/s^2, m/s^2].
+        method, weights, fmin, fmax :
+            As for :func:`rpm_casadi.distribution.distribute`.
+
+        Returns
+        -------
+        ForceDistribution
+            Leading N dropped for a single sample.
+        """
+        from ..distribution.api import distribute
+
+        single = np.asarray(q).ndim == 1
+        res = distribute(self.state(q, qd, qdd), method=method, weights=weights, fmin=fmin, fmax=fmax, **kw)
+        if not single:
+            return res
+        import dataclasses
+
+        return dataclasses.replace(res, **{k: getattr(res, k)[0] for k in
+                                           ("F", "feasible", "s", "margin", "reaction", "condition_number")})
+
+    def forces(self, q, qd, qdd, weights=None, *, method: str = "pinv", **kw) -> np.ndarray:
+        """Actuator forces, by default by the closed-form split (Eq. 35).
 
         Parameters
         ----------
@@ -212,15 +262,12 @@ class Mechanism:
             Pose [rad, m], velocity [rad/s, m/s] and acceleration [rad/s^2, m/s^2].
         weights : array, shape (4,), optional
             Diagonal of W (positive); default identity.
+        method : str
+            Any method of :func:`rpm_casadi.distribution.distribute` (bounds via ``fmin``, ``fmax``).
 
         Returns
         -------
         F : array, shape (4,) or (N, 4) [N, N, N, N m]
             Positive along increasing d_i.
         """
-        from ..distribution.closed_form import pinv_forces
-
-        single = np.asarray(q).ndim == 1
-        st = self.state(q, qd, qdd)
-        F, _ = pinv_forces(st.J, st.tau, weights)
-        return self._out(F, single)
+        return self.distribute(q, qd, qdd, method=method, weights=weights, **kw).F

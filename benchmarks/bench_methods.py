@@ -1,0 +1,70 @@
+"""Time per sample of every distribution method, vectorised and one sample at a time.
+
+Run: ``python benchmarks/bench_methods.py [--rate HZ] [--single N] [--bound F]``
+
+The paper scenario is sampled at ``--rate`` (default 1 kHz, 10002 samples); the
+kinematic state (J, tau, J4, tau4, grad g) is computed once outside the timing,
+so the figures are for the force split alone. Bounds are ``-F .. F`` on all four
+actuators (default 2.5, active on part of the scenario). Each ``qp:`` backend is
+reported with its ratio to ``exact``, which solves the same problem.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+from common import best_of, machine  # noqa: E402
+
+from rpm_casadi import Mechanism, distribute, paper_scenario  # noqa: E402
+from rpm_casadi.distribution import available_methods  # noqa: E402
+from rpm_casadi.model.mechanism import KinematicState  # noqa: E402
+
+
+def _slice(st: KinematicState, k: int) -> KinematicState:
+    return KinematicState(q4=st.q4[k:k + 1], d=st.d[k:k + 1], J=st.J[k:k + 1], tau=st.tau[k:k + 1],
+                          J4=st.J4[k:k + 1], tau4=st.tau4[k:k + 1], grad_g=st.grad_g[k:k + 1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rate", type=float, default=1000.0)
+    ap.add_argument("--single", type=int, default=300, help="samples timed one at a time")
+    ap.add_argument("--bound", type=float, default=2.5)
+    args = ap.parse_args()
+    trajs = [m.sample(args.rate) for m in paper_scenario()]
+    states = [Mechanism(t.mode).state(t.q, t.qd, t.qdd) for t in trajs]
+    n = sum(len(s) for s in states)
+    kw = dict(fmin=-args.bound, fmax=args.bound)
+    rows = {}
+    for method in available_methods():
+        for s in states:
+            distribute(_slice(s, 0), method=method, **kw)  # build and cache the graphs
+        qp = method.startswith("qp:")
+        t_vec = best_of(lambda: [distribute(s, method=method, **kw) for s in states], 1 if qp else 3)
+        infeasible = sum(int((~distribute(s, method=method, **kw).feasible).sum()) for s in states)
+        picks = [(s, k) for s in states for k in np.linspace(0, len(s) - 1, args.single // 2).astype(int)]
+        t0 = time.perf_counter()
+        for s, k in picks:
+            distribute(_slice(s, k), method=method, **kw)
+        t_one = (time.perf_counter() - t0) / len(picks)
+        rows[method] = (t_vec / n, t_one, infeasible)
+
+    print(f"machine: {machine()}")
+    print(f"paper scenario at {args.rate:g} Hz ({n} samples), bounds +-{args.bound:g} on f1-f4; "
+          f"state precomputed; single = one distribute() call per sample")
+    print(f"{'method':<14} {'vectorised us/sample':>21} {'single us/call':>15} {'ratio to exact':>15} {'infeasible':>11}")
+    ex_vec, ex_one, _ = rows["exact"]
+    for method, (tv, t1, bad) in rows.items():
+        ratio = f"{tv / ex_vec:.1f}x / {t1 / ex_one:.1f}x" if method.startswith("qp:") else ""
+        print(f"{method:<14} {tv * 1e6:>21.2f} {t1 * 1e6:>15.1f} {ratio:>15} {bad:>11d}")
+    print("ratio to exact: vectorised / single. CasADi SX virtual machine (no C compilation).")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,38 @@
+"""Force bounds: validation and broadcasting."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["check_bounds"]
+
+
+def check_bounds(fmin=None, fmax=None) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds as two arrays of shape (4,) [N, N, N, N m].
+
+    Each may be None (unbounded), one number (all four actuators) or four numbers.
+    ``-inf`` / ``+inf`` are allowed; NaN, a wrong count or ``fmin > fmax`` are errors.
+    """
+    out = []
+    for name, v, default in (("fmin", fmin, -np.inf), ("fmax", fmax, np.inf)):
+        if v is None:
+            out.append(np.full(4, default))
+            continue
+        a = np.asarray(v, dtype=float).reshape(-1)
+        if a.size == 1:
+            a = np.full(4, a[0])
+        if a.shape != (4,):
+            raise InputError(f"{name} must be one number or 4 numbers (f1-f3 in N, f4 in N m), got {a.size}")
+        if np.any(np.isnan(a)):
+            raise InputError(f"{name} contains NaN: {a.tolist()}")
+        out.append(a)
+    lo, hi = out
+    bad = lo > hi
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"bounds of f{i + 1}: fmin = {lo[i]:g} is greater than fmax = {hi[i]:g}")
+    if np.any(np.isposinf(lo)) or np.any(np.isneginf(hi)):
+        raise InputError("fmin cannot be +inf and fmax cannot be -inf")
+    return lo, hi
