@@ -246,7 +246,7 @@ class FullCoordinateModel:
         return out
 
     # -- kinematics ----------------------------------------------------------------------
-    def kinematics(self, mode, q, qd, qdd) -> BodyMotion:
+    def kinematics(self, mode, q, qd, qdd, *, extended: bool = True) -> BodyMotion:
         """Every body's pose, velocity and acceleration for a platform motion.
 
         Parameters
@@ -257,11 +257,12 @@ class FullCoordinateModel:
 
         The columns of ``N4`` are solved by least squares (QR in double precision) and
         then refined once with residuals in extended precision (np.longdouble): see
-        :data:`EXTENDED_EPS` for why ``c`` needs it near the switch.
+        :data:`EXTENDED_EPS` for why ``c`` needs it near the switch. ``extended=False``
+        skips that (the forward simulation's plant never decides the admissible set).
         """
         mm = mode_motion(mode, q, qd, qdd)
         C = self.constraints
-        q4x = mm.q4.astype(np.longdouble)
+        q4x = mm.q4.astype(np.longdouble if extended else float)
         Px = body_poses(q4x, self.params)                    # extended-precision poses
         P = Poses(r=Px.r.astype(float), R=Px.R.astype(float), d=Px.d.astype(float),
                   attach=Px.attach.astype(float))
@@ -275,7 +276,7 @@ class FullCoordinateModel:
         solve = _lstsq_factor(Ao)
         rhs_x = -np.einsum("nmk,nkj->nmj", Arx[:, :, :6], Kx)
         X = solve(rhs_x.astype(float)).astype(np.longdouble)
-        for _ in range(2):  # mixed-precision iterative refinement
+        for _ in range(2 if extended else 0):  # mixed-precision iterative refinement
             res = rhs_x - np.einsum("nmk,nkj->nmj", Arx[:, :, 6:], X)
             X += solve(res.astype(float))
         N = len(P)
@@ -371,7 +372,7 @@ class FullCoordinateModel:
         ``M qdd + h = J^T F`` -- ``h`` holds the velocity and gravity terms (``C qd + G``).
         """
         q = np.atleast_2d(np.asarray(q, dtype=float))
-        km = self.kinematics(mode, q, qd, np.zeros_like(q))
+        km = self.kinematics(mode, q, qd, np.zeros_like(q), extended=False)
         T = km.motion.T
         Nq = np.einsum("nki,nij->nkj", km.N4, T)
         P = km.poses
