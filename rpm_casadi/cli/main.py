@@ -11,14 +11,14 @@ import argparse
 import sys
 
 from ..errors import InputError, RpmError
-from . import params_cmd, solve_cmd
+from . import params_cmd, solve_cmd, verify_cmd
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_INFEASIBLE"]
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INFEASIBLE = 0, 1, 2, 3
 
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
-COMMANDS = [solve_cmd, params_cmd]
+COMMANDS = [solve_cmd, params_cmd, verify_cmd]
 
 
 class _Parser(argparse.ArgumentParser):

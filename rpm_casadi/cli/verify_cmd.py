@@ -1,0 +1,76 @@
+"""``rpm-casadi verify``: the model against independent multibody computations (issue 5)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+from ..errors import InputError
+from ..model.modes import OPERATION_MODES, get_mode
+from ..model.parameters import DEFAULT_PARAMETERS, load_parameters
+from ..trajectories import PAPER_DURATION, paper_motion, paper_scenario
+from .units import parse_floats
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "verify", help="check the model's forces against independent multibody models",
+        description="Run every verification check (full-coordinate multibody model, Pinocchio if "
+        "installed, the paper's protocol, the power balance, forward simulation) on the paper "
+        "scenario or one mode's paper motion; print the table, draw the Fig. 3 comparison, and exit "
+        "with status 1 if any check exceeds its tolerance.")
+    p.add_argument("--mode", help="1R2T or 2R1T (any case); omitted: the paper scenario")
+    p.add_argument("--duration", type=float, default=PAPER_DURATION, metavar="S",
+                   help="duration td of each motion [s] (default 5)")
+    p.add_argument("--method", default="pinv", metavar="NAME",
+                   help="force distribution: pinv (default) or zero-reaction")
+    p.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="samples per second (default 1000)")
+    p.add_argument("--sim-steps", type=int, default=200, metavar="K", help="RK4 steps per motion (default 200)")
+    p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (pinv only; default 1,1,1,1)")
+    p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--plot", default="verify.png", metavar="FILE", help="figure output (default verify.png)")
+    g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..io.atomic import atomic_write_files
+    from ..verification.multibody import METHODS
+    from ..verification.pinocchio_check import PINOCCHIO_MISSING, available
+    from ..verification.report import format_report, verify_motion
+    from .main import EXIT_ERROR, EXIT_OK
+
+    if args.method not in METHODS:
+        raise InputError(f"--method {args.method!r} is not available for verification; use one of {', '.join(METHODS)}")
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise InputError(f"--duration must be a positive number of seconds, got {args.duration}")
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise InputError(f"--rate must be a positive number of samples per second, got {args.rate}")
+    if args.sim_steps < 1:
+        raise InputError(f"--sim-steps must be a positive integer, got {args.sim_steps}")
+    params = load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
+    weights = parse_floats(args.weights, 4, "--weights") if args.weights else None
+    if args.mode is None:
+        motions, what = paper_scenario(args.duration), "paper scenario (1R2T then 2R1T)"
+    else:
+        mode = get_mode(args.mode)
+        if mode.name not in OPERATION_MODES:
+            raise InputError(f"--mode must be one of {', '.join(OPERATION_MODES)}, got {args.mode!r}")
+        motions, what = [paper_motion(mode.name, args.duration)], f"{mode.name} paper motion"
+    t0 = time.perf_counter()
+    reports = [verify_motion(m, params=params, method=args.method, weights=weights, rate=args.rate,
+                             sim_steps=args.sim_steps) for m in motions]
+    elapsed = time.perf_counter() - t0
+    header = (f"verify: {what}, td = {args.duration:g} s, {args.rate:g} Hz, method {args.method}, "
+              f"{args.sim_steps} RK4 steps a motion; {elapsed:.1f} s"
+              + ("" if available() else f"\n  note: {PINOCCHIO_MISSING}; its check is skipped"))
+    print(format_report(reports, header))
+    if not args.no_plot:
+        from ..plotting.forces import figure_format
+        from ..plotting.verify import render_verification
+
+        fmt = figure_format(args.plot)
+        atomic_write_files([(args.plot, lambda tmp: render_verification(reports, tmp, fmt=fmt))])
+        print(f"wrote {args.plot}")
+    return EXIT_OK if all(r.passed for r in reports) else EXIT_ERROR

@@ -1,0 +1,189 @@
+"""Every check on a motion, with its tolerance: what ``rpm-casadi verify`` prints and plots.
+
+Checks (per mode motion, against the project model's forces of the chosen method):
+
+``full-coordinate``  :mod:`.multibody` at every sample. Where its constraints leave 4
+                     DOF (the switch configuration) the only forces that drive it are the
+                     zero-reaction ones, so there it is compared with zero-reaction
+                     (row ``... at switch``); tolerance ``FORCE_TOL`` x peak |F|.
+``pinocchio``        :mod:`.pinocchio_check`, if installed; tolerance
+                     ``max(FORCE_TOL, error_bound)`` x peak |F| (its double-precision bound
+                     near the switch).
+``protocol``         :mod:`.protocol` (impose d1-d3 and f4, recover f1-f3) on every
+                     ``PROTOCOL_STRIDE``-th sample; compared where its 3-actuator system has
+                     a condition number below ``PROTOCOL_COND_MAX`` (the protocol itself is
+                     ill-posed as a 1R2T motion nears the switch); tolerance as above.
+``power balance``    ``F_model . dd/dt`` against ``d(T + U)/dt`` of the full-coordinate bodies,
+                     relative to the peak power; tolerance ``POWER_TOL``.
+``forward sim``      :mod:`.simulation`, full-coordinate plant, feedforward + weak PD:
+                     tracking error (tolerance ``TRACK_TOL`` rad or m) and feedback share
+                     (tolerance ``SHARE_TOL``); and the same motion open loop (drift, reported).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .multibody import FullCoordinateModel
+from .protocol import adams_protocol
+from .simulation import simulate
+from .zero_reaction import model_forces, zero_reaction_forces
+
+__all__ = ["FORCE_TOL", "POWER_TOL", "TRACK_TOL", "SHARE_TOL", "PROTOCOL_COND_MAX", "PROTOCOL_STRIDE",
+           "Check", "MotionReport", "verify_motion", "format_report"]
+
+#: Force checks: max |F_model - F_check| / peak |F_model|.
+FORCE_TOL = 1e-6
+#: Power balance: max |F . dd - dE/dt| / peak |F . dd|.
+POWER_TOL = 1e-6
+#: Forward simulation: RK4 at 200 steps a motion puts the discretisation error at ~1e-7
+#: (rad, m) and the feedback it calls for at ~1e-5 of the feedforward; a 20 % platform
+#: mass error gives 1e-3 rad and 8 %. The tolerances sit between, with margin.
+TRACK_TOL = 1e-5
+SHARE_TOL = 1e-3
+#: The protocol is compared where its 3 x 3 force system is better conditioned than this.
+PROTOCOL_COND_MAX = 1e4
+#: The protocol runs on every PROTOCOL_STRIDE-th sample (plus the last).
+PROTOCOL_STRIDE = 10
+
+
+@dataclass
+class Check:
+    """One row: name, max |error| per actuator (4,) or a scalar, tolerance, pass."""
+
+    name: str
+    error: np.ndarray
+    tolerance: float
+    unit: str
+    note: str = ""
+
+    @property
+    def passed(self) -> bool:
+        return bool(np.all(np.asarray(self.error) <= self.tolerance))
+
+
+@dataclass
+class MotionReport:
+    """All checks on one mode motion, and the series the figure needs."""
+
+    mode: str
+    t: np.ndarray
+    F_model: np.ndarray
+    F_full: np.ndarray
+    checks: list = field(default_factory=list)
+    F_pin: np.ndarray | None = None
+    protocol_t: np.ndarray | None = None
+    F_protocol: np.ndarray | None = None
+    switch: dict = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+
+def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000.0, sim_steps=200,
+                  pinocchio=True, simulate_open_loop=True) -> MotionReport:
+    """Run every check on one QuinticMotion (see the module docstring)."""
+    from .pinocchio_check import PinocchioModel, available
+
+    traj = motion.sample(rate)
+    mode, t, q, qd, qdd = motion.mode.name, traj.t, traj.q, traj.qd, traj.qdd
+    Fm = model_forces(mode, q, qd, qdd, method=method, weights=weights, params=params)
+    peak = float(np.max(np.abs(Fm)))
+    tol = FORCE_TOL * peak
+    fc = FullCoordinateModel(params)
+    res = fc.solve(mode, q, qd, qdd, method=method, weights=weights)
+    rep = MotionReport(mode=mode, t=t, F_model=Fm, F_full=res.F)
+    four = res.dof == 4
+    three = ~four
+    if three.any():
+        rep.checks.append(Check("full-coordinate", np.max(np.abs(res.F - Fm)[three], axis=0), tol, "N"))
+    if four.any():
+        Fz = zero_reaction_forces(mode, q[four], qd[four], qdd[four], params=params)
+        rep.checks.append(Check("full-coordinate at switch vs zero-reaction",
+                                np.max(np.abs(res.F[four] - Fz), axis=0), tol, "N",
+                                note=f"{int(four.sum())} sample(s) with 4 DOF"))
+        rep.switch = {"t": t[four], "F_full": res.F[four], "F_model": Fm[four], "F_zero_reaction": Fz,
+                      "mu_model": _model_reaction(fc, mode, q, qd, qdd, Fm)}
+    else:
+        rep.switch = {"mu_model": _model_reaction(fc, mode, q, qd, qdd, Fm)}
+    rep.switch["t_all"] = t
+    if pinocchio and available():
+        pm = PinocchioModel(params, zero_reaction=(method == "zero-reaction"))
+        pr = pm.solve(mode, q, qd, qdd, method=method, weights=weights)
+        rep.F_pin = pr.F
+        ref = np.where(four[:, None], res.F, Fm)     # at the switch: the 4-DOF forces
+        err = np.abs(pr.F - ref) / peak
+        bound = np.maximum(FORCE_TOL, pr.error_bound)
+        worst = np.max(err / bound[:, None], axis=0)
+        rep.checks.append(Check("pinocchio (error / own bound)", worst, 1.0, "",
+                                note=f"max |dF| {np.max(err) * peak:.2e} N; bound max(1e-6, eps/sigma4)"))
+    elif pinocchio:
+        rep.checks.append(Check("pinocchio", np.zeros(4), 1.0, "", note="skipped: pin not installed"))
+    idx = np.unique(np.append(np.arange(0, len(t), PROTOCOL_STRIDE), len(t) - 1))
+    pr = adams_protocol(fc, mode, q[idx], qd[idx], qdd[idx], Fm[idx], params)
+    rep.protocol_t, rep.F_protocol = t[idx], pr.F
+    ok = (pr.condition_number <= PROTOCOL_COND_MAX) & (res.dof[idx] == 3)
+    if ok.any():
+        skipped = t[idx][~ok]
+        note = (f"{int(ok.sum())}/{len(idx)} samples; ill-posed (cond > {PROTOCOL_COND_MAX:.0e}) "
+                f"for t in [{skipped.min():.4g}, {skipped.max():.4g}] s" if len(skipped) else f"{len(idx)} samples")
+        rep.checks.append(Check("protocol (f1-f3 from d1-d3, f4)", np.max(np.abs(pr.F - Fm[idx])[ok], axis=0)[:3],
+                                tol, "N", note=note))
+    dd = np.einsum("nak,nk->na", fc.actuator_map(len(t)), res.kinematics.V)
+    power = np.einsum("na,na->n", Fm, dd)
+    scale = max(float(np.max(np.abs(power))), 1e-300)
+    rep.checks.append(Check("power balance (F_model . dd vs dE/dt)",
+                            np.array([np.max(np.abs(power - res.energy_rate)) / scale]), POWER_TOL, "rel"))
+    sim = simulate(motion, params=params, method=method, weights=weights, steps=sim_steps)
+    rep.checks.append(Check("forward sim: tracking error", np.array([np.max(sim.tracking_error)]), TRACK_TOL,
+                            "rad|m"))
+    rep.checks.append(Check("forward sim: feedback share", np.array([sim.feedback_share]), SHARE_TOL, ""))
+    if simulate_open_loop:
+        ol = simulate(motion, params=params, method=method, weights=weights, steps=sim_steps, feedback=False)
+        rep.checks.append(Check("open loop: drift (reported)", np.array([np.max(ol.tracking_error)]),
+                                np.inf, "rad|m"))
+    return rep
+
+
+def _model_reaction(fc, mode, q, qd, qdd, Fm) -> np.ndarray:
+    """mu [N m] the rigid mechanism's reconfigurable joint must carry under the model's forces."""
+    from .multibody import reconfigurable_reaction
+
+    km = fc.kinematics(mode, q, qd, qdd)
+    _, tau4, J4, c = fc.generalised(km)
+    return reconfigurable_reaction(J4, tau4, c, Fm)
+
+
+def format_report(reports, header: str) -> str:
+    """The printed table."""
+    lines = [header, f"  {'mode':<5} {'check':<44} {'f1':>9} {'f2':>9} {'f3':>9} {'f4':>9}  {'tol':>9}  ok"]
+    for rep in reports:
+        for c in rep.checks:
+            e = np.atleast_1d(c.error)
+            vals = " ".join(f"{v:9.2e}" for v in e) if len(e) > 1 else f"{e[0]:9.2e}"
+            if len(e) == 3:
+                vals += " " * 10
+            if len(e) == 1:
+                vals = vals + " " * 30
+            tol = "-" if not np.isfinite(c.tolerance) else f"{c.tolerance:9.2e}"
+            mark = "" if not np.isfinite(c.tolerance) else ("yes" if c.passed else "NO")
+            lines.append(f"  {rep.mode:<5} {c.name:<44} {vals}  {tol:>9}  {mark}" + (f"  ({c.note})" if c.note else ""))
+    sw = [r for r in reports if "F_full" in r.switch]
+    for rep in sw:
+        s = rep.switch
+        d_model = np.max(np.abs(s["F_model"] - s["F_zero_reaction"]))
+        lines.append(f"  switch ({rep.mode}, t = {s['t'][0]:g} s): model "
+                     f"F - zero-reaction = {d_model:.3e} N (max over actuators); "
+                     f"full-coordinate F - zero-reaction = {np.max(np.abs(s['F_full'] - s['F_zero_reaction'])):.1e} N")
+    for rep in reports:
+        mu, t = rep.switch["mu_model"], rep.switch["t_all"]
+        near = [k for k in (1, 2, 10, 100) if k < len(t)]
+        pick = [len(t) - 1 - k for k in near] if rep.mode == "1R2T" else near
+        parts = ", ".join(f"t={t[k]:.4g}s: {mu[k]:.3g}" for k in pick)
+        lines.append(f"  {rep.mode} reaction of U3 under the model's forces near the switch [N m]: {parts}")
+    lines.append("PASS: every check within its tolerance" if all(r.passed for r in reports)
+                 else "FAIL: some check exceeds its tolerance")
+    return "\n".join(lines)
