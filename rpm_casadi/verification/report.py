@@ -141,10 +141,17 @@ def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000
     rep.checks.append(Check("forward sim: tracking error", np.array([np.max(sim.tracking_error)]), TRACK_TOL,
                             "rad|m"))
     rep.checks.append(Check("forward sim: feedback share", np.array([sim.feedback_share]), SHARE_TOL, ""))
-    if simulate_open_loop:
-        ol = simulate(motion, params=params, method=method, weights=weights, steps=sim_steps, feedback=False)
-        rep.checks.append(Check("open loop: drift (reported)", np.array([np.max(ol.tracking_error)]),
-                                np.inf, "rad|m"))
+    if simulate_open_loop:  # the fast (td = 0.5 s) version of the motion, feedforward only
+        from ..errors import RpmError
+        from ..trajectories import QuinticMotion
+
+        fast = QuinticMotion(motion.mode, motion.start, motion.end, min(motion.duration, 0.5), motion.t0)
+        try:
+            ol = simulate(fast, params=params, method=method, weights=weights, steps=sim_steps, feedback=False)
+            drift, note = float(np.max(ol.tracking_error)), f"td = {fast.duration:g} s"
+        except RpmError as exc:
+            drift, note = np.inf, f"diverged: {exc}"
+        rep.checks.append(Check("open loop: drift (reported)", np.array([drift]), np.inf, "rad|m", note=note))
     return rep
 
 

@@ -1,0 +1,80 @@
+"""Pinocchio (where installed), forward simulation and the verify command."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import rpm_casadi as rc
+from rpm_casadi.verification import FullCoordinateModel
+from rpm_casadi.verification.pinocchio_check import PINOCCHIO_MISSING, available
+from rpm_casadi.verification.report import SHARE_TOL, TRACK_TOL
+from rpm_casadi.verification.simulation import simulate
+
+needs_pin = pytest.mark.skipif(not available(), reason=PINOCCHIO_MISSING)
+
+
+@needs_pin
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_pinocchio_against_model_and_full_coordinates(mode):
+    from rpm_casadi.verification.pinocchio_check import PinocchioModel
+
+    pm = PinocchioModel()
+    tr = rc.paper_motion(mode, 0.5).sample(100.0)
+    res = pm.solve(mode, tr.q, tr.qd, tr.qdd)
+    Fm = rc.Mechanism(mode).forces(tr.q, tr.qd, tr.qdd)
+    Ff = FullCoordinateModel().solve(mode, tr.q, tr.qd, tr.qdd).F
+    peak = np.max(np.abs(Fm))
+    assert np.max(res.constraint_residual) < 1e-12      # the configurations close both loops
+    assert np.max(res.velocity_residual) < 1e-12
+    assert list(np.flatnonzero(res.dof == 4)) == ([len(tr.t) - 1] if mode == "1R2T" else [0])  # the switch
+    three = res.dof == 3
+    assert np.max(np.abs(res.F - Fm)[three]) < 1e-6 * peak
+    assert np.max(np.abs(res.F - Ff)) < 1e-6 * peak
+    zr = PinocchioModel(zero_reaction=True).solve(mode, tr.q, tr.qd, tr.qdd, method="zero-reaction")
+    Fz = FullCoordinateModel().solve(mode, tr.q, tr.qd, tr.qdd, method="zero-reaction").F
+    assert np.max(np.abs(zr.F - Fz)) < 1e-6 * peak
+    # A heavier platform in Pinocchio does not match: the comparison can fail.
+    heavy = PinocchioModel(rc.Parameters(m_platform=0.28)).solve(mode, tr.q, tr.qd, tr.qdd)
+    assert np.max(np.abs(heavy.F - Fm)) > 1e-3
+
+
+def test_pinocchio_missing_is_a_clear_skip_message():
+    assert "pip install" in PINOCCHIO_MISSING and "verify" in PINOCCHIO_MISSING
+
+
+def test_forward_simulation_tracks_with_small_feedback():
+    """Full-coordinate plant, model feedforward: RK4 error only (see report.TRACK_TOL)."""
+    m = rc.paper_motion("2R1T", 0.5)
+    sim = simulate(m, steps=60)
+    assert np.max(sim.tracking_error) < TRACK_TOL and sim.feedback_share < SHARE_TOL
+    # A plant with a 20 % heavier platform needs far more feedback: the check can fail.
+    wrong = simulate(m, steps=60, plant="model", plant_params=rc.Parameters(m_platform=0.254 * 1.2))
+    assert wrong.feedback_share > 10 * SHARE_TOL and np.max(wrong.tracking_error) > 10 * TRACK_TOL
+
+
+def test_open_loop_drift_is_reported():
+    m = rc.paper_motion("1R2T", 0.5)
+    ol = simulate(m, steps=100, feedback=False, plant="model")
+    assert ol.feedback_share == 0.0
+    assert 0 < np.max(ol.tracking_error) < 1e-3
+
+
+def run(args, cwd):
+    return subprocess.run([sys.executable, "-m", "rpm_casadi", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_verify_command(tmp_path):
+    r = run(["verify", "--mode", "2r1t", "--duration", "0.5", "--rate", "100", "--sim-steps", "40"], tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "full-coordinate at switch vs zero-reaction" in r.stdout and "PASS" in r.stdout
+    assert (tmp_path / "verify.png").stat().st_size > 10_000
+
+
+def test_verify_command_rejects_unknown_method(tmp_path):
+    """An unknown method is bad input (exit 2) and writes nothing."""
+    r = run(["verify", "--mode", "1R2T", "--method", "min-max", "--no-plot"], tmp_path)
+    assert r.returncode == 2 and "zero-reaction" in r.stderr
+    assert not (tmp_path / "verify.png").exists()
