@@ -68,7 +68,7 @@ def simulate(motion, *, params=None, method: str = "pinv", weights=None, steps: 
     ``plant_params`` (default ``params``) lets the plant differ from the model that
     computes the feedforward, to see the feedback take up a wrong model.
     """
-    from ..distribution.closed_form import pinv_forces
+    from ..distribution.api import distribute
     from ..model.mechanism import Mechanism
     from .zero_reaction import model_forces
 
@@ -107,7 +107,7 @@ def simulate(motion, *, params=None, method: str = "pinv", weights=None, steps: 
             return F_ff, np.zeros(4)
         qr, qdr, _ = motion.evaluate([motion.t0 + k2 * h / 2])
         tau = -M0 @ (wn**2 * (q - qr[0]) + 2 * zeta * wn * (qd - qdr[0]))
-        F_fb, _ = pinv_forces(mech.jacobian(q)[None], tau[None], w)
+        F_fb = distribute(mech.jacobian(q)[None], tau[None], weights=w).F
         return F_ff, F_fb[0]
 
     def rhs(k2, x):
