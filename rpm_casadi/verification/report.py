@@ -124,8 +124,8 @@ def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000
         rep.checks.append(Check("pinocchio", np.zeros(4), 1.0, "", note="skipped: pin not installed"))
     idx = np.unique(np.append(np.arange(0, len(t), PROTOCOL_STRIDE), len(t) - 1))
     pr = adams_protocol(fc, mode, q[idx], qd[idx], qdd[idx], Fm[idx], params)
-    rep.protocol_t, rep.F_protocol = t[idx], pr.F
     ok = (pr.condition_number <= PROTOCOL_COND_MAX) & (res.dof[idx] == 3)
+    rep.protocol_t, rep.F_protocol = t[idx][ok], pr.F[ok]  # only the well-posed samples are shown
     if ok.any():
         skipped = t[idx][~ok]
         note = (f"{int(ok.sum())}/{len(idx)} samples; ill-posed (cond > {PROTOCOL_COND_MAX:.0e}) "
