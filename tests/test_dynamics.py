@@ -110,3 +110,12 @@ def test_parameters_change_the_model():
     heavy = Parameters(m_platform=1.0)
     q = [0.1, 0.0, 0.25]
     assert Mechanism("1R2T", heavy).gravity(q)[2] > Mechanism("1R2T").gravity(q)[2]
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_tau_equals_M_qdd_plus_C_qd_plus_G(mode, rng):
+    mech = Mechanism(mode)
+    Q = ref.random_poses(mode, rng, 20)
+    qd, qdd = rng.normal(size=Q.shape), rng.normal(size=Q.shape)
+    expected = np.einsum("nij,nj->ni", mech.mass_matrix(Q), qdd) + mech.coriolis(Q, qd) + mech.gravity(Q)
+    assert np.allclose(mech.inverse_dynamics(Q, qd, qdd), expected, rtol=1e-12, atol=1e-12)

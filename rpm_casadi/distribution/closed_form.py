@@ -51,8 +51,19 @@ def check_conditioning(J: np.ndarray, w: np.ndarray, cond_max: float = DEFAULT_C
     return cond
 
 
+def _solve_sym3(A: ca.SX, b: ca.SX) -> ca.SX:
+    """``A^-1 b`` for a symmetric 3x3 A by its adjugate (fewer operations than QR)."""
+    a, p, c, d, e, f = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
+    c00, c01, c02 = d * f - e * e, c * e - p * f, p * e - c * d
+    c11, c12, c22 = a * f - c * c, p * c - a * e, a * d - p * p
+    det = a * c00 + p * c01 + c * c02
+    adj = ca.vertcat(ca.horzcat(c00, c01, c02), ca.horzcat(c01, c11, c12), ca.horzcat(c02, c12, c22))
+    return ca.mtimes(adj, b) / det
+
+
 def pinv_sx(J: ca.SX, tau: ca.SX, w: ca.SX) -> ca.SX:
     """The split as an SX expression: J (4, n), tau (n,), w (4,) -> F (4,)."""
     WiJ = ca.diag(1 / w) @ J
     A = ca.mtimes(J.T, WiJ)
-    return ca.mtimes(WiJ, ca.solve(A, tau))
+    lam = _solve_sym3(A, tau) if J.shape[1] == 3 else ca.solve(A, tau)
+    return ca.mtimes(WiJ, lam)

@@ -1,0 +1,115 @@
+"""The exported functions: CasADi Functions with the C names, per operation mode.
+
+For each mode ``m`` in ``1r2t``, ``2r1t`` (inputs and outputs dense, column-major):
+
+=====================================  =====================================================  =========================
+function                               inputs                                                  outputs
+=====================================  =====================================================  =========================
+``rpm_ik_<m>``                         q[3]                                                    d[4]
+``rpm_jacobian_<m>``                   q[3]                                                    J[4x3]
+``rpm_inverse_dynamics_<m>``           q[3], qd[3], qdd[3]                                     tau[3]
+``rpm_forces_<m>``                     q[3], qd[3], qdd[3], w[4]                               f[4], tau[3]
+``rpm_forces_bounded_<m>``             q[3], qd[3], qdd[3], w[4], fmin[4], fmax[4]             f[4], feasible[1]
+``rpm_forces_zero_reaction_<m>``       q[3], qd[3], qdd[3]                                     f[4], tau[3]
+``rpm_forces_max_margin_<m>``          q[3], qd[3], qdd[3], w[4], fmin[4], fmax[4]             f[4], feasible[1]
+``rpm_forces_min_max_<m>``             q[3], qd[3], qdd[3], w[4], fmin[4], fmax[4]             f[4], feasible[1]
+=====================================  =====================================================  =========================
+
+Out of reach (a square root of Eq. 6 negative) every output is NaN; at a singular
+pose the forces are not finite (NaN or inf). No other output is NaN.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..distribution.split import method_sx
+from ..model.dynamics import symbolic_model
+from ..model.modes import OPERATION_MODES, get_mode
+from ..model.parameters import Parameters
+
+__all__ = ["ExportSpec", "EXPORT_SPECS", "export_functions", "export_function_names"]
+
+
+@dataclass(frozen=True)
+class ExportSpec:
+    """One exported function: base name, inputs and outputs as (name, shape, unit, meaning)."""
+
+    base: str
+    inputs: tuple
+    outputs: tuple
+    summary: str
+
+    def name(self, mode: str) -> str:
+        return f"{self.base}_{get_mode(mode).slug}"
+
+
+_Q = ("q", (3, 1), "rad, m", "pose in the mode's coordinates: (theta, x, z) in 1R2T, (theta, phi, z) in 2R1T")
+_QD = ("qd", (3, 1), "rad/s, m/s", "velocity")
+_QDD = ("qdd", (3, 1), "rad/s^2, m/s^2", "acceleration")
+_W = ("w", (4, 1), "-", "diagonal of the weight W (positive)")
+_FMIN = ("fmin", (4, 1), "N, N, N, N m", "lower force bounds (may be -HUGE_VAL)")
+_FMAX = ("fmax", (4, 1), "N, N, N, N m", "upper force bounds (may be HUGE_VAL)")
+_F = ("f", (4, 1), "N, N, N, N m", "actuator forces, positive along increasing d_i")
+_TAU = ("tau", (3, 1), "N m / N", "generalised forces in the mode's coordinates")
+_FEAS = ("feasible", (1, 1), "-", "1.0 if f is within the bounds, else 0.0 (then f violates them least)")
+
+EXPORT_SPECS = (
+    ExportSpec("rpm_ik", (_Q,), (("d", (4, 1), "m, m, m, rad", "actuator values d1-d4"),),
+               "inverse kinematics (Eqs. 6-7, '+' assembly mode)"),
+    ExportSpec("rpm_jacobian", (_Q,), (("J", (4, 3), "m/rad, -, rad/m", "actuator Jacobian dd/dq"),),
+               "actuator Jacobian J = dd/dq"),
+    ExportSpec("rpm_inverse_dynamics", (_Q, _QD, _QDD), (_TAU,), "tau = M(q) qdd + C(q, qd) qd + G(q)"),
+    ExportSpec("rpm_forces", (_Q, _QD, _QDD, _W), (_F, _TAU),
+               "closed-form split F = W^-1 J (J^T W^-1 J)^-1 tau (Eq. 35)"),
+    ExportSpec("rpm_forces_bounded", (_Q, _QD, _QDD, _W, _FMIN, _FMAX), (_F, _FEAS),
+               "exact bounded split: min F^T W F s.t. J^T F = tau, fmin <= F <= fmax"),
+    ExportSpec("rpm_forces_zero_reaction", (_Q, _QD, _QDD), (_F, _TAU),
+               "zero-reaction split F = J4^-T tau4 (no load on the reconfigurable joint)"),
+    ExportSpec("rpm_forces_max_margin", (_Q, _QD, _QDD, _W, _FMIN, _FMAX), (_F, _FEAS),
+               "max-margin split: largest smallest distance to the bounds, relative to each range"),
+    ExportSpec("rpm_forces_min_max", (_Q, _QD, _QDD, _W, _FMIN, _FMAX), (_F, _FEAS),
+               "min-max split: min max_i w_i |f_i| within the bounds"),
+)
+
+_METHOD_OF = {"rpm_forces": "pinv", "rpm_forces_bounded": "exact", "rpm_forces_zero_reaction": "zero-reaction",
+              "rpm_forces_max_margin": "max-margin", "rpm_forces_min_max": "min-max"}
+
+
+def export_function_names(modes=OPERATION_MODES) -> list[str]:
+    """Every exported C function name, in the order of the generated file."""
+    return [spec.name(m) for m in modes for spec in EXPORT_SPECS]
+
+
+@functools.lru_cache(maxsize=16)
+def export_functions(params: Parameters, modes: tuple = OPERATION_MODES) -> tuple[ca.Function, ...]:
+    """The exported Functions for ``params`` (baked in as constants), one set per mode."""
+    out = []
+    for mode in modes:
+        s = symbolic_model(params, get_mode(mode).name)
+        syms = {"q": s.q, "qd": s.qd, "qdd": s.qdd, "w": ca.SX.sym("w", 4),
+                "fmin": ca.SX.sym("fmin", 4), "fmax": ca.SX.sym("fmax", 4)}
+        reach_ok = ca.mmin(s.radicands) >= 0
+        for spec in EXPORT_SPECS:
+            ins = [syms[name] for name, *_ in spec.inputs]
+            if spec.base == "rpm_ik":
+                outs = [s.d]
+            elif spec.base == "rpm_jacobian":
+                outs = [s.J]
+            elif spec.base == "rpm_inverse_dynamics":
+                outs = [s.tau]
+            else:
+                method = _METHOD_OF[spec.base]
+                w = syms["w"] if len(spec.inputs) > 3 else ca.DM.ones(4)
+                fmin = syms["fmin"] if len(spec.inputs) > 4 else -ca.inf * ca.DM.ones(4)
+                fmax = syms["fmax"] if len(spec.inputs) > 4 else ca.inf * ca.DM.ones(4)
+                r = method_sx(method, s.J, s.tau, w, fmin, fmax, s.J4, s.tau4, s.grad_g)
+                outs = [r["F"], s.tau] if spec.outputs[1][0] == "tau" else [r["F"], r["feasible"]]
+            # Out of reach: every output NaN, never a number that looks valid.
+            outs = [ca.densify(ca.if_else(reach_ok, o, float("nan") * ca.DM.ones(o.shape))) for o in outs]
+            out.append(ca.Function(spec.name(mode), ins, ca.cse(outs),
+                                   [n for n, *_ in spec.inputs], [n for n, *_ in spec.outputs]))
+    return tuple(out)
