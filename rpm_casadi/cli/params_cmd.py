@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from ..model.parameters import DEFAULT_PARAMETERS, load_parameters
+from .outputs import load_params
 
 
 def register(sub) -> None:
@@ -16,6 +16,5 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    params = load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
-    sys.stdout.write(params.to_toml())
+    sys.stdout.write(load_params(args).to_toml())
     return 0

@@ -6,12 +6,11 @@ import math
 import time
 
 from ..errors import InputError
-from ..io.atomic import atomic_write_files
 from ..io.forces_csv import forces_csv_text
 from ..model.modes import OPERATION_MODES, get_mode
-from ..model.parameters import DEFAULT_PARAMETERS, load_parameters
 from ..solution import solve_trajectories
 from ..trajectories import PAPER_DURATION, QuinticMotion, paper_motion, paper_scenario
+from .outputs import add_output_options, load_params, plot_format, write_outputs
 from .units import parse_floats, parse_pose
 
 
@@ -30,11 +29,7 @@ def register(sub) -> None:
     p.add_argument("--start", metavar="POSE", help="start pose, e.g. theta=10deg,x=-30mm,z=250mm (with --mode)")
     p.add_argument("--end", metavar="POSE", help="end pose, e.g. theta=0,x=0,z=0.23 (with --mode)")
     p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (positive; default 1,1,1,1)")
-    p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
-    p.add_argument("--out", default="forces.csv", metavar="FILE", help="CSV output (default forces.csv)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--plot", default="forces.png", metavar="FILE", help="figure output (default forces.png)")
-    g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
+    add_output_options(p, csv="forces.csv", plot="forces.png")
     p.set_defaults(func=run)
 
 
@@ -82,31 +77,22 @@ def summary(solutions, header: str) -> str:
 def run(args) -> int:
     from .main import EXIT_OK
 
-    params = load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
+    from ..plotting.forces import render_forces
+
+    params = load_params(args)
     weights = parse_floats(args.weights, 4, "--weights") if args.weights else None
     motions, what = motions_from_args(args)
+    fmt = plot_format(args)
     t0 = time.perf_counter()
     trajectories = [m.sample(args.rate) for m in motions]
     solutions = solve_trajectories(trajectories, params, weights=weights)
     elapsed = time.perf_counter() - t0
     n = sum(len(s.t) for s in solutions)
-
-    items = [(args.out, lambda tmp: _write_text(tmp, forces_csv_text(solutions)))]
-    if not args.no_plot:
-        from ..plotting.forces import figure_format, render_forces
-
-        fmt = figure_format(args.plot)
-        items.append((args.plot, lambda tmp: render_forces(solutions, tmp, fmt=fmt)))
-    atomic_write_files(items)
+    wrote = write_outputs(args, lambda: forces_csv_text(solutions),
+                          lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
 
     w = ",".join(f"{x:g}" for x in (weights or (1, 1, 1, 1)))
     print(summary(solutions, f"{what}, {args.rate:g} Hz, {n} samples, method pinv, weights {w}; "
                              f"solved in {elapsed * 1e3:.1f} ms"))
-    outs = [args.out] + ([] if args.no_plot else [args.plot])
-    print("wrote " + ", ".join(outs))
+    print(wrote)
     return EXIT_OK
-
-
-def _write_text(path: str, text: str) -> None:
-    with open(path, "w", encoding="utf-8", newline="") as fh:
-        fh.write(text)

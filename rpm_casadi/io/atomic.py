@@ -7,7 +7,7 @@ import os
 import tempfile
 from typing import Callable, Iterator
 
-__all__ = ["atomic_write_text", "atomic_path", "atomic_write_files"]
+__all__ = ["atomic_write_text", "atomic_path", "atomic_write_files", "write_text"]
 
 
 def _umask_mode() -> int:
@@ -51,6 +51,12 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+
+
+def write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8, no newline translation) to ``path``, e.g. a writer's temporary file."""
+    with open(path, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
 
 
 def atomic_write_files(items: list[tuple[str, Callable[[str], None]]]) -> None:

@@ -15,6 +15,7 @@ import os
 import numpy as np
 
 from .atomic import atomic_write_text
+from .table import read_table
 
 __all__ = ["FORCES_HEADER", "forces_csv_text", "write_forces_csv", "read_forces_csv"]
 
@@ -42,8 +43,4 @@ def write_forces_csv(path: str | os.PathLike, solutions) -> None:
 
 def read_forces_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Read a force CSV back: a dict of columns (``mode`` as strings, others as floats)."""
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
-    header, body = rows[0], rows[1:]
-    cols = list(zip(*body)) if body else [()] * len(header)
-    return {h: (np.array(c, dtype=str) if h == "mode" else np.array(c, dtype=float)) for h, c in zip(header, cols)}
+    return read_table(path, text_columns=("mode",))

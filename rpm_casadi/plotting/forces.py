@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
-
-from ..io.atomic import atomic_path
+from .backend import figure_format, pyplot, save_figure, write_figure
 
 __all__ = ["figure_format", "plot_forces", "render_forces"]
 
@@ -14,11 +12,7 @@ _LABELS = ("$f_1$ [N]", "$f_2$ [N]", "$f_3$ [N]", "$f_4$ [N m]")
 
 
 def _figure(solutions, title: str | None):
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9), constrained_layout=True)
     colours = {"1R2T": "tab:blue", "2R1T": "tab:orange"}
     seen = set()
@@ -47,18 +41,7 @@ def _figure(solutions, title: str | None):
 
 def render_forces(solutions, path: str, *, fmt: str = "png", title: str | None = None) -> None:
     """Draw the figure straight into ``path`` in format ``fmt`` (not atomic; see :func:`plot_forces`)."""
-    import matplotlib.pyplot as plt
-
-    fig = _figure(solutions, title)
-    try:
-        fig.savefig(path, format=fmt, dpi=120)
-    finally:
-        plt.close(fig)
-
-
-def figure_format(path: str | os.PathLike) -> str:
-    """The matplotlib format named by a file's extension (default png)."""
-    return os.path.splitext(os.fspath(path))[1].lstrip(".").lower() or "png"
+    save_figure(_figure(solutions, title), path, fmt)
 
 
 def plot_forces(solutions, path: str | os.PathLike, *, title: str | None = None) -> None:
@@ -66,5 +49,4 @@ def plot_forces(solutions, path: str | os.PathLike, *, title: str | None = None)
 
     The file format follows the extension (png, pdf, svg); it is written whole.
     """
-    with atomic_path(path) as tmp:
-        render_forces(solutions, tmp, fmt=figure_format(path), title=title)
+    write_figure(lambda tmp, fmt: render_forces(solutions, tmp, fmt=fmt, title=title), path)

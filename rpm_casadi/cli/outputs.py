@@ -1,0 +1,43 @@
+"""Options and output shared by the subcommands that write a CSV and a figure."""
+
+from __future__ import annotations
+
+from ..io.atomic import atomic_write_files, write_text
+from ..model.parameters import DEFAULT_PARAMETERS, Parameters, load_parameters
+
+__all__ = ["add_output_options", "load_params", "plot_format", "write_outputs"]
+
+
+def add_output_options(p, *, csv: str, plot: str) -> None:
+    """``--params FILE``, ``--out FILE`` (default ``csv``), ``--plot FILE`` (default ``plot``) / ``--no-plot``."""
+    p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
+    p.add_argument("--out", default=csv, metavar="FILE", help=f"CSV output (default {csv})")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--plot", default=plot, metavar="FILE", help=f"figure output (default {plot})")
+    g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
+
+
+def load_params(args) -> Parameters:
+    """The parameters named by ``--params``, or the defaults."""
+    return load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
+
+
+def plot_format(args) -> str | None:
+    """The figure format of ``--plot`` (checked, so a bad one fails before any work), None with ``--no-plot``."""
+    if args.no_plot:
+        return None
+    from ..plotting.backend import checked_figure_format
+
+    return checked_figure_format(args.plot)
+
+
+def write_outputs(args, csv_text, render, fmt: str | None) -> str:
+    """Write ``csv_text()`` to ``--out`` and ``render(path, fmt)`` to ``--plot``: both whole, or neither.
+
+    Returns the ``wrote ...`` line for the summary.
+    """
+    items = [(args.out, lambda tmp: write_text(tmp, csv_text()))]
+    if fmt is not None:
+        items.append((args.plot, lambda tmp: render(tmp, fmt)))
+    atomic_write_files(items)
+    return "wrote " + ", ".join([args.out] + ([] if fmt is None else [args.plot]))

@@ -1,0 +1,41 @@
+"""Plain CSV tables: one header line, then one row a sample; floats written with ``repr``."""
+
+from __future__ import annotations
+
+import csv
+import os
+
+import numpy as np
+
+__all__ = ["table_text", "read_table"]
+
+
+def table_text(header, columns) -> str:
+    """CSV text from a header and equally long columns.
+
+    A column is a float array (written with ``repr``, so it reads back exactly; NaN
+    as ``nan``), an int array (written as integers) or a sequence of strings, which
+    must hold no comma, quote or line break (they are written as they are).
+    """
+    cells = []
+    for col in columns:
+        a = np.asarray(col)
+        if a.dtype.kind == "f":
+            cells.append(list(map(repr, a.tolist())))
+        elif a.dtype.kind in "iub":
+            cells.append(list(map(str, a.astype(int).tolist())))
+        else:
+            cells.append(list(map(str, a.tolist())))
+    lines = [",".join(header)]
+    lines += map(",".join, zip(*cells))
+    return "\n".join(lines) + "\n"
+
+
+def read_table(path: str | os.PathLike, text_columns=("mode",)) -> dict[str, np.ndarray]:
+    """Read a CSV back: a dict of columns (``text_columns`` as strings, the others as floats)."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    cols = list(zip(*body)) if body else [()] * len(header)
+    return {h: (np.array(c, dtype=str) if h in text_columns else np.array(c, dtype=float))
+            for h, c in zip(header, cols)}
