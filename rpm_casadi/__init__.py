@@ -11,8 +11,8 @@ Quick start::
     F = mech.forces(q, qd=np.zeros(3), qdd=np.zeros(3))   # (4,) [N, N, N, N m]
 
 Subpackages: ``model`` (parameters, modes, kinematics, dynamics), ``distribution``
-(force splits), ``trajectories`` (quintic and paper motions), ``io`` (CSV, atomic
-writes), ``plotting``, ``cli``.
+(force splits), ``trajectories`` (quintic and paper motions), ``analysis`` (dynamic
+manipulability indices and maps), ``io`` (CSV, atomic writes), ``plotting``, ``cli``.
 """
 
 __version__ = "0.1.0"
@@ -22,11 +22,12 @@ from .model import DEFAULT_PARAMETERS, MODES, Mechanism, Mode, Parameters, get_m
 from .distribution import ForceDistribution, distribute
 from .trajectories import QuinticMotion, Trajectory, paper_motion, paper_scenario, quintic
 from .solution import ForceSolution, solve_trajectories, solve_trajectory
+from .analysis import DmeIndices, DmeMap, dme_indices, dme_map
 
 __all__ = [
-    "DEFAULT_PARAMETERS", "ForceDistribution", "ForceSolution", "InputError", "MODES", "Mechanism",
-    "Mode", "ParameterError", "Parameters", "QuinticMotion", "RpmError", "SingularityError",
-    "SolverError", "Trajectory", "WorkspaceError", "__version__", "distribute", "get_mode",
-    "load_parameters", "paper_motion", "paper_scenario", "quintic", "solve_trajectories",
+    "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap", "ForceDistribution", "ForceSolution", "InputError", "MODES",
+    "Mechanism", "Mode", "ParameterError", "Parameters", "QuinticMotion", "RpmError", "SingularityError",
+    "SolverError", "Trajectory", "WorkspaceError", "__version__", "distribute", "dme_indices", "dme_map",
+    "get_mode", "load_parameters", "paper_motion", "paper_scenario", "quintic", "solve_trajectories",
     "solve_trajectory",
 ]

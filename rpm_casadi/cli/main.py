@@ -8,17 +8,18 @@ distribution (the output is still written).
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from ..errors import InputError, RpmError
-from . import params_cmd, solve_cmd
+from . import dme_cmd, params_cmd, solve_cmd
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_INFEASIBLE"]
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INFEASIBLE = 0, 1, 2, 3
 
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
-COMMANDS = [solve_cmd, params_cmd]
+COMMANDS = [solve_cmd, dme_cmd, params_cmd]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,10 +42,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_NEGATIVE_VALUE = re.compile(r"^-\.?\d")
+
+
+def attach_negative_values(argv: list[str]) -> list[str]:
+    """Join ``--option -15deg,15deg`` into ``--option=-15deg,15deg``.
+
+    argparse takes a token that starts with ``-`` and is not a plain number for an
+    option, so a value such as ``-15deg,15deg`` or ``-0.05,0.05`` after an option would
+    be refused; a long option followed by a token that starts like a negative number
+    gets it as its value.
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if (tok.startswith("--") and len(tok) > 2 and "=" not in tok and i + 1 < len(argv)
+                and _NEGATIVE_VALUE.match(argv[i + 1])):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(tok)
+            i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         return int(args.func(args))
     except InputError as exc:

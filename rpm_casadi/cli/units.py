@@ -8,7 +8,7 @@ import re
 from ..errors import InputError
 from ..model.modes import Mode
 
-__all__ = ["parse_quantity", "parse_pose", "parse_floats"]
+__all__ = ["parse_quantity", "parse_pose", "parse_floats", "parse_range"]
 
 _LENGTH = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
 _ANGLE = {"rad": 1.0, "deg": math.pi / 180}
@@ -72,3 +72,19 @@ def parse_floats(text: str, count: int, name: str, *, allow_single: bool = False
     if not all(math.isfinite(v) for v in vals):
         raise InputError(f"{name}: values must be finite, got {text!r}")
     return tuple(vals)
+
+
+def parse_range(text: str, kind: str, name: str) -> tuple[float, float]:
+    """Parse ``"-15deg,15deg"`` or ``"-0.05,0.05"`` (bare numbers SI) into (A, B) with A < B.
+
+    ``kind`` is ``"m"`` or ``"rad"`` as for :func:`parse_quantity`.
+    """
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise InputError(f"{name}: expected two values A,B (e.g. -15deg,15deg), got {text!r}")
+    lo, hi = (parse_quantity(p, kind, name) for p in parts)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise InputError(f"{name}: values must be finite, got {text!r}")
+    if not lo < hi:
+        raise InputError(f"{name}: the first value must be below the second, got {text!r}")
+    return lo, hi

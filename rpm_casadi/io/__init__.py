@@ -1,9 +1,12 @@
-"""File output: whole-file (atomic) writes and the force CSV format."""
+"""File output: whole-file (atomic) writes, the force CSV and the dynamic-manipulability CSV."""
 
 from .atomic import atomic_path, atomic_write_files, atomic_write_text
+from .dme_csv import DME_HEADER, dme_csv_text, read_dme_csv, write_dme_csv
 from .forces_csv import FORCES_HEADER, forces_csv_text, read_forces_csv, write_forces_csv
+from .table import read_table, table_text
 
 __all__ = [
-    "FORCES_HEADER", "atomic_path", "atomic_write_files", "atomic_write_text",
-    "forces_csv_text", "read_forces_csv", "write_forces_csv",
+    "DME_HEADER", "FORCES_HEADER", "atomic_path", "atomic_write_files", "atomic_write_text",
+    "dme_csv_text", "forces_csv_text", "read_dme_csv", "read_forces_csv", "read_table", "table_text",
+    "write_dme_csv", "write_forces_csv",
 ]

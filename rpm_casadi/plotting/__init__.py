@@ -1,5 +1,7 @@
 """Figures (matplotlib, Agg backend)."""
 
-from .forces import figure_format, plot_forces, render_forces
+from .backend import figure_format
+from .dme import plot_dme, render_dme
+from .forces import plot_forces, render_forces
 
-__all__ = ["figure_format", "plot_forces", "render_forces"]
+__all__ = ["figure_format", "plot_dme", "plot_forces", "render_dme", "render_forces"]

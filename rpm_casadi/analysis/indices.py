@@ -1,0 +1,178 @@
+"""Dynamic manipulability indices per pose (Sect. 5, Eqs. 39-43 with ERRATA), batched.
+
+One CasADi Function per (parameters, mode, parts) evaluates, for a whole batch of
+poses in one (threaded) mapped call, the reach of every limb, ``J^T J`` and the Gram
+matrices of each part (see :mod:`rpm_casadi.analysis.ellipsoids`); the rank-aware
+step (one batched ``eigh`` per part) runs in numpy over the batch.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..distribution.closed_form import DEFAULT_COND_MAX
+from ..errors import InputError
+from ..model.batch import as_batch, evaluate
+from ..model.dynamics import symbolic_model
+from ..model.mechanism import Mechanism
+from ..model.modes import Mode, get_mode
+from ..model.parameters import DEFAULT_PARAMETERS, Parameters
+from .ellipsoids import RANK_RTOL, EllipsoidPart, part_from_grams
+
+__all__ = ["PARTS", "DmeIndices", "dme_function", "dme_indices"]
+
+#: The parts of the platform map ``J_P`` = K (rows of the twist map): rotation, translation, whole.
+PARTS = {"R": slice(0, 3), "T": slice(3, 6), "P": slice(0, 6)}
+
+#: Link 3 must have a projection on the x-z plane at least this long [m] (else d4 is undefined).
+_MIN_PROJECTION = 1e-12
+
+
+@dataclass(frozen=True)
+class DmeIndices:
+    """Dynamic manipulability at N poses of one mode.
+
+    Attributes
+    ----------
+    mode : Mode
+    q : array, shape (N, n)             the poses, in the mode's coordinates [rad, m]
+    reachable : array, shape (N,) bool  every square root of Eq. (6) real and d4 defined
+    near_singular : array, shape (N,) bool
+        reachable, but ``J^T J`` has a 2-norm condition number above ``cond_max``
+        (or an index is not finite); such poses are masked like unreachable ones
+    condition : array, shape (N,)       condition number of ``J^T J`` (NaN where unreachable)
+    rotational, translational : EllipsoidPart
+        The parts ``J_P,R`` (rows 0-2 of K) and ``J_P,T`` (rows 3-5)
+    platform : EllipsoidPart or None
+        The whole ``J_P`` (Eq. 40), if asked for
+
+    Masked poses (``valid`` False) hold NaN in every float field of the parts.
+    """
+
+    mode: Mode
+    q: np.ndarray
+    reachable: np.ndarray
+    near_singular: np.ndarray
+    condition: np.ndarray
+    rotational: EllipsoidPart
+    translational: EllipsoidPart
+    platform: EllipsoidPart | None = None
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(N,) bool: reachable and not near-singular."""
+        return self.reachable & ~self.near_singular
+
+    @property
+    def omega_R(self) -> np.ndarray:
+        """Rotational index of Eq. (42), shape (N,) (1 where rank_R = 1)."""
+        return self.rotational.omega
+
+    @property
+    def omega_T(self) -> np.ndarray:
+        """Translational index of Eq. (43), shape (N,)."""
+        return self.translational.omega
+
+    @property
+    def rank_R(self) -> np.ndarray:
+        """Rank of the rotational part, shape (N,) int (0 where masked)."""
+        return self.rotational.rank
+
+    @property
+    def rank_T(self) -> np.ndarray:
+        """Rank of the translational part, shape (N,) int (0 where masked)."""
+        return self.translational.rank
+
+
+@functools.lru_cache(maxsize=32)
+def dme_function(params: Parameters, mode: str, parts: tuple[str, ...] = ("R", "T")) -> ca.Function:
+    """CasADi Function ``q (n,) -> radicands (3,), reach (3,), JTJ (n, n), then G, H, Q (k, k) per part``.
+
+    ``G = P W P^T``, ``H = P W M W M W P^T``, ``Q = P M^-1 J^T J M^-1 P^T`` with
+    ``W = (J^T J)^-1`` and ``P`` the rows of K named by ``parts`` (see :data:`PARTS`).
+    Built once per (parameters, mode, parts) and cached; all outputs dense.
+    """
+    s = symbolic_model(params, get_mode(mode).name)
+    n = s.mode.dof
+    eye = ca.SX.eye(n)
+    JTJ = ca.mtimes(s.J.T, s.J)
+    W = ca.solve(JTJ, eye)
+    Minv = ca.solve(s.M, eye)
+    mid_H = ca.mtimes([W, s.M, W, s.M, W])
+    mid_Q = ca.mtimes([Minv, JTJ, Minv])
+    outs, names = [s.radicands, s.reach, JTJ], ["radicands", "reach", "JTJ"]
+    for name in parts:
+        P = s.K[PARTS[name], :]
+        outs += [ca.mtimes([P, X, P.T]) for X in (W, mid_H, mid_Q)]
+        names += [f"G_{name}", f"H_{name}", f"Q_{name}"]
+    return ca.Function(f"dme_{s.mode.slug}", [s.q], ca.cse([ca.densify(o) for o in outs]), ["q"], names)
+
+
+def dme_indices(mode, q, params: Parameters | None = None, *, platform: bool = False,
+                rtol: float = RANK_RTOL, cond_max: float = DEFAULT_COND_MAX) -> DmeIndices:
+    """Dynamic manipulability indices and ellipsoids at a batch of poses.
+
+    Parameters
+    ----------
+    mode : str, Mode or Mechanism
+        ``"1R2T"`` (q = theta, x, z), ``"2R1T"`` (q = theta, phi, z) or ``"4DOF"``; a
+        Mechanism brings its own parameters.
+    q : array, shape (n,) or (N, n) [rad, m]
+        Poses; they need not be reachable (unreachable ones are masked, not an error).
+    params : Parameters, optional
+        Default :data:`~rpm_casadi.model.DEFAULT_PARAMETERS` (or the Mechanism's).
+    platform : bool
+        Also the whole ``J_P`` (Eq. 40), where the literal and the forward-map ratios agree.
+    rtol : float
+        Rank tolerance (see :data:`~rpm_casadi.analysis.ellipsoids.RANK_RTOL`).
+    cond_max : float
+        Poses where ``J^T J`` has a larger 2-norm condition number are masked as near-singular.
+
+    Returns
+    -------
+    DmeIndices
+        Always batched (leading N, also for a single pose).
+
+    Examples
+    --------
+    >>> r = dme_indices("2R1T", [0.1, 0.05, 0.23])
+    >>> r.rank_R.tolist(), r.omega_R.shape
+    ([2], (1,))
+    """
+    if isinstance(mode, Mechanism):
+        params = mode.params if params is None else params
+        mode = mode.mode
+    m = get_mode(mode)
+    params = DEFAULT_PARAMETERS if params is None else params
+    if not isinstance(params, Parameters):
+        raise InputError(f"params must be a Parameters object, got {type(params).__name__}")
+    if not (cond_max > 1):
+        raise InputError(f"cond_max must be > 1, got {cond_max}")
+    arr, _ = as_batch(q, m.dof, "q")
+    names = ("R", "T", "P") if platform else ("R", "T")
+    out = evaluate(dme_function(params, m.name, names), arr)
+    rad, reach, JTJ = out[0][:, :, 0], out[1][:, :, 0], out[2]
+    reachable = np.all(rad >= 0, axis=1) & (reach[:, 2] >= _MIN_PROJECTION)
+
+    condition = np.full(len(arr), np.nan)
+    if reachable.any():
+        fin = reachable & np.isfinite(JTJ).all(axis=(1, 2))
+        ev = np.linalg.eigvalsh(np.where(fin[:, None, None], JTJ, np.eye(m.dof)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            condition = np.where(fin, np.where(ev[:, 0] > 0, ev[:, -1] / ev[:, 0], np.inf), np.inf)
+        condition[~reachable] = np.nan
+    near_singular = reachable & ~(condition <= cond_max)
+
+    keep = reachable & ~near_singular
+    parts = [part_from_grams(*out[3 + 3 * i: 6 + 3 * i], rtol=rtol).masked(keep) for i in range(len(names))]
+    # A non-finite index at a well-conditioned pose is masked as near-singular too.
+    bad = keep & ~np.all([np.isfinite(p.omega) & np.isfinite(p.fwd_omega) for p in parts], axis=0)
+    if bad.any():
+        near_singular = near_singular | bad
+        parts = [p.masked(~bad) for p in parts]
+    return DmeIndices(mode=m, q=arr, reachable=reachable, near_singular=near_singular, condition=condition,
+                      rotational=parts[0], translational=parts[1], platform=parts[2] if platform else None)

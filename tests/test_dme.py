@@ -1,0 +1,304 @@
+"""Dynamic manipulability (Sect. 5): indices, the two ellipsoid definitions, symmetry, maps.
+
+The indices are checked against an independent computation: M from the reference
+kinetic energy (tests/reference.py), J and the twist map K by central differences of
+the reference positions, and Eqs. (39)-(43) written out with numpy's pinv and SVD.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import reference as ref
+from rpm_casadi import InputError, Parameters, SingularityError, WorkspaceError
+from rpm_casadi.analysis import (dme_indices, dme_map, extrema, isotropy_test, part_from_matrices,
+                                 summary_text, sym_eigvals)
+
+DEG = math.pi / 180
+H = 1e-6
+
+
+# -- the independent computation ------------------------------------------------------------
+def fd_jacobian(mode, q, p):
+    """J = dd/dq by central differences of the reference Eq. (6)-(7)."""
+    cols = []
+    for i in range(len(q)):
+        e = np.zeros(len(q))
+        e[i] = H
+        dp = ref.actuators(ref.q4_of(mode, q + e), p.a, p.L)
+        dm = ref.actuators(ref.q4_of(mode, q - e), p.a, p.L)
+        cols.append((dp - dm) / (2 * H))
+    return np.column_stack(cols)
+
+
+def fd_twist(mode, q, p):
+    """K: (omega, v) = K qd, column by column from finite differences of R and o'."""
+    return np.column_stack([ref.platform_twist(mode, q, e, p) for e in np.eye(len(q))])
+
+
+def literal_and_forward(J, M, P, rtol=1e-6):
+    """Eqs. (39)-(43) as printed (with ERRATA), and the forward map, straight from pinv and SVD.
+
+    Returns (rank, omega, literal semi-axes, fwd_omega, forward semi-axes, volume).
+    """
+    Jp = np.linalg.inv(J.T @ J) @ J.T                # J+ (n, 4)
+    Mt = Jp.T @ M @ Jp                                # M~ (4, 4)
+    Jt = P @ Jp                                       # J~ (k, 4)
+    s = np.linalg.svd(Mt @ np.linalg.pinv(Jt, rcond=rtol), compute_uv=False)
+    r = int(np.sum(s > rtol * s[0]))
+    f = np.linalg.svd(P @ np.linalg.solve(M, J.T), compute_uv=False)[:r]
+    return r, s[0] / s[r - 1], np.sort(1 / s[:r])[::-1], f[0] / f[-1], f, np.prod(f)
+
+
+def reference_indices(mode, q, p):
+    J, K, M = fd_jacobian(mode, q, p), fd_twist(mode, q, p), ref.mass_matrix(mode, q, p)
+    return [literal_and_forward(J, M, K[rows]) for rows in (slice(0, 3), slice(3, 6))]
+
+
+# -- indices against the reference ----------------------------------------------------------
+@pytest.mark.parametrize("mode, ranks", [("1R2T", (1, 2)), ("2R1T", (2, 2))])
+def test_indices_match_independent_finite_differences(mode, ranks, rng, params):
+    q = ref.random_poses(mode, rng, 6)
+    got = dme_indices(mode, q, params)
+    assert got.valid.all()
+    for k, qk in enumerate(q):
+        for part, want, rank in zip((got.rotational, got.translational), reference_indices(mode, qk, params), ranks):
+            r, omega, axes, fwd_omega, fwd_axes, volume = want
+            assert r == part.rank[k] == rank
+            assert part.omega[k] == pytest.approx(omega, rel=1e-7)
+            assert part.axes[k, :r] == pytest.approx(axes, rel=1e-7)
+            assert part.fwd_omega[k] == pytest.approx(fwd_omega, rel=1e-7)
+            assert part.fwd_axes[k, :r] == pytest.approx(fwd_axes, rel=1e-7)
+            assert part.volume[k] == pytest.approx(volume, rel=1e-7)
+            assert np.all(part.axes[k, r:] == 0) and np.all(part.fwd_axes[k, r:] == 0)
+
+
+def test_1r2t_rotation_has_rank_one_and_unit_index(rng):
+    got = dme_indices("1R2T", ref.random_poses("1R2T", rng, 50))
+    assert np.all(got.rank_R == 1) and np.all(got.omega_R == 1.0) and np.all(got.rotational.fwd_omega == 1.0)
+    assert np.all(got.rank_T == 2) and np.all(got.omega_T > 1.5)
+
+
+def test_mechanism_argument_brings_its_parameters(rng):
+    from rpm_casadi import Mechanism
+
+    heavy = Parameters(m_platform=2.0)
+    q = ref.random_poses("2R1T", rng, 3)
+    a = dme_indices(Mechanism("2R1T", heavy), q)
+    b = dme_indices("2R1T", q, heavy)
+    c = dme_indices("2R1T", q)
+    assert np.array_equal(a.omega_T, b.omega_T) and not np.allclose(a.omega_T, c.omega_T, rtol=1e-3)
+
+
+# -- symmetry -------------------------------------------------------------------------------
+def _mirror(mode, q):
+    q = np.array(q)
+    q[:, 0] *= -1
+    if mode == "1R2T":
+        q[:, 1] *= -1          # (theta, x) -> (-theta, -x)
+    return q                   # 2R1T: theta -> -theta, phi unchanged
+
+
+def _fields(ix):
+    return np.column_stack([getattr(part, f).reshape(len(ix.q), -1)
+                            for part in (ix.rotational, ix.translational)
+                            for f in ("omega", "axes", "fwd_omega", "fwd_axes", "volume")])
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_indices_are_mirror_symmetric(mode, rng):
+    q = ref.random_poses(mode, rng, 200)
+    a, b = _fields(dme_indices(mode, q)), _fields(dme_indices(mode, _mirror(mode, q)))
+    assert np.allclose(a, b, rtol=1e-9, atol=0)
+    # The test has teeth: limbs 1 and 2 of unequal mass break the symmetry.
+    lopsided = Parameters(m_links=(0.238, 0.5, 0.393))
+    c, d = _fields(dme_indices(mode, q, lopsided)), _fields(dme_indices(mode, _mirror(mode, q), lopsided))
+    assert not np.allclose(c, d, rtol=1e-6, atol=0)
+
+
+def test_maps_are_symmetric_on_symmetric_grids():
+    m1 = dme_map("1R2T", grid=41)
+    assert np.allclose(m1.field("omega_T"), m1.field("omega_T")[::-1, ::-1], rtol=1e-9, atol=0)
+    m2 = dme_map("2R1T", grid=41)
+    for f in ("omega_R", "omega_T", "fwd_omega_R", "volume_T"):
+        assert np.allclose(m2.field(f), m2.field(f)[::-1, :], rtol=1e-9, atol=0)
+    # ... and 2R1T is not symmetric in phi (limb 3 sits on the +y side only).
+    assert not np.allclose(m2.field("omega_T"), m2.field("omega_T")[:, ::-1], rtol=1e-3)
+
+
+# -- the two definitions: where they agree, and where not -----------------------------------
+def _orthogonal(rng, n):
+    return np.linalg.qr(rng.standard_normal((n, n)))[0]
+
+
+def _spd(rng, n):
+    A = rng.standard_normal((n, n))
+    return A @ A.T + n * np.eye(n)
+
+
+def _jacobian_with_gram(rng, G):
+    """A 4 x n matrix J with J^T J = G."""
+    n = len(G)
+    R = np.linalg.cholesky(G).T
+    return _orthogonal(rng, 4)[:, :n] @ R
+
+
+def _agree(part, J, M, P):
+    """Literal and forward semi-axes and ratios agree (and the computation matches pinv/SVD)."""
+    r, omega, axes, fwd_omega, fwd_axes, volume = literal_and_forward(J, M, P)
+    assert part.rank[0] == r
+    assert part.omega[0] == pytest.approx(omega, rel=1e-9) and part.fwd_omega[0] == pytest.approx(fwd_omega, rel=1e-9)
+    assert part.axes[0, :r] == pytest.approx(axes, rel=1e-9)
+    assert part.fwd_axes[0, :r] == pytest.approx(fwd_axes, rel=1e-9)
+    return np.allclose(axes, fwd_axes, rtol=1e-9) and omega == pytest.approx(fwd_omega, rel=1e-9)
+
+
+def test_definitions_agree_where_the_part_has_full_column_rank(rng):
+    for n, k in [(3, 3), (3, 6), (4, 6)]:
+        J, M, P = rng.standard_normal((4, n)), _spd(rng, n), rng.standard_normal((k, n))
+        assert _agree(part_from_matrices(J[None], M[None], P[None]), J, M, P)
+
+
+def test_definitions_agree_when_the_row_space_is_invariant(rng):
+    """Rank-deficient part: agreement iff (M W)^2 S = S for S the row space of P, W = (J^T J)^-1."""
+    n, r = 3, 2
+    Q = _orthogonal(rng, n)
+    S = Q[:, :r]
+    P = rng.standard_normal((3, r)) @ S.T                       # rank r, row space S
+    # (1) M proportional to J^T J: M W = c I.
+    G = _spd(rng, n)
+    J = _jacobian_with_gram(rng, G)
+    assert _agree(part_from_matrices(J[None], 2.5 * G[None], P[None]), J, 2.5 * G, P)
+    # (2) M and J^T J both block-diagonal in (S, S^perp).
+    def block(a, b):
+        return Q @ np.block([[a, np.zeros((r, n - r))], [np.zeros((n - r, r)), b]]) @ Q.T
+    G = block(_spd(rng, r), _spd(rng, n - r))
+    M = block(_spd(rng, r), _spd(rng, n - r))
+    J = _jacobian_with_gram(rng, G)
+    assert _agree(part_from_matrices(J[None], M[None], P[None]), J, M, P)
+    # (3) generic M: the condition fails and so does the agreement; the literal ellipsoid
+    # lies inside the forward one (sorted semi-axes no longer, every boundary point inside).
+    M = _spd(rng, n)
+    part = part_from_matrices(J[None], M[None], P[None])
+    assert not _agree(part, J, M, P)
+    assert np.all(part.axes[0, :r] <= part.fwd_axes[0, :r] * (1 + 1e-12))
+    Jp = np.linalg.inv(J.T @ J) @ J.T
+    B = (Jp.T @ M @ Jp) @ np.linalg.pinv(P @ Jp)                 # literal: F = B a
+    A = P @ np.linalg.solve(M, J.T)                              # forward: a = A F
+    for _ in range(20):
+        a = P @ rng.standard_normal(n)                           # a direction in the range of P
+        a /= np.linalg.norm(B @ a)                               # on the literal boundary
+        F_min = np.linalg.lstsq(A, a, rcond=None)[0]             # least force for a
+        assert np.linalg.norm(F_min) <= 1 + 1e-9
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T", "4DOF"])
+def test_whole_platform_map_agrees_in_every_mode(mode, rng):
+    """The whole J_P has full column rank n in every mode: Eq. 40 and the forward map coincide."""
+    got = dme_indices(mode, ref.random_poses(mode, rng, 30), platform=True)
+    P = got.platform
+    assert got.valid.all() and np.all(P.rank == got.mode.dof)
+    assert np.allclose(P.omega, P.fwd_omega, rtol=1e-9, atol=0)
+    assert np.allclose(P.axes, P.fwd_axes, rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_split_parts_are_rank_deficient_and_differ(mode, rng):
+    """J_P,T has rank 2 < 3 in both modes: the translational ellipsoids differ, literal inside forward."""
+    got = dme_indices(mode, ref.random_poses(mode, rng, 30))
+    T = got.translational
+    assert np.all(T.rank == 2)
+    assert np.all(np.max(np.abs(T.axes[:, :2] / T.fwd_axes[:, :2] - 1), axis=1) > 1e-3)
+    assert np.all(T.axes <= T.fwd_axes * (1 + 1e-12))
+    assert np.median(np.abs(T.omega / T.fwd_omega - 1)) > 1e-2     # the ratios differ too (may cross)
+
+
+def test_small_symmetric_eigenvalues(rng):
+    for r in (1, 2, 3):
+        A = np.array([_spd(rng, r) for _ in range(20)])
+        A[0] = np.diag(np.r_[1.0, np.zeros(r - 1)])   # a singular one
+        assert np.allclose(sym_eigvals(A), np.linalg.eigvalsh(A)[:, ::-1], rtol=1e-12, atol=1e-15)
+
+
+# -- masks and errors -----------------------------------------------------------------------
+def test_unreachable_and_near_singular_poses_are_masked():
+    q = np.array([[0.0, 0.0, 0.23], [0.0, 0.0, 0.40], [0.3, 0.0, 0.31]])
+    got = dme_indices("1R2T", q)
+    assert got.reachable.tolist() == [True, False, False] and not got.near_singular.any()
+    assert np.isnan(got.omega_T[1:]).all() and np.isnan(got.translational.axes[1:]).all()
+    assert got.rank_T.tolist() == [2, 0, 0] and np.isnan(got.condition[1:]).all()
+    strict = dme_indices("1R2T", q, cond_max=2.0)
+    assert strict.near_singular.tolist() == [True, False, False] and np.isnan(strict.omega_T).all()
+
+
+def test_grid_without_a_valid_cell_is_an_error():
+    with pytest.raises(WorkspaceError, match="limb 1") as e:
+        dme_map("1R2T", z=0.40, grid=3)
+    assert e.value.limb == 1 and e.value.shortfall == pytest.approx(0.07)
+    with pytest.raises(SingularityError):
+        dme_map("2R1T", grid=3, cond_max=2.0)
+
+
+@pytest.mark.parametrize("kwargs, text", [
+    (dict(grid=1), "grid size"), (dict(grid=2.5), "grid size"), (dict(grid=(3, 3, 3)), "grid must"),
+    (dict(z=-0.1), "positive height"), (dict(z=float("nan")), "positive height"),
+    (dict(theta_range=(0.2, -0.2)), "A < B"), (dict(theta_range=(-2.0, 0.1)), "-90, 90"),
+    (dict(second_range=(0.0, float("inf"))), "finite"),
+])
+def test_bad_map_arguments(kwargs, text):
+    with pytest.raises(InputError, match=text):
+        dme_map("2R1T", **kwargs)
+
+
+def test_bad_index_arguments():
+    with pytest.raises(InputError, match="finite"):
+        dme_indices("1R2T", [0.0, float("nan"), 0.23])
+    with pytest.raises(InputError, match="shape"):
+        dme_indices("1R2T", [0.0, 0.23])
+    with pytest.raises(InputError, match="unknown mode"):
+        dme_indices("3R", [0.0, 0.0, 0.23])
+    with pytest.raises(InputError, match="operation modes"):
+        dme_map("4DOF")
+
+
+# -- maps and their summary -----------------------------------------------------------------
+def test_map_layout_and_counts():
+    m = dme_map("1R2T", z=0.31, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08), grid=(21, 11))
+    assert m.shape == (21, 11) and m.field("omega_T").shape == (21, 11)
+    c = m.counts()
+    assert c["total"] == 231 and c["reachable"] + c["unreachable"] == 231 and 0 < c["valid"] < 231
+    # Row i is theta[i]; limb 1 or 2 cannot reach |theta| beyond asin((L - z) / a) = 12.8 deg at z = 0.31.
+    reach = m.field("reachable")
+    limit = math.asin((0.33 - 0.31) / 0.09)
+    assert np.array_equal(reach.all(axis=1), np.abs(m.theta) <= limit)
+    assert np.isnan(m.field("omega_T")[~reach]).all() and np.isfinite(m.field("omega_T")[reach]).all()
+    q4 = m.q4()
+    assert np.all(q4[:, 1] == 0) and np.all(q4[:, 3] == 0.31)
+    m2 = dme_map("2R1T", grid=(3, 4))
+    assert np.allclose(m2.q4()[:, 2], 0.23 * np.tan(m2.q4()[:, 0]))
+
+
+def test_extrema_and_isotropy_test_on_a_known_field():
+    m = dme_map("2R1T", grid=31)
+    best, worst = extrema(m, "omega_T")
+    Z = m.field("omega_T")
+    assert best.value == np.nanmin(Z) and worst.value == np.nanmax(Z)
+    assert Z.ravel()[best.index] == best.value and m.theta[best.index // 31] == best.theta
+    t = isotropy_test(m, "omega_T")
+    inner = np.abs(m.theta) < 10 * DEG
+    assert t.inner_mean == pytest.approx(Z[inner].mean()) and t.outer_mean == pytest.approx(Z[~inner].mean())
+    assert t.holds == (t.inner_mean < t.outer_mean)
+    assert isotropy_test(dme_map("1R2T", grid=5), "omega_R").holds is None          # rank 1
+    assert isotropy_test(dme_map("1R2T", grid=5, theta_range=(-0.1, 0.1)), "omega_T").holds is None
+    # The claim fails where it should: at z = 310 mm in 1R2T the index is higher near theta = 0.
+    far = dme_map("1R2T", z=0.31, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08), grid=41)
+    assert isotropy_test(far, "omega_T").holds is False
+
+
+def test_summary_names_everything():
+    text = summary_text([dme_map("1R2T", grid=11), dme_map("2R1T", grid=11)])
+    assert "omega_R = 1 by definition" in text and "within reach: 121 of 121 (100.0 %)" in text
+    assert text.count("; worst ") == 3 and text.count("claim \"isotropy is better") == 2
+    assert "(and its mirror image theta=" in text
+    assert "symmetry line" not in text and "theta -> -theta about the line theta = 0" in text
