@@ -13,7 +13,7 @@ import pytest
 import reference as ref
 from rpm_casadi import InputError, Parameters, SingularityError, WorkspaceError
 from rpm_casadi.analysis import (dme_indices, dme_map, extrema, isotropy_test, part_from_matrices,
-                                 summary_text, sym_eigvals)
+                                 summary_text, sym_eigh, sym_eigvals)
 
 DEG = math.pi / 180
 H = 1e-6
@@ -214,11 +214,17 @@ def test_split_parts_are_rank_deficient_and_differ(mode, rng):
     assert np.median(np.abs(T.omega / T.fwd_omega - 1)) > 1e-2     # the ratios differ too (may cross)
 
 
-def test_small_symmetric_eigenvalues(rng):
+def test_small_symmetric_eigen_decompositions(rng):
     for r in (1, 2, 3):
         A = np.array([_spd(rng, r) for _ in range(20)])
         A[0] = np.diag(np.r_[1.0, np.zeros(r - 1)])   # a singular one
-        assert np.allclose(sym_eigvals(A), np.linalg.eigvalsh(A)[:, ::-1], rtol=1e-12, atol=1e-15)
+        A[1] = np.diag(np.r_[np.zeros(r - 1), 2.0])   # the larger eigenvalue last
+        want = np.linalg.eigvalsh(A)[:, ::-1]
+        assert np.allclose(sym_eigvals(A), want, rtol=1e-12, atol=1e-15)
+        lam, U = sym_eigh(A)
+        assert np.allclose(lam, want, rtol=1e-12, atol=1e-15)
+        assert np.allclose(np.swapaxes(U, 1, 2) @ U, np.eye(r), atol=1e-14)
+        assert np.allclose(U @ (lam[:, :, None] * np.swapaxes(U, 1, 2)), A, rtol=1e-12, atol=1e-14)
 
 
 # -- masks and errors -----------------------------------------------------------------------

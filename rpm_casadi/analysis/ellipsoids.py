@@ -36,8 +36,9 @@ does not hold for the rank-deficient parts of the operation modes (``J_P,T`` has
 largest); ``J~^+ = J~^T U_r lam_r^-1 U_r^T``, so the nonzero ``sigma_i^2`` are the
 eigenvalues of ``lam_r^-1 U_r^T H U_r lam_r^-1`` (r, r), and the squared forward
 semi-axes those of ``U_r^T Q U_r`` (the range of ``A`` is the range of ``P``, spanned
-by ``U_r``). One batched ``eigh`` per part and closed-form 1x1/2x2 eigenvalues; no
-loop over poses. Mixed units: ``F`` holds N and N m, so the indices depend on that
+by ``U_r``). Rows of ``P`` that are structurally zero are left out first (1R2T: the
+rotation has one row, the translation two), so ``G`` is often 1x1 or 2x2: those are
+decomposed in closed form, larger ones by one batched LAPACK ``eigh``; no loop over poses. Mixed units: ``F`` holds N and N m, so the indices depend on that
 choice of units, as in the paper.
 """
 
@@ -49,7 +50,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["RANK_RTOL", "EllipsoidPart", "part_from_grams", "part_from_matrices", "part_grams", "sym_eigvals"]
+__all__ = ["RANK_RTOL", "EllipsoidPart", "part_from_grams", "part_from_matrices", "part_grams", "sym_eigh",
+           "sym_eigvals"]
 
 #: A singular value counts as nonzero if it exceeds RANK_RTOL times the largest of its matrix.
 #: (The parts of the operation modes have singular values that are either exactly 0 or of
@@ -104,6 +106,14 @@ class EllipsoidPart:
                              volume=m(self.volume))
 
 
+def _two_by_two(A: np.ndarray):
+    a, b, d = A[:, 0, 0], 0.5 * (A[:, 0, 1] + A[:, 1, 0]), A[:, 1, 1]
+    big = 0.5 * (a + d) + np.hypot(0.5 * (a - d), b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = np.where(big > 0, (a * d - b * b) / big, 0.0)
+    return a, b, d, np.column_stack([big, small])
+
+
 def sym_eigvals(A: np.ndarray) -> np.ndarray:
     """Eigenvalues of symmetric matrices A (N, r, r), largest first, shape (N, r).
 
@@ -114,12 +124,26 @@ def sym_eigvals(A: np.ndarray) -> np.ndarray:
     if r == 1:
         return A[:, :, 0].copy()
     if r == 2:
-        a, b, d = A[:, 0, 0], 0.5 * (A[:, 0, 1] + A[:, 1, 0]), A[:, 1, 1]
-        big = 0.5 * (a + d) + np.hypot(0.5 * (a - d), b)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            small = np.where(big > 0, (a * d - b * b) / big, 0.0)
-        return np.column_stack([big, small])
+        return _two_by_two(A)[3]
     return np.linalg.eigvalsh(0.5 * (A + np.swapaxes(A, 1, 2)))[:, ::-1]
+
+
+def sym_eigh(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (N, r), largest first, and eigenvectors (N, r, r) as columns, of symmetric A (N, r, r).
+
+    Closed form (a Jacobi rotation) for r <= 2; LAPACK ``eigh`` otherwise.
+    """
+    N, r = A.shape[0], A.shape[-1]
+    if r == 1:
+        return A[:, :, 0].copy(), np.ones((N, 1, 1))
+    if r == 2:
+        a, b, d, lam = _two_by_two(A)
+        phi = 0.5 * np.arctan2(2 * b, a - d)            # direction of the larger eigenvalue
+        c, s = np.cos(phi), np.sin(phi)
+        U = np.stack([np.column_stack([c, s]), np.column_stack([-s, c])], axis=2)
+        return lam, U
+    lam, U = np.linalg.eigh(0.5 * (A + np.swapaxes(A, 1, 2)))
+    return lam[:, ::-1], U[:, :, ::-1]
 
 
 def _sandwich(U: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -127,26 +151,30 @@ def _sandwich(U: np.ndarray, X: np.ndarray) -> np.ndarray:
     return np.swapaxes(U, 1, 2) @ X @ U
 
 
-def part_from_grams(G: np.ndarray, H: np.ndarray, Q: np.ndarray, rtol: float = RANK_RTOL) -> EllipsoidPart:
+def part_from_grams(G: np.ndarray, H: np.ndarray, Q: np.ndarray, rtol: float = RANK_RTOL,
+                    width: int | None = None) -> EllipsoidPart:
     """Both ellipsoids of a part from its Gram matrices, each (N, k, k).
 
     ``G = P W P^T``, ``H = P W M W M W P^T``, ``Q = P M^-1 J^T J M^-1 P^T`` (see the module
-    docstring). Poses with non-finite entries come back NaN (rank 0).
+    docstring). Rows of ``P`` that are zero may be left out of all three: they change
+    nothing; ``width`` (>= k) then pads ``sigma``, ``axes`` and ``fwd_axes`` with zero
+    columns to the full number of rows. Poses with non-finite entries come back NaN (rank 0).
     """
     if not (G.shape == H.shape == Q.shape and G.ndim == 3 and G.shape[1] == G.shape[2]):
         raise InputError(f"G, H, Q must be (N, k, k) of one shape, got {G.shape}, {H.shape}, {Q.shape}")
     if not (0 < rtol < 1):
         raise InputError(f"rank tolerance must be in (0, 1), got {rtol}")
     N, k = G.shape[0], G.shape[1]
+    width = k if width is None else width
+    if width < k:
+        raise InputError(f"width {width} is less than the {k} rows of the Gram matrices")
     ok = np.isfinite(G).all(axis=(1, 2)) & np.isfinite(H).all(axis=(1, 2)) & np.isfinite(Q).all(axis=(1, 2))
-    Gs = np.where(ok[:, None, None], 0.5 * (G + np.swapaxes(G, 1, 2)), np.eye(k))
-    lam, U = np.linalg.eigh(Gs)
-    lam, U = lam[:, ::-1], U[:, :, ::-1]
+    lam, U = sym_eigh(np.where(ok[:, None, None], G, np.eye(k)))
     top = lam[:, 0]
     rank = np.where(ok & (top > 0), (lam > (rtol * rtol) * top[:, None]).sum(axis=1), 0)
 
-    sigma = np.zeros((N, k))
-    fwd = np.zeros((N, k))
+    sigma = np.zeros((N, width))
+    fwd = np.zeros((N, width))
     for r in np.unique(rank[rank > 0]):
         idx = np.flatnonzero(rank == r)
         Ur = U[idx, :, :r]
@@ -164,7 +192,7 @@ def part_from_grams(G: np.ndarray, H: np.ndarray, Q: np.ndarray, rtol: float = R
         fwd_omega = fwd[:, 0] / f_min
         inv_sigma = np.where(sigma > 0, 1.0 / sigma, 0.0)
         # Literal semi-axes, largest first: 1/sigma in reverse order over the nonzero ones.
-        cols = np.arange(k)[None, :]
+        cols = np.arange(width)[None, :]
         src = np.where(cols < rank[:, None], rank[:, None] - 1 - cols, 0)
         axes = np.where(cols < rank[:, None], np.take_along_axis(inv_sigma, src, axis=1), 0.0)
         volume = np.prod(np.where(cols < rank[:, None], fwd, 1.0), axis=1)

@@ -23,7 +23,7 @@ from ..model.modes import Mode, get_mode
 from ..model.parameters import DEFAULT_PARAMETERS, Parameters
 from .ellipsoids import RANK_RTOL, EllipsoidPart, part_from_grams
 
-__all__ = ["PARTS", "DmeIndices", "dme_function", "dme_indices"]
+__all__ = ["PARTS", "DmeIndices", "dme_function", "dme_indices", "part_rows"]
 
 #: The parts of the platform map ``J_P`` = K (rows of the twist map): rotation, translation, whole.
 PARTS = {"R": slice(0, 3), "T": slice(3, 6), "P": slice(0, 6)}
@@ -88,12 +88,20 @@ class DmeIndices:
         return self.translational.rank
 
 
+def part_rows(K: ca.SX, name: str) -> ca.SX:
+    """The rows of K of a part (see :data:`PARTS`) that are not structurally zero (at least one)."""
+    rows = range(K.size1())[PARTS[name]]
+    kept = [i for i in rows if K[i, :].nnz() > 0] or [rows[0]]
+    return K[kept, :]
+
+
 @functools.lru_cache(maxsize=32)
 def dme_function(params: Parameters, mode: str, parts: tuple[str, ...] = ("R", "T")) -> ca.Function:
     """CasADi Function ``q (n,) -> radicands (3,), reach (3,), JTJ (n, n), then G, H, Q (k, k) per part``.
 
     ``G = P W P^T``, ``H = P W M W M W P^T``, ``Q = P M^-1 J^T J M^-1 P^T`` with
-    ``W = (J^T J)^-1`` and ``P`` the rows of K named by ``parts`` (see :data:`PARTS`).
+    ``W = (J^T J)^-1`` and ``P`` the rows of K named by ``parts`` (see :data:`PARTS`),
+    less the rows that are structurally zero (:func:`part_rows`; they change nothing).
     Built once per (parameters, mode, parts) and cached; all outputs dense.
     """
     s = symbolic_model(params, get_mode(mode).name)
@@ -106,7 +114,7 @@ def dme_function(params: Parameters, mode: str, parts: tuple[str, ...] = ("R", "
     mid_Q = ca.mtimes([Minv, JTJ, Minv])
     outs, names = [s.radicands, s.reach, JTJ], ["radicands", "reach", "JTJ"]
     for name in parts:
-        P = s.K[PARTS[name], :]
+        P = part_rows(s.K, name)
         outs += [ca.mtimes([P, X, P.T]) for X in (W, mid_H, mid_Q)]
         names += [f"G_{name}", f"H_{name}", f"Q_{name}"]
     return ca.Function(f"dme_{s.mode.slug}", [s.q], ca.cse([ca.densify(o) for o in outs]), ["q"], names)
@@ -168,7 +176,9 @@ def dme_indices(mode, q, params: Parameters | None = None, *, platform: bool = F
     near_singular = reachable & ~(condition <= cond_max)
 
     keep = reachable & ~near_singular
-    parts = [part_from_grams(*out[3 + 3 * i: 6 + 3 * i], rtol=rtol).masked(keep) for i in range(len(names))]
+    widths = [PARTS[name].stop - PARTS[name].start for name in names]
+    parts = [part_from_grams(*out[3 + 3 * i: 6 + 3 * i], rtol=rtol, width=widths[i]).masked(keep)
+             for i in range(len(names))]
     # A non-finite index at a well-conditioned pose is masked as near-singular too.
     bad = keep & ~np.all([np.isfinite(p.omega) & np.isfinite(p.fwd_omega) for p in parts], axis=0)
     if bad.any():

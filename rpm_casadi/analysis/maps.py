@@ -68,7 +68,7 @@ class DmeMap:
     def shape(self) -> tuple[int, int]:
         return (len(self.theta), len(self.second))
 
-    def grid(self, flat=None) -> np.ndarray:
+    def grid(self, flat) -> np.ndarray:
         """Reshape a per-pose array (n1*n2, ...) to (n1, n2, ...)."""
         a = np.asarray(flat)
         return a.reshape(self.shape + a.shape[1:])
