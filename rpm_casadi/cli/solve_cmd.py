@@ -9,12 +9,11 @@ import numpy as np
 
 from ..distribution import available_methods, check_bounds
 from ..errors import InputError
-from ..io.atomic import atomic_write_files
 from ..io.forces_csv import forces_csv_text
 from ..model.modes import OPERATION_MODES, get_mode
-from ..model.parameters import DEFAULT_PARAMETERS, load_parameters
 from ..solution import solve_trajectories
 from ..trajectories import PAPER_DURATION, QuinticMotion, paper_motion, paper_scenario
+from .outputs import add_output_options, load_params, plot_format, write_outputs
 from .units import parse_floats, parse_pose
 
 #: Longest duration tried by --min-duration [s].
@@ -47,11 +46,7 @@ def register(sub) -> None:
                         "and write the forces at that duration")
     p.add_argument("--compare-methods", action="store_true",
                    help="print one table comparing every method on the motion (writes no files)")
-    p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
-    p.add_argument("--out", default="forces.csv", metavar="FILE", help="CSV output (default forces.csv)")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--plot", default="forces.png", metavar="FILE", help="figure output (default forces.png)")
-    g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
+    add_output_options(p, csv="forces.csv", plot="forces.png")
     p.set_defaults(func=run)
 
 
@@ -183,7 +178,9 @@ def _fmt4(v) -> str:
 def run(args) -> int:
     from .main import EXIT_INFEASIBLE, EXIT_OK
 
-    params = load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
+    from ..plotting.forces import render_forces
+
+    params = load_params(args)
     weights = parse_floats(args.weights, 4, "--weights") if args.weights else None
     lo, hi = check_bounds(
         parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None,
@@ -195,6 +192,7 @@ def run(args) -> int:
     if args.method not in available_methods():
         raise InputError(f"unknown --method {args.method!r}; available here: {', '.join(available_methods())}")
 
+    fmt = plot_format(args)
     t0 = time.perf_counter()
     prefix = ""
     if args.min_duration:
@@ -213,29 +211,17 @@ def run(args) -> int:
         solutions, what = _solve(args, params, weights, lo, hi)
     elapsed = time.perf_counter() - t0
     n = sum(len(s.t) for s in solutions)
-
-    items = [(args.out, lambda tmp: _write_text(tmp, forces_csv_text(solutions)))]
-    if not args.no_plot:
-        from ..plotting.forces import figure_format, render_forces
-
-        fmt = figure_format(args.plot)
-        items.append((args.plot, lambda tmp: render_forces(solutions, tmp, fmt=fmt)))
-    atomic_write_files(items)
+    wrote = write_outputs(args, lambda: forces_csv_text(solutions),
+                          lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
 
     w = _fmt4(weights or (1, 1, 1, 1))
     bounds = "" if (np.all(np.isinf(lo)) and np.all(np.isinf(hi))) else f", bounds [{_fmt4(lo)}] .. [{_fmt4(hi)}]"
     print(prefix + summary(solutions, f"{what}, {args.rate:g} Hz, {n} samples, method {args.method}, "
                                       f"weights {w}{bounds}; solved in {elapsed * 1e3:.1f} ms"))
-    outs = [args.out] + ([] if args.no_plot else [args.plot])
-    print("wrote " + ", ".join(outs))
+    print(wrote)
     spans = [(s.mode.name, a, b) for s in solutions for a, b in s.infeasible_spans()]
     if spans:
         print("INFEASIBLE: the forces violate the bounds on " + "; ".join(
             f"{m} t = {a:.4f}..{b:.4f} s" for m, a, b in spans))
         return EXIT_INFEASIBLE
     return EXIT_OK
-
-
-def _write_text(path: str, text: str) -> None:
-    with open(path, "w", encoding="utf-8", newline="") as fh:
-        fh.write(text)

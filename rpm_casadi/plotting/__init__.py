@@ -1,6 +1,8 @@
 """Figures (matplotlib, Agg backend)."""
 
-from .forces import figure_format, plot_forces, render_forces
+from .backend import figure_format
+from .dme import plot_dme, render_dme
+from .forces import plot_forces, render_forces
 from .verify import render_verification
 
-__all__ = ["figure_format", "plot_forces", "render_forces", "render_verification"]
+__all__ = ["figure_format", "plot_dme", "plot_forces", "render_dme", "render_forces", "render_verification"]
