@@ -84,18 +84,20 @@ def solve_trajectory(
     weights=None,
     fmin=None,
     fmax=None,
+    compiled: bool | None = None,
 ) -> ForceSolution:
     """Inverse dynamics and force distribution at every sample of ``trajectory``.
 
     ``method``, ``weights``, ``fmin`` and ``fmax`` are those of
     :func:`rpm_casadi.distribution.distribute`. Errors name the time of the
     offending sample: :class:`WorkspaceError` (out of reach) and
-    :class:`SingularityError` (``J^T W^-1 J`` near singular).
+    :class:`SingularityError` (``J^T W^-1 J`` near singular). ``compiled`` chooses the
+    compiled C core or the SX virtual machine (default: see :class:`~rpm_casadi.model.Mechanism`).
     """
-    mech = Mechanism(trajectory.mode, params)
+    mech = Mechanism(trajectory.mode, params, compiled=compiled)
     try:
         st = mech.state(trajectory.q, trajectory.qd, trajectory.qdd)
-        dist = distribute(st, method=method, weights=weights, fmin=fmin, fmax=fmax)
+        dist = distribute(st, method=method, weights=weights, fmin=fmin, fmax=fmax, compiled=compiled)
     except (WorkspaceError, SingularityError) as exc:
         if exc.index is None:
             raise

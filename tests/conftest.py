@@ -17,3 +17,13 @@ def rng():
 @pytest.fixture
 def params():
     return DEFAULT_PARAMETERS
+
+
+def pytest_configure(config):
+    """Tests use the SX virtual machine unless they ask for the compiled core explicitly
+    (compiling a core per parameter variant would cost ~15 s each); compiled libraries go
+    to a per-session cache folder, not the user's."""
+    import tempfile
+
+    os.environ.setdefault("RPM_CASADI_COMPILE", "0")
+    os.environ["RPM_CASADI_CACHE"] = tempfile.mkdtemp(prefix="rpm-casadi-test-cache-")

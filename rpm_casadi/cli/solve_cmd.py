@@ -44,6 +44,8 @@ def register(sub) -> None:
     p.add_argument("--min-duration", action="store_true",
                    help="find the shortest td (to 1 ms) for which the motion stays within the bounds, "
                         "and write the forces at that duration")
+    p.add_argument("--no-compile", action="store_true",
+                   help="use CasADi's SX virtual machine instead of the compiled C core")
     p.add_argument("--compare-methods", action="store_true",
                    help="print one table comparing every method on the motion (writes no files)")
     add_output_options(p, csv="forces.csv", plot="forces.png")
@@ -95,8 +97,14 @@ def summary(solutions, header: str) -> str:
 def _solve(args, params, weights, lo, hi, duration=None):
     motions, what = motions_from_args(args, duration)
     trajectories = [m.sample(args.rate) for m in motions]
-    sols = solve_trajectories(trajectories, params, method=args.method, weights=weights, fmin=lo, fmax=hi)
+    sols = solve_trajectories(trajectories, params, method=args.method, weights=weights, fmin=lo, fmax=hi,
+                              compiled=_compiled(args))
     return sols, what
+
+
+def _compiled(args) -> bool | None:
+    """False with --no-compile; otherwise the default (compiled unless RPM_CASADI_COMPILE=0)."""
+    return False if args.no_compile else None
 
 
 def _feasible(sols) -> bool:
@@ -154,9 +162,10 @@ def _compare(args, params, weights, lo, hi) -> int:
             print(f"{method:<14} (needs finite --fmin and --fmax)")
             continue
         warm = [type(t)(mode=t.mode, t=t.t[:2], q=t.q[:2], qd=t.qd[:2], qdd=t.qdd[:2]) for t in trajectories]
-        solve_trajectories(warm, params, method=method, weights=weights, fmin=lo, fmax=hi)  # build graphs
+        kw = dict(method=method, weights=weights, fmin=lo, fmax=hi, compiled=_compiled(args))
+        solve_trajectories(warm, params, **kw)  # build graphs
         t0 = time.perf_counter()
-        sols = solve_trajectories(trajectories, params, method=method, weights=weights, fmin=lo, fmax=hi)
+        sols = solve_trajectories(trajectories, params, **kw)
         dt = time.perf_counter() - t0
         F = np.vstack([s.F for s in sols])
         mu = np.concatenate([s.distribution.reaction for s in sols])

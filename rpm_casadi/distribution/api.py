@@ -25,8 +25,19 @@ def available_methods() -> list[str]:
     return list(SX_METHODS) + [f"qp:{s}" for s in available_qp_solvers()]
 
 
+def _split_function(method: str, n: int, compiled: bool | None):
+    """The method's graph: compiled C when enabled and available (n = 3), else SX."""
+    from ..codegen.core import compile_enabled, split_core
+
+    sx = method_function(method, n) if method != "assess" else assess_function(n)
+    if n != 3 or not (compile_enabled() if compiled is None else compiled):
+        return sx
+    core = split_core()
+    return sx if core is None else core[sx.name()]
+
+
 def distribute(J, tau=None, *, method: str = "pinv", weights=None, fmin=None, fmax=None,
-               cond_max: float = DEFAULT_COND_MAX) -> ForceDistribution:
+               cond_max: float = DEFAULT_COND_MAX, compiled: bool | None = None) -> ForceDistribution:
     """Split generalised forces over the four actuators, ``J^T F = tau``.
 
     Parameters
@@ -49,6 +60,9 @@ def distribute(J, tau=None, *, method: str = "pinv", weights=None, fmin=None, fm
         Bounds [N, N, N, N m]; default unbounded.
     cond_max : float
         Largest accepted condition number of ``J^T W^-1 J``.
+    compiled : bool, optional
+        Use the compiled C core for the closed-form methods (default: on unless
+        ``RPM_CASADI_COMPILE=0``; falls back to the SX virtual machine without a compiler).
 
     Returns
     -------
@@ -104,16 +118,16 @@ def distribute(J, tau=None, *, method: str = "pinv", weights=None, fmin=None, fm
         return evaluate(fn, N, *extra, *common, *base, shared=sh)
 
     if method.startswith("qp:"):
-        F0 = run(method_function("pinv", n))[0]
+        F0 = run(_split_function("pinv", n, compiled))[0]
         Fq, status = solve_qp_batch(method[3:], Jb, tau_b, w, lo, hi, warm=F0)
         found = status == SOLVED
-        Ffb = run(method_function("exact", n))[0]
+        Ffb = run(_split_function("exact", n, compiled))[0]
         F = np.where(found[:, None], Fq, Ffb)
-        s, feas, margin, reaction = run(assess_function(n), F)
+        s, feas, margin, reaction = run(_split_function("assess", n, compiled), F)
         feas = (feas > 0.5) & found
         solver_status = np.array(["solved", "infeasible", "failed"])[status]
     else:
-        F, s, feas, margin, reaction = run(method_function(method, n))
+        F, s, feas, margin, reaction = run(_split_function(method, n, compiled))
         feas = feas > 0.5
         solver_status = None
 

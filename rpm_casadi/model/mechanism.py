@@ -61,6 +61,11 @@ class Mechanism:
         (q = theta, phi, x, z); any letter case.
     params : Parameters, optional
         Geometry and inertia; default :data:`DEFAULT_PARAMETERS`.
+    compiled : bool, optional
+        Evaluate batches (:meth:`state`, :meth:`distribute`) with the compiled C core
+        (built once per parameter set into the user cache, see
+        :mod:`rpm_casadi.codegen.core`). Default: on unless ``RPM_CASADI_COMPILE=0``;
+        without a C compiler it falls back to the SX virtual machine and warns once.
 
     The CasADi graphs are built on first use and cached per (parameters, mode), so
     creating many Mechanism objects is cheap.
@@ -72,8 +77,10 @@ class Mechanism:
     (4,)
     """
 
-    def __init__(self, mode: "str | Mode" = "1R2T", params: Parameters | None = None):
+    def __init__(self, mode: "str | Mode" = "1R2T", params: Parameters | None = None, *,
+                 compiled: bool | None = None):
         self.mode: Mode = get_mode(mode)
+        self.compiled = compiled
         if params is None:
             params = DEFAULT_PARAMETERS
         if not isinstance(params, Parameters):
@@ -83,6 +90,25 @@ class Mechanism:
 
     def __repr__(self) -> str:
         return f"Mechanism(mode={self.mode.name!r})"
+
+    def uses_compiled(self) -> bool:
+        """Whether batches run on the compiled C core (compiling it now if needed)."""
+        return self._batch_function(True) is not self._fn["kinematics4"]
+
+    def _compiled_wanted(self) -> bool:
+        from ..codegen.core import compile_enabled
+
+        return compile_enabled() if self.compiled is None else bool(self.compiled)
+
+    def _batch_function(self, base: bool):
+        """The kinematics Function for batches: compiled when enabled and available, else SX."""
+        sx = self._fn["kinematics4" if base else "kinematics"]
+        if self.mode.name == "4DOF" or not self._compiled_wanted():
+            return sx
+        from ..codegen.core import core_kinematics_name, model_core
+
+        core = model_core(self.params)
+        return sx if core is None else core[core_kinematics_name(self.mode.name, base)]
 
     @property
     def dof(self) -> int:
@@ -220,7 +246,7 @@ class Mechanism:
         arr, single = as_batch(q, self.dof, "q")
         n = len(arr)
         v, a = self._qv("qd", qd, n), self._qv("qdd", qdd, n)
-        out = evaluate(self._fn["kinematics4" if base else "kinematics"], n, arr, v, a)
+        out = evaluate(self._batch_function(base), n, arr, v, a)
         rad, q4, d, J, tau = out[:5]
         if not np.all(rad >= 0):
             self._check_reach(arr, single)  # raises, naming the limb and the shortfall
@@ -245,6 +271,7 @@ class Mechanism:
         from ..distribution.api import distribute
 
         single = np.asarray(q).ndim == 1
+        kw.setdefault("compiled", self.compiled)
         res = distribute(self.state(q, qd, qdd), method=method, weights=weights, fmin=fmin, fmax=fmax, **kw)
         if not single:
             return res

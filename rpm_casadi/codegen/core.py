@@ -1,0 +1,161 @@
+"""The compiled fast core: the generated C, compiled once into a user cache, loaded with casadi.external.
+
+Two libraries, each compiled on first use and kept in the cache folder:
+
+- the **model core** of a parameter set: the exported functions (``rpm_forces_1r2t`` ...)
+  and the batch kinematics (``rpm_core_kinematics[4]_<m>``) with the parameters baked in;
+- the **split core**, independent of the parameters: every closed-form distribution
+  method (``split_<method>``) and the assessment of a given F.
+
+The file name carries a hash of the generated source, the compiler (path and
+version) and its flags, so a change of any of them builds a new library and
+parameters never mix. The library is compiled under a temporary name and renamed
+into place, so two processes starting at once cannot see a half-written file.
+Without a C compiler the package falls back to CasADi's SX virtual machine and
+warns once.
+
+Environment: ``RPM_CASADI_CACHE`` (the cache folder; default
+``$XDG_CACHE_HOME/rpm-casadi`` or ``~/.cache/rpm-casadi``), ``RPM_CASADI_COMPILE=0``
+(never compile; always the SX virtual machine).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import os
+import tempfile
+import threading
+import warnings
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..errors import SolverError
+from ..model.dynamics import model_functions
+from ..model.modes import OPERATION_MODES, get_mode
+from ..model.parameters import Parameters
+from .build import CFLAGS, compile_shared, compiler_identity, find_compiler
+from .source import generate_sources
+
+__all__ = ["CompiledLibrary", "cache_dir", "compile_enabled", "set_compile", "model_core", "split_core",
+           "core_kinematics_name"]
+
+_LOCK = threading.Lock()
+_override: bool | None = None
+_warned = False
+
+
+def cache_dir() -> str:
+    """The cache folder for compiled libraries (created if missing)."""
+    d = os.environ.get("RPM_CASADI_CACHE")
+    if not d:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        d = os.path.join(base, "rpm-casadi")
+    os.makedirs(d, exist_ok=True)
+    return d
+
+
+def set_compile(enabled: bool | None) -> None:
+    """Force the compiled core on (True) or off (False); None returns to the environment's choice."""
+    global _override
+    _override = enabled
+
+
+def compile_enabled() -> bool:
+    """Whether the compiled core is used: :func:`set_compile`, else ``RPM_CASADI_COMPILE`` (default on)."""
+    if _override is not None:
+        return _override
+    return os.environ.get("RPM_CASADI_COMPILE", "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+@dataclass
+class CompiledLibrary:
+    """A loaded library: its path, whether this process compiled it, and its Functions by name."""
+
+    path: str
+    compiled_now: bool
+    functions: dict
+
+    def __getitem__(self, name: str) -> ca.Function:
+        return self.functions[name]
+
+
+def core_kinematics_name(mode: str, base: bool) -> str:
+    """Name of the compiled batch-kinematics Function of a mode."""
+    return f"rpm_core_kinematics{'4' if base else ''}_{get_mode(mode).slug}"
+
+
+def _build(kind: str, c_text: str, names: list[str]) -> CompiledLibrary | None:
+    global _warned
+    cc = find_compiler()
+    if cc is None:
+        if not _warned:
+            warnings.warn("rpm-casadi: no C compiler found (set CC or install cc); using CasADi's SX "
+                          "virtual machine, which is much slower", RuntimeWarning, stacklevel=3)
+            _warned = True
+        return None
+    key = hashlib.sha256("\0".join([c_text, compiler_identity(cc), " ".join(CFLAGS)]).encode()).hexdigest()[:24]
+    folder = cache_dir()
+    path = os.path.join(folder, f"rpm_{kind}_{key}.so")
+    compiled_now = False
+    if not os.path.exists(path):
+        with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+            src = os.path.join(tmp, f"rpm_{kind}.c")
+            with open(src, "w") as fh:
+                fh.write(c_text)
+            out = os.path.join(tmp, os.path.basename(path))
+            compile_shared(src, out, cc)
+            os.replace(out, path)  # atomic: another process sees the old state or the whole file
+        compiled_now = True
+    try:
+        funcs = {n: ca.external(n, path) for n in names}
+    except RuntimeError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(path)  # a damaged file: remove it so the next start rebuilds
+        raise SolverError(f"could not load the compiled core {path}: {exc}") from exc
+    return CompiledLibrary(path=path, compiled_now=compiled_now, functions=funcs)
+
+
+@functools.lru_cache(maxsize=16)
+def _model_core(params: Parameters) -> CompiledLibrary | None:
+    extra, names = [], []
+    for mode in OPERATION_MODES:
+        fns = model_functions(params, mode)
+        for base in (False, True):
+            f = fns["kinematics4" if base else "kinematics"]
+            name = core_kinematics_name(mode, base)
+            extra.append(ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out()))
+            names.append(name)
+    c_text, _ = generate_sources(params, OPERATION_MODES, extra=extra)
+    from .functions import export_function_names
+
+    return _build("model", c_text, export_function_names() + names)
+
+
+def model_core(params: Parameters) -> CompiledLibrary | None:
+    """The compiled model core of ``params`` (compiling it on first use), or None without a compiler."""
+    with _LOCK:
+        return _model_core(params)
+
+
+@functools.lru_cache(maxsize=1)
+def _split_core() -> CompiledLibrary | None:
+    from ..distribution.split import SX_METHODS, assess_function, method_function
+
+    funcs = [method_function(m, 3) for m in SX_METHODS] + [assess_function(3)]
+    cg = ca.CodeGenerator("rpm_split.c")
+    for f in funcs:
+        cg.add(f)
+    with tempfile.TemporaryDirectory() as tmp:
+        cg.generate(tmp + os.sep)
+        with open(os.path.join(tmp, "rpm_split.c")) as fh:
+            c_text = fh.read()
+    return _build("split", c_text, [f.name() for f in funcs])
+
+
+def split_core() -> CompiledLibrary | None:
+    """The compiled split core (compiling it on first use), or None without a compiler."""
+    with _LOCK:
+        return _split_core()

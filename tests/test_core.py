@@ -1,0 +1,138 @@
+"""The compiled fast core: the controller object, the cache, the fallback, the CLI switch."""
+
+import os
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+import reference as ref
+
+from rpm_casadi import Mechanism, Parameters, distribute, paper_motion
+from rpm_casadi.codegen import core
+from rpm_casadi.codegen.build import find_compiler
+from rpm_casadi.control import CONTROLLER_METHODS, ForceController
+from rpm_casadi.errors import WorkspaceError
+from rpm_casadi.io import read_forces_csv
+
+needs_cc = pytest.mark.skipif(find_compiler() is None, reason="no C compiler on this machine")
+BOUNDS = dict(fmin=-2.45, fmax=2.45)
+
+
+def _kw(method):
+    return BOUNDS if method in ("exact", "max-margin", "min-max") else {}
+
+
+@needs_cc
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+@pytest.mark.parametrize("method", list(CONTROLLER_METHODS))
+def test_controller_matches_distribute(mode, method, rng):
+    ctrl = ForceController(mode, method, weights=[1, 1.5, 1, 2] if method != "zero-reaction" else None,
+                           compiled=True, **_kw(method))
+    assert ctrl.backend == "compiled C"
+    Q = ref.random_poses(mode, rng, 40)
+    QD, QDD = rng.normal(size=(40, 3)), rng.normal(size=(40, 3))
+    mech = Mechanism(mode, compiled=False)
+    expected = distribute(mech.state(Q, QD, QDD), method=method, compiled=False,
+                          weights=ctrl.w if method != "zero-reaction" else None, **_kw(method))
+    for k in range(40):
+        F = ctrl(Q[k], QD[k], QDD[k])
+        assert np.allclose(F, expected.F[k], rtol=1e-12, atol=1e-12), (k, F, expected.F[k])
+        if method in ("exact", "max-margin", "min-max"):
+            assert ctrl.feasible == bool(expected.feasible[k])
+    Fb, aux = ctrl.batch(Q, QD, QDD)
+    assert np.allclose(Fb, expected.F, rtol=1e-12, atol=1e-12)
+
+
+@needs_cc
+def test_controller_step_reads_its_buffers_and_errors_are_clear():
+    ctrl = ForceController("1R2T", compiled=True)
+    ctrl.q[:] = [0.1, -0.02, 0.25]
+    F = ctrl.step().copy()
+    assert np.allclose(ctrl.tau, Mechanism("1R2T", compiled=False).inverse_dynamics(ctrl.q, ctrl.qd, ctrl.qdd))
+    assert np.allclose(Mechanism("1R2T", compiled=False).jacobian(ctrl.q).T @ F, ctrl.tau, atol=1e-12)
+    with pytest.raises(WorkspaceError, match="limb 1"):
+        ctrl([0.0, 0.0, 0.5], [0, 0, 0], [0, 0, 0])
+    with pytest.raises(WorkspaceError):
+        ctrl.batch(np.array([[0.0, 0.0, 0.23], [0.0, 0.0, 0.5]]), np.zeros((2, 3)), np.zeros((2, 3)))
+
+
+@needs_cc
+def test_compiled_mechanism_and_solve_equal_the_sx_path():
+    tr = paper_motion("2R1T", 0.5).sample(500)
+    a = Mechanism("2R1T", compiled=True)
+    b = Mechanism("2R1T", compiled=False)
+    assert a.uses_compiled() and not b.uses_compiled()
+    sa, sb = a.state(tr.q, tr.qd, tr.qdd), b.state(tr.q, tr.qd, tr.qdd)
+    for name in ("q4", "d", "J", "tau", "J4", "tau4", "grad_g"):
+        assert np.allclose(getattr(sa, name), getattr(sb, name), rtol=1e-12, atol=1e-12), name
+    for method in ("pinv", "exact", "max-margin", "min-max", "zero-reaction"):
+        ra = distribute(sa, method=method, compiled=True, **BOUNDS)
+        rb = distribute(sb, method=method, compiled=False, **BOUNDS)
+        assert np.allclose(ra.F, rb.F, rtol=1e-12, atol=1e-12) and np.array_equal(ra.feasible, rb.feasible)
+
+
+def _load_in_subprocess(cache, params_toml=None):
+    code = ("import sys; from rpm_casadi.codegen.core import model_core; "
+            "from rpm_casadi.model import load_parameters, DEFAULT_PARAMETERS; "
+            "p = load_parameters(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT_PARAMETERS; "
+            "c = model_core(p); print(c.path, c.compiled_now)")
+    env = dict(os.environ, RPM_CASADI_CACHE=str(cache), RPM_CASADI_COMPILE="1")
+    args = [sys.executable, "-c", code] + ([str(params_toml)] if params_toml else [])
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@needs_cc
+@pytest.mark.slow
+def test_cache_concurrent_build_reuse_and_rebuild(tmp_path):
+    cache = tmp_path / "cache"
+    # Two processes start at once on an empty cache: both succeed with the same library.
+    procs = [_load_in_subprocess(cache) for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    paths = {o[0].split()[0] for o in outs}
+    assert len(paths) == 1
+    path = paths.pop()
+    mtime = os.stat(path).st_mtime_ns
+    assert not [f for f in os.listdir(cache) if f.startswith(".")]  # no temporary left behind
+    # A second start reuses it: no compilation.
+    p = _load_in_subprocess(cache)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0 and out.split() == [path, "False"], err
+    assert os.stat(path).st_mtime_ns == mtime
+    # Other parameters build another library.
+    toml = tmp_path / "p.toml"
+    Parameters(m_platform=0.5).save(toml)
+    p = _load_in_subprocess(cache, toml)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 0 and out.split()[1] == "True" and out.split()[0] != path, err
+
+
+def test_without_a_compiler_falls_back_and_warns_once(monkeypatch):
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    monkeypatch.setattr(core, "_warned", False)
+    params = Parameters(m_platform=0.2541)  # a parameter set no other test compiled
+    with warnings.catch_warnings(record=True) as ws:
+        warnings.simplefilter("always")
+        ctrl = ForceController("1R2T", params=params, compiled=True)
+        ForceController("2R1T", params=params, compiled=True)
+    core._model_core.cache_clear()
+    assert ctrl.backend == "SX virtual machine"
+    assert sum("no C compiler" in str(w.message) for w in ws) == 1
+    F = ctrl([0.1, 0.0, 0.25], [0, 0, 0], [0, 0, 0])
+    assert np.allclose(F, Mechanism("1R2T", params, compiled=False).forces([0.1, 0.0, 0.25], np.zeros(3), np.zeros(3)))
+
+
+@needs_cc
+def test_solve_compiled_and_no_compile_agree(tmp_path):
+    env = dict(os.environ, RPM_CASADI_COMPILE="1")
+    run = lambda extra, out: subprocess.run(
+        [sys.executable, "-m", "rpm_casadi", "solve", "--mode", "1R2T", "--rate", "100", "--no-plot",
+         "--method", "exact", "--fmin", "-2.4", "--fmax", "2.4", "--out", out] + extra,
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    a, b = run([], "a.csv"), run(["--no-compile"], "b.csv")
+    assert a.returncode == 0 and b.returncode == 0, (a.stderr, b.stderr)
+    ca_, cb = read_forces_csv(tmp_path / "a.csv"), read_forces_csv(tmp_path / "b.csv")
+    for k in ("f1", "f2", "f3", "f4", "s"):
+        assert np.allclose(ca_[k], cb[k], rtol=1e-12, atol=1e-12)
