@@ -12,14 +12,14 @@ import re
 import sys
 
 from ..errors import InputError, RpmError
-from . import dme_cmd, params_cmd, solve_cmd, verify_cmd
+from . import codegen_cmd, dme_cmd, params_cmd, solve_cmd, verify_cmd
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_INFEASIBLE"]
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INFEASIBLE = 0, 1, 2, 3
 
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
-COMMANDS = [solve_cmd, dme_cmd, verify_cmd, params_cmd]
+COMMANDS = [solve_cmd, dme_cmd, verify_cmd, codegen_cmd, params_cmd]
 
 
 class _Parser(argparse.ArgumentParser):

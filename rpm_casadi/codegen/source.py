@@ -85,4 +85,6 @@ def generate_sources(params: Parameters, modes=("1R2T", "2R1T"), *, extra=()) ->
             c_text = fh.read()
         with open(os.path.join(tmp, f"{BASENAME}.h")) as fh:
             h_text = fh.read()
-    return silence_unused_parameters(c_text), header_comment(params, modes) + h_text
+    guard = "RPM_CASADI_GEN_H"
+    h_text = f"{header_comment(params, modes)}#ifndef {guard}\n#define {guard}\n{h_text}\n#endif /* {guard} */\n"
+    return silence_unused_parameters(c_text), h_text

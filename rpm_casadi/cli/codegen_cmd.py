@@ -1,0 +1,35 @@
+"""``rpm-casadi codegen``: write the self-contained C package (and optionally build and run it)."""
+
+from __future__ import annotations
+
+import os
+
+from .outputs import load_params
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "codegen", help="write the C code of the kinematics, dynamics and force distribution",
+        description="Write a self-contained C package into DIR: rpm_casadi_gen.c and .h (CasADi "
+        "CodeGenerator, the mechanism parameters baked in), CMakeLists.txt, Makefile, example.c and "
+        "README.md. With --build, also compile the static and shared libraries and the example with "
+        "the system C compiler (takes some 15 s) and run the example once.")
+    p.add_argument("--out", required=True, metavar="DIR", help="package folder (created if missing)")
+    p.add_argument("--params", metavar="FILE", help="mechanism parameters to bake in (TOML; default the paper's)")
+    p.add_argument("--build", action="store_true", help="compile the libraries and the example, run the example")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..codegen.package import write_package
+
+    params = load_params(args)  # a bad file fails here, before the folder is touched
+    result = write_package(args.out, params, build=args.build)
+    print(f"wrote {result.out_dir}:")
+    for path in result.files:
+        print(f"  {os.path.basename(path):<18} {os.path.getsize(path):>9} bytes")
+    if args.build:
+        print("built: " + ", ".join(os.path.basename(p) for p in result.built))
+        print("example output:")
+        print(result.example_output.rstrip("\n"))
+    return 0
