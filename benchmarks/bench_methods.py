@@ -46,24 +46,29 @@ def main() -> None:
         for s in states:
             distribute(_slice(s, 0), method=method, **kw)  # build and cache the graphs
         qp = method.startswith("qp:")
-        t_vec = best_of(lambda: [distribute(s, method=method, **kw) for s in states], 1 if qp else 3)
+        for s in states:
+            distribute(_slice(s, 0), method=method, compiled=True, **kw)
+        t_vec = best_of(lambda: [distribute(s, method=method, compiled=False, **kw) for s in states], 1 if qp else 3)
+        t_c = best_of(lambda: [distribute(s, method=method, compiled=True, **kw) for s in states], 1 if qp else 3)
         infeasible = sum(int((~distribute(s, method=method, **kw).feasible).sum()) for s in states)
         picks = [(s, k) for s in states for k in np.linspace(0, len(s) - 1, args.single // 2).astype(int)]
         t0 = time.perf_counter()
         for s, k in picks:
-            distribute(_slice(s, k), method=method, **kw)
+            distribute(_slice(s, k), method=method, compiled=False, **kw)
         t_one = (time.perf_counter() - t0) / len(picks)
-        rows[method] = (t_vec / n, t_one, infeasible)
+        rows[method] = (t_vec / n, t_one, infeasible, t_c / n)
 
     print(f"machine: {machine()}")
     print(f"paper scenario at {args.rate:g} Hz ({n} samples), bounds +-{args.bound:g} on f1-f4; "
           f"state precomputed; single = one distribute() call per sample")
-    print(f"{'method':<14} {'vectorised us/sample':>21} {'single us/call':>15} {'ratio to exact':>15} {'infeasible':>11}")
-    ex_vec, ex_one, _ = rows["exact"]
-    for method, (tv, t1, bad) in rows.items():
+    print(f"{'method':<14} {'SX us/sample':>13} {'compiled us/sample':>19} {'single us/call':>15} "
+          f"{'ratio to exact':>15} {'infeasible':>11}")
+    ex_vec, ex_one, _, _ = rows["exact"]
+    for method, (tv, t1, bad, tc) in rows.items():
         ratio = f"{tv / ex_vec:.1f}x / {t1 / ex_one:.1f}x" if method.startswith("qp:") else ""
-        print(f"{method:<14} {tv * 1e6:>21.2f} {t1 * 1e6:>15.1f} {ratio:>15} {bad:>11d}")
-    print("ratio to exact: vectorised / single. CasADi SX virtual machine (no C compilation).")
+        print(f"{method:<14} {tv * 1e6:>13.2f} {tc * 1e6:>19.2f} {t1 * 1e6:>15.1f} {ratio:>15} {bad:>11d}")
+    print("ratio to exact: SX vectorised / single. single: one distribute() call, SX virtual machine. "
+          "qp: the solver runs per sample; 'compiled' affects only its closed-form parts.")
 
 
 if __name__ == "__main__":

@@ -2,11 +2,11 @@
 
 Run: ``python benchmarks/bench_solve.py [--rate HZ] [--repeat N]``
 
-Both paths run in this process on the same samples: the project's vectorised
-path (one mapped CasADi call for kinematics and tau, then the closed-form split
-in numpy over the batch) and a plain Python loop of per-sample CasADi Function
-calls that return F directly. Prints samples per second and the ratio, and checks
-that both give the same forces.
+All paths run in this process on the same samples: the project's vectorised path
+(``solve_trajectories``: one batched call for kinematics and tau, one for the split,
+through CasADi's buffer interface) on the compiled C core and on the SX virtual
+machine, and a plain Python loop of per-sample CasADi Function calls that return F.
+Prints samples per second and the ratios, and checks that all give the same forces.
 """
 
 from __future__ import annotations
@@ -40,8 +40,10 @@ def main() -> None:
 
     trajs = [m.sample(args.rate) for m in paper_scenario()]
     n = sum(len(t) for t in trajs)
-    solve_trajectories(trajs)  # build and cache the graphs outside the timing
-    t_vec = best_of(lambda: solve_trajectories(trajs), args.repeat)
+    solve_trajectories(trajs, compiled=True)  # build, compile and cache outside the timing
+    solve_trajectories(trajs, compiled=False)
+    t_vec = best_of(lambda: solve_trajectories(trajs, compiled=True), args.repeat)
+    t_sx = best_of(lambda: solve_trajectories(trajs, compiled=False), args.repeat)
 
     fns = {t.mode.name: per_sample_function(t.mode.name) for t in trajs}
     w = np.ones(4)
@@ -55,16 +57,18 @@ def main() -> None:
         return np.array(out)
 
     t_loop = best_of(loop, max(1, args.repeat // 2))
-    F_vec = np.vstack([s.F for s in solve_trajectories(trajs)])
-    err = np.max(np.abs(loop() - F_vec))
+    F_vec = np.vstack([s.F for s in solve_trajectories(trajs, compiled=True)])
+    F_sx = np.vstack([s.F for s in solve_trajectories(trajs, compiled=False)])
+    err = max(np.max(np.abs(loop() - F_vec)), np.max(np.abs(F_sx - F_vec)))
 
     print(f"machine: {machine()}")
     print(f"paper scenario at {args.rate:g} Hz: {n} samples; best of {args.repeat} runs")
     print(f"{'path':<46} {'time [ms]':>10} {'samples/s':>12} {'us/sample':>10}")
-    for name, t in [("vectorised (mapped CasADi call + numpy split)", t_vec),
+    for name, t in [("vectorised, compiled C core", t_vec), ("vectorised, SX virtual machine", t_sx),
                     ("per-sample loop of CasADi Function calls", t_loop)]:
         print(f"{name:<46} {t * 1e3:>10.2f} {n / t:>12.0f} {t / n * 1e6:>10.2f}")
-    print(f"speed-up of the vectorised path: {t_loop / t_vec:.1f}x; max |dF| between paths {err:.2e}")
+    print(f"speed-up over the loop: compiled {t_loop / t_vec:.1f}x, SX {t_loop / t_sx:.1f}x; "
+          f"max |dF| between paths {err:.2e}")
 
 
 if __name__ == "__main__":

@@ -143,7 +143,7 @@ def test_min_duration_is_the_shortest_feasible(tmp_path):
 
 @pytest.mark.parametrize("args, text", [
     (["--method", "exact", "--fmin", "2", "--fmax", "1"], "fmin"),
-    (["--method", "exact", "--fmin", "nan"], "finite"),
+    (["--method", "exact", "--fmin", "nan"], "NaN"),
     (["--method", "exact", "--fmin", "1,2"], "4 comma-separated"),
     (["--method", "magic"], "unknown --method"),
     (["--method", "qp:nosuch"], "unknown --method"),
@@ -161,3 +161,11 @@ def test_compare_methods_table(tmp_path):
     for m in ("pinv", "exact", "max-margin", "min-max", "zero-reaction", "qp:osqp", "qp:clarabel"):
         assert f"\n{m} " in r.stdout
     assert list(tmp_path.iterdir()) == []
+
+
+def test_minus_inf_bound_and_unwritable_output(tmp_path):
+    r = run(["solve", "--mode", "1R2T", "--rate", "20", "--no-plot", "--method", "exact",
+             "--fmin", "-inf", "--fmax", "2.5"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = run(["solve", "--mode", "1R2T", "--rate", "20", "--no-plot", "--out", "nodir/f.csv"], tmp_path)
+    assert r.returncode == 1 and "cannot write 'nodir/f.csv'" in r.stderr and ".tmp" not in r.stderr

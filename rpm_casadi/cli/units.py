@@ -73,7 +73,9 @@ def parse_floats(text: str, count: int, name: str, *, allow_single: bool = False
         vals = vals * count
     if len(vals) != count:
         raise InputError(f"{name}: expected {count} comma-separated numbers, got {len(vals)} in {text!r}")
-    if any(math.isnan(v) for v in vals) or not (allow_inf or all(math.isfinite(v) for v in vals)):
+    if any(math.isnan(v) for v in vals):
+        raise InputError(f"{name}: values must not be NaN, got {text!r}")
+    if not (allow_inf or all(math.isfinite(v) for v in vals)):
         raise InputError(f"{name}: values must be finite, got {text!r}")
     return tuple(vals)
 

@@ -7,9 +7,11 @@ Two libraries, each compiled on first use and kept in the cache folder:
 - the **split core**, independent of the parameters: every closed-form distribution
   method (``split_<method>``) and the assessment of a given F.
 
-The file name carries a hash of the generated source, the compiler (path and
-version) and its flags, so a change of any of them builds a new library and
-parameters never mix. The library is compiled under a temporary name and renamed
+The file name carries a hash of everything the generated source depends on (the
+source files of the model, distribution and codegen subpackages, the CasADi
+version, the parameters) and of the compiler (path and version) and its flags, so
+a change of any of them builds a new library and parameters never mix; a later
+start finds the library by that hash without regenerating the C. The library is compiled under a temporary name and renamed
 into place, so two processes starting at once cannot see a half-written file.
 Without a C compiler the package falls back to CasADi's SX virtual machine and
 warns once.
@@ -25,6 +27,7 @@ import contextlib
 import functools
 import hashlib
 import os
+import sys
 import tempfile
 import threading
 import warnings
@@ -87,7 +90,22 @@ def core_kinematics_name(mode: str, base: bool) -> str:
     return f"rpm_core_kinematics{'4' if base else ''}_{get_mode(mode).slug}"
 
 
-def _build(kind: str, c_text: str, names: list[str]) -> CompiledLibrary | None:
+@functools.lru_cache(maxsize=1)
+def source_fingerprint() -> str:
+    """Hash of the package sources that determine the generated C (model, distribution, codegen)."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    h = hashlib.sha256(ca.__version__.encode())
+    for sub in ("model", "distribution", "codegen"):
+        folder = os.path.join(root, sub)
+        for name in sorted(os.listdir(folder)):
+            if name.endswith(".py"):
+                with open(os.path.join(folder, name), "rb") as fh:
+                    h.update(name.encode() + b"\0" + fh.read())
+    return h.hexdigest()
+
+
+def _build(kind: str, key_text: str, make_source, names: list[str]) -> CompiledLibrary | None:
+    """Load the library for ``key_text`` from the cache, or generate, compile and load it."""
     global _warned
     cc = find_compiler()
     if cc is None:
@@ -96,11 +114,15 @@ def _build(kind: str, c_text: str, names: list[str]) -> CompiledLibrary | None:
                           "virtual machine, which is much slower", RuntimeWarning, stacklevel=3)
             _warned = True
         return None
-    key = hashlib.sha256("\0".join([c_text, compiler_identity(cc), " ".join(CFLAGS)]).encode()).hexdigest()[:24]
+    key = hashlib.sha256("\0".join([kind, key_text, source_fingerprint(), compiler_identity(cc),
+                                     " ".join(CFLAGS)]).encode()).hexdigest()[:24]
     folder = cache_dir()
     path = os.path.join(folder, f"rpm_{kind}_{key}.so")
     compiled_now = False
     if not os.path.exists(path):
+        print(f"rpm-casadi: compiling the {kind} core once into {folder} (about "
+              f"{15 if kind == 'model' else 5} s; later starts reuse it)", file=sys.stderr, flush=True)
+        c_text = make_source()
         with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
             src = os.path.join(tmp, f"rpm_{kind}.c")
             with open(src, "w") as fh:
@@ -120,18 +142,21 @@ def _build(kind: str, c_text: str, names: list[str]) -> CompiledLibrary | None:
 
 @functools.lru_cache(maxsize=16)
 def _model_core(params: Parameters) -> CompiledLibrary | None:
-    extra, names = [], []
-    for mode in OPERATION_MODES:
-        fns = model_functions(params, mode)
-        for base in (False, True):
-            f = fns["kinematics4" if base else "kinematics"]
-            name = core_kinematics_name(mode, base)
-            extra.append(ca.Function(name, f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out()))
-            names.append(name)
-    c_text, _ = generate_sources(params, OPERATION_MODES, extra=extra)
     from .functions import export_function_names
 
-    return _build("model", c_text, export_function_names() + names)
+    names = [core_kinematics_name(m, b) for m in OPERATION_MODES for b in (False, True)]
+
+    def source() -> str:
+        extra = []
+        for mode in OPERATION_MODES:
+            fns = model_functions(params, mode)
+            for base in (False, True):
+                f = fns["kinematics4" if base else "kinematics"]
+                extra.append(ca.Function(core_kinematics_name(mode, base), f.sx_in(), f.call(f.sx_in()),
+                                         f.name_in(), f.name_out()))
+        return generate_sources(params, OPERATION_MODES, extra=extra)[0]
+
+    return _build("model", repr(params), source, export_function_names() + names)
 
 
 def model_core(params: Parameters) -> CompiledLibrary | None:
@@ -144,15 +169,18 @@ def model_core(params: Parameters) -> CompiledLibrary | None:
 def _split_core() -> CompiledLibrary | None:
     from ..distribution.split import SX_METHODS, assess_function, method_function
 
-    funcs = [method_function(m, 3) for m in SX_METHODS] + [assess_function(3)]
-    cg = ca.CodeGenerator("rpm_split.c")
-    for f in funcs:
-        cg.add(f)
-    with tempfile.TemporaryDirectory() as tmp:
-        cg.generate(tmp + os.sep)
-        with open(os.path.join(tmp, "rpm_split.c")) as fh:
-            c_text = fh.read()
-    return _build("split", c_text, [f.name() for f in funcs])
+    names = ["split_" + m.replace("-", "_") for m in SX_METHODS] + ["assess"]
+
+    def source() -> str:
+        cg = ca.CodeGenerator("rpm_split.c")
+        for f in [method_function(m, 3) for m in SX_METHODS] + [assess_function(3)]:
+            cg.add(f)
+        with tempfile.TemporaryDirectory() as tmp:
+            cg.generate(tmp + os.sep)
+            with open(os.path.join(tmp, "rpm_split.c")) as fh:
+                return fh.read()
+
+    return _build("split", "", source, names)
 
 
 def split_core() -> CompiledLibrary | None:

@@ -50,8 +50,9 @@ class ForceController:
 
     Attributes
     ----------
-    q, qd, qdd : array, shape (3,)
-        Input buffers; :meth:`step` reads them (write into them to avoid a copy).
+    q, qd, qdd : array, shape (3,) [rad, m], [rad/s, m/s], [rad/s^2, m/s^2]
+        Input buffers in the mode's coordinates; :meth:`step` reads them (write into
+        them to avoid a copy).
     f : array, shape (4,) [N, N, N, N m]
         Output buffer, overwritten by every call: copy it to keep it.
     tau : array, shape (3,) or None

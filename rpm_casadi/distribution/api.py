@@ -45,7 +45,7 @@ def distribute(J, tau=None, *, method: str = "pinv", weights=None, fmin=None, fm
     J : KinematicState, or array of shape (4, n) or (N, 4, n)
         Either the state from :meth:`Mechanism.state` (which carries J, tau and the
         base-coordinate quantities; then leave ``tau`` out), or the Jacobian dd/dq.
-    tau : array, shape (n,) or (N, n)
+    tau : array, shape (n,) or (N, n) [N m for angles, N for lengths]
         Generalised forces, when J is an array.
     method : str
         ``pinv`` (Eq. 35, default), ``exact`` (min F^T W F within the bounds),
@@ -67,6 +67,9 @@ def distribute(J, tau=None, *, method: str = "pinv", weights=None, fmin=None, fm
     Returns
     -------
     ForceDistribution
+        ``F`` (N, 4) [N, N, N, N m], ``feasible``, ``s``, ``margin``, ``reaction``,
+        ``condition_number`` (N,). A single J (4, n) gives F (4,) and scalars; a
+        KinematicState is always batched (leading N, N = 1 for one sample).
 
     Raises
     ------

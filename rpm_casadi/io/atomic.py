@@ -21,7 +21,11 @@ def _temp_next_to(path: str) -> str:
     folder = os.path.dirname(os.path.abspath(path))
     base = os.path.basename(path)
     ext = os.path.splitext(base)[1]
-    fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=f".tmp{ext}", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=f".tmp{ext}", dir=folder)
+    except OSError as exc:
+        why = "its folder does not exist" if not os.path.isdir(folder) else (exc.strerror or str(exc))
+        raise OSError(exc.errno, f"cannot write {path!r}: {why}") from None
     os.close(fd)
     os.chmod(tmp, _umask_mode())
     return tmp

@@ -200,23 +200,30 @@ class Mechanism:
 
     # -- dynamics ----------------------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
-        """Mass matrix M(q): shape (n, n) or (N, n, n), symmetric positive definite."""
+        """Mass matrix M(q): shape (n, n) or (N, n, n), symmetric positive definite.
+
+        Units follow the coordinates: kg for length-length entries, kg m for
+        angle-length, kg m^2 for angle-angle.
+        """
         arr, single = self._q(q)
         return self._out(evaluate(self._fn["mass"], len(arr), arr)[0], single)
 
     def coriolis(self, q, qd) -> np.ndarray:
-        """Velocity term C(q, qd) qd: shape (n,) or (N, n)."""
+        """Velocity term C(q, qd) qd: shape (n,) or (N, n) [N m for angles, N for lengths]."""
         arr, single = self._q(q)
         v = self._qv("qd", qd, len(arr))
         return self._out(evaluate(self._fn["coriolis"], len(arr), arr, v)[0], single)
 
     def gravity(self, q) -> np.ndarray:
-        """Gravity term G(q) = dU/dq: shape (n,) or (N, n)."""
+        """Gravity term G(q) = dU/dq: shape (n,) or (N, n) [N m for angles, N for lengths]."""
         arr, single = self._q(q)
         return self._out(evaluate(self._fn["gravity"], len(arr), arr)[0], single)
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
-        """tau = M qdd + C qd + G in the mode's coordinates: shape (n,) or (N, n)."""
+        """tau = M qdd + C qd + G in the mode's coordinates: shape (n,) or (N, n).
+
+        q [rad, m], qd [rad/s, m/s], qdd [rad/s^2, m/s^2]; tau [N m for angles, N for lengths].
+        """
         arr, single = self._q(q)
         v, a = self._qv("qd", qd, len(arr)), self._qv("qdd", qdd, len(arr))
         return self._out(evaluate(self._fn["inverse_dynamics"], len(arr), arr, v, a)[0], single)

@@ -29,6 +29,18 @@ def _figure(solutions, title: str | None):
             ax.axvline(ts, color="k", ls="--", lw=0.8)
         axes[0].annotate(f"switch {a.mode.name} → {b.mode.name}", (ts, 1.0), xycoords=("data", "axes fraction"),
                          xytext=(4, -12), textcoords="offset points", fontsize=8)
+    # Force bounds (dashed) and the spans where the forces violate them (shaded).
+    dist = solutions[0].distribution
+    shaded = False
+    for i, ax in enumerate(axes):
+        for b in (dist.fmin[i], dist.fmax[i]):
+            if abs(b) < float("inf"):
+                ax.axhline(b, color="tab:red", ls=":", lw=1.0, label="bound" if (i == 0 and b == dist.fmin[0]) else None)
+        for sol in solutions:
+            for a, b in sol.infeasible_spans():
+                ax.axvspan(a, b, color="tab:red", alpha=0.12, lw=0,
+                           label="outside the bounds" if (i == 0 and not shaded) else None)
+                shaded = True
     for ax, lab in zip(axes, _LABELS):
         ax.set_ylabel(lab)
         ax.grid(True, alpha=0.3)
