@@ -95,13 +95,17 @@ def main() -> None:
     buf.set_res(0, memoryview(F))
     buf.set_res(1, memoryview(tau))
     ctrl = ForceController("1R2T", compiled=True)
+    ctrl_x = ForceController("1R2T", "exact", fmin=-2.45, fmax=2.45, compiled=True)
     rows = [("SX Function call (numpy in, DM out)", per_call(lambda: sx(q, qd, qdd, w), 2000)),
             ("compiled Function call (numpy in, DM out)", per_call(lambda: ext(q, qd, qdd, w), 5000)),
             ("compiled, buffer interface (evaluate only)", per_call(run, 200000)),
             ("ForceController(...)(q, qd, qdd)", per_call(lambda: ctrl(q, qd, qdd), 100000)),
-            ("ForceController.step() (own buffers)", per_call(ctrl.step, 200000))]
+            ("ForceController.step() (own buffers)", per_call(ctrl.step, 200000)),
+            ("ForceController exact (q, qd, qdd)", per_call(lambda: ctrl_x(q, qd, qdd), 100000)),
+            ("ForceController exact .step()", per_call(ctrl_x.step, 200000))]
     base = rows[0][1]
-    print("\nPython, one sample of rpm_forces_1r2t, us per call (ratio to the SX call):")
+    print("\nPython, one sample of rpm_forces_1r2t (last two: rpm_forces_bounded_1r2t), us per call "
+          "(ratio to the SX call):")
     for name, t in rows:
         print(f"  {name:<44} {t * 1e6:9.3f}   {base / t:8.1f}x")
 
