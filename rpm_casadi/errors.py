@@ -40,7 +40,8 @@ class ParameterError(InputError):
 
     def __init__(self, key: str, message: str):
         self.key = key
-        super().__init__(f"parameter {key!r}: {message}")
+        # File-level problems (key "<file>", "<root>") are not about one parameter.
+        super().__init__(message if key.startswith("<") else f"parameter {key!r}: {message}")
 
 
 class WorkspaceError(RpmError):

@@ -71,7 +71,7 @@ def test_start_end_pose_with_units(tmp_path):
     (["solve", "--mode", "1R2T", "--start", "theta=0,x=0,z=400mm", "--end", "theta=0,x=0,z=230mm"], "limb 1"),
     (["solve", "--mode", "1R2T", "--start", "theta=0,x=0,z=230mm"], "--start and --end"),
     (["solve", "--mode", "2R1T", "--start", "theta=0,x=0,z=0.23", "--end", "theta=0,phi=0,z=0.23"], "'x'"),
-    (["solve", "--mode", "3R"], "unknown mode"),
+    (["solve", "--mode", "3R"], "--mode must be one of 1R2T, 2R1T"),
     (["solve", "--weights", "1,1,0,1"], "weights"),
     (["solve", "--duration", "0"], "--duration"),
     (["solve", "--rate", "abc"], "invalid float"),

@@ -65,6 +65,8 @@ def motions_from_args(args, duration: float | None = None) -> tuple[list[Quintic
         if args.start is not None:
             raise InputError("--start/--end need --mode (1R2T or 2R1T)")
         return paper_scenario(td), f"paper scenario (1R2T then 2R1T), td = {td:g} s"
+    if args.mode.strip().upper() not in OPERATION_MODES:
+        raise InputError(f"--mode must be one of {', '.join(OPERATION_MODES)}, got {args.mode!r}")
     mode = get_mode(args.mode)
     if mode.name not in OPERATION_MODES:
         raise InputError(f"--mode must be one of {', '.join(OPERATION_MODES)}, got {args.mode!r}")
