@@ -1,6 +1,5 @@
 """rpm-casadi solve / params end to end, in a temporary folder."""
 
-import csv
 import subprocess
 import sys
 

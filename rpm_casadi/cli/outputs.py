@@ -5,7 +5,17 @@ from __future__ import annotations
 from ..io.atomic import atomic_write_files, write_text
 from ..model.parameters import DEFAULT_PARAMETERS, Parameters, load_parameters
 
-__all__ = ["add_output_options", "load_params", "plot_format", "write_outputs"]
+__all__ = ["add_motion_options", "add_output_options", "load_params", "plot_format", "write_outputs"]
+
+
+def add_motion_options(p, *, rate_help: str = "samples per second (default 1000)") -> None:
+    """``--mode``, ``--duration S`` and ``--rate HZ``: which paper motion, how long, how finely sampled."""
+    from ..trajectories import PAPER_DURATION
+
+    p.add_argument("--mode", help="1R2T or 2R1T (any case); omitted: the paper scenario")
+    p.add_argument("--duration", type=float, default=PAPER_DURATION, metavar="S",
+                   help="duration td of each motion [s] (default 5)")
+    p.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help=rate_help)
 
 
 def add_output_options(p, *, csv: str, plot: str) -> None:

@@ -12,8 +12,8 @@ from ..errors import InputError
 from ..io.forces_csv import forces_csv_text
 from ..model.modes import OPERATION_MODES, get_mode
 from ..solution import solve_trajectories
-from ..trajectories import PAPER_DURATION, QuinticMotion, paper_motion, paper_scenario
-from .outputs import add_output_options, load_params, plot_format, write_outputs
+from ..trajectories import QuinticMotion, paper_motion, paper_scenario
+from .outputs import add_motion_options, add_output_options, load_params, plot_format, write_outputs
 from .units import parse_floats, parse_pose
 
 #: Longest duration tried by --min-duration [s].
@@ -28,11 +28,7 @@ def register(sub) -> None:
         "or a quintic between two poses (--mode with --start and --end). Writes a CSV "
         "(SI units) and a plot, and prints the peak forces. Exit status 3: the forces "
         "violate the bounds somewhere (the output is still written).")
-    p.add_argument("--mode", help="1R2T or 2R1T (any case); omitted: the paper scenario")
-    p.add_argument("--duration", type=float, default=PAPER_DURATION, metavar="S",
-                   help="duration td of each motion [s] (default 5)")
-    p.add_argument("--rate", type=float, default=1000.0, metavar="HZ",
-                   help="samples per second, both ends of each motion included (default 1000)")
+    add_motion_options(p, rate_help="samples per second, both ends of each motion included (default 1000)")
     p.add_argument("--start", metavar="POSE", help="start pose, e.g. theta=10deg,x=-30mm,z=250mm (with --mode)")
     p.add_argument("--end", metavar="POSE", help="end pose, e.g. theta=0,x=0,z=0.23 (with --mode)")
     p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (positive; default 1,1,1,1)")

@@ -8,7 +8,8 @@ import time
 from ..errors import InputError
 from ..model.modes import OPERATION_MODES, get_mode
 from ..model.parameters import DEFAULT_PARAMETERS, load_parameters
-from ..trajectories import PAPER_DURATION, paper_motion, paper_scenario
+from ..trajectories import paper_motion, paper_scenario
+from .outputs import add_motion_options
 from .units import parse_floats
 
 
@@ -19,12 +20,9 @@ def register(sub) -> None:
         "installed, the paper's protocol, the power balance, forward simulation) on the paper "
         "scenario or one mode's paper motion; print the table, draw the Fig. 3 comparison, and exit "
         "with status 1 if any check exceeds its tolerance.")
-    p.add_argument("--mode", help="1R2T or 2R1T (any case); omitted: the paper scenario")
-    p.add_argument("--duration", type=float, default=PAPER_DURATION, metavar="S",
-                   help="duration td of each motion [s] (default 5)")
+    add_motion_options(p)
     p.add_argument("--method", default="pinv", metavar="NAME",
                    help="force distribution: pinv (default) or zero-reaction")
-    p.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="samples per second (default 1000)")
     p.add_argument("--sim-steps", type=int, default=200, metavar="K", help="RK4 steps per motion (default 200)")
     p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (pinv only; default 1,1,1,1)")
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML)")

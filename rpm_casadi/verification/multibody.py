@@ -67,7 +67,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..model.parameters import DEFAULT_PARAMETERS, Parameters
-from .bodies import LINKS, NB, PLATFORM, ROTOR, SLIDERS, Poses, body_inertia, body_poses
+from .bodies import NB, ROTOR, SLIDERS, Poses, body_inertia, body_poses
 from .constraints import Constraints, mechanism_joints
 from .motion import ModeMotion, mode_motion, platform_twist_basis
 from .spatial import cross, matvec
@@ -279,7 +279,6 @@ class FullCoordinateModel:
         for _ in range(2 if extended else 0):  # mixed-precision iterative refinement
             res = rhs_x - np.einsum("nmk,nkj->nmj", Arx[:, :, 6:], X)
             X += solve(res.astype(float))
-        N = len(P)
         N4x = np.concatenate([Kx, X], axis=1)
         grad_g = np.einsum("nk,nki->ni", Ax[:, C.reconfigurable], N4x).astype(float)
         N4 = N4x.astype(float)

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import InputError, RpmError
 from ..model.parameters import DEFAULT_PARAMETERS, Parameters
-from .bodies import LINKS, PLATFORM, ROTOR, body_poses
+from .bodies import LINKS, PLATFORM, body_poses
 from .motion import mode_motion
 from .multibody import SWITCH_TOL, check_method, check_weights
 from .spatial import rot_y
