@@ -38,8 +38,11 @@ def check_conditioning(J: np.ndarray, w: np.ndarray, cond_max: float = DEFAULT_C
         Naming the first offending sample and its condition number.
     """
     A = np.einsum("nki,nkj->nij", J, J / w[None, :, None])
+    # A is symmetric positive semi-definite: its 2-norm condition number is the ratio of its
+    # extreme eigenvalues (half the cost of the SVD behind np.linalg.cond).
     with np.errstate(all="ignore"):
-        cond = np.linalg.cond(A)
+        ev = np.linalg.eigvalsh(A)
+        cond = np.where(ev[:, 0] > 0, ev[:, -1] / ev[:, 0], np.inf)
     bad = ~(cond <= cond_max)
     if bad.any():
         i = int(np.argmax(bad))
