@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InputError, SolverError
 
-__all__ = ["as_batch", "evaluate", "unstack"]
+__all__ = ["as_batch", "evaluate"]
 
 
 def as_batch(value, width: int, name: str) -> tuple[np.ndarray, bool]:
@@ -117,7 +117,3 @@ def evaluate(fn: ca.Function, n: int, *args, shared: tuple[int, ...] = ()) -> li
     return [a[:, 0, 0] if r == c == 1 else (a[:, 0, :] if c == 1 else a.transpose(0, 2, 1))
             for a, (r, c) in zip(outs, m.out_shapes)]
 
-
-def unstack(raw: np.ndarray, rows: int, cols: int, n: int) -> np.ndarray:
-    """Turn CasADi's horizontally stacked (rows, cols*n) output into shape (n, rows, cols)."""
-    return raw.reshape(rows, n, cols).transpose(1, 0, 2)
