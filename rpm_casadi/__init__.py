@@ -61,6 +61,7 @@ from .trajectories import (
 
 if TYPE_CHECKING:
     from .analysis import DmeIndices, DmeMap, dme_indices, dme_map
+    from .distribution import ForceSplit
     from .force_capability import Capability, CapabilityMap, capability, capability_map
     from .mechanism import (
         ForceDistribution,
@@ -82,6 +83,7 @@ _LAZY = {
     "DmeIndices": "analysis", "DmeMap": "analysis", "dme_indices": "analysis", "dme_map": "analysis",
     "Capability": "force_capability", "CapabilityMap": "force_capability", "capability": "force_capability",
     "capability_map": "force_capability",
+    "ForceSplit": "distribution",
     "ForceDistribution": "mechanism", "ForceSolution": "mechanism", "KinematicState": "mechanism",
     "Mechanism": "mechanism", "distribute": "mechanism", "distribute_state": "mechanism",
     "solve_trajectories": "mechanism", "solve_trajectory": "mechanism",
@@ -107,7 +109,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices",
-    "DmeMap", "ForceDistribution", "ForceSolution", "InfeasibleError", "InputError", "KinematicState",
+    "DmeMap", "ForceDistribution", "ForceSplit", "ForceSolution", "InfeasibleError", "InputError", "KinematicState",
     "MODES", "Mechanism", "Mode", "Motion", "OptimalMotion", "OptimalPhase", "ParameterError", "Parameters",
     "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "RpmError", "SegmentPath", "SimulatedMotion",
     "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory", "WorkspaceError",

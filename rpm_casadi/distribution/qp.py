@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from ..errors import InputError, SolverError
 
-__all__ = ["EXTRA_FOR", "FAILED", "INFEASIBLE", "QP_SETTINGS", "SOLVED", "available_qp_solvers", "solve_qp_batch"]
+__all__ = ["EXTRA_FOR", "FAILED", "INFEASIBLE", "QP_SETTINGS", "SOLVED", "available_qp_solvers", "check_solver",
+           "solve_qp_batch"]
 
 #: Per-solver settings profiles, tried in order until one reports success, chosen on
 #: seeded random problems for agreement with ``exact`` to 1e-7 relative. The second
@@ -53,7 +54,8 @@ def available_qp_solvers() -> list[str]:
     return [s for s in QP_SETTINGS if s in qpsolvers.available_solvers]
 
 
-def _check_solver(name: str) -> None:
+def check_solver(name: str) -> None:
+    """Raise InputError unless the qpsolvers backend `name` is installed and has settings here."""
     avail = available_qp_solvers()
     if name not in avail:
         known = ", ".join(f"qp:{s}" for s in avail) or "none"
@@ -93,7 +95,7 @@ def solve_qp_batch(solver: str, J: np.ndarray, tau: np.ndarray, w: np.ndarray,
         The solver's own outcome: :data:`SOLVED`, :data:`INFEASIBLE` (it certified
         infeasibility under every settings profile) or :data:`FAILED`.
     """
-    _check_solver(solver)
+    check_solver(solver)
     import qpsolvers
 
     N = len(J)

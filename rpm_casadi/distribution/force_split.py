@@ -1,0 +1,214 @@
+"""The force-split specification: one frozen, validated value that every entry point takes as ``split=``.
+
+A :class:`ForceSplit` says *how* the four actuator forces are chosen among the infinitely many that
+satisfy ``J^T F = tau``: the method, the weights W, the force bounds and the conditioning limit.
+It is checked once, at construction, so every later call can trust it. Wherever the package splits
+forces (:meth:`rpm_casadi.Mechanism.forces`, :func:`rpm_casadi.distribute`, the controller, the
+planners, the maps, the sweeps) the keyword is ``split=``, and a bare method name is short for
+``ForceSplit(name)``::
+
+    split = ForceSplit("exact", fmin=-40.0, fmax=40.0)
+    mech.forces(q, qd, qdd, split=split)
+    mech.forces(q, qd, qdd, split="pinv")
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..description.limits import check_bounds, check_weights
+from ..errors import InputError
+from .closed_form import DEFAULT_COND_MAX
+from .methods import SX_METHODS
+from .qp import available_qp_solvers, check_solver
+
+__all__ = ["ForceSplit", "SplitLike", "as_split", "known_method"]
+
+#: Methods that need finite bounds on every actuator.
+_NEEDS_FINITE = ("max-margin",)
+#: Methods whose result does not depend on the weights.
+_UNWEIGHTED = ("zero-reaction", "max-margin")
+
+
+def known_method(method: object) -> str:
+    """Check a method name: a closed-form method or ``qp:<solver>`` with the solver installed.
+
+    Returns the name; raises :class:`InputError` naming the known methods otherwise.
+    """
+    if not isinstance(method, str):
+        raise InputError(f"method must be a string such as 'pinv', got {type(method).__name__}")
+    if method in SX_METHODS:
+        return method
+    if method.startswith("qp:"):
+        check_solver(method[3:])
+        return method
+    known = ", ".join(list(SX_METHODS) + [f"qp:{s}" for s in available_qp_solvers()])
+    raise InputError(f"unknown method {method!r}; known: {known}")
+
+
+def _as_tuple(values: NDArray) -> tuple[float, ...]:
+    return tuple(float(v) for v in values)
+
+
+@dataclass(frozen=True)
+class ForceSplit:
+    """How the actuator forces are chosen: method, weights, bounds and conditioning limit.
+
+    Parameters
+    ----------
+    method : str
+        ``pinv`` (Eq. 35, the weighted minimum norm, default), ``exact`` (min F^T W F within the
+        bounds), ``max-margin`` (largest smallest distance to the bounds relative to each range;
+        needs finite bounds), ``min-max`` (min max_i w_i |f_i| within the bounds), ``zero-reaction``
+        (F = J4^-T tau4, no load on the reconfigurable joint) or ``qp:<solver>`` (the ``exact``
+        problem through qpsolvers; the solver must be installed).
+    weights : array, shape (4,), optional
+        Diagonal of W, positive and finite; default all ones. Every method is invariant to a
+        common scale of the weights, so they are stored as given and used normalised
+        (:attr:`w`, largest weight 1). Refused with ``zero-reaction`` and ``max-margin``, which
+        ignore them.
+    fmin, fmax : float or array of 4, optional
+        Force bounds [N, N, N, N m]: one number for all four actuators or four numbers; default
+        unbounded (``-inf``/``+inf``). Bounds whose magnitude exceeds :attr:`INFINITE` are taken as
+        infinite: no mechanism reaches such a force, and the zonotope and margin arithmetic of
+        larger finite numbers overflows.
+    cond_max : float
+        Largest accepted condition number of ``J^T W^-1 J`` (finite, at least 1).
+
+    Raises
+    ------
+    InputError
+        Unknown method or missing QP solver, bad weights or bounds, weights given to a method
+        that ignores them, a bound-based method without finite bounds, a bad ``cond_max``.
+
+    Examples
+    --------
+    >>> ForceSplit("exact", fmin=-40, fmax=40).bounded
+    True
+    >>> ForceSplit().method
+    'pinv'
+    """
+
+    method: str
+    weights: tuple[float, ...] | None
+    fmin: tuple[float, ...]
+    fmax: tuple[float, ...]
+    cond_max: float
+
+    #: Bounds of larger magnitude than this [N, N m] count as infinite.
+    INFINITE: ClassVar[float] = 1e12
+
+    def __init__(self, method: str = "pinv", *, weights: ArrayLike | None = None, fmin: ArrayLike | None = None,
+                 fmax: ArrayLike | None = None, cond_max: float = DEFAULT_COND_MAX) -> None:
+        set_ = object.__setattr__
+        set_(self, "method", method)
+        set_(self, "weights", weights)
+        set_(self, "fmin", fmin)
+        set_(self, "fmax", fmax)
+        set_(self, "cond_max", cond_max)
+        self._validate()
+
+    def _validate(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "method", known_method(self.method))
+        if self.weights is not None:
+            if self.method in _UNWEIGHTED:
+                raise InputError(f"method {self.method!r} does not use weights; leave them out")
+            set_(self, "weights", _as_tuple(check_weights(self.weights)))
+        lo, hi = check_bounds(self.fmin, self.fmax)
+        lo = np.where(lo < -self.INFINITE, -np.inf, lo)
+        hi = np.where(hi > self.INFINITE, np.inf, hi)
+        set_(self, "fmin", _as_tuple(lo))
+        set_(self, "fmax", _as_tuple(hi))
+        if self.method in _NEEDS_FINITE and not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise InputError(f"method {self.method!r} needs finite fmin and fmax on every actuator, "
+                             f"got fmin = {list(self.fmin)}, fmax = {list(self.fmax)}")
+        c = self.cond_max
+        if isinstance(c, bool) or not isinstance(c, (int, float, np.floating, np.integer)):
+            raise InputError(f"cond_max must be a number, got {type(c).__name__}")
+        if not math.isfinite(float(c)) or float(c) < 1.0:
+            raise InputError(f"cond_max must be a finite number of at least 1 (a condition number), got {c!r}")
+        set_(self, "cond_max", float(c))
+
+    # -- derived views -------------------------------------------------------------------------------
+
+    @property
+    def w(self) -> NDArray[np.float64]:
+        """The weights normalised to a largest weight of 1, shape (4,); all ones without weights."""
+        if self.weights is None:
+            return np.ones(4)
+        w = np.asarray(self.weights)
+        return w / w.max()
+
+    @property
+    def lower(self) -> NDArray[np.float64]:
+        """fmin as an array, shape (4,) [N, N, N, N m]."""
+        return np.asarray(self.fmin)
+
+    @property
+    def upper(self) -> NDArray[np.float64]:
+        """fmax as an array, shape (4,) [N, N, N, N m]."""
+        return np.asarray(self.fmax)
+
+    @property
+    def bounded(self) -> bool:
+        """Whether any bound is finite."""
+        return bool(np.any(np.isfinite(self.lower)) or np.any(np.isfinite(self.upper)))
+
+    @property
+    def finite(self) -> bool:
+        """Whether every bound is finite (a zonotope of finite size)."""
+        return bool(np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper)))
+
+    @property
+    def is_qp(self) -> bool:
+        """Whether the split runs through a general QP solver (``qp:<solver>``)."""
+        return self.method.startswith("qp:")
+
+    def replace(self, **changes: Any) -> ForceSplit:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def __str__(self) -> str:
+        parts = [self.method]
+        if self.weights is not None:
+            parts.append("weights " + ",".join(f"{v:g}" for v in self.weights))
+        if self.bounded:
+            parts.append("fmin " + ",".join(f"{v:g}" for v in self.fmin))
+            parts.append("fmax " + ",".join(f"{v:g}" for v in self.fmax))
+        return ", ".join(parts)
+
+
+#: What ``split=`` accepts: a ForceSplit, a method name (short for ``ForceSplit(name)``) or None (pinv).
+SplitLike = ForceSplit | str | None
+
+
+def as_split(split: SplitLike = None, *, fmin: ArrayLike | None = None, fmax: ArrayLike | None = None) -> ForceSplit:
+    """The ForceSplit that ``split=`` means.
+
+    Parameters
+    ----------
+    split : ForceSplit, str or None
+        A ForceSplit is returned as it is; a method name gives ``ForceSplit(name)``; None gives
+        ``ForceSplit()`` (pinv).
+    fmin, fmax : float or array of 4, optional
+        Bounds to put into a split given by name (for callers whose bounds come from elsewhere).
+        Refused together with a ForceSplit that has bounds of its own.
+    """
+    if isinstance(split, ForceSplit):
+        if fmin is None and fmax is None:
+            return split
+        if split.bounded:
+            raise InputError("give the force bounds once: in the ForceSplit or as fmin/fmax, not both")
+        return split.replace(fmin=fmin, fmax=fmax)
+    if split is None:
+        split = "pinv"
+    if not isinstance(split, str):
+        raise InputError(f"split must be a ForceSplit or a method name, got {type(split).__name__}")
+    return ForceSplit(split, fmin=fmin, fmax=fmax)
