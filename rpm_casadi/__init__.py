@@ -48,9 +48,11 @@ from .errors import (
 )
 from .trajectories import (
     Motion,
+    MotionLike,
     PhasePlaneLaw,
     QuinticLaw,
     QuinticMotion,
+    Scenario,
     SegmentPath,
     SplinePath,
     Trajectory,
@@ -108,10 +110,10 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
-    "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices",
-    "DmeMap", "ForceDistribution", "ForceSplit", "ForceSolution", "InfeasibleError", "InputError", "KinematicState",
-    "MODES", "Mechanism", "Mode", "Motion", "OptimalMotion", "OptimalPhase", "ParameterError", "Parameters",
-    "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "RpmError", "SegmentPath", "SimulatedMotion",
+    "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
+    "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError", "KinematicState", "MODES",
+    "Mechanism", "Mode", "Motion", "MotionLike", "OptimalMotion", "OptimalPhase", "ParameterError", "Parameters",
+    "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "RpmError", "Scenario", "SegmentPath", "SimulatedMotion",
     "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory", "WorkspaceError",
     "__version__", "capability", "capability_map", "distribute", "distribute_state", "dme_indices", "dme_map",
     "get_mode", "load_parameters", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate",

@@ -159,7 +159,7 @@ def motions_from_args(args, duration: float | None = None, params=None) -> tuple
     check_duration(td)
     check_rate(args.rate)
     if args.mode is None:
-        return paper_scenario(td), f"paper scenario (1R2T then 2R1T), td = {td:g} s"
+        return list(paper_scenario(td)), f"paper scenario (1R2T then 2R1T), td = {td:g} s"
     mode = operation_mode(args.mode)
     if args.path is not None:
         path = load_path(args.path, mode.name, params)

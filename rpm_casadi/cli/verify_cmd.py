@@ -55,7 +55,7 @@ def run(args) -> int:
     if not cond_max > 1:
         raise InputError(f"--cond-max must be a number above 1, got {cond_max:g}")
     if args.mode is None:
-        motions, what = paper_scenario(args.duration), "paper scenario (1R2T then 2R1T)"
+        motions, what = list(paper_scenario(args.duration)), "paper scenario (1R2T then 2R1T)"
     else:
         mode = operation_mode(args.mode)
         motions, what = [paper_motion(mode.name, args.duration)], f"{mode.name} paper motion"

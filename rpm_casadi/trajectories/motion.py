@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..description.modes import Mode, get_mode
 from ..errors import InputError
 from .laws import TimeLaw
 from .paths import Path
@@ -43,7 +44,9 @@ class Motion:
         if not math.isfinite(t0):
             raise InputError(f"t0 must be finite, got {t0!r}")
         self.path, self.law, self.t0 = path, law, float(t0)
-        self.mode = mode if mode is not None else path.mode
+        name = mode if mode is not None else path.mode
+        #: The mode of the coordinates (None: not given; :meth:`sample` then refuses).
+        self.mode: Mode | None = get_mode(name) if name is not None else None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.path!r}, {self.law!r}, t0={self.t0!r})"
@@ -83,4 +86,4 @@ class Motion:
             raise InputError("the motion has no mode; give the path a mode (or the Motion mode=) to sample it")
         t = sample_times(self.t0, self.t_end, rate)
         q, qd, qdd = self.evaluate(t)
-        return Trajectory(mode=self.mode, t=t, q=q, qd=qd, qdd=qdd)  # type: ignore[arg-type]  # a name is resolved
+        return Trajectory(mode=self.mode, t=t, q=q, qd=qd, qdd=qdd)

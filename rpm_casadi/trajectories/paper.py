@@ -11,9 +11,11 @@ z = 230 mm), then 2R1T on [td, 2 td].
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from ..description.modes import get_mode
 from ..errors import InputError
+from .protocol import MotionLike, Scenario
 from .quintic import QuinticMotion
 from .trajectory import Trajectory
 
@@ -40,11 +42,11 @@ def paper_motion(mode: str, duration: float = PAPER_DURATION, t0: float = 0.0) -
     return QuinticMotion(m, start, end, duration, t0)
 
 
-def paper_scenario(duration: float = PAPER_DURATION) -> list[QuinticMotion]:
-    """The reconfiguration scenario: 1R2T on [0, td], then 2R1T on [td, 2 td]."""
-    return [paper_motion("1R2T", duration, 0.0), paper_motion("2R1T", duration, duration)]
+def paper_scenario(duration: float = PAPER_DURATION) -> Scenario:
+    """The reconfiguration scenario: 1R2T on [0, td], then 2R1T on [td, 2 td] (td = duration [s])."""
+    return Scenario([paper_motion("1R2T", duration, 0.0), paper_motion("2R1T", duration, duration)])
 
 
-def sample_scenario(motions: list[QuinticMotion], rate: float = 1000.0) -> list[Trajectory]:
+def sample_scenario(motions: Sequence[MotionLike], rate: float = 1000.0) -> list[Trajectory]:
     """Sample each motion at ``rate`` [Hz], both ends of each included."""
     return [m.sample(rate) for m in motions]
