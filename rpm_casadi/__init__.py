@@ -33,6 +33,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from . import logs as _logs  # noqa: F401  (installs the NullHandler of the package's logger)
 from ._version import __version__
 from .description import DEFAULT_PARAMETERS, MODES, Mode, Parameters, get_mode, load_parameters
 from .errors import (

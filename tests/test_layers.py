@@ -20,7 +20,7 @@ PKG = "rpm_casadi"
 
 #: Bottom to top; the subpackages (or top-level modules) of one layer are peers.
 LAYERS: list[tuple[str, ...]] = [
-    ("_version", "errors"),
+    ("_version", "errors", "logs"),
     ("io",),
     ("description",),
     ("trajectories",),
@@ -46,7 +46,8 @@ ONLY = {
 }
 
 #: Modules that must import without CasADi.
-CASADI_FREE = ("rpm_casadi.errors", "rpm_casadi.io", "rpm_casadi.description", "rpm_casadi.trajectories")
+CASADI_FREE = ("rpm_casadi.errors", "rpm_casadi.logs", "rpm_casadi.io", "rpm_casadi.description",
+               "rpm_casadi.trajectories")
 
 
 def package_sources(root: str = ROOT, pkg: str = PKG) -> dict[str, tuple[str, bool]]:
