@@ -12,11 +12,13 @@ and joins them.
 
 from .distribute import METHODS, available_methods, distribute, distribute_state
 from .mechanism import Mechanism
+from .resolve import MechanismLike, as_mechanism
 from .result import ForceDistribution
 from .solution import ForceSolution, infeasible_spans, solve_trajectories, solve_trajectory
 from .state import KinematicState
 
 __all__ = [
-    "ForceDistribution", "ForceSolution", "KinematicState", "METHODS", "Mechanism", "available_methods",
-    "distribute", "distribute_state", "infeasible_spans", "solve_trajectories", "solve_trajectory",
+    "ForceDistribution", "ForceSolution", "KinematicState", "METHODS", "Mechanism", "MechanismLike",
+    "as_mechanism", "available_methods", "distribute", "distribute_state", "infeasible_spans",
+    "solve_trajectories", "solve_trajectory",
 ]
