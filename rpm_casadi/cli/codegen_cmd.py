@@ -8,6 +8,7 @@ import os
 from ..codegen.package import write_package
 from ..codegen.parametric import write_parametric_package
 from ..errors import InputError
+from .checks import output_path
 from .outputs import load_params
 
 
@@ -18,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "CodeGenerator, the mechanism parameters baked in), CMakeLists.txt, Makefile, example.c and "
         "README.md. With --build, also compile the static and shared libraries and the example with "
         "the system C compiler (takes several seconds) and run the example once.")
-    p.add_argument("--out", required=True, metavar="DIR",
+    p.add_argument("--out", type=output_path, required=True, metavar="DIR",
                    help="package folder (created if missing; its parent must exist)")
     p.add_argument("--params", metavar="FILE", help="mechanism parameters to bake in (TOML; default the paper's)")
     p.add_argument("--build", action="store_true", help="compile the libraries and the example, run the example")
@@ -34,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     _check_folder(args.out, args.force)
     if args.parametric:
-        if args.params:
+        if args.params is not None:
             raise InputError("--parametric takes the parameters at run time (input p); leave out --params")
         result = write_parametric_package(args.out, build=args.build)
         print(f"wrote {result.out_dir} (parametric: p is the last input of every function, see the header):")

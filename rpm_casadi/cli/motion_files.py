@@ -7,7 +7,7 @@ import numpy as np
 from ..description.modes import OPERATION_MODES, get_mode
 from ..description.parameters import Parameters
 from ..errors import InputError, WorkspaceError
-from ..io.motion_csv import MotionTable, read_motion_csv
+from ..io.motion_csv import MotionTable, read_motion_csv, warn_inconsistent_rates
 from ..mechanism import Mechanism
 from ..trajectories import SplinePath, Trajectory, sampled_trajectory
 
@@ -58,6 +58,7 @@ def load_trajectory(file: str, mode: str | None, params: Parameters) -> tuple[Tr
     table = read_motion_csv(file, _modes(), mode=mode, timed=True, option="--trajectory")
     _check_reach(table, file, "--trajectory", params)
     assert table.t is not None
+    warn_inconsistent_rates(table, file)
     try:
         tr = sampled_trajectory(table.mode, table.t, table.q, table.qd, table.qdd)
     except InputError as exc:

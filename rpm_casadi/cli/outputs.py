@@ -16,6 +16,7 @@ from ..io.atomic import atomic_write_files, write_text
 from ..io.targets import check_output_paths, is_stdout
 from ..plotting.backend import checked_figure_format
 from ..trajectories import PAPER_DURATION
+from .checks import output_path
 
 __all__ = ["add_motion_options", "add_output_options", "check_outputs", "load_params", "plot_format",
            "write_outputs"]
@@ -32,16 +33,17 @@ def add_motion_options(p, *, rate_help: str = "samples per second (default 1000)
 def add_output_options(p, *, csv: str, plot: str) -> None:
     """``--params FILE``, ``--out FILE`` (default ``csv``), ``--plot FILE`` (default ``plot``) / ``--no-plot``."""
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
-    p.add_argument("--out", metavar="FILE", help=f"CSV output (default {csv}; - for standard output)")
+    p.add_argument("--out", type=output_path, metavar="FILE",
+                   help=f"CSV output (default {csv}; - for standard output)")
     p.set_defaults(out_default=csv)
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--plot", default=plot, metavar="FILE", help=f"figure output (default {plot})")
+    g.add_argument("--plot", type=output_path, default=plot, metavar="FILE", help=f"figure output (default {plot})")
     g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
 
 
 def load_params(args) -> Parameters:
     """The parameters named by ``--params``, or the defaults."""
-    return load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
+    return DEFAULT_PARAMETERS if args.params is None else load_parameters(args.params)
 
 
 def plot_format(args) -> str | None:

@@ -10,7 +10,7 @@ import warnings
 from typing import Any, TextIO
 
 from ..description.modes import Mode
-from ..description.parameters import load_parameters
+from ..description.parameters import Parameters, read_parameter_table
 from ..errors import InputError
 from ..io.atomic import atomic_path
 from ..io.targets import check_output_paths, is_stdout
@@ -18,14 +18,9 @@ from ..plotting.backend import checked_figure_format
 from ..sweep.metrics import METRICS
 from ..sweep.run import SweepRun, run_sweep
 from ..sweep.summary import summary_lines
-from .checks import check_duration, check_rate
+from .checks import check_duration, check_rate, output_path
 from .exit_codes import EXIT_OK
 from .units import parse_floats, parse_pose, parse_quantity
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 _MASS = {"kg": 1.0, "g": 1e-3}
 
@@ -65,9 +60,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, metavar="N", help="worker processes of the local Dask cluster "
                    "(default: the CPU count)")
     p.add_argument("--serial", action="store_true", help="run in this process, without Dask")
-    p.add_argument("--out", default="sweep.csv", metavar="FILE", help="CSV output (default sweep.csv)")
+    p.add_argument("--out", type=output_path, default="sweep.csv", metavar="FILE",
+                   help="CSV output (default sweep.csv)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--plot", default="sweep.png", metavar="FILE", help="figure output (default sweep.png)")
+    g.add_argument("--plot", type=output_path, default="sweep.png", metavar="FILE",
+                   help="figure output (default sweep.png)")
     g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
     p.add_argument("--resume", action="store_true",
                    help="continue --out: skip the designs already there (same header required)")
@@ -152,11 +149,11 @@ def _check(args: argparse.Namespace) -> str | None:
 
 def _base(args: argparse.Namespace) -> dict[str, Any] | None:
     """The keys of --params (those left out are derived again per design), or None."""
-    if not args.params:
+    if args.params is None:
         return None
-    load_parameters(args.params)  # a bad file fails here, naming the key
-    with open(args.params, "rb") as fh:
-        return tomllib.load(fh)
+    table = read_parameter_table(args.params)  # read once: a regular file or -, size-capped
+    Parameters.from_dict(table, source=args.params)  # a bad file fails here, naming the key
+    return table
 
 
 def _run(args: argparse.Namespace, base: dict[str, Any] | None, workers: int | None,

@@ -22,7 +22,7 @@ from ..topp import TimeOptimalMotion, time_optimal
 from ..trajectories import PAPER_POSES, Path, SegmentPath
 from .checks import operation_mode
 from .exit_codes import EXIT_INFEASIBLE
-from .units import parse_quantity
+from .units import is_bare_number, parse_quantity
 
 __all__ = ["parse_vmax", "time_optimal_paths", "solve_time_optimal", "saturation_text"]
 
@@ -52,7 +52,7 @@ def parse_vmax(text: str | None) -> np.ndarray | None:
         return None
     parts = [p for p in text.split(",")]
     if len(parts) == 1:
-        if any(c.isalpha() for c in parts[0].strip().lower().replace("inf", "")):
+        if not is_bare_number(parts[0]):  # 1e-2 and inf are bare numbers, 0.2m/s is not
             raise InputError(f"--vmax {text!r}: one value applies to all four actuators and takes no unit; "
                              "give four values to use units (e.g. 200mm/s,200mm/s,200mm/s,90deg/s)")
         vals = [_speed(parts[0], "m")] * 4

@@ -8,8 +8,10 @@ import re
 from ..description.limits import check_weights
 from ..description.modes import Mode
 from ..errors import InputError
+from .checks import check_range
 
-__all__ = ["bare_length_hint", "parse_quantity", "parse_pose", "parse_floats", "parse_range", "parse_weights"]
+__all__ = ["bare_length_hint", "is_bare_number", "parse_quantity", "parse_pose", "parse_floats", "parse_range",
+           "parse_weights"]
 
 _LENGTH = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}
 _ANGLE = {"rad": 1.0, "deg": math.pi / 180}
@@ -39,6 +41,12 @@ def parse_quantity(text: str, kind: str, name: str = "value") -> float:
     if unit not in table:
         raise InputError(f"{name}: unit {unit!r} is not a unit of {what}; use one of {', '.join(table)}")
     return value * table[unit]
+
+
+def is_bare_number(text: str) -> bool:
+    """Whether ``text`` is a plain number without a unit: ``0.2``, ``1e-2``, ``-3``, ``inf``, ``+inf``."""
+    t = text.strip().lower()
+    return bool(_BARE.match(t)) or t in ("inf", "+inf", "-inf")
 
 
 def parse_pose(text: str, mode: Mode) -> tuple[float, ...]:
@@ -120,7 +128,8 @@ def parse_weights(text: str) -> tuple[float, ...]:
 def parse_range(text: str, kind: str, name: str) -> tuple[float, float]:
     """Parse ``"-15deg,15deg"`` or ``"-0.05,0.05"`` (bare numbers SI) into (A, B) with A < B.
 
-    ``kind`` is ``"m"`` or ``"rad"`` as for :func:`parse_quantity`.
+    ``kind`` is ``"m"`` or ``"rad"`` as for :func:`parse_quantity`; each end must be plausible
+    (:func:`~rpm_casadi.cli.checks.check_range`: within 10 m, or one turn, of zero).
     """
     parts = text.split(",")
     if len(parts) != 2:
@@ -130,4 +139,4 @@ def parse_range(text: str, kind: str, name: str) -> tuple[float, float]:
         raise InputError(f"{name}: values must be finite, got {text!r}")
     if not lo < hi:
         raise InputError(f"{name}: the first value must be below the second, got {text!r}")
-    return lo, hi
+    return check_range(lo, hi, kind, name)

@@ -12,7 +12,7 @@ from ..trajectories import paper_motion, paper_scenario
 from ..verification.harness.report import format_report, verify_motion
 from ..verification.independent.multibody import METHODS
 from ..verification.independent.pinocchio_check import PINOCCHIO_MISSING, available
-from .checks import check_duration, check_rate, operation_mode
+from .checks import check_duration, check_rate, operation_mode, output_path
 from .exit_codes import EXIT_ERROR, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples
 from .outputs import add_motion_options, check_outputs, load_params
@@ -36,7 +36,8 @@ def register(sub) -> None:
                         "counts as singular (default 1e8)")
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--plot", default="verify.png", metavar="FILE", help="figure output (default verify.png)")
+    g.add_argument("--plot", type=output_path, default="verify.png", metavar="FILE",
+                   help="figure output (default verify.png)")
     g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
     p.set_defaults(func=run)
 

@@ -97,11 +97,16 @@ OPERATION_MODES = ("1R2T", "2R1T")
 
 
 def get_mode(mode: str | Mode) -> Mode:
-    """Look a mode up by name, in any letter case (``"1r2t"`` is ``"1R2T"``)."""
+    """Look a mode up by name, in any letter case (``"1r2t"`` is ``"1R2T"``).
+
+    An unknown name is an :class:`~rpm_casadi.errors.InputError` listing the operation modes
+    (:data:`OPERATION_MODES`); ``"4DOF"``, the switch configuration's internal mode, is accepted
+    but not listed.
+    """
     if isinstance(mode, Mode):
         return mode
     if isinstance(mode, str):
         m = MODES.get(mode.strip().upper())
         if m is not None:
             return m
-    raise InputError(f"unknown mode {mode!r}; valid modes are {', '.join(MODES)}")
+    raise InputError(f"unknown mode {mode!r}; the operation modes are {' and '.join(OPERATION_MODES)}")

@@ -18,15 +18,16 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import InputError, ParameterError
 from ..io.atomic import atomic_write_text
+from ..io.inputs import PARAMETER_FILE_LIMIT, read_input_text
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Parameters", "DEFAULT_PARAMETERS", "load_parameters"]
+__all__ = ["Parameters", "DEFAULT_PARAMETERS", "PARAMETER_BOUNDS", "load_parameters", "read_parameter_table"]
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -97,6 +98,22 @@ _LIMITS_COMMENT = (
     "# 22.6-67.1 deg (23 deg inside [0, 90] deg).",
 )
 
+#: Plausible magnitudes of the physical parameters, ``key -> (smallest, largest)`` in the key's SI
+#: unit; for ``g`` and the inertias the bound is on the magnitude (g may be 0 or negative, an
+#: inertia 0). A value outside is a :class:`ParameterError`: a slip such as ``g = 1e308`` or a
+#: length typed in mm would otherwise give forces near 1e307 or a mechanism 1000 times too large.
+PARAMETER_BOUNDS: dict[str, tuple[float, float]] = {
+    "a": (1e-4, 10.0),
+    "L": (1e-4, 10.0),
+    "m_platform": (1e-6, 1e4),
+    "m_links": (1e-6, 1e4),
+    "m_sliders": (1e-6, 1e4),
+    "I_platform": (0.0, 1e4),
+    "I_links": (0.0, 1e4),
+    "I_rotor": (0.0, 1e4),
+    "g": (0.0, 1000.0),
+}
+
 #: Fields written as arrays of rows in TOML.
 _NESTED = ("I_platform", "base_joint_range", "platform_joint_range")
 
@@ -146,6 +163,10 @@ class Parameters:
         precise definition in :mod:`rpm_casadi.description.workspace`.
     platform_joint_range : 3 pairs [rad]
         Per limb, the range of the angle between link i and the platform normal (upper joint).
+
+    Every physical value must be plausible (:data:`PARAMETER_BOUNDS`): lengths ``a`` and
+    ``L`` from 0.1 mm to 10 m, masses from 1 mg to 10 t, inertias at most 1e4 kg m^2 and
+    ``|g|`` at most 1000 m/s^2; a value outside is a :class:`ParameterError` naming the key.
 
     The default limits admit the paper's workspace: the motions of Eqs. (37)/(38), the
     default grids of ``rpm-casadi dme`` and the package's test poses (``rpm-casadi params``
@@ -205,6 +226,8 @@ class Parameters:
         setf("I_links", tuple(_nonneg("I_links", v) for v in _triple("I_links", self.I_links)))
         setf("I_rotor", _nonneg("I_rotor", self.I_rotor))
         setf("g", _finite("g", self.g))
+        for key in PARAMETER_BOUNDS:
+            _plausible(key, getattr(self, key))
         setf("z_min", _number("z_min", self.z_min))
         if self.z_min == math.inf:
             raise ParameterError("z_min", "must be below +inf (-inf for no limit)")
@@ -306,22 +329,33 @@ def load_parameters(path: str | os.PathLike) -> Parameters:
     Raises
     ------
     ParameterError
-        The file cannot be read, is not valid TOML, or holds an unknown key or an
-        invalid value (the message names the key).
+        The file cannot be read, is not a regular file (or ``-`` for standard input), is
+        larger than :data:`~rpm_casadi.io.inputs.PARAMETER_FILE_LIMIT`, is not valid TOML,
+        or holds an unknown key or an invalid or implausible value (the message names the key).
+    """
+    return Parameters.from_dict(read_parameter_table(path), source=os.fspath(path))
+
+
+def read_parameter_table(path: str | os.PathLike) -> dict[str, Any]:
+    """The key = value table of a TOML parameter file, not yet checked (see :func:`load_parameters`).
+
+    ``path`` is a regular file or ``-`` (standard input), at most
+    :data:`~rpm_casadi.io.inputs.PARAMETER_FILE_LIMIT` bytes of UTF-8 (a leading BOM is dropped).
+
+    Raises
+    ------
+    ParameterError
+        The file cannot be read, is not a regular file, is too large, is not UTF-8 or
+        not valid TOML.
     """
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except OSError as exc:
-        raise ParameterError("<file>", f"cannot read {os.fspath(path)!r}: {exc.strerror}") from exc
-    except UnicodeDecodeError as exc:
-        raise ParameterError(
-            "<file>", f"{os.fspath(path)!r} is not UTF-8 text: invalid byte 0x{exc.object[exc.start]:02x} at "
-            f"byte {exc.start} (0-based); save the file as UTF-8"
-        ) from None
+        text = read_input_text(path, limit=PARAMETER_FILE_LIMIT, what="parameter file")
+    except InputError as exc:
+        raise ParameterError("<file>", str(exc)) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError("<file>", f"{os.fspath(path)!r} is not valid TOML: {exc}") from exc
-    return Parameters.from_dict(data, source=os.fspath(path))
 
 
 
@@ -370,6 +404,24 @@ def _nonneg(key: str, v: Any) -> float:
     if v < 0:
         raise ParameterError(key, f"must not be negative, got {v!r}")
     return v
+
+
+def _plausible(key: str, v: Any) -> None:
+    """Raise a ParameterError if a value of ``v`` (a number, or nested tuples) is outside PARAMETER_BOUNDS[key]."""
+    lo, hi = PARAMETER_BOUNDS[key]
+    unit = _FIELDS[key][0]
+    flat = np.abs(np.ravel(np.asarray(v, dtype=float)))
+    magnitude = key == "g" or key.startswith("I_")
+    what = "its magnitude" if magnitude else "it"
+    big = float(flat.max())
+    if big > hi:
+        raise ParameterError(key, f"{big:g} {unit} is not plausible: {what} must be at most {hi:g} {unit} "
+                                  "(the bounds are in docs/model.md, Parameters; SI units: a length in m, "
+                                  "a mass in kg)")
+    small = float(flat.min())
+    if lo > 0 and small < lo:
+        raise ParameterError(key, f"{small:g} {unit} is not plausible: it must be at least {lo:g} {unit} "
+                                  "(the bounds are in docs/model.md, Parameters)")
 
 
 def _triple(key: str, v: Any) -> tuple:

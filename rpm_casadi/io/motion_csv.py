@@ -12,6 +12,12 @@
   ``t`` and its rate columns are taken, every other column is ignored. A file of two
   modes (the paper scenario) is refused: split it per mode.
 
+The file is read whole (at most :data:`~rpm_casadi.io.inputs.MOTION_FILE_LIMIT` bytes;
+a regular file, or ``-`` for standard input) and decoded as UTF-8; a leading
+byte-order mark, as spreadsheets write it, is ignored. Rate columns that are not the
+derivative of the positions (velocities twice too large, times in ms) are reported by
+:func:`warn_inconsistent_rates` through logging.
+
 Every value must be a finite number. Errors are :class:`~rpm_casadi.errors.InputError`
 naming the file, the line (1 is the header) and the column. Numpy and the standard
 library only: the mode's coordinate names are passed in by the caller.
@@ -20,6 +26,8 @@ library only: the mode's coordinate names are passed in by the caller.
 from __future__ import annotations
 
 import csv
+import io
+import logging
 import math
 import os
 from dataclasses import dataclass
@@ -27,8 +35,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from .inputs import MOTION_FILE_LIMIT, read_input_bytes
 
-__all__ = ["MotionTable", "read_motion_csv"]
+__all__ = ["MotionTable", "RATE_TOLERANCE", "rate_deviation", "read_motion_csv", "warn_inconsistent_rates"]
+
+LOGGER = logging.getLogger(__name__)
+
+#: A file's rate column is reported when it departs from the derivative of the column it is
+#: the rate of by more than this share of that derivative's largest magnitude over the file.
+RATE_TOLERANCE = 0.25
 
 
 @dataclass(frozen=True)
@@ -40,6 +55,7 @@ class MotionTable:
     t : array, shape (N,) or None  times [s] (trajectory files)
     qd, qdd : array, shape (N, n) or None   rates, if the file gives them
     lines : array of int, shape (N,)        file line of each row (the header is line 1)
+    coordinates : tuple of str              the mode's coordinate names, the order of q's columns
     """
 
     mode: str
@@ -48,6 +64,7 @@ class MotionTable:
     qd: np.ndarray | None
     qdd: np.ndarray | None
     lines: np.ndarray
+    coordinates: tuple[str, ...] = ()
 
 
 def _number(text: str, where: str) -> float:
@@ -65,16 +82,15 @@ class _Reader:
 
     def __init__(self, path: str | os.PathLike, modes: dict[str, tuple[str, ...]], timed: bool, option: str) -> None:
         self.name, self.modes, self.timed, self.option = os.fspath(path), modes, timed, option
+        data = read_input_bytes(path, limit=MOTION_FILE_LIMIT, what=option)
         try:
-            with open(path, newline="", encoding="utf-8") as fh:
-                rows = list(csv.reader(fh))
+            text = data.decode("utf-8-sig")  # a spreadsheet's byte-order mark is not part of the header
+            rows = list(csv.reader(io.StringIO(text, newline="")))
         except UnicodeDecodeError as exc:
             raise InputError(f"{option} {self.name}: the file is not a UTF-8 text CSV (byte "
                              f"0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
         except csv.Error as exc:
             raise InputError(f"{option} {self.name}: the file is not a text CSV ({exc})") from None
-        except OSError as exc:
-            raise InputError(f"{option}: cannot read {self.name!r}: {exc.strerror or exc}") from None
         self.numbered = [(i + 1, r) for i, r in enumerate(rows) if r and any(c.strip() for c in r)]
         if not self.numbered:
             raise InputError(f"{option} {self.name}: the file is empty; it needs a header line such as theta,x,z")
@@ -241,4 +257,57 @@ def read_motion_csv(path: str | os.PathLike, modes: dict[str, tuple[str, ...]], 
         rd.check_times(t, lines)
     qd = pick(["d" + c for c in want]) if groups["d"] else None
     qdd = pick(["dd" + c for c in want]) if groups["dd"] else None
-    return MotionTable(mode=m, q=pick(want), t=t, qd=qd, qdd=qdd, lines=lines)
+    return MotionTable(mode=m, q=pick(want), t=t, qd=qd, qdd=qdd, lines=lines, coordinates=tuple(want))
+
+
+def rate_deviation(t: np.ndarray, q: np.ndarray, rate: np.ndarray) -> tuple[int, int, float]:
+    """Where ``rate`` departs most from the time derivative of ``q``: (row, column, relative deviation).
+
+    The derivative is that of the quintic spline through the samples (not-a-knot, as
+    :func:`rpm_casadi.trajectories.sampled_trajectory` makes it), or a second-order
+    finite difference for fewer than 6 samples. The deviation of a column is
+    ``|rate - dq/dt|`` over the largest ``|dq/dt|`` of that column (at least 1e-9 per
+    second, so a column at rest is measured against that floor).
+
+    t : array, shape (N,) [s];  q, rate : arrays, shape (N, n), rate in q's units per second
+    """
+    if len(t) >= 6:
+        from scipy.interpolate import make_interp_spline
+
+        deriv = make_interp_spline(t, q, k=5, axis=0).derivative()(t)
+    elif len(t) >= 3:
+        deriv = np.gradient(q, t, axis=0, edge_order=2)
+    else:
+        deriv = np.gradient(q, t, axis=0)
+    scale = np.maximum(np.max(np.abs(deriv), axis=0), 1e-9)
+    dev = np.abs(rate - deriv) / scale
+    k, j = np.unravel_index(int(np.argmax(dev)), dev.shape)
+    return int(k), int(j), float(dev[k, j])
+
+
+def warn_inconsistent_rates(table: MotionTable, name: str, option: str = "--trajectory") -> list[str]:
+    """Log a warning for each rate group of ``table`` that is not the derivative of the previous one.
+
+    Velocities are compared with the derivative of the positions, accelerations with
+    that of the velocities (see :func:`rate_deviation`); a group departing by more than
+    :data:`RATE_TOLERANCE` is reported with its worst line, e.g. for velocities twice
+    the derivative or times written in ms. Returns the messages logged.
+    """
+    messages: list[str] = []
+    if table.t is None:
+        return messages
+    cols = table.coordinates
+    pairs = [("velocities", table.q, table.qd, cols, ["d" + c for c in cols]),
+             ("accelerations", table.qd, table.qdd, ["d" + c for c in cols], ["dd" + c for c in cols])]
+    for what, base, rate, base_names, rate_names in pairs:
+        if base is None or rate is None:
+            continue
+        k, j, dev = rate_deviation(table.t, base, rate)
+        if dev > RATE_TOLERANCE:
+            msg = (f"{option} {name}: the {what} are not the time derivative of {','.join(base_names)}: "
+                   f"worst on line {table.lines[k]}, {rate_names[j]} departs from d{base_names[j]}/dt by "
+                   f"{dev:.3g} of its largest value (tolerance {RATE_TOLERANCE:g}); check the rate columns "
+                   "and that t is in seconds")
+            LOGGER.warning(msg)
+            messages.append(msg)
+    return messages

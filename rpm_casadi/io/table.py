@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import os
 from collections.abc import Container, Iterable, Sequence
 
@@ -10,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from .inputs import MOTION_FILE_LIMIT, read_input_text
 
 __all__ = ["table_text", "read_table"]
 
@@ -36,9 +38,13 @@ def table_text(header: Sequence[str], columns: Iterable[ArrayLike]) -> str:
 
 
 def read_table(path: str | os.PathLike, text_columns: Container[str] = ("mode",)) -> dict[str, np.ndarray]:
-    """Read a CSV back: a dict of columns (``text_columns`` as strings, the others as floats)."""
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
+    """Read a CSV back: a dict of columns (``text_columns`` as strings, the others as floats).
+
+    The file is read as :func:`~rpm_casadi.io.inputs.read_input_text` reads it (a regular
+    file or ``-``, at most :data:`~rpm_casadi.io.inputs.MOTION_FILE_LIMIT` bytes, a BOM dropped).
+    """
+    text = read_input_text(path, limit=MOTION_FILE_LIMIT, what=os.fspath(path))
+    rows = list(csv.reader(io.StringIO(text, newline="")))
     if not rows:
         raise InputError(f"{path}: empty file, expected a header line")
     header, body = rows[0], rows[1:]

@@ -57,12 +57,14 @@ def check_output_paths(outputs: list[tuple[str, str | os.PathLike]]) -> None:
     Raises
     ------
     InputError
-        A path names a folder, its folder does not exist or cannot be written, or two
+        A path is empty, names a folder, its folder does not exist or cannot be written, or two
         options name the same file (through any spelling or link).
     """
     seen: dict[tuple, str] = {}
     for option, raw in outputs:
         path = os.fspath(raw)
+        if path.strip() == "":
+            raise InputError(f"{option}: the path is empty; give a file name (or - for standard output)")
         if not is_stdout(path) and os.path.isdir(path):
             raise InputError(f"{option}: {path!r} is a folder; give a file name")
         kind = output_kind(path)

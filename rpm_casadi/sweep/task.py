@@ -21,6 +21,7 @@ import numpy as np
 
 from ..description.modes import OPERATION_MODES, Mode, get_mode
 from ..errors import InputError
+from ..io.inputs import MOTION_FILE_LIMIT, read_input_text
 from ..io.motion_csv import read_motion_csv
 from ..trajectories.laws import QuinticLaw
 from ..trajectories.motion import Motion
@@ -126,8 +127,8 @@ def parse_task(spec: str | Task = "paper", *, duration: float = PAPER_DURATION,
     if os.path.isfile(text) and text.lower().endswith(".csv"):
         return Task(text, (_waypoint_segment(text),), float(duration))
     if os.path.isfile(text):
-        with open(text, encoding="utf-8") as fh:
-            lines = [ln.split("#", 1)[0].strip() for ln in fh]
+        lines = [ln.split("#", 1)[0].strip()
+                 for ln in read_input_text(text, limit=MOTION_FILE_LIMIT, what="--task").splitlines()]
         segs_list = [s for ln in lines if ln for s in _line_segments(ln, read)]
         if not segs_list:
             raise InputError(f"task file {text!r} holds no segment (lines MODE:POSE:POSE)")

@@ -36,7 +36,7 @@ def _mode_name(mode: str | Mode | None, dof: int) -> str | None:
     name = str(getattr(mode, "name", mode)).strip().upper()
     coords = MODE_COORDINATES.get(name)
     if coords is None:
-        raise InputError(f"unknown mode {mode!r}; valid modes are {', '.join(MODE_COORDINATES)}")
+        raise InputError(f"unknown mode {mode!r}; the operation modes are 1R2T and 2R1T")
     if len(coords) != dof:
         raise InputError(f"mode {name} has {len(coords)} coordinates {coords}, the path has {dof}")
     return name
