@@ -264,3 +264,123 @@ def test_params_print_clean_and_round_trip(tmp_path):
 def test_too_few_samples_refused(tmp_path, cmd, args, count):
     r = run([cmd, "--mode", "1R2T", "--no-plot", *args], tmp_path)
     _one_line_error(r, 2, count)
+
+
+# -- issue 18, in-process: empty paths, several outputs, bounds, --vmax, trajectory rates ----------
+def _main(argv, capsys):
+    """``main(argv)`` in this process: (exit status, stderr); argparse's usage errors included."""
+    from rpm_casadi.cli.main import main
+
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # usage errors found by argparse itself
+        code = exc.code
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["codegen", "--out", ""], ["codegen", "--out", "", "--force"],
+                                  ["solve", "--mode", "1R2T", "--out", ""], ["solve", "--mode", "1R2T", "--plot", ""],
+                                  ["dme", "--out", ""], ["capability", "--fmin", "-3", "--fmax", "3", "--plot", ""],
+                                  ["optimize", "--out", ""], ["sweep", "--vary", "a=0.08,0.09", "--out", ""],
+                                  ["verify", "--plot", ""]])
+def test_empty_output_path_is_a_usage_error_before_any_work(tmp_path, monkeypatch, capsys, argv):
+    """``codegen --out ""`` wrote into the current folder and replaced its README.md and Makefile."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "README.md").write_text("mine\n")
+    (tmp_path / "Makefile").write_text("all:\n")
+    t0 = time.perf_counter()
+    code, err = _main(argv, capsys)
+    assert code == 2 and "empty" in err and "Traceback" not in err, err
+    assert time.perf_counter() - t0 < 5  # refused while parsing, not after the work
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["Makefile", "README.md"]
+    assert (tmp_path / "README.md").read_text() == "mine\n" and (tmp_path / "Makefile").read_text() == "all:\n"
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize("outputs, named", [(["--out", "x.csv", "--plot", "/dev/full"], "/dev/full"),
+                                            (["--out", "/dev/full", "--plot", "f.png"], "/dev/full")])
+def test_a_failed_output_leaves_every_old_file(tmp_path, monkeypatch, capsys, outputs, named):
+    """``solve --out x.csv --plot /dev/full`` exited 1 after x.csv was replaced; --out /dev/full said [Errno 28]."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "x.csv").write_text("old csv\n")
+    (tmp_path / "f.png").write_bytes(b"old png")
+    code, err = _main(["solve", "--mode", "1R2T", "--rate", "20", *outputs], capsys)
+    assert code == 1, err
+    line = err.strip().splitlines()[-1]
+    assert f"cannot write {named!r}: No space left on device" in line and "Errno" not in line, line
+    assert (tmp_path / "x.csv").read_text() == "old csv\n" and (tmp_path / "f.png").read_bytes() == b"old png"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png", "x.csv"]
+
+
+@pytest.mark.parametrize("argv, text", [
+    (["solve", "--mode", "1R2T", "--duration", "1e300"], "--duration 1e+300 s is not a plausible duration"),
+    (["solve", "--mode", "1R2T", "--duration", "1e-6"], "not a plausible duration"),
+    (["solve", "--mode", "1R2T", "--rate", "1e300"], "--rate 1e+300 Hz is not a plausible sample rate"),
+    (["verify", "--duration", "1e300", "--no-plot"], "not a plausible duration"),
+    (["sweep", "--vary", "a=0.08,0.09", "--rate", "1e12", "--serial"], "not a plausible sample rate"),
+    (["dme", "--theta-range", "-1e300,1e300"], "--theta-range: -1e+300,1e+300 rad is not a plausible range"),
+    (["capability", "--fmin", "-3", "--fmax", "3", "--x-range", "-1km,1"], "unit"),
+    (["capability", "--fmin", "-3", "--fmax", "3", "--x-range", "-50,50"], "not a plausible range"),
+])
+def test_implausible_numbers_at_the_cli_are_refused(tmp_path, monkeypatch, capsys, argv, text):
+    """``--duration 1e300`` printed a sample count with hundreds of digits."""
+    monkeypatch.chdir(tmp_path)
+    code, err = _main(argv, capsys)
+    assert code == 2 and text in err and len(err.strip().splitlines()) == 1, err
+    assert not any(len(tok) > 30 for tok in err.split()), err  # no number of hundreds of digits
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("text, want", [("1e-2", [0.01] * 4), ("2E-1", [0.2] * 4), ("inf", [np.inf] * 4),
+                                        ("0.5", [0.5] * 4), (".5e0", [0.5] * 4)])
+def test_vmax_single_value_in_exponent_notation(text, want):
+    """``--vmax 1e-2`` was refused as "takes no unit" (the e of the exponent counted as a unit)."""
+    from rpm_casadi.cli.time_optimal_run import parse_vmax
+
+    assert parse_vmax(text).tolist() == want
+
+
+@pytest.mark.parametrize("text", ["0.2m/s", "200mm/s", "1e-2x"])
+def test_vmax_single_value_with_a_unit_is_still_refused(text):
+    from rpm_casadi.cli.time_optimal_run import parse_vmax
+    from rpm_casadi.errors import InputError
+
+    with pytest.raises(InputError, match="takes no unit"):
+        parse_vmax(text)
+
+
+def test_trajectory_with_doubled_rates_is_warned(tmp_path, monkeypatch, capsys, caplog):
+    """``solve --trajectory`` with velocities twice the positions' derivative was accepted without a word."""
+    import logging
+
+    monkeypatch.chdir(tmp_path)
+    t = np.linspace(0.0, 1.0, 101)
+    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    sd = 30 * t**2 - 60 * t**3 + 30 * t**4
+    rows = ["t,theta,x,z,dtheta,dx,dz"]
+    rows += [",".join(str(float(v)) for v in (t[k], 0.1 * s[k], 0.0, 0.23 + 0.02 * s[k], 0.2 * sd[k], 0.0,
+                                              0.04 * sd[k])) for k in range(len(t))]
+    (tmp_path / "tr.csv").write_text("\ufeff" + "\n".join(rows) + "\n")  # a spreadsheet's BOM too
+    with caplog.at_level(logging.WARNING, logger="rpm_casadi"):
+        code, err = _main(["solve", "--trajectory", "tr.csv", "--no-plot", "--out", "f.csv"], capsys)
+    assert code == 0, err
+    warned = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warned) == 1 and "velocities" in warned[0] and "tr.csv" in warned[0] and "line" in warned[0]
+    assert (tmp_path / "f.csv").exists()
+
+
+def test_cli_doc_names_every_command_without_a_count():
+    """docs/cli.md said "seven commands" and left out optimize."""
+    import re
+
+    from rpm_casadi.cli.main import build_parser
+
+    doc = open(os.path.join(os.path.dirname(__file__), "..", "docs", "cli.md"), encoding="utf-8").read()
+    intro = doc.split("\n## ", 1)[0]
+    commands = set(build_parser().parse_args(["params"])._subparsers)
+    assert "optimize" in commands
+    for name in commands:
+        assert f"`{name}`" in intro, f"docs/cli.md's opening paragraph does not name {name}"
+        assert f"\n## `rpm-casadi {name}`" in doc, f"docs/cli.md has no section for {name}"
+    counts = r"\b(two|three|four|five|six|seven|eight|nine|ten|eleven|twelve|\d+) (sub)?commands\b"
+    assert not re.search(counts, intro, re.IGNORECASE), "the command count would go stale"

@@ -103,3 +103,90 @@ def test_replace_derives_the_derived_inertias_again_and_keeps_explicit_ones():
     assert P().replace(I_platform=mine).replace(a=a).I_platform == mine
     assert P(I_links=(1e-3,) * 3).replace(L=L).I_links == (1e-3,) * 3
     assert P(I_platform=mine).replace(L=L).I_links == P(L=L).I_links  # the other one stays derived
+
+
+# -- issue 18.17: plausible physical values; 18.12: bounded reads of the file -------------------
+@pytest.mark.parametrize("key, value", [("g", 1e308), ("g", -1e4), ("a", 90.0), ("L", 330.0), ("L", 1e-6),
+                                        ("m_platform", 1e6), ("m_links", (0.2, 0.2, 1e-9)),
+                                        ("m_sliders", (1e5, 0.05, 0.05)), ("I_rotor", 1e6),
+                                        ("I_links", (1e5, 0.0, 0.0))])
+def test_implausible_physical_values_are_refused(key, value):
+    """g = 1e308 gave forces near 1e307; a length typed in mm gave a mechanism 1000 times too large."""
+    with pytest.raises(ParameterError, match="not plausible") as info:
+        Parameters(**{key: value})
+    assert info.value.key == key and repr(key) in str(info.value)
+
+
+@pytest.mark.parametrize("key, value", [("g", 0.0), ("g", -9.81), ("g", 1000.0), ("a", 1e-4), ("L", 10.0),
+                                        ("m_platform", 1e-6), ("m_links", (1e4, 1e4, 1e4)), ("I_rotor", 0.0)])
+def test_plausible_edge_values_are_accepted(key, value):
+    assert getattr(Parameters(**{key: value}), key) == value
+
+
+def test_implausible_value_in_a_file_exits_2(tmp_path, capsys):
+    f = tmp_path / "p.toml"
+    f.write_text("g = 1e308\n")
+    assert main(["params", "--params", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "'g'" in err and "not plausible" in err and len(err.strip().splitlines()) == 1
+
+
+def _in_thread(seconds, fn, *args):
+    import threading
+
+    box: list = []
+    th = threading.Thread(target=lambda: box.append(fn(*args)), daemon=True)
+    th.start()
+    th.join(seconds)
+    assert box, f"{fn.__name__}{args} did not return within {seconds} s"
+    return box[0]
+
+
+def test_params_from_dev_zero_or_a_fifo_fail_at_once(tmp_path, capsys):
+    """``params --params /dev/zero`` read forever, ``--params FIFO`` blocked."""
+    import os
+
+    fifo = tmp_path / "p.toml"
+    os.mkfifo(fifo)
+    for path, kind in (("/dev/zero", "a device"), (str(fifo), "a FIFO")):
+        if not os.path.exists(path):
+            continue
+        assert _in_thread(10, main, ["params", "--params", path]) == 2
+        err = capsys.readouterr().err
+        assert kind in err and "regular file" in err and len(err.strip().splitlines()) == 1
+
+
+def test_parameter_file_size_cap_stdin_and_bom(tmp_path, capsys, monkeypatch):
+    import io
+    import sys
+
+    from rpm_casadi.io import PARAMETER_FILE_LIMIT
+
+    big = tmp_path / "big.toml"
+    big.write_text("# padding\n" * (PARAMETER_FILE_LIMIT // 10 + 1) + "g = 9.81\n")
+    with pytest.raises(ParameterError, match="larger than"):
+        load_parameters(big)
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes("\ufeffg = 3.71\n".encode())
+    assert load_parameters(bom).g == 3.71
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"g = 1.62\nL = 0.3\n")))
+    assert main(["params", "--params", "-"]) == 0
+    out = capsys.readouterr().out
+    assert "\ng = 1.62\n" in out and "\nL = 0.3\n" in out
+    assert main(["params", "--params", ""]) == 2
+    assert "empty" in capsys.readouterr().err
+
+
+def test_unknown_mode_lists_only_the_operation_modes():
+    """``rc.Mechanism(1)`` listed an undocumented 4DOF mode; it stays accepted, unlisted."""
+    import rpm_casadi as rc
+    from rpm_casadi.description.modes import get_mode
+
+    for bad in (1, "3R", None):
+        with pytest.raises(rc.InputError) as info:
+            get_mode(bad)
+        assert "1R2T" in str(info.value) and "2R1T" in str(info.value) and "4DOF" not in str(info.value)
+    with pytest.raises(rc.InputError) as info:
+        rc.Mechanism(1)
+    assert "4DOF" not in str(info.value)
+    assert get_mode("4dof").name == "4DOF"

@@ -305,7 +305,7 @@ def warn_inconsistent_rates(table: MotionTable, name: str, option: str = "--traj
         k, j, dev = rate_deviation(table.t, base, rate)
         if dev > RATE_TOLERANCE:
             msg = (f"{option} {name}: the {what} are not the time derivative of {','.join(base_names)}: "
-                   f"worst on line {table.lines[k]}, {rate_names[j]} departs from d{base_names[j]}/dt by "
+                   f"worst on line {table.lines[k]}, {rate_names[j]} departs from d({base_names[j]})/dt by "
                    f"{dev:.3g} of its largest value (tolerance {RATE_TOLERANCE:g}); check the rate columns "
                    "and that t is in seconds")
             LOGGER.warning(msg)
