@@ -298,3 +298,11 @@ def test_inconsistent_rates_are_warned_with_the_worst_line(tmp_path, caplog, kw,
         true = sd / 1000.0  # the derivative the file's (ms) times imply; the given rates are 1000x it
     line = int(next(m for m in msgs if what in m).split("worst on line ")[1].split(",")[0])
     assert abs(true[line - 2]) >= 0.98 * np.max(np.abs(true)), line  # line 1 is the header
+
+
+def test_stdin_is_read_once_and_reused(monkeypatch):
+    """A command that reads its input twice (the mode from the header, then the data) sees it both times."""
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(b"theta,x,z\n0,0,0.23\n0.1,0.01,0.24\n")))
+    first = read_motion_csv("-", MODES)
+    again = read_motion_csv("-", MODES, option="--trajectory")
+    assert first.q.tolist() == again.q.tolist() == [[0, 0, 0.23], [0.1, 0.01, 0.24]]

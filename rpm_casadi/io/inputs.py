@@ -32,6 +32,22 @@ def _size(n: int) -> str:
     return f"{n / 1024**2:g} MiB" if n >= 1024**2 else f"{n / 1024:g} KiB"
 
 
+_stdin_read: list[tuple[object, bytes]] = []
+
+
+def _stdin_bytes(limit: int) -> bytes:
+    """Standard input, read once: a command that reads its input twice (to find the mode, then
+    the data) gets the same bytes again."""
+    stream = sys.stdin
+    if _stdin_read and _stdin_read[0][0] is stream:
+        data = _stdin_read[0][1]
+        if len(data) <= limit:
+            return data
+    data = stream.buffer.read(limit + 1)
+    _stdin_read[:] = [(stream, data)]
+    return data
+
+
 def read_input_bytes(path: str | os.PathLike, *, limit: int, what: str = "input file") -> bytes:
     """The bytes of ``path`` (``-``: standard input), at most ``limit`` of them.
 
@@ -53,7 +69,7 @@ def read_input_bytes(path: str | os.PathLike, *, limit: int, what: str = "input 
     if name == "":
         raise InputError(f"{what}: the file name is empty")
     if name == STDIN_NAME:
-        data = sys.stdin.buffer.read(limit + 1)
+        data = _stdin_bytes(limit)
         where = "standard input"
     else:
         where = repr(name)
