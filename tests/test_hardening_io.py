@@ -306,3 +306,13 @@ def test_stdin_is_read_once_and_reused(monkeypatch):
     first = read_motion_csv("-", MODES)
     again = read_motion_csv("-", MODES, option="--trajectory")
     assert first.q.tolist() == again.q.tolist() == [[0, 0, 0.23], [0.1, 0.01, 0.24]]
+
+
+def test_errors_about_other_files_pass_unchanged(tmp_path):
+    """A writer's error about another file (a compiler not found) is not relabelled as the output's."""
+    def missing_tool(tmp):
+        raise FileNotFoundError(2, "No such file or directory", "/usr/bin/no-such-cc")
+
+    with pytest.raises(FileNotFoundError) as info:
+        atomic_write_files([(str(tmp_path / "lib.so"), missing_tool)])
+    assert info.value.filename == "/usr/bin/no-such-cc" and list(tmp_path.iterdir()) == []

@@ -171,6 +171,15 @@ class _Target:
         self.forget()
 
 
+def _writing(exc: OSError, tmp: str) -> bool:
+    """Whether ``exc`` is a failure to write the temporary file ``tmp`` (no other file named, no broken pipe).
+
+    Such an error is re-raised naming the output; others (a compiler not found while
+    building into ``tmp``) pass unchanged.
+    """
+    return not isinstance(exc, BrokenPipeError) and exc.filename in (None, tmp)
+
+
 def _named(exc: OSError, path: str, why: str | None = None) -> OSError:
     """An OSError whose message names ``path`` (``cannot write 'x.csv': No space left on device``), errno kept."""
     err = OSError(f"cannot write {path!r}: {why or exc.strerror or exc}")
@@ -192,8 +201,8 @@ class AtomicFiles:
             write_csv(tx.stage("forces.csv"))
             draw_png(tx.stage("forces.png"))
 
-    A failure while writing a staged file (an ``OSError``, e.g. a full disc) is
-    re-raised naming the output, not the temporary file.
+    A failure to write a staged file in :meth:`write` (an ``OSError`` about it, e.g. a
+    full disc) is re-raised naming the output, not the temporary file.
     """
 
     def __init__(self) -> None:
@@ -210,9 +219,9 @@ class AtomicFiles:
         tmp = self.stage(path)
         try:
             writer(tmp)
-        except BrokenPipeError:
-            raise
         except OSError as exc:
+            if not _writing(exc, tmp):
+                raise
             raise _named(exc, os.fspath(path)) from None
 
     def commit(self) -> None:
@@ -256,16 +265,16 @@ def atomic_path(path: str | os.PathLike) -> Iterator[str]:
     """Yield a temporary path for ``path``; on success put it in place (see the module docstring).
 
     On an exception the temporary file is removed and ``path`` is left untouched,
-    so a reader never sees a half-written file. An OSError raised while writing
-    names ``path``.
+    so a reader never sees a half-written file. An OSError raised while writing the
+    temporary file (a full disc) is re-raised naming ``path``.
     """
     with AtomicFiles() as tx:
         tmp = tx.stage(path)
         try:
             yield tmp
-        except BrokenPipeError:
-            raise
         except OSError as exc:
+            if not _writing(exc, tmp):
+                raise
             raise _named(exc, os.fspath(path)) from None
 
 

@@ -2,8 +2,8 @@
 
 A parameter file or a motion CSV is read into memory before it is parsed. Reading an
 endless device (``/dev/zero``) would never end and a FIFO with no writer would block
-forever, so an input must be a regular file (symbolic links followed) or ``-`` for
-standard input, and at most ``limit`` bytes long. The file is opened without
+forever, so an input must be a regular file (symbolic links followed) or ``-`` (or
+``/dev/stdin``) for standard input, and at most ``limit`` bytes long. The file is opened without
 blocking (``O_NONBLOCK``) and checked on the open descriptor, so a FIFO is refused
 without waiting for a writer. Text is decoded as UTF-8; a leading byte-order mark
 (what spreadsheets write) is dropped.
@@ -17,15 +17,15 @@ import sys
 
 from ..errors import InputError
 
-__all__ = ["PARAMETER_FILE_LIMIT", "MOTION_FILE_LIMIT", "STDIN_NAME", "read_input_bytes", "read_input_text"]
+__all__ = ["PARAMETER_FILE_LIMIT", "MOTION_FILE_LIMIT", "STDIN_NAMES", "read_input_bytes", "read_input_text"]
 
 #: Largest parameter file read [bytes] (a printed parameter file is about 4 kB).
 PARAMETER_FILE_LIMIT = 256 * 1024
 #: Largest motion CSV read [bytes] (about a million rows of a force CSV's size; parsing
 #: takes several times the file's size in memory).
 MOTION_FILE_LIMIT = 64 * 1024 * 1024
-#: The name that means standard input.
-STDIN_NAME = "-"
+#: The names that mean standard input (``/dev/stdin`` is often a pipe, which is no regular file).
+STDIN_NAMES = ("-", "/dev/stdin")
 
 
 def _size(n: int) -> str:
@@ -68,7 +68,7 @@ def read_input_bytes(path: str | os.PathLike, *, limit: int, what: str = "input 
     name = os.fspath(path)
     if name == "":
         raise InputError(f"{what}: the file name is empty")
-    if name == STDIN_NAME:
+    if name in STDIN_NAMES:
         data = _stdin_bytes(limit)
         where = "standard input"
     else:
