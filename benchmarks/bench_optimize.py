@@ -52,7 +52,7 @@ def _forces(trajs, bound):
 
 def _quintic_min_duration(mode, start, end, bound) -> float:
     def ok(T):
-        return _forces([QuinticMotion(mode, start, end, T).sample(2000 / T)], bound)[3]
+        return _forces([QuinticMotion(mode, start, end, duration=T).sample(2000 / T)], bound)[3]
     lo, hi = 0.0, 1.0
     while not ok(hi):
         lo, hi = hi, 2 * hi
@@ -106,7 +106,7 @@ def main() -> None:
                 _row(label, obj, n, backend, m, time.perf_counter() - t0, time.process_time() - c0, bound)
         if mode is None:
             continue
-        q = QuinticMotion(mode, start, end, PAPER_DURATION)
+        q = QuinticMotion(mode, start, end, duration=PAPER_DURATION)
         peak, effort, energy, _ = _forces([q.sample(1000.0)], bound)
         tmin = _quintic_min_duration(mode, start, end, bound)
         print(f"{label:<16} quintic over {PAPER_DURATION:g} s: |f|max {peak:.4f}, int FtF {effort:.5g}, "

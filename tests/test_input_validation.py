@@ -109,7 +109,7 @@ def test_every_entry_point_names_the_limb(entry, pose):
 
 
 def test_solve_trajectory_at_the_base_names_the_limb():
-    motion = rc.QuinticMotion("1R2T", (0.0, 0.0, 0.0), (0.0, 0.0, 0.23), 1.0)
+    motion = rc.QuinticMotion("1R2T", (0.0, 0.0, 0.0), (0.0, 0.0, 0.23), duration=1.0)
     with pytest.raises(WorkspaceError, match=r"t = 0 s.*limb 3"):
         rc.solve_trajectory(motion.sample(50))
 

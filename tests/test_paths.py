@@ -61,7 +61,7 @@ def test_bad_paths():
 
 def test_segment_quintic_is_quintic_motion():
     start, end, T = (0.1, -0.02, 0.25), (0.0, 0.01, 0.22), 0.7
-    ref = QuinticMotion("1R2T", start, end, T, t0=1.0)
+    ref = QuinticMotion("1R2T", start, end, duration=T, t0=1.0)
     m = Motion(SegmentPath(start, end, mode="1R2T"), QuinticLaw(T), t0=1.0)
     t = np.linspace(0.9, 1.8, 301)
     for a, b in zip(m.evaluate(t), ref.evaluate(t), strict=True):

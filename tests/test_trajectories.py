@@ -31,7 +31,7 @@ def test_paper_motions_are_eq_37_and_38():
 
 
 def test_velocity_and_acceleration_are_derivatives():
-    m = QuinticMotion("1R2T", (0.1, -0.02, 0.25), (0.0, 0.01, 0.22), 0.7, t0=1.0)
+    m = QuinticMotion("1R2T", (0.1, -0.02, 0.25), (0.0, 0.01, 0.22), duration=0.7, t0=1.0)
     t = np.linspace(1.01, 1.69, 30)
     h = 1e-6
     q, qd, qdd = m.evaluate(t)

@@ -63,7 +63,7 @@ def test_random_quintic_motions(mode, rng):
     mech = rc.Mechanism(mode)
     for _ in range(4):
         a, b = ref.random_poses(mode, rng, 2)
-        motion = rc.QuinticMotion(mode, a, b, float(rng.uniform(0.3, 3.0)))
+        motion = rc.QuinticMotion(mode, a, b, duration=float(rng.uniform(0.3, 3.0)))
         tr = motion.sample(40.0)
         res = FC.solve(mode, tr.q, tr.qd, tr.qdd)
         Fm = mech.forces(tr.q, tr.qd, tr.qdd)

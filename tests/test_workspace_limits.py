@@ -108,7 +108,7 @@ def test_each_limit_triggers_at_every_entry_point_naming_it(mode, k):
 def test_solve_trajectory_and_time_optimal_path_name_the_limit():
     mode, q0 = "1R2T", POSE["1R2T"]
     p = tightened(1, reference_quantities(Mechanism(mode).to_q4(q0))[1], "hi")  # d1 above its stroke
-    motion = rc.QuinticMotion(rc.get_mode(mode), tuple(q0), (0.0, 0.0, 0.23), 1.0)
+    motion = rc.QuinticMotion(rc.get_mode(mode), tuple(q0), (0.0, 0.0, 0.23), duration=1.0)
     with pytest.raises(WorkspaceError, match=r"motion at t = 0 s: .*limit d1") as exc:
         rc.solve_trajectory(motion.sample(50), p)
     assert exc.value.limit == "d1" and exc.value.index == 0

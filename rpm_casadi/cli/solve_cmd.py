@@ -33,7 +33,13 @@ from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples, sample_count
 from .motion_files import load_path, load_trajectory
 from .outputs import add_motion_options, add_output_options, check_outputs, load_params, write_outputs
-from .time_optimal_run import solve_time_optimal, time_optimal_paths, time_optimal_report
+from .time_optimal_run import (
+    check_grid_option,
+    size_time_optimal,
+    solve_time_optimal,
+    time_optimal_paths,
+    time_optimal_report,
+)
 from .units import parse_floats, parse_pose, parse_weights
 
 #: Sample rate [Hz] when --rate is not given.
@@ -170,7 +176,7 @@ def motions_from_args(args, duration: float | None = None, params=None) -> tuple
         eq = "37" if mode.name == "1R2T" else "38"
         return [paper_motion(mode.name, td)], f"{mode.name} paper motion (Eq. {eq}), td = {td:g} s"
     start, end = parse_pose(args.start, mode), parse_pose(args.end, mode)
-    return [QuinticMotion(mode, start, end, td)], f"{mode.name} quintic, td = {td:g} s"
+    return [QuinticMotion(mode, start, end, duration=td)], f"{mode.name} quintic, td = {td:g} s"
 
 
 def _pose_text(mode, q) -> str:
@@ -421,12 +427,13 @@ def _headline(args, what, solutions, weights, lo, hi, elapsed) -> str:
 def _run_time_optimal(args, params, weights, lo, hi, fmt) -> int:
     mode = None if args.mode is None else operation_mode(args.mode).name
     paths = time_optimal_paths(args, lambda: load_path(args.path, mode, params))
-    grid = 1000 if args.grid is None else args.grid
-    done = solve_time_optimal(args, params, lo, hi, paths, _compiled(args, params, 3 * grid * len(paths)))
+    grid = check_grid_option(args, len(paths))
+    done = solve_time_optimal(args, params, lo, hi, paths, _compiled(args, params, 3 * grid * len(paths)),
+                              weights=weights)
     if isinstance(done, int):
         return done
     motions, seconds = done
-    _sized(motions, args.rate)
+    size_time_optimal(motions, args.rate)
     t0, core0 = time.perf_counter(), _core_seconds(args)
     solutions = _solve_samples(args, [m.sample(args.rate) for m in motions], params, method=args.method,
                                weights=weights, fmin=lo, fmax=hi)

@@ -17,14 +17,17 @@ from collections.abc import Callable
 import numpy as np
 
 from ..description.parameters import Parameters
+from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError
-from ..topp import TimeOptimalMotion, time_optimal
+from ..topp import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, ActuatorSpeed, TimeOptimalMotion, time_optimal
 from ..trajectories import PAPER_POSES, Path, SegmentPath
 from .checks import operation_mode
 from .exit_codes import EXIT_INFEASIBLE
+from .limits import BYTES_PER_SAMPLE, MIN_SAMPLES, check_memory, sample_count
 from .units import parse_quantity
 
-__all__ = ["parse_vmax", "time_optimal_paths", "solve_time_optimal", "saturation_text"]
+__all__ = ["check_grid_option", "parse_vmax", "saturation_text", "size_time_optimal", "solve_time_optimal",
+           "time_optimal_paths", "time_optimal_report"]
 
 _RATE_UNITS = {"m": {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2}, "rad": {"rad/s": 1.0, "deg/s": math.pi / 180}}
 #: Most spans listed per actuator in the summary.
@@ -79,7 +82,7 @@ def time_optimal_paths(args: argparse.Namespace, path_from_file: Callable[[], Pa
     return [SegmentPath(*PAPER_POSES[mode.name], mode=mode.name)]
 
 
-def saturation_text(motion: TimeOptimalMotion, speed: bool = False) -> str:
+def saturation_text(motion: TimeOptimalMotion, *, speed: bool = False) -> str:
     """``f1 t = a..b s, ...; f4 ...``: the spans where each actuator is at a bound (gridpoint times)."""
     spans = motion.saturated_spans(speed=speed)
     if not spans:
@@ -95,22 +98,45 @@ def saturation_text(motion: TimeOptimalMotion, speed: bool = False) -> str:
     return "; ".join(parts)
 
 
-def solve_time_optimal(args: argparse.Namespace, params: Parameters, lo: np.ndarray, hi: np.ndarray, paths: list[Path],
-                       compiled: bool | None) -> tuple[list[TimeOptimalMotion], float] | int:
+def check_grid_option(args: argparse.Namespace, phases: int) -> int:
+    """``--grid``: the gridpoints per path, checked (range and memory) before any work."""
+    grid = DEFAULT_GRID if args.grid is None else args.grid
+    if grid < MIN_GRID:
+        raise InputError(f"--grid must be at least {MIN_GRID} gridpoints (a rest-to-rest motion needs one between "
+                         f"its ends), got {grid}")
+    if grid > MAX_GRID:
+        raise InputError(f"--grid {grid}: at most {MAX_GRID} gridpoints per path are accepted (1000 to 10000 "
+                         "converge to 1e-4 and better)")
+    check_memory(grid * phases, BYTES_PER_GRIDPOINT, "gridpoints", hint="lower --grid")
+    return int(grid)
+
+
+def _split(args: argparse.Namespace, lo: np.ndarray, hi: np.ndarray, weights: list[float] | None) -> ForceSplit:
+    huge = ForceSplit.INFINITE
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(np.abs(lo) > huge) or np.any(
+            np.abs(hi) > huge):
+        raise InputError(f"--time-optimal needs finite --fmin and --fmax (one number or four each); bounds beyond "
+                         f"{huge:g} in magnitude are numerically infinite, got --fmin {','.join(f'{v:g}' for v in lo)} "
+                         f"--fmax {','.join(f'{v:g}' for v in hi)}")
+    kw = {} if getattr(args, "cond_max", None) is None else {"cond_max": args.cond_max}
+    return ForceSplit(args.method, weights=weights, fmin=lo, fmax=hi, **kw)
+
+
+def solve_time_optimal(args: argparse.Namespace, params: Parameters, lo: np.ndarray, hi: np.ndarray,
+                       paths: list[Path], compiled: bool | None, *,
+                       weights: list[float] | None = None) -> tuple[list[TimeOptimalMotion], float] | int:
     """Retime each path; returns (motions, seconds taken) or EXIT_INFEASIBLE (after printing one line)."""
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise InputError("--time-optimal needs finite --fmin and --fmax (one number or four each)")
+    split = _split(args, lo, hi, weights)
     vmax = parse_vmax(args.vmax)
-    grid = 1000 if args.grid is None else args.grid
-    if grid < 2:
-        raise InputError(f"--grid must be at least 2 gridpoints, got {grid}")
+    constraints = [ActuatorSpeed(vmax)] if vmax is not None else []
+    grid = check_grid_option(args, len(paths))
     motions = []
     t0 = 0.0
     start = time.perf_counter()
     for path in paths:
         try:
-            m = time_optimal(path, path.mode, fmin=lo, fmax=hi, vmax=vmax, grid=grid, t0=t0, params=params,
-                             compiled=compiled)
+            m = time_optimal(path, path.mode or "", split=split, constraints=constraints, grid=grid, t0=t0,
+                             params=params, compiled=compiled, progress=True)
         except InfeasibleError as exc:
             where = "" if len(paths) == 1 else f"{path.mode} phase: "
             print(f"rpm-casadi solve: infeasible: {where}{' '.join(str(exc).split())}", file=sys.stderr)
@@ -118,6 +144,24 @@ def solve_time_optimal(args: argparse.Namespace, params: Parameters, lo: np.ndar
         motions.append(m)
         t0 = m.t_end
     return motions, time.perf_counter() - start
+
+
+def size_time_optimal(motions: list[TimeOptimalMotion], rate: float) -> None:
+    """Refuse a ``--rate`` that gives too few samples of the retimed motions, or too many for the memory budget.
+
+    The duration is the result here, not an option (``--duration`` does not go with ``--time-optimal``):
+    the advice is a higher rate, or tighter bounds for a slower motion.
+    """
+    counts = [sample_count(m.duration, rate) for m in motions]
+    n = min(counts)
+    if n < MIN_SAMPLES:
+        m = motions[counts.index(n)]
+        need = (MIN_SAMPLES - 1) / m.duration
+        raise InputError(f"the time-optimal motion ({m.mechanism.mode.name}) lasts only {m.duration:.3g} s: --rate "
+                         f"{rate:g} Hz gives {n} samples, at least {MIN_SAMPLES} are needed; raise --rate (to "
+                         f"{math.ceil(need):g} Hz or more) or tighten --fmin/--fmax (or add --vmax) for a slower "
+                         "motion")
+    check_memory(sum(counts), BYTES_PER_SAMPLE["solve"], hint="lower --rate")
 
 
 def time_optimal_report(motions: list[TimeOptimalMotion], seconds: float) -> str:
@@ -137,9 +181,9 @@ def time_optimal_report(motions: list[TimeOptimalMotion], seconds: float) -> str
     for m in motions:
         name = m.mechanism.mode.name
         if m.shrink > 0:
-            lines.append(f"{name}: force ranges (and vmax) shrunk internally by {m.shrink:.3g} of their width about "
-                         f"their centres ({m.iterations} solves) so that the forces between gridpoints stay within "
-                         "the bounds")
+            lines.append(f"{name}: force ranges shrunk internally by {m.shrink:.3g} of their width about their "
+                         f"centres (and vmax^2 by as much; {m.iterations} solves) so that the motion between "
+                         "gridpoints stays within the bounds")
         lines.append(f"{name}: at a force bound: {saturation_text(m)}")
         if m.vmax is not None:
             lines.append(f"{name}: at a speed bound: {saturation_text(m, speed=True)}")

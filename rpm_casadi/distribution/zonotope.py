@@ -48,6 +48,10 @@ _K = np.array([p[1] for p in PAIRS])
 #: Relative size below which a cross product (or a triple product) counts as zero.
 EPS_PARALLEL = 1e-12
 
+#: Bounds of larger magnitude [N, N m] are numerically infinite (as :attr:`ForceSplit.INFINITE
+#: <rpm_casadi.distribution.force_split.ForceSplit.INFINITE>`): their generators' products overflow.
+HUGE_BOUND = 1e12
+
 
 def finite_bounds(fmin: ArrayLike, fmax: ArrayLike) -> tuple[NDArray, NDArray]:
     """Bounds as two finite arrays of shape (4,) [N, N, N, N m] (one number or four each).
@@ -56,7 +60,8 @@ def finite_bounds(fmin: ArrayLike, fmax: ArrayLike) -> tuple[NDArray, NDArray]:
     ------
     InputError
         A bound is missing or infinite (the zonotope, and the time-optimal
-        parametrisation built on it, need finite fmin and fmax), NaN, or fmin > fmax.
+        parametrisation built on it, need finite fmin and fmax), beyond :data:`HUGE_BOUND`
+        in magnitude (numerically infinite), NaN, or fmin > fmax.
     """
     if fmin is None or fmax is None:
         raise InputError("the feasible-force zonotope needs both fmin and fmax (one number or 4 numbers each); "
@@ -65,6 +70,10 @@ def finite_bounds(fmin: ArrayLike, fmax: ArrayLike) -> tuple[NDArray, NDArray]:
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise InputError(f"fmin and fmax must be finite, got fmin = {lo.tolist()}, fmax = {hi.tolist()}; "
                          "the feasible-force zonotope and the time-optimal parametrisation need finite bounds")
+    if np.any(np.abs(lo) > HUGE_BOUND) or np.any(np.abs(hi) > HUGE_BOUND):
+        raise InputError(f"fmin and fmax beyond {HUGE_BOUND:g} in magnitude are numerically infinite (got fmin = "
+                         f"{lo.tolist()}, fmax = {hi.tolist()}); the feasible-force zonotope needs finite bounds "
+                         "of a physical size")
     return lo, hi
 
 

@@ -14,10 +14,11 @@ from ..description.limits import check_bounds, check_weights
 from ..description.modes import Mode, get_mode
 from ..description.parameters import DEFAULT_PARAMETERS, Parameters
 from ..description.workspace import LIMIT_NAMES
+from ..distribution.force_split import ForceSplit
 from ..errors import ConvergenceError, InfeasibleError, InputError, RpmError, WorkspaceError
 from ..mechanism import Mechanism, distribute_state
 from ..model.batch import evaluate
-from ..topp import time_optimal
+from ..topp import ActuatorSpeed, time_optimal
 from ..trajectories.motion import Motion
 from ..trajectories.paths import SegmentPath
 from ..trajectories.quintic import QuinticMotion
@@ -119,11 +120,13 @@ def _warm_motion(mech: Mechanism, q0: NDArray, q1: NDArray, duration: float | No
     """A guess of one phase: the time-optimal law along the segment (free duration) or the quintic."""
     if duration is None and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.any(q1 != q0):
         try:
-            return time_optimal(SegmentPath(q0, q1, mode=mech.mode.name), mech, lo, hi, vmax, grid=200, verify=False)
+            speed = [ActuatorSpeed(vmax)] if vmax is not None else []
+            return time_optimal(SegmentPath(q0, q1, mode=mech.mode.name), mech,
+                                split=ForceSplit("exact", fmin=lo, fmax=hi), constraints=speed, grid=200, verify=False)
         except RpmError:
             pass
     T = duration if duration is not None else 1.0
-    return QuinticMotion(mech.mode, tuple(q0), tuple(q1), T)
+    return QuinticMotion(mech.mode, tuple(q0), tuple(q1), duration=T)
 
 
 def _warm_start(mech: Mechanism, motion: Motion | QuinticMotion, N: int, lo: NDArray, hi: NDArray,

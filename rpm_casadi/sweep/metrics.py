@@ -32,6 +32,7 @@ import numpy as np
 
 from ..analysis.maps import dme_map
 from ..description.modes import OPERATION_MODES
+from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError
 from ..force_capability.maps import capability_map
 from ..mechanism import distribute_state
@@ -160,7 +161,8 @@ def _time_optimal(ctx: MetricContext) -> dict[str, float]:
     total = 0.0
     for path in ctx.task.paths():
         assert path.mode is not None  # Task.paths gives every path the mode of its segment
-        total += time_optimal(path, ctx.mechanism(path.mode), ctx.fmin, ctx.fmax, grid=grid).duration
+        total += time_optimal(path, ctx.mechanism(path.mode), split=ForceSplit("exact", fmin=ctx.fmin, fmax=ctx.fmax),
+                              grid=grid).duration
     return {"time_optimal_duration": float(total)}
 
 

@@ -65,7 +65,7 @@ class Task:
         for k, s in enumerate(self.segments):
             t0 = k * self.duration
             if s.waypoints is None:
-                out.append(QuinticMotion(get_mode(s.mode), s.start, s.end, self.duration, t0).sample(rate))
+                out.append(QuinticMotion(get_mode(s.mode), s.start, s.end, duration=self.duration, t0=t0).sample(rate))
             else:
                 out.append(Motion(s.path(), QuinticLaw(self.duration), t0=t0, mode=s.mode).sample(rate))
         return out

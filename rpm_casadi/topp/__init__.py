@@ -1,11 +1,24 @@
 """Time-optimal motion along a path under the actuator-force bounds (exact, redundancy-aware TOPP).
 
-The path (:mod:`rpm_casadi.trajectories.paths`), the constraints (:mod:`.constraints`)
-and the algorithm (:mod:`.reachability`) are separate objects; :func:`time_optimal`
-puts them together and returns a :class:`TimeOptimalMotion`.
+As in toppra, three separate things: the path (:mod:`rpm_casadi.trajectories.paths`), the
+constraints (:mod:`.constraints`: the force zonotope of ``split``, always in, and the composable
+:class:`ActuatorSpeed`, :class:`ActuatorAcceleration`, :class:`PlatformSpeed`,
+:class:`PathConstraint`) and the algorithm (:mod:`.reachability`). :func:`time_optimal` puts them
+together and returns a :class:`TimeOptimalMotion`.
 """
 
-from .constraints import ForceConstraint, ForceRows, SpeedConstraint
+from .constraints import (
+    ActuatorAcceleration,
+    ActuatorSpeed,
+    Constraint,
+    ForceConstraint,
+    ForceRows,
+    PathConstraint,
+    PathSamples,
+    PlatformSpeed,
+    Rows,
+    actuator_accelerations,
+)
 from .dynamics import PathDynamics, as_mechanism, path_dynamics
 from .reachability import (
     StageRows,
@@ -15,10 +28,11 @@ from .reachability import (
     stage_rows,
     static_bounds,
 )
-from .solve import DEFAULT_GRID, TimeOptimalMotion, time_optimal
+from .solve import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, TimeOptimalMotion, check_grid, time_optimal
 
 __all__ = [
-    "DEFAULT_GRID", "ForceConstraint", "ForceRows", "PathDynamics", "SpeedConstraint", "StageRows",
-    "TimeOptimalMotion", "as_mechanism", "backward_pass", "forward_pass", "max_velocity_curve", "path_dynamics",
-    "stage_rows", "static_bounds", "time_optimal",
+    "ActuatorAcceleration", "ActuatorSpeed", "BYTES_PER_GRIDPOINT", "Constraint", "DEFAULT_GRID", "ForceConstraint",
+    "ForceRows", "MAX_GRID", "MIN_GRID", "PathConstraint", "PathDynamics", "PathSamples", "PlatformSpeed", "Rows",
+    "StageRows", "TimeOptimalMotion", "actuator_accelerations", "as_mechanism", "backward_pass", "check_grid",
+    "forward_pass", "max_velocity_curve", "path_dynamics", "stage_rows", "static_bounds", "time_optimal",
 ]

@@ -15,11 +15,13 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from ..description.modes import get_mode
+from ..description.parameters import Parameters
 from ..errors import InputError, WorkspaceError
 from ..mechanism import Mechanism
+from ..mechanism.resolve import MechanismLike
+from ..mechanism.resolve import as_mechanism as resolve_mechanism
 from ..trajectories.paths import Path
 
 __all__ = ["PathDynamics", "as_mechanism", "path_dynamics"]
@@ -52,13 +54,11 @@ class PathDynamics:
         return len(self.s)
 
 
-def as_mechanism(mode_or_mechanism, path: Path | None = None, *, params=None,
+def as_mechanism(mode_or_mechanism: MechanismLike, path: Path | None = None, *, params: Parameters | None = None,
                  compiled: bool | None = None) -> Mechanism:
-    """A Mechanism from a mode name, a Mode or a Mechanism; checks the path's mode and size."""
-    if isinstance(mode_or_mechanism, Mechanism):
-        mech = mode_or_mechanism
-    else:
-        mech = Mechanism(get_mode(mode_or_mechanism), params, compiled=compiled)
+    """A Mechanism from a mode name, a Mode or a Mechanism (see :func:`rpm_casadi.mechanism.as_mechanism`);
+    checks that it has 3 DOF and the path's mode and size."""
+    mech = resolve_mechanism(mode_or_mechanism, params=params, compiled=compiled)
     if mech.dof != 3:
         raise InputError(f"the time-optimal parametrisation needs a 3-DOF operation mode (1R2T or 2R1T), "
                          f"not {mech.mode.name}")
@@ -70,7 +70,7 @@ def as_mechanism(mode_or_mechanism, path: Path | None = None, *, params=None,
     return mech
 
 
-def path_dynamics(path: Path, mechanism: Mechanism, s: NDArray) -> PathDynamics:
+def path_dynamics(path: Path, mechanism: Mechanism, s: ArrayLike) -> PathDynamics:
     """Evaluate the path and the coefficients a, b, c and J at the gridpoints s (K + 1,)."""
     t0 = time.perf_counter()
     s = np.asarray(s, dtype=float)

@@ -44,13 +44,20 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["StageRows", "backward_pass", "forward_pass", "max_velocity_curve", "split_rows", "stage_rows",
-           "static_bounds"]
+__all__ = ["StageRows", "backward_pass", "forward_pass", "max_velocity_curve", "split_general", "split_rows",
+           "stage_rows", "static_bounds"]
 
 #: A pair condition with a coefficient of x below this (relative) counts as not bounding x.
 EPS_COEF = 1e-12
 #: Upper rows with alpha below this fraction of the stage's largest do not bound u in the forward pass.
 EPS_ALPHA = 1e-9
+#: The bound on |u| (relative to the stage's alphas) of the inert rows that pad rows without a partner.
+X_INERT = 1e30
+
+#: Rows ``(a, b, c)`` of shape (K + 1, m) each.
+GeneralRows = tuple[NDArray, NDArray, NDArray]
+#: One half of split rows: ``(a, b, g, index)``, arrays of shape (K, m).
+Half = tuple[NDArray, NDArray, NDArray, NDArray]
 
 
 @dataclass(frozen=True)
@@ -71,7 +78,7 @@ class StageRows:
     iL: NDArray
 
 
-def split_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, offset: int = 0):
+def split_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, offset: int = 0) -> tuple[Half, Half]:
     """Split rows with opposite pairs (j, j + 6) into the upper and the lower row of each pair.
 
     Returns ``(aU, bU, gU, iU), (aL, bL, gL, iL)``, each array of shape (K, 6); i is the
@@ -89,26 +96,70 @@ def split_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, offset: int = 0):
     return (aU, bU, np.where(up, g1, g2), iU), (-aU, -bU, np.where(up, g2, g1), np.where(up, idx + half, idx))
 
 
-def stage_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, ds: NDArray, scheme: str = "interpolation") -> StageRows:
-    """Rows of each stage from rows at the K + 1 gridpoints (shape (K + 1, 12) each).
+def split_general(a: NDArray, b: NDArray, c: NDArray, scale: NDArray, offset: int = 0) -> tuple[Half, Half]:
+    """Split rows without opposite partners into upper (a >= 0) and lower (a < 0) bounds on u.
 
+    Every row takes one slot of each half; in the half it does not belong to, the slot holds an
+    inert row ``+-scale u <= X_INERT scale`` (u within +-1e30: never binding, and no 0 * inf in the
+    pair conditions). ``scale`` (K,) is the size of the stage's alphas. Returns two tuples of arrays
+    of shape (K, m).
+    """
+    up = a >= 0
+    sc = np.broadcast_to(scale[:, None], a.shape)
+    big = X_INERT * sc
+    idx = np.broadcast_to(np.arange(a.shape[1])[None, :] + offset, a.shape)
+    U = (np.where(up, a, sc), np.where(up, b, 0.0), np.where(up, c, big), idx)
+    L = (np.where(up, -sc, a), np.where(up, 0.0, b), np.where(up, big, c), idx)
+    return U, L
+
+
+def _alpha_scale(alpha: NDArray, general: GeneralRows | None) -> NDArray:
+    """Per gridpoint, the largest |alpha| of all rows (1 where all are zero), shape (K + 1,)."""
+    m = np.abs(alpha).max(axis=1) if alpha.shape[1] else np.zeros(len(alpha))
+    if general is not None and general[0].shape[1]:
+        m = np.maximum(m, np.abs(general[0]).max(axis=1))
+    return np.where(m > 0, m, 1.0)
+
+
+def _halves(alpha: NDArray, beta: NDArray, gamma: NDArray, general: GeneralRows | None,
+            scale: NDArray) -> tuple[Half, Half]:
+    U, L = split_rows(alpha, beta, gamma)
+    if general is None or general[0].shape[1] == 0:
+        return U, L
+    U2, L2 = split_general(*general, scale, offset=alpha.shape[1])
+    return (tuple(np.concatenate([p, q], axis=1) for p, q in zip(U, U2, strict=True)),  # type: ignore[return-value]
+            tuple(np.concatenate([p, q], axis=1) for p, q in zip(L, L2, strict=True)))
+
+
+def stage_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, ds: NDArray, scheme: str = "interpolation",
+               general: GeneralRows | None = None) -> StageRows:
+    """Rows of each stage from rows at the K + 1 gridpoints.
+
+    ``alpha``, ``beta``, ``gamma`` (K + 1, 12) are the force rows (opposite pairs j, j + 6);
+    ``general`` optional rows ``(a, b, c)`` (K + 1, m) of the other constraints, with any signs.
     ``collocation``: stage k has gridpoint k's rows (on ``(u_k, x_k)``).
     ``interpolation``: also gridpoint k+1's rows on ``(u_k, x_{k+1} = x_k + 2 Delta u_k)``,
     i.e. ``(alpha + 2 Delta beta) u + beta x <= gamma``, so the bounds hold at both ends
     of every interval with the interval's own acceleration. Row index j of the second
-    set is 12 + j.
+    set is offset by the number of rows of the first.
     """
-    U, L = split_rows(alpha[:-1], beta[:-1], gamma[:-1])
+    if scheme not in ("collocation", "interpolation"):
+        raise ValueError(f"unknown scheme {scheme!r}")
+    scale = _alpha_scale(alpha, general)
+    head = None if general is None else (general[0][:-1], general[1][:-1], general[2][:-1])
+    U, L = _halves(alpha[:-1], beta[:-1], gamma[:-1], head, scale[:-1])
     if scheme == "collocation":
         return StageRows(*U, *L)
-    if scheme != "interpolation":
-        raise ValueError(f"unknown scheme {scheme!r}")
-    a2 = alpha[1:] + 2 * ds[:, None] * beta[1:]
-    U2, L2 = split_rows(a2, beta[1:], gamma[1:], offset=alpha.shape[1])
-    return StageRows(*[np.concatenate([p, q], axis=1) for p, q in zip(U + L, U2 + L2, strict=False)])
+    d2 = 2 * ds[:, None]
+    tail = None if general is None else (general[0][1:] + d2 * general[1][1:], general[1][1:], general[2][1:])
+    U2, L2 = _halves(alpha[1:] + d2 * beta[1:], beta[1:], gamma[1:], tail, np.maximum(scale[1:], scale[:-1]))
+    n = U[0].shape[1]
+    U2 = (*U2[:3], U2[3] + n)
+    L2 = (*L2[:3], L2[3] + n)
+    return StageRows(*[np.concatenate([p, q], axis=1) for p, q in zip(U + L, U2 + L2, strict=True)])
 
 
-def _bound(coef: NDArray, rhs: NDArray, thresh: NDArray) -> NDArray:
+def _bound(coef: NDArray, rhs: NDArray, thresh: NDArray | float) -> NDArray:
     """rhs / coef where coef bounds x from above (coef > thresh), else inf; rhs >= 0."""
     out = np.full(coef.shape, np.inf)
     np.divide(rhs, coef, out=out, where=coef > thresh)
@@ -264,9 +315,11 @@ def forward_pass(rows: StageRows, ds: NDArray, hi: NDArray, x_start: float = 0.0
     return np.array(x)
 
 
-def max_velocity_curve(alpha: NDArray, beta: NDArray, gamma: NDArray, x_speed: NDArray) -> NDArray:
+def max_velocity_curve(alpha: NDArray, beta: NDArray, gamma: NDArray, x_speed: NDArray,
+                       general: GeneralRows | None = None) -> NDArray:
     """Largest x at each gridpoint for which some u satisfies that gridpoint's rows (K + 1,); inf if unbounded."""
-    r = StageRows(*split_rows(alpha, beta, gamma)[0], *split_rows(alpha, beta, gamma)[1])
+    U, L = _halves(alpha, beta, gamma, general, _alpha_scale(alpha, general))
+    r = StageRows(*U, *L)
     aU, bU, gU = r.aU[:, :, None], r.bU[:, :, None], r.gU[:, :, None]
     aL, bL, gL = r.aL[:, None, :], r.bL[:, None, :], r.gL[:, None, :]
     x = _bound(aU * bL - aL * bU, aU * gL - aL * gU, (2 * EPS_COEF * _scale(r))[:, None, None]).min(axis=(1, 2))

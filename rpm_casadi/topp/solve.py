@@ -1,19 +1,32 @@
-"""The time-optimal motion along a path: :func:`time_optimal` and :class:`TimeOptimalMotion`."""
+"""The time-optimal motion along a path: :func:`time_optimal` and :class:`TimeOptimalMotion`.
+
+Three separate things, as in toppra: the path (:mod:`rpm_casadi.trajectories.paths`), the
+constraints (:mod:`.constraints`: the force zonotope of ``split``, always in, and any number of
+constraint objects) and the algorithm (:mod:`.reachability`). :func:`time_optimal` puts them
+together, verifies every constraint between the gridpoints and returns a
+:class:`TimeOptimalMotion`.
+"""
 
 from __future__ import annotations
 
 import functools
+import logging
+import math
 import time
+from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..distribution.force_split import ForceSplit, SplitLike, as_split
 from ..errors import InfeasibleError, InputError, SolverError
+from ..logs import progress_bar
 from ..mechanism import Mechanism, distribute_state
 from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
-from .constraints import ForceConstraint, ForceRows, SpeedConstraint
+from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
 from .dynamics import PathDynamics, as_mechanism, path_dynamics
 from .reachability import (
     backward_pass,
@@ -23,13 +36,26 @@ from .reachability import (
     static_bounds,
 )
 
-__all__ = ["DEFAULT_GRID", "TimeOptimalMotion", "time_optimal"]
+__all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "MAX_GRID", "MIN_GRID", "TimeOptimalMotion", "check_grid",
+           "time_optimal"]
+
+LOG = logging.getLogger(__name__)
 
 #: Default number of gridpoints.
 DEFAULT_GRID = 1000
+#: Fewest gridpoints: a rest-to-rest motion needs one gridpoint between its two ends (with two, x = 0
+#: at both ends of the one interval and the motion cannot move).
+MIN_GRID = 3
+#: Peak memory per gridpoint [bytes], without the constraints' extra rows (measured on 1R2T: the
+#: dynamics, the rows, the passes and the verification in chunks of :data:`VERIFY_CHUNK` samples).
+BYTES_PER_GRIDPOINT = 12_000
+#: Most gridpoints accepted (about 6 GB at :data:`BYTES_PER_GRIDPOINT`): refused before allocating.
+MAX_GRID = 500_000
+#: Samples verified at once (bounds the verification's memory).
+VERIFY_CHUNK = 100_000
 #: The static load may be outside Z by this much (relative to the zonotope's size) and count as on its boundary.
 STATIC_TOL = 1e-9
-#: Force excess (relative to each actuator's range) the verification accepts: rounding.
+#: Excess (relative to each bound) the verification accepts: rounding.
 VERIFY_TOL = 1e-9
 #: A constraint counts as active (saturated) within this fraction of the zonotope's size, or of vmax^2.
 ACTIVE_TOL = 1e-6
@@ -39,14 +65,27 @@ X_ZERO = 1e-24
 X_CAP = 1e12
 
 
-def _gridpoints(grid) -> NDArray:
+def check_grid(grid: int | ArrayLike) -> NDArray[np.float64]:
+    """The gridpoints ``grid`` means, shape (K + 1,): a count (:data:`MIN_GRID` to :data:`MAX_GRID`) or the points.
+
+    Raises InputError before allocating anything for a count out of range.
+    """
+    if isinstance(grid, (bool, np.bool_)):
+        raise InputError(f"grid must be a number of gridpoints or the gridpoints, got {grid!r}")
     if isinstance(grid, (int, np.integer)):
-        if grid < 2:
-            raise InputError(f"grid must be at least 2 gridpoints, got {grid}")
+        if grid < MIN_GRID:
+            raise InputError(f"grid must be at least {MIN_GRID} gridpoints (a rest-to-rest motion needs one between "
+                             f"its ends), got {grid}")
+        if grid > MAX_GRID:
+            raise InputError(f"grid of {grid} gridpoints would need about {grid * BYTES_PER_GRIDPOINT / 1e9:.3g} GB; "
+                             f"at most {MAX_GRID} are accepted (1000 to 10000 converge to 1e-4 and better)")
         return np.linspace(0.0, 1.0, int(grid))
     s = np.asarray(grid, dtype=float).reshape(-1)
-    if s.size < 2 or not np.all(np.isfinite(s)) or s[0] != 0.0 or s[-1] != 1.0 or np.any(np.diff(s) <= 0):
-        raise InputError("grid must be a number of gridpoints (>= 2) or gridpoints increasing strictly from 0 to 1")
+    if s.size > MAX_GRID:
+        raise InputError(f"{s.size} gridpoints: at most {MAX_GRID} are accepted")
+    if s.size < MIN_GRID or not np.all(np.isfinite(s)) or s[0] != 0.0 or s[-1] != 1.0 or np.any(np.diff(s) <= 0):
+        raise InputError(f"grid must be a number of gridpoints (>= {MIN_GRID}) or at least {MIN_GRID} gridpoints "
+                         "increasing strictly from 0 to 1")
     return s
 
 
@@ -55,15 +94,21 @@ def _pose(mech: Mechanism, q: NDArray) -> str:
 
 
 class TimeOptimalMotion(Motion):
-    """The fastest rest-to-rest motion along a path within the force (and speed) bounds.
+    """The fastest rest-to-rest motion along a path within the force bounds and the constraints.
 
-    A :class:`~rpm_casadi.trajectories.Motion` (``duration``, ``s(t)``, ``sdot(t)``,
-    ``sddot(t)``, ``evaluate(t)``, ``sample(rate)``) whose law is a
+    A :class:`~rpm_casadi.trajectories.Motion` (``mode``, ``t0``, ``duration``, ``t_end``, ``s(t)``,
+    ``sdot(t)``, ``sddot(t)``, ``evaluate(t)``, ``sample(rate)``: it satisfies
+    :class:`~rpm_casadi.trajectories.MotionLike`) whose law is a
     :class:`~rpm_casadi.trajectories.PhasePlaneLaw`, plus the solution's data.
 
     Attributes
     ----------
     mechanism : Mechanism
+    split : ForceSplit
+        Its bounds are the feasibility condition; its method is the one to split the
+        motion's forces with (``exact``, ``min-max``, ``max-margin`` and ``qp:*`` keep them
+        within the bounds; ``pinv`` need not).
+    constraints : tuple of Constraint         the constraints besides the forces
     gridpoints : array, shape (K + 1,)
     x : array, shape (K + 1,) [1/s^2]         sdot^2 at the gridpoints
     sdot_grid : array, shape (K + 1,) [1/s]
@@ -77,37 +122,41 @@ class TimeOptimalMotion(Motion):
     saturated_intervals : array of bool, shape (K, 4)
         Actuators at a force bound on each interval (at its start or its end).
     speed_saturated : array of bool, shape (K + 1, 4)
-        Actuators at their speed bound.
+        Actuators at their :class:`~rpm_casadi.topp.ActuatorSpeed` bound (all False without one).
     mvc, sdot_mvc : array, shape (K + 1,)
         The maximum-velocity curve (x = sdot^2 and sdot) for the phase-plane figure.
-    fmin, fmax : array, shape (4,)            the bounds asked for
-    vmax : array, shape (4,) or None
+    fmin, fmax : array, shape (4,)            the bounds of ``split`` [N, N, N, N m]
+    vmax : array, shape (4,) or None          the first ActuatorSpeed's bounds, if any
     shrink : float
-        Fraction by which every range (and vmax) was shrunk about its centre so that
-        the forces between gridpoints stay within the bounds asked for (0 if none was needed).
+        Fraction by which every force range was shrunk about its centre, and every other
+        constraint's right-hand side c scaled down by ``1 - shrink``, so that the motion
+        between gridpoints stays within the bounds asked for (0 if none was needed).
     max_excess : float or None
-        Largest force excess found by the verification, relative to each actuator's
-        range (<= VERIFY_TOL), None without verification.
+        Largest excess found by the verification, relative to each bound (<= VERIFY_TOL),
+        None without verification.
     iterations : int                           solves done (1 + shrink steps)
     scheme : str                               ``interpolation`` or ``collocation``
     timings : dict [s]
-        ``dynamics`` (path and model along the gridpoints), ``constraints`` (facet rows),
+        ``dynamics`` (path and model along the gridpoints), ``constraints`` (rows),
         ``reachability`` (all solves), ``verification``.
     dynamics : PathDynamics
     """
 
-    def __init__(self, path: Path, law: PhasePlaneLaw, mechanism: Mechanism, t0: float, *, controllable: NDArray,
-                 fmin: NDArray, fmax: NDArray, vmax: NDArray | None, shrink: float, max_excess: float | None,
-                 iterations: int, scheme: str, dynamics: PathDynamics, timings: dict, rows: ForceRows,
-                 x_speed_bounds: NDArray):
+    def __init__(self, path: Path, law: PhasePlaneLaw, mechanism: Mechanism, *, t0: float, split: ForceSplit,
+                 constraints: tuple[Constraint, ...], controllable: NDArray, shrink: float,
+                 max_excess: float | None, iterations: int, scheme: str, dynamics: PathDynamics,
+                 timings: dict[str, float], rows: ForceRows, general: Sequence[Rows]) -> None:
         super().__init__(path, law, t0=t0, mode=mechanism.mode.name)
         self.law: PhasePlaneLaw = law
         self.mechanism = mechanism
+        self.split, self.constraints = split, constraints
+        self.fmin, self.fmax = split.lower, split.upper
+        speeds = [c for c in constraints if isinstance(c, ActuatorSpeed)]
+        self.vmax: NDArray | None = speeds[0].vmax if speeds else None
         self.controllable = controllable
-        self.fmin, self.fmax, self.vmax = fmin, fmax, vmax
         self.shrink, self.max_excess, self.iterations = shrink, max_excess, iterations
         self.scheme, self.dynamics, self.timings = scheme, dynamics, timings
-        self._rows, self._x_speed_bounds = rows, x_speed_bounds
+        self._rows, self._general = rows, tuple(general)
 
     @property
     def gridpoints(self) -> NDArray:
@@ -159,11 +208,33 @@ class TimeOptimalMotion(Motion):
         start, end = self._active_facets
         return ForceConstraint.saturated_actuators(start | end)
 
+    def active(self, constraint: Constraint) -> NDArray:
+        """Rows of ``constraint`` (one of :attr:`constraints`) active at each gridpoint, (K + 1, m) bool.
+
+        A row is active when ``a u + b x`` is within ``ACTIVE_TOL`` of its (shrunk) c, with the
+        sddot of the interval that starts at the gridpoint or of the one that ends there.
+        """
+        try:
+            k = next(i for i, c in enumerate(self.constraints) if c is constraint)
+        except StopIteration:
+            raise InputError(f"{constraint!r} is not one of this motion's constraints") from None
+        r = self._general[k]
+        c = (1.0 - self.shrink) * r.c
+        tol = ACTIVE_TOL * np.maximum(np.abs(c), 1e-300)
+        x = self.x[:, None]
+        out = np.zeros(r.a.shape, dtype=bool)
+        for u in (np.append(self.u, 0.0), np.insert(self.u, 0, 0.0)):
+            out |= r.a * u[:, None] + r.b * x >= c - tol
+        return out
+
     @functools.cached_property
     def speed_saturated(self) -> NDArray:
         """Actuators at their speed bound at each gridpoint, (K + 1, 4) bool."""
-        xb = (1 - self.shrink) ** 2 * self._x_speed_bounds
-        return (self.x[:, None] >= (1 - ACTIVE_TOL) * xb) & np.isfinite(xb)
+        out = np.zeros((len(self.x), 4), dtype=bool)
+        for c in self.constraints:
+            if isinstance(c, ActuatorSpeed):
+                out[:, np.isfinite(c.vmax)] |= self.active(c)
+        return out
 
     @property
     def mvc(self) -> NDArray:
@@ -173,15 +244,16 @@ class TimeOptimalMotion(Motion):
         at that gridpoint: the classic limit curve of the phase plane (s, sdot).
         """
         rows: ForceRows = self._rows
-        x_speed = (1 - self.shrink) ** 2 * self._x_speed_bounds.min(axis=1)
-        return max_velocity_curve(rows.alpha, rows.beta, np.maximum(rows.gamma(self.shrink), 0.0), x_speed)
+        a, b, c = _stack(self._general, len(self.x))
+        return max_velocity_curve(rows.alpha, rows.beta, np.maximum(rows.gamma(self.shrink), 0.0),
+                                  np.full(len(self.x), np.inf), (a, b, (1.0 - self.shrink) * c))
 
     @property
     def sdot_mvc(self) -> NDArray:
         """The maximum-velocity curve as sdot [1/s] at the gridpoints."""
         return np.sqrt(self.mvc)
 
-    def saturated_spans(self, speed: bool = False) -> list[tuple[int, float, float]]:
+    def saturated_spans(self, *, speed: bool = False) -> list[tuple[int, float, float]]:
         """Time spans where an actuator is saturated: a list of (actuator 0..3, t_start, t_end) [s].
 
         A span runs over consecutive grid intervals where the actuator is at a force
@@ -200,73 +272,172 @@ class TimeOptimalMotion(Motion):
         return sorted(out, key=lambda r: (r[1], r[0]))
 
 
-def _solve(rows: ForceRows, shrink: float, ds: NDArray, x_speed: NDArray, scheme: str, x_cap: float,
-           dyn: PathDynamics, mech: Mechanism) -> tuple[NDArray, NDArray]:
-    margin = rows.static_margin(shrink)
+def _stack(general: Sequence[Rows], n: int) -> tuple[NDArray, NDArray, NDArray]:
+    """The rows of every constraint side by side, three arrays (n, m)."""
+    if not general:
+        z = np.zeros((n, 0))
+        return z, z, z
+    return (np.concatenate([r.a for r in general], axis=1), np.concatenate([r.b for r in general], axis=1),
+            np.concatenate([r.c for r in general], axis=1))
+
+
+class _Problem:
+    """The rows of one time-optimal problem, ready for the reachability passes at any shrink."""
+
+    def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, scheme: str, x_cap: float) -> None:
+        self.force, self.ds, self.scheme, self.x_cap = force, ds, scheme, x_cap
+        a, b, c = _stack(general, len(ds) + 1)
+        pure = np.all(a == 0, axis=0)
+        # Rows on x alone (speed bounds) are an upper bound on x, exactly: b x <= c with c >= 0.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xb = np.where(b[:, pure] > 0, c[:, pure] / np.where(b[:, pure] > 0, b[:, pure], 1.0), np.inf)
+        self.x_bound = xb.min(axis=1) if xb.shape[1] else np.full(len(ds) + 1, np.inf)
+        self.general = (a[:, ~pure], b[:, ~pure], c[:, ~pure])
+
+    def solve(self, shrink: float) -> tuple[NDArray, NDArray, NDArray]:
+        """x at the gridpoints, the controllable sets' upper ends, and the stage bounds S (K,)."""
+        gamma = np.maximum(self.force.gamma(shrink), 0.0)
+        a, b, c = self.general
+        st = stage_rows(self.force.alpha, self.force.beta, gamma, self.ds, self.scheme,
+                        (a, b, (1.0 - shrink) * c) if a.shape[1] else None)
+        S = static_bounds(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], self.x_cap)
+        hi = backward_pass(st, self.ds, S)
+        return forward_pass(st, self.ds, hi), hi, S
+
+
+def _check_rest(problem: _Problem, constraints: tuple[Constraint, ...], general: Sequence[Rows], shrink: float,
+                dyn: PathDynamics, mech: Mechanism) -> None:
+    """InfeasibleError where rest itself is not admissible: the static load outside the bounds, or c < 0."""
+    margin = problem.force.static_margin(shrink)
     bad = margin < -STATIC_TOL
     if bad.any():
         k = int(np.argmax(bad))
-        extra = "" if shrink == 0 else (f" (with the ranges shrunk by {shrink:.3g} to keep the forces "
-                                        "between gridpoints within them)")
         raise InfeasibleError(
-            f"the static load alone breaks the force bounds{extra} at path position s = {dyn.s[k]:.6g} "
+            f"the static load alone breaks the force bounds at path position s = {dyn.s[k]:.6g} "
             f"({_pose(mech, dyn.q[k])}): no split of the forces within fmin..fmax holds the mechanism "
             f"(facet margin {margin[k]:.3g} of the feasible-force set's size); widen the bounds or change the path",
             s=dyn.s[k], pose=dyn.q[k], index=k)
-    gamma = np.maximum(rows.gamma(shrink), 0.0)
-    st = stage_rows(rows.alpha, rows.beta, gamma, ds, scheme)
-    S = static_bounds(st, ds, x_speed[:-1], x_cap)
-    hi = backward_pass(st, ds, S)
-    x = forward_pass(st, ds, hi)
+    for con, r in zip(constraints, general, strict=True):
+        neg = np.any(r.c < 0, axis=1)
+        if neg.any():
+            k = int(np.argmax(neg))
+            raise InfeasibleError(
+                f"the {con.name} constraint excludes rest at path position s = {dyn.s[k]:.6g} "
+                f"({_pose(mech, dyn.q[k])}): a row has c = {float(r.c[k].min()):.3g} < 0, so the motion cannot "
+                "stand still there; the time-optimal motion runs from rest to rest and needs c >= 0 everywhere",
+                s=dyn.s[k], pose=dyn.q[k], index=k)
+
+
+def _stuck(x: NDArray, dyn: PathDynamics, mech: Mechanism) -> tuple[NDArray, InfeasibleError | None]:
+    """x with standstills set to 0, and the error if the motion stops for good somewhere."""
     zero = x <= max(1e-12 * float(x.max()), X_ZERO)
     stuck = zero[:-1] & zero[1:]
     if stuck.any():
         k = int(np.argmax(stuck))
         what = "the path cannot be left from rest" if k == 0 else "the motion cannot get past this point"
-        raise InfeasibleError(
-            f"{what} at path position s = {dyn.s[k]:.6g} ({_pose(mech, dyn.q[k])}): the force bounds leave "
+        return x, InfeasibleError(
+            f"{what} at path position s = {dyn.s[k]:.6g} ({_pose(mech, dyn.q[k])}): the bounds leave "
             "no acceleration along the path there; widen the bounds or change the path",
             s=dyn.s[k], pose=dyn.q[k], index=k)
-    x = np.where(zero, 0.0, x)
-    return x, hi
+    return np.where(zero, 0.0, x), None
 
 
-def _verify(path: Path, mech: Mechanism, law: PhasePlaneLaw, lo: NDArray, hi: NDArray, vmax: NDArray | None,
-            check: int) -> float:
-    """Largest excess of the exact split's forces (and the actuator speeds) over the bounds, relative to each range.
-
-    Checked at ``check + 1`` points of every grid interval (both ends included), each
-    with the interval's own acceleration.
-    """
+def _samples(path: Path, mech: Mechanism, law: PhasePlaneLaw, check: int, k0: int, k1: int) -> PathSamples:
+    """The motion at ``check + 1`` points (both ends) of each grid interval k0..k1 - 1, each with its own sddot."""
     s = law.gridpoints
-    K = len(s) - 1
     j = np.arange(check + 1) / check
-    k = np.repeat(np.arange(K), check + 1)
-    sf = np.minimum(s[:-1, None] + j[None, :] * np.diff(s)[:, None], s[1:, None]).reshape(-1)
+    k = np.repeat(np.arange(k0, k1), check + 1)
+    lo, hi = s[k0:k1], s[k0 + 1:k1 + 1]
+    sf = np.minimum(lo[:, None] + j[None, :] * (hi - lo)[:, None], hi[:, None]).reshape(-1)
     x, u = law.at_s(sf, k)
     q, dq, ddq = path.derivatives(sf)
     sd = np.sqrt(x)
-    st = mech.state(q, dq * sd[:, None], dq * u[:, None] + ddq * x[:, None], base=False)
-    F = distribute_state(st, method="exact", fmin=lo, fmax=hi, compiled=mech.compiled).F
-    rng = hi - lo
-    excess = float(np.max(np.maximum(np.maximum(F - hi, lo - F), 0.0) / rng))
-    if vmax is not None:
-        v = np.abs(np.einsum("nij,nj->ni", st.J, dq * sd[:, None]))
-        excess = max(excess, float(np.max(np.where(np.isfinite(vmax), (v - vmax) / vmax, 0.0))))
-    return max(excess, 0.0)
+    qd, qdd = dq * sd[:, None], dq * u[:, None] + ddq * x[:, None]
+    J = mech.state(q, qd, qdd, base=False).J
+    return PathSamples(s=sf, q=q, dq=dq, ddq=ddq, x=x, u=u, qd=qd, qdd=qdd, J=J, mechanism=mech)
 
 
-def time_optimal(path: Path, mechanism, fmin: ArrayLike, fmax: ArrayLike, vmax: ArrayLike | None = None,
-                 grid: int | ArrayLike = DEFAULT_GRID, *, scheme: str = "interpolation", verify: bool = True,
-                 check: int = 8, max_iterations: int = 8, x_cap: float = X_CAP, t0: float = 0.0,
-                 params=None, compiled: bool | None = None) -> TimeOptimalMotion:
-    """The fastest rest-to-rest motion along ``path`` with every force split within the bounds.
+def _force_excess(smp: PathSamples, lo: NDArray, hi: NDArray) -> float:
+    """Largest excess of the exact split's forces over the bounds, relative to each range."""
+    st = smp.mechanism.state(smp.q, smp.qd, smp.qdd, base=False)
+    F = distribute_state(st, method="exact", fmin=lo, fmax=hi, compiled=smp.mechanism.compiled).F
+    return float(np.max(np.maximum(np.maximum(F - hi, lo - F), 0.0) / (hi - lo)))
 
-    Time-optimal path parametrisation by reachability analysis (TOPP-RA), with the
-    exact condition of a redundantly actuated mechanism: at every instant some split
-    F with ``fmin <= F <= fmax`` gives ``J^T F = tau(q, qd, qdd)``, i.e. tau lies in the
-    feasible-force zonotope (12 facets, linear in ``(sddot, sdot^2)``). Each step of the
-    backward and forward passes is a two-variable LP solved exactly in closed form.
+
+def _verify(path: Path, mech: Mechanism, law: PhasePlaneLaw, split: ForceSplit, constraints: tuple[Constraint, ...],
+            check: int, bar: Any) -> tuple[float, str]:
+    """Largest excess over every bound between the gridpoints (relative to each bound), and whose it is.
+
+    Checked at ``check + 1`` points of every grid interval (both ends included), each with the
+    interval's own acceleration, in chunks of at most :data:`VERIFY_CHUNK` samples.
+    """
+    K = len(law.gridpoints) - 1
+    step = max(1, VERIFY_CHUNK // (check + 1))
+    worst, whose = 0.0, "force"
+    for k0 in range(0, K, step):
+        k1 = min(K, k0 + step)
+        smp = _samples(path, mech, law, check, k0, k1)
+        for name, e in [("force", _force_excess(smp, split.lower, split.upper))] + [
+                (c.name, c.excess(smp)) for c in constraints]:
+            if e > worst:
+                worst, whose = e, name
+        bar.update(k1 - k0)
+    return max(worst, 0.0), whose
+
+
+def _constraints(constraints: Iterable[Constraint]) -> tuple[Constraint, ...]:
+    if isinstance(constraints, Constraint):
+        constraints = (constraints,)
+    out = tuple(constraints)
+    for c in out:
+        if not isinstance(c, Constraint):
+            raise InputError(f"constraints must be Constraint objects (ActuatorSpeed, ActuatorAcceleration, "
+                             f"PlatformSpeed, PathConstraint), got {type(c).__name__}; the force bounds go in split=")
+    return out
+
+
+def _finite_split(split: SplitLike) -> ForceSplit:
+    fs = as_split(split)
+    if not fs.finite:
+        raise InputError(f"the time-optimal parametrisation needs finite force bounds on every actuator in split= "
+                         f"(bounds beyond {ForceSplit.INFINITE:g} in magnitude count as infinite), got "
+                         f"fmin = {list(fs.fmin)}, fmax = {list(fs.fmax)}: e.g. "
+                         "split=ForceSplit('exact', fmin=-3, fmax=3)")
+    return fs
+
+
+def _check_options(path: Path, scheme: str, check: int, max_iterations: int, x_cap: float) -> None:
+    if scheme not in ("interpolation", "collocation"):
+        raise InputError(f"scheme must be 'interpolation' or 'collocation', got {scheme!r}")
+    if not isinstance(path, Path):
+        raise InputError(f"path must be a Path (SegmentPath, SplinePath), got {type(path).__name__}")
+    for name, v in (("check", check), ("max_iterations", max_iterations)):
+        if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) and v >= 1):
+            raise InputError(f"{name} must be a positive integer, got {v!r}")
+    if not (x_cap > 0 and math.isfinite(x_cap)):
+        raise InputError(f"x_cap must be a positive finite number, got {x_cap!r}")
+
+
+def _coarse(grid_size: int, shrink: float, whose: str, exc: Exception | None = None) -> SolverError:
+    cause = f" ({' '.join(str(exc).split())})" if exc is not None else ""
+    return SolverError(f"the grid of {grid_size} gridpoints is too coarse for this path: between the gridpoints the "
+                       f"{whose} bounds are exceeded, and shrinking every bound by {shrink:.3g} to make up for it "
+                       f"leaves no motion{cause}; use more gridpoints (grid=)")
+
+
+def time_optimal(path: Path, mechanism: Mechanism | str, *, split: SplitLike,
+                 constraints: Iterable[Constraint] = (), grid: int | ArrayLike = DEFAULT_GRID,
+                 progress: bool = False, scheme: str = "interpolation", verify: bool = True, check: int = 8,
+                 max_iterations: int = 8, x_cap: float = X_CAP, t0: float = 0.0, params: Any = None,
+                 compiled: bool | None = None) -> TimeOptimalMotion:
+    """The fastest rest-to-rest motion along ``path`` with some split of the forces within the bounds.
+
+    Time-optimal path parametrisation by reachability analysis (TOPP-RA), with the exact
+    condition of a redundantly actuated mechanism: at every instant some split F with
+    ``fmin <= F <= fmax`` gives ``J^T F = tau(q, qd, qdd)``, i.e. tau lies in the
+    feasible-force zonotope (12 facets, linear in ``(sddot, sdot^2)``), and every constraint
+    object's rows hold. Each step of the backward and forward passes is a two-variable LP
+    solved exactly in closed form.
 
     Parameters
     ----------
@@ -274,24 +445,31 @@ def time_optimal(path: Path, mechanism, fmin: ArrayLike, fmax: ArrayLike, vmax: 
         ``q(s)``, s in [0, 1], in the mode's coordinates (:class:`SegmentPath`, :class:`SplinePath`).
     mechanism : Mechanism, or a mode name / Mode
         A 3-DOF operation mode (1R2T or 2R1T). A name builds ``Mechanism(mode, params, compiled=compiled)``.
-    fmin, fmax : float or array of 4
-        Finite force bounds [N, N, N, N m].
-    vmax : float or array of 4, optional
-        Actuator speed bounds ``|d_i'| <= vmax_i`` [m/s, m/s, m/s, rad/s]; inf leaves one free.
+    split : ForceSplit (or a method name, which has no bounds and is refused)
+        Its finite bounds ``fmin``, ``fmax`` [N, N, N, N m] are the feasibility condition; its
+        method is kept in the result (:attr:`TimeOptimalMotion.split`) to split the output forces.
+    constraints : iterable of Constraint
+        :class:`ActuatorSpeed`, :class:`ActuatorAcceleration`, :class:`PlatformSpeed`,
+        :class:`PathConstraint` or a user's :class:`Constraint`; each must admit rest.
     grid : int or array
-        Number of gridpoints (default 1000, both ends included), or the gridpoints.
+        Number of gridpoints (default 1000, both ends included; :data:`MIN_GRID` to
+        :data:`MAX_GRID`), or the gridpoints.
+    progress : bool
+        Draw a progress bar of the passes and the verification (on a terminal only).
     scheme : str
         ``interpolation`` (default): the bounds hold at both ends of every interval
         with that interval's constant sddot; ``collocation``: only at its start (faster,
         relies on the verification's shrinking more).
     verify : bool
-        Check the exact split at ``check + 1`` points of every interval and, where the
-        forces between gridpoints exceed the bounds, shrink the ranges internally and
+        Check the exact split and every constraint at ``check + 1`` points of every interval
+        and, where they are exceeded between gridpoints, shrink every bound internally and
         solve again (up to ``max_iterations`` solves). The amount is reported as ``shrink``.
     x_cap : float [1/s^2]
         Cap on ``sdot^2`` where no bound limits it.
     t0 : float [s]
         Start time of the motion.
+    params, compiled :
+        For a mechanism given by name.
 
     Returns
     -------
@@ -300,57 +478,67 @@ def time_optimal(path: Path, mechanism, fmin: ArrayLike, fmax: ArrayLike, vmax: 
     Raises
     ------
     InfeasibleError
-        The static load alone breaks the bounds at some gridpoint, or the path cannot
-        be left from rest (or a point passed); carries the first such ``s`` and ``pose``.
+        The static load alone breaks the bounds at some gridpoint, a constraint excludes
+        rest, or the path cannot be left from rest (or a point passed); carries the first
+        such ``s`` and ``pose``.
+    SolverError
+        The grid is too coarse: the bounds are exceeded between gridpoints and shrinking
+        them leaves no motion (a finer grid solves it).
     InputError
-        Infinite or bad bounds, a bad grid, a path in another mode.
+        Infinite or bad bounds, a bad grid (too few or too many gridpoints), a path in another mode.
     WorkspaceError, SingularityError
         The path leaves the workspace or passes a singular pose.
     """
-    if scheme not in ("interpolation", "collocation"):
-        raise InputError(f"scheme must be 'interpolation' or 'collocation', got {scheme!r}")
-    if not isinstance(path, Path):
-        raise InputError(f"path must be a Path (SegmentPath, SplinePath), got {type(path).__name__}")
-    if not (isinstance(check, (int, np.integer)) and check >= 1):
-        raise InputError(f"check must be a positive integer, got {check!r}")
-    if not (x_cap > 0 and np.isfinite(x_cap)):
-        raise InputError(f"x_cap must be a positive finite number, got {x_cap!r}")
+    _check_options(path, scheme, check, max_iterations, x_cap)
+    fs = _finite_split(split)
+    cons = _constraints(constraints)
+    s = check_grid(grid)
     mech = as_mechanism(mechanism, path, params=params, compiled=compiled)
-    force = ForceConstraint(fmin, fmax)
-    speed = SpeedConstraint(vmax) if vmax is not None else None
-    s = _gridpoints(grid)
     ds = np.diff(s)
+    K = len(ds)
 
     dyn = path_dynamics(path, mech, s)
     t1 = time.perf_counter()
-    rows = force.rows(dyn)
-    x_speed_bounds = speed.x_bounds(dyn) if speed is not None else np.full((len(s), 4), np.inf)
+    rows = ForceConstraint(fs.lower, fs.upper).rows(dyn)
+    general = [c.rows(dyn, mech) for c in cons]
+    problem = _Problem(rows, general, ds, scheme, x_cap)
     t_rows = time.perf_counter() - t1
-    shrink, iterations, excess = 0.0, 0, None
+    _check_rest(problem, cons, general, 0.0, dyn, mech)
+    shrink, iterations, excess, whose = 0.0, 0, None, "force"
     t_reach = t_verify = 0.0
     while True:
         iterations += 1
-        x_speed = (1 - shrink) ** 2 * x_speed_bounds.min(axis=1)
-        t1 = time.perf_counter()
-        x, hi = _solve(rows, shrink, ds, x_speed, scheme, x_cap, dyn, mech)
-        law = PhasePlaneLaw(s, x)
-        t2 = time.perf_counter()
-        t_reach += t2 - t1
-        if not verify:
-            break
-        excess = _verify(path, mech, law, force.fmin, force.fmax, speed.vmax if speed else None, check)
-        t_verify += time.perf_counter() - t2
+        if shrink > 0 and float(problem.force.static_margin(shrink).min()) < -STATIC_TOL:
+            raise _coarse(len(s), shrink, whose)
+        with progress_bar(3 * K if verify else 2 * K, desc=f"time-optimal solve {iterations}", progress=progress,
+                          unit="stage") as bar:
+            t1 = time.perf_counter()
+            x, hi, _ = problem.solve(shrink)
+            bar.update(2 * K)
+            x, stuck = _stuck(x, dyn, mech)
+            t2 = time.perf_counter()
+            t_reach += t2 - t1
+            if stuck is not None:
+                if shrink == 0.0:
+                    raise stuck
+                raise _coarse(len(s), shrink, whose, stuck)
+            law = PhasePlaneLaw(s, x)
+            if not verify:
+                break
+            excess, whose = _verify(path, mech, law, fs, cons, check, bar)
+            t_verify += time.perf_counter() - t2
         if excess <= VERIFY_TOL:
             break
         if iterations >= max_iterations:
-            raise SolverError(f"the forces between gridpoints still exceed the bounds by {excess:.3g} of their range "
-                              f"after {iterations} solves (ranges shrunk by {shrink:.3g}); use more gridpoints")
+            raise SolverError(f"the {whose} bounds between gridpoints are still exceeded by {excess:.3g} of their size "
+                              f"after {iterations} solves (bounds shrunk by {shrink:.3g}); use more gridpoints")
         shrink = min(shrink + 2.5 * excess + 1e-9, 0.5)
+        LOG.info("time-optimal: the %s bounds are exceeded by %.3g between gridpoints; solving again with every "
+                 "bound shrunk by %.3g", whose, excess, shrink)
 
     return TimeOptimalMotion(
-        path, law, mech, t0, controllable=hi, fmin=force.fmin, fmax=force.fmax,
-        vmax=speed.vmax if speed else None, shrink=shrink, max_excess=excess, iterations=iterations, scheme=scheme,
-        dynamics=dyn, timings={"dynamics": dyn.eval_time, "constraints": t_rows, "reachability": t_reach,
-                                    "verification": t_verify},
-        rows=rows, x_speed_bounds=x_speed_bounds,
+        path, law, mech, t0=t0, split=fs, constraints=cons, controllable=hi, shrink=shrink, max_excess=excess,
+        iterations=iterations, scheme=scheme, dynamics=dyn,
+        timings={"dynamics": dyn.eval_time, "constraints": t_rows, "reachability": t_reach, "verification": t_verify},
+        rows=rows, general=general,
     )

@@ -39,7 +39,7 @@ def paper_motion(mode: str, duration: float = PAPER_DURATION, t0: float = 0.0) -
     if m.name not in PAPER_POSES:
         raise InputError(f"the paper gives motions for 1R2T and 2R1T only, not {m.name}")
     start, end = PAPER_POSES[m.name]
-    return QuinticMotion(m, start, end, duration, t0)
+    return QuinticMotion(m, start, end, duration=duration, t0=t0)
 
 
 def paper_scenario(duration: float = PAPER_DURATION) -> Scenario:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -54,7 +54,8 @@ def quintic(u: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDA
 
 @dataclass(frozen=True)
 class QuinticMotion:
-    """Rest-to-rest quintic motion ``q(t) = q0 + (q1 - q0) s((t - t0) / T)``.
+    """Rest-to-rest quintic motion ``q(t) = q0 + (q1 - q0) s((t - t0) / T)``:
+    ``QuinticMotion(mode, start, end, *, duration, t0=0.0)``, a :class:`~rpm_casadi.trajectories.MotionLike`.
 
     Parameters
     ----------
@@ -71,10 +72,10 @@ class QuinticMotion:
     """
 
     mode: Mode
-    start: tuple
-    end: tuple
-    duration: float
-    t0: float = 0.0
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+    duration: float = field(kw_only=True)
+    t0: float = field(default=0.0, kw_only=True)
 
     def __post_init__(self) -> None:
         mode = get_mode(self.mode)
@@ -95,8 +96,8 @@ class QuinticMotion:
         """End time t0 + duration [s]."""
         return self.t0 + self.duration
 
-    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pose, velocity and acceleration at times ``t`` (N,): three arrays (N, n)."""
+    def evaluate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Pose, velocity and acceleration at times ``t`` (N,): three arrays (N, n) [rad, m; /s; /s^2]."""
         t = np.atleast_1d(_finite_array(t, "t"))
         T = self.duration
         s, ds, dds = quintic((t - self.t0) / T)

@@ -171,7 +171,7 @@ def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000
                             "rad|m"))
     rep.checks.append(Check("forward sim: feedback share", np.array([sim.feedback_share]), SHARE_TOL, ""))
     if simulate_open_loop:  # the fast (td = 0.5 s) version of the motion, feedforward only
-        fast = QuinticMotion(motion.mode, motion.start, motion.end, min(motion.duration, 0.5), motion.t0)
+        fast = QuinticMotion(motion.mode, motion.start, motion.end, duration=min(motion.duration, 0.5), t0=motion.t0)
         try:
             ol = simulate(fast, params=params, method=method, weights=weights, steps=sim_steps, feedback=False,
                           cond_max=cond_max)
