@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from common import best_cpu, best_of, machine  # noqa: E402
 
-from rpm_casadi import Mechanism, SegmentPath, SplinePath, time_optimal  # noqa: E402
+from rpm_casadi import ForceSplit, Mechanism, SegmentPath, SplinePath, time_optimal  # noqa: E402
 from rpm_casadi.distribution.zonotope import zonotope_facets  # noqa: E402
 from rpm_casadi.trajectories import PAPER_POSES  # noqa: E402
 
@@ -102,16 +102,21 @@ def main() -> None:
         print(f"\n{name}")
         print(f"{'grid':>5} {'solver':<22} {'duration s':>12} {'wall ms':>9} {'ratio':>7} {'rel. diff':>10} "
               f"{'cpu ms':>8}")
+        split = ForceSplit("exact", fmin=lo, fmax=hi)
         for n in args.grids:
             s = np.linspace(0.0, 1.0, n)
             for mech in (sx, comp):
-                time_optimal(path, mech, lo, hi, grid=n, verify=False)  # build the batched maps once
-            t_sx = best_of(lambda p=path, m=sx, n=n: time_optimal(p, m, lo, hi, grid=n, verify=False), args.repeat)
-            t_c = best_of(lambda p=path, m=comp, n=n: time_optimal(p, m, lo, hi, grid=n, verify=False), args.repeat)
-            c_sx = best_cpu(lambda p=path, m=sx, n=n: time_optimal(p, m, lo, hi, grid=n, verify=False), args.repeat)
-            c_c = best_cpu(lambda p=path, m=comp, n=n: time_optimal(p, m, lo, hi, grid=n, verify=False), args.repeat)
-            ours = time_optimal(path, comp, lo, hi, grid=n, verify=False)  # the same problem as toppra's
-            checked = time_optimal(path, comp, lo, hi, grid=n)
+                time_optimal(path, mech, split=split, grid=n, verify=False)  # build the batched maps once
+            t_sx = best_of(lambda p=path, m=sx, n=n, f=split: time_optimal(p, m, split=f, grid=n, verify=False),
+                           args.repeat)
+            t_c = best_of(lambda p=path, m=comp, n=n, f=split: time_optimal(p, m, split=f, grid=n, verify=False),
+                          args.repeat)
+            c_sx = best_cpu(lambda p=path, m=sx, n=n, f=split: time_optimal(p, m, split=f, grid=n, verify=False),
+                            args.repeat)
+            c_c = best_cpu(lambda p=path, m=comp, n=n, f=split: time_optimal(p, m, split=f, grid=n, verify=False),
+                           args.repeat)
+            ours = time_optimal(path, comp, split=split, grid=n, verify=False)  # the same problem as toppra's
+            checked = time_optimal(path, comp, split=split, grid=n)
             if have_toppra:
                 t0, c0 = time.perf_counter(), time.process_time()
                 T_tp, _ = toppra_solve(path, sx, lo, hi, s)
@@ -130,7 +135,7 @@ def main() -> None:
                   f"{tm['constraints'] * 1e3:.2f} ms, reachability {tm['reachability'] * 1e3:.2f} ms; "
                   f"verification (9 points per interval) {tm['verification'] * 1e3:.1f} ms, shrink "
                   f"{checked.shrink:.2g}, verified duration {checked.duration:.6f} s")
-        conv = {n: time_optimal(path, comp, lo, hi, grid=n).duration for n in (250, 500, 1000, 2000)}
+        conv = {n: time_optimal(path, comp, split=split, grid=n).duration for n in (250, 500, 1000, 2000)}
         print("grid convergence (verified): " + ", ".join(
             f"{n}: {T:.6f} s ({(T - conv[2000]) / conv[2000]:+.1e})" for n, T in conv.items()))
 

@@ -18,7 +18,7 @@ import pytest
 from scipy.optimize import linprog, lsq_linear
 from scipy.spatial import ConvexHull
 
-from rpm_casadi import InputError, Mechanism, Parameters, WorkspaceError
+from rpm_casadi import ForceSplit, InputError, Mechanism, Parameters, WorkspaceError
 from rpm_casadi.force_capability import capability, capability_map, signed_distance
 from rpm_casadi.topp import time_optimal
 from rpm_casadi.trajectories import SegmentPath, SplinePath
@@ -271,7 +271,8 @@ def test_map_arguments():
 ])
 def test_initial_sddot_of_the_time_optimal_law_is_the_capability_along_the_path(mode, path, mechs):
     lo, hi = np.array([-3.5, -3.5, -3.5, -1.5]), np.array([3.0, 3.0, 3.0, 1.5])
-    m = time_optimal(path, mechs[mode], lo, hi, grid=400, scheme="collocation", verify=False)
+    m = time_optimal(path, mechs[mode], split=ForceSplit("exact", fmin=lo, fmax=hi), grid=400, scheme="collocation",
+                     verify=False)
     q, dq, _ = path.derivatives(np.array([0.0]))
     c = capability(mechs[mode], q[0], lo, hi)
     assert bool(c.feasible)

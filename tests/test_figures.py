@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from rpm_casadi import Mechanism  # noqa: E402
+from rpm_casadi import ForceSplit, Mechanism  # noqa: E402
 from rpm_casadi.plotting.phase import _figure as phase_figure  # noqa: E402
 from rpm_casadi.topp import time_optimal  # noqa: E402
 from rpm_casadi.trajectories import PAPER_POSES, SegmentPath  # noqa: E402
@@ -29,7 +29,8 @@ def test_phase_legend_inside(modes):
     motions = []
     for name in modes:
         start, end = PAPER_POSES[name]
-        motions.append(time_optimal(SegmentPath(start, end, mode=name), Mechanism(name), -3.0, 3.0, grid=60))
+        motions.append(time_optimal(SegmentPath(start, end, mode=name), Mechanism(name),
+                                    split=ForceSplit("exact", fmin=-3.0, fmax=3.0), grid=60))
     legend_inside(phase_figure(motions, None))
 
 

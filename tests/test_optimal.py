@@ -87,7 +87,8 @@ def test_samples_follow_the_exact_chain(effort):
 
 def test_time_on_the_segment_is_the_time_optimal_law(fastest):
     seg = optimize(START, END, mode="1R2T", objective="time", fmin=FMIN, fmax=FMAX, intervals=40, segment=True)
-    topp = rc.time_optimal(SegmentPath(START, END, mode="1R2T"), "1R2T", FMIN, FMAX, grid=1000)
+    topp = rc.time_optimal(SegmentPath(START, END, mode="1R2T"), "1R2T",
+                           split=rc.ForceSplit("exact", fmin=FMIN, fmax=FMAX), grid=1000)
     assert seg.duration == pytest.approx(topp.duration, rel=1e-2)
     # The path stays on the segment.
     q = seg.sample(1000 / seg.duration)[0].q

@@ -209,8 +209,9 @@ def test_time_optimal_and_dme_equal_direct_calls():
     t = sweep({"L": "0.32,0.34"}, ["time-optimal", "dme"], fmin=-20, fmax=20, **FAST)
     for row in t:
         P = rc.Parameters(L=float(row["L"]))
-        total = sum(rc.time_optimal(rc.SegmentPath(*PAPER_POSES[m], mode=m), rc.Mechanism(m, P), -20, 20,
-                                    grid=FAST["topp_grid"]).duration for m in ("1R2T", "2R1T"))
+        total = sum(rc.time_optimal(rc.SegmentPath(*PAPER_POSES[m], mode=m), rc.Mechanism(m, P),
+                                    split=rc.ForceSplit("exact", fmin=-20, fmax=20), grid=FAST["topp_grid"]).duration
+                    for m in ("1R2T", "2R1T"))
         assert row["time_optimal_duration"] == pytest.approx(total, rel=1e-9)
         om = rc.dme_map("2R1T", grid=FAST["dme_grid"], params=P).field("omega_R")
         assert row["dme_2r1t_omega_R_max"] == pytest.approx(np.nanmax(om), rel=1e-9)

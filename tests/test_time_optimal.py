@@ -4,11 +4,16 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from rpm_casadi import InfeasibleError, InputError, Mechanism
-from rpm_casadi.topp import path_dynamics, time_optimal
+from rpm_casadi import ForceSplit, InfeasibleError, InputError, Mechanism
+from rpm_casadi.topp import ActuatorSpeed, path_dynamics, time_optimal
 from rpm_casadi.trajectories import PAPER_POSES, Motion, QuinticLaw, SegmentPath, SplinePath, TimeLaw
 
 FMIN, FMAX = -5.0, 5.0
+SPLIT = ForceSplit("exact", fmin=FMIN, fmax=FMAX)
+
+
+def bounds(lo, hi):
+    return ForceSplit("exact", fmin=lo, fmax=hi)
 SEG = SegmentPath(*PAPER_POSES["1R2T"], mode="1R2T")
 SPLINE = SplinePath([[0.0, 0.0, 0.23], [0.08, 0.06, 0.24], [0.17, 0.17, 0.25]], mode="2R1T")
 
@@ -25,7 +30,7 @@ def mech2():
 
 @pytest.fixture(scope="module")
 def topp(mech):
-    return time_optimal(SEG, mech, FMIN, FMAX, grid=300)
+    return time_optimal(SEG, mech, split=SPLIT, grid=300)
 
 
 def exact_feasible(mech, traj, lo, hi):
@@ -46,7 +51,7 @@ def null_interval(J, tau, lo, hi):
 
 @pytest.mark.parametrize("case", ["segment", "spline"])
 def test_output_is_feasible_between_gridpoints(case, mech, mech2, topp):
-    m = topp if case == "segment" else time_optimal(SPLINE, mech2, [-4, -4, -4, -1], [4, 4, 4, 1], grid=250)
+    m = topp if case == "segment" else time_optimal(SPLINE, mech2, split=bounds([-4, -4, -4, -1], [4, 4, 4, 1]), grid=250)
     rate = 7 * len(m.gridpoints) / m.duration  # ~7 samples per grid interval, off the gridpoints
     traj = m.sample(rate)
     d = exact_feasible(m.mechanism, traj, m.fmin, m.fmax)
@@ -125,7 +130,7 @@ def test_faster_than_quintic_and_random_laws(mech, topp, rng):
 
 
 def test_convergence_with_grid(mech):
-    T = {n: time_optimal(SEG, mech, FMIN, FMAX, grid=n, verify=False).duration for n in (250, 500, 1000, 2000)}
+    T = {n: time_optimal(SEG, mech, split=SPLIT, grid=n, verify=False).duration for n in (250, 500, 1000, 2000)}
     d = [abs(T[n] - T[2000]) for n in (250, 500, 1000)]
     assert d[0] > d[1] > d[2]
     assert d[2] < 2e-4 * T[2000]
@@ -169,7 +174,7 @@ def test_infeasible_static_load(mech):
     k = first_lp_infeasible(mech, SEG, s, lo, hi)
     assert k is not None and 0 < k < 199
     with pytest.raises(InfeasibleError) as exc:
-        time_optimal(SEG, mech, lo, hi, grid=200)
+        time_optimal(SEG, mech, split=bounds(lo, hi), grid=200)
     assert exc.value.s == pytest.approx(s[k]) and np.allclose(exc.value.pose, SEG(s[k]))
     assert "static load" in str(exc.value) and "s = " in str(exc.value)
 
@@ -179,35 +184,30 @@ def test_tight_bounds_fail_at_the_start(mech):
     J, G = mech.jacobian(SEG(0.0)), mech.gravity(SEG(0.0))
     F = np.linalg.lstsq(J.T, G, rcond=None)[0]
     with pytest.raises(InfeasibleError) as exc:
-        time_optimal(SEG, mech, F - 1e-12, F + 1e-12, grid=50, verify=False)
+        time_optimal(SEG, mech, split=bounds(F - 1e-12, F + 1e-12), grid=50, verify=False)
     assert exc.value.s <= 1 / 49 + 1e-12
 
 
-def test_cannot_leave_from_rest():
-    """Rows that allow no acceleration at all (static load on the boundary, u = 0 forced): the motion
-    cannot start, reported at s = 0 with the pose."""
-    from rpm_casadi.topp.constraints import ForceRows
-    from rpm_casadi.topp.dynamics import PathDynamics
-    from rpm_casadi.topp.solve import _solve
+def test_cannot_leave_from_rest(mech):
+    """A row that allows no acceleration at all (u <= 0 everywhere, rest admissible): the motion cannot start,
+    reported at s = 0 with the pose, as an InfeasibleError at every grid."""
+    from rpm_casadi.topp import PathConstraint
 
-    n = 11
-    s = np.linspace(0, 1, n)
-    q = SEG(s)
-    z = np.zeros((n, 12))
-    alpha = np.concatenate([np.ones((n, 6)), -np.ones((n, 6))], axis=1)
-    rows = ForceRows(A=np.zeros((n, 12, 3)), alpha=alpha, beta=z, centre=z, half_width=z, static=z)
-    dyn = PathDynamics(s=s, q=q, dq=q, ddq=q, a=q, b=q, c=q, J=np.zeros((n, 4, 3)), eval_time=0.0)
-    with pytest.raises(InfeasibleError, match="cannot be left from rest") as exc:
-        _solve(rows, 0.0, np.diff(s), np.full(n, np.inf), "interpolation", 1e12, dyn, Mechanism("1R2T"))
-    assert exc.value.s == 0 and np.allclose(exc.value.pose, SEG(0.0))
+    def no_push(s, q, dq, ddq):
+        return np.ones(len(s)), np.zeros(len(s)), np.zeros(len(s))
+
+    for grid in (3, 11, 200):
+        with pytest.raises(InfeasibleError, match="cannot be left from rest") as exc:
+            time_optimal(SEG, mech, split=SPLIT, constraints=[PathConstraint(no_push)], grid=grid)
+        assert exc.value.s == 0 and np.allclose(exc.value.pose, SEG(0.0))
 
 
 def test_speed_bound(mech):
-    free = time_optimal(SEG, mech, FMIN, FMAX, grid=200)
+    free = time_optimal(SEG, mech, split=SPLIT, grid=200)
     traj = free.sample(2000)
     v_free = np.abs(np.einsum("nij,nj->ni", mech.jacobian(traj.q), traj.qd)).max(axis=0)
     vmax = 0.5 * v_free
-    m = time_optimal(SEG, mech, FMIN, FMAX, vmax=vmax, grid=200)
+    m = time_optimal(SEG, mech, split=SPLIT, constraints=[ActuatorSpeed(vmax)], grid=200)
     traj = m.sample(7 * 200 / m.duration)
     v = np.abs(np.einsum("nij,nj->ni", mech.jacobian(traj.q), traj.qd))
     assert np.all(v <= vmax * (1 + 1e-9))
@@ -220,10 +220,10 @@ def test_shrink_keeps_forces_within_bounds(mech2):
     interval starts); the solver shrinks the ranges until the exact split exists everywhere, and says so."""
     lo, hi = [-4, -4, -4, -1], [4, 4, 4, 1]
     for scheme in ("collocation", "interpolation"):
-        raw = time_optimal(SPLINE, mech2, lo, hi, grid=25, scheme=scheme, verify=False)
+        raw = time_optimal(SPLINE, mech2, split=bounds(lo, hi), grid=25, scheme=scheme, verify=False)
         traj = raw.sample(20 * 25 / raw.duration)
         assert not exact_feasible(mech2, traj, raw.fmin, raw.fmax).all_feasible
-        m = time_optimal(SPLINE, mech2, lo, hi, grid=25, scheme=scheme)
+        m = time_optimal(SPLINE, mech2, split=bounds(lo, hi), grid=25, scheme=scheme)
         assert m.shrink > 0 and m.iterations > 1 and m.max_excess <= 1e-9
         assert m.duration > raw.duration
         traj = m.sample(20 * 25 / m.duration)
@@ -264,13 +264,13 @@ def test_api_and_errors(mech, topp):
     assert m.sdot(m.duration / 2) > 0
     # a non-uniform grid (denser at the ends) gives the same duration to the discretisation error
     g = 0.5 - 0.5 * np.cos(np.linspace(0, np.pi, 300))
-    assert time_optimal(SEG, mech, FMIN, FMAX, grid=g).duration == pytest.approx(m.duration, rel=1e-3)
+    assert time_optimal(SEG, mech, split=SPLIT, grid=g).duration == pytest.approx(m.duration, rel=1e-3)
     with pytest.raises(InputError, match="finite"):
-        time_optimal(SEG, mech, -np.inf, 5.0, grid=50)
+        time_optimal(SEG, mech, split=bounds(-np.inf, 5.0), grid=50)
     with pytest.raises(InputError, match="mode"):
-        time_optimal(SEG, "2R1T", FMIN, FMAX, grid=50)
+        time_optimal(SEG, "2R1T", split=SPLIT, grid=50)
     with pytest.raises(InputError):
-        time_optimal(SEG, mech, FMIN, FMAX, grid=1)
+        time_optimal(SEG, mech, split=SPLIT, grid=1)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -314,3 +314,168 @@ def test_closed_form_lps_against_linprog(seed):
         assert res.status == 0
         assert x[k] + 2 * ds[k] * (-res.fun) == pytest.approx(x[k + 1], rel=1e-9, abs=1e-9)
     assert hi[-1] == 0 and x[-1] == 0 and x[0] == 0
+
+
+# -- composable constraints ------------------------------------------------------------------------
+
+def second_difference(y, dt):
+    """Central second differences of samples y (N, m) at spacing dt: (N - 2, m)."""
+    return (y[2:] - 2 * y[1:-1] + y[:-2]) / dt**2
+
+
+@pytest.fixture(scope="module")
+def free_200(mech):
+    return time_optimal(SEG, mech, split=SPLIT, grid=200)
+
+
+def test_actuator_acceleration_resampled_at_20_khz(mech, free_200):
+    """|d_i''| <= amax_i checked at 20 kHz by finite differences of the inverse kinematics (not the model's
+    Jacobian), with a bound that the unconstrained motion breaks."""
+    from rpm_casadi.topp import ActuatorAcceleration
+
+    rate = 20_000.0
+    tr = free_200.sample(rate)
+    acc_free = np.abs(second_difference(mech.ik(tr.q), np.diff(tr.t)[0])).max(axis=0)
+    amax = 0.4 * acc_free
+    m = time_optimal(SEG, mech, split=SPLIT, constraints=[ActuatorAcceleration(amax)], grid=200)
+    tr = m.sample(rate)
+    dt = np.diff(tr.t)
+    assert np.allclose(dt, dt[0], rtol=1e-9)
+    acc = np.abs(second_difference(mech.ik(tr.q), dt[0]))
+    assert np.all(acc <= amax * (1 + 1e-3))  # the differences' own error is far below 1e-3
+    assert np.any(acc.max(axis=0) >= amax * (1 - 1e-2))  # active: the bound is what limits the motion
+    assert m.duration > free_200.duration
+    assert exact_feasible(mech, tr, FMIN, FMAX).all_feasible
+
+
+def test_path_constraint_reproducing_actuator_speed_gives_the_same_duration(mech, free_200):
+    from rpm_casadi.topp import PathConstraint
+
+    tr = free_200.sample(5000)
+    vmax = 0.5 * np.abs(np.einsum("nij,nj->ni", mech.jacobian(tr.q), tr.qd)).max(axis=0)
+
+    def speed_rows(s, q, dq, ddq):  # (J q')_i^2 x <= vmax_i^2, from the model's Jacobian at the given poses
+        v = np.einsum("nij,nj->ni", mech.jacobian(q), dq)
+        return np.zeros_like(v), v * v, np.broadcast_to(vmax**2, v.shape)
+
+    a = time_optimal(SEG, mech, split=SPLIT, constraints=[ActuatorSpeed(vmax)], grid=200)
+    b = time_optimal(SEG, mech, split=SPLIT, constraints=[PathConstraint(speed_rows, name="my speed")], grid=200)
+    assert b.duration == pytest.approx(a.duration, rel=1e-9)
+    assert a.duration > free_200.duration
+
+
+def test_platform_speed_met_with_equality_and_never_exceeded(mech, free_200):
+    from rpm_casadi.topp import PlatformSpeed
+
+    tr = free_200.sample(5000)
+    vmax = 0.6 * np.abs(tr.qd).max(axis=0)
+    c = PlatformSpeed(vmax)
+    m = time_optimal(SEG, mech, split=SPLIT, constraints=[c], grid=300)
+    tr = m.sample(20_000)
+    qd = np.abs(tr.qd)
+    assert np.all(qd <= vmax * (1 + 1e-9))
+    assert np.any(np.isclose(qd.max(axis=0), vmax, rtol=1e-6))  # equality somewhere
+    # mean rates from the sampled poses agree: the motion, not only its derivative, keeps to the bound
+    assert np.all(np.abs(np.diff(tr.q, axis=0) / np.diff(tr.t)[:, None]) <= vmax * (1 + 1e-6))
+    assert m.active(c).any() and m.duration > free_200.duration
+
+
+def test_general_rows_acceleration_and_speed_coupled(mech, free_200):
+    """A user's row with u and x in it: |sddot| <= k and a speed-dependent row sddot + x <= c."""
+    from rpm_casadi.topp import PathConstraint
+
+    umax = 0.3 * np.abs(free_200.u).max()
+
+    def rows(s, q, dq, ddq):
+        one, zero = np.ones((len(s), 1)), np.zeros((len(s), 1))
+        return np.hstack([one, -one]), np.hstack([zero, zero]), np.hstack([one, one]) * umax
+
+    m = time_optimal(SEG, mech, split=SPLIT, constraints=[PathConstraint(rows)], grid=200)
+    t = np.linspace(0, m.duration, 20_001)
+    assert np.all(np.abs(m.sddot(t)) <= umax * (1 + 1e-9))
+    assert np.isclose(np.abs(m.u).max(), umax, rtol=1e-9)
+    # with only |sddot| <= umax binding (the forces are far from theirs), the law is the bang-bang of a double
+    # integrator over s = 0..1: T = 2 / sqrt(umax), to the grid's discretisation
+    assert not m.saturated_intervals.any()
+    assert m.duration == pytest.approx(2 / np.sqrt(umax), rel=1e-4) and m.duration >= 2 / np.sqrt(umax) * (1 - 1e-12)
+
+
+def test_constraint_errors(mech):
+    from rpm_casadi.topp import ActuatorAcceleration, PathConstraint, PlatformSpeed
+
+    with pytest.raises(InputError, match="Constraint objects"):
+        time_optimal(SEG, mech, split=SPLIT, constraints=[object()], grid=20)
+    with pytest.raises(InputError, match="positive"):
+        ActuatorAcceleration([1.0, -1.0, 1.0, 1.0])
+    with pytest.raises(InputError, match="3"):
+        PlatformSpeed([1.0, 1.0])
+    bad_shape = PathConstraint(lambda s, q, dq, ddq: (np.ones((2, 1)), np.ones((2, 1)), np.ones((2, 1))))
+    with pytest.raises(InputError, match="shape"):
+        time_optimal(SEG, mech, split=SPLIT, constraints=[bad_shape], grid=20)
+    negative = PathConstraint(lambda s, q, dq, ddq: (np.zeros(len(s)), np.zeros(len(s)), s - 0.5), name="late start")
+    with pytest.raises(InfeasibleError, match="late start constraint excludes rest") as exc:
+        time_optimal(SEG, mech, split=SPLIT, constraints=[negative], grid=21)
+    assert exc.value.s == 0.0
+    with pytest.raises(InputError, match="finite force bounds"):
+        time_optimal(SEG, mech, split="exact", grid=20)
+    with pytest.raises(TypeError):
+        time_optimal(SEG, mech, FMIN, FMAX)  # type: ignore[misc]
+
+
+def test_numerically_infinite_bounds_are_refused_clearly(mech):
+    with pytest.raises(InputError, match="finite force bounds"):
+        time_optimal(SEG, mech, split=bounds(-1e300, 1e300), grid=20)
+
+
+# -- grids -----------------------------------------------------------------------------------------
+
+def test_grid_range_is_checked_before_work(mech):
+    from rpm_casadi.topp import MAX_GRID, MIN_GRID
+
+    assert MIN_GRID == 3
+    with pytest.raises(InputError, match="at least 3 gridpoints"):
+        time_optimal(SEG, mech, split=SPLIT, grid=2)
+    with pytest.raises(InputError, match=f"at most {MAX_GRID}"):
+        time_optimal(SEG, mech, split=SPLIT, grid=100_000_000)  # refused at once, nothing allocated
+    with pytest.raises(InputError, match="at least 3"):
+        time_optimal(SEG, mech, split=SPLIT, grid=[0.0, 1.0])
+
+
+@pytest.mark.parametrize("case", ["segment", "spline"])
+def test_no_grid_reports_infeasible_what_a_finer_grid_solves(case, mech, mech2):
+    """Every grid from the coarsest accepted up gives a motion (or, where shrinking for the excess between
+    coarse gridpoints fails, a SolverError that asks for more gridpoints): never an InfeasibleError."""
+    from rpm_casadi import SolverError
+
+    path, m, split = (SEG, mech, bounds(-3, 3)) if case == "segment" else (
+        SPLINE, mech2, bounds([-4, -4, -4, -1], [4, 4, 4, 1]))
+    fine = time_optimal(path, m, split=split, grid=1000)
+    solved = 0
+    for grid in [*range(3, 16), 20, 30, 50, 80]:
+        try:
+            r = time_optimal(path, m, split=split, grid=grid)
+        except SolverError as exc:
+            assert "too coarse" in str(exc) or "more gridpoints" in str(exc)
+            continue
+        solved += 1
+        # a coarse grid is slower than a fine one (its constraints are as strict, its law coarser), never faster
+        # by more than the discretisation error
+        assert r.duration > 0.98 * fine.duration
+    assert solved >= 10
+
+
+def test_progress_and_motion_protocol(mech):
+    import rpm_casadi as rc
+
+    m = time_optimal(SEG, mech, split=SPLIT, grid=50, progress=True, t0=0.5)  # no terminal: no bar, same result
+    assert isinstance(m, rc.MotionLike) and m.mode.name == "1R2T" and m.t_end == pytest.approx(0.5 + m.duration)
+    assert m.split == SPLIT and m.split.method == "exact"
+    tr = m.sample(2000.0)
+    assert isinstance(tr, rc.Trajectory) and tr.t[0] == 0.5 and tr.t[-1] == pytest.approx(m.t_end)
+    q, qd, qdd = m.evaluate([0.5, m.t_end])
+    assert np.allclose(q, SEG(np.array([0.0, 1.0]))) and np.allclose(qd, 0)
+    second = time_optimal(SplinePath([[0.0, 0.0, 0.23], [0.1, 0.1, 0.25]], mode="2R1T"), "2R1T", split=SPLIT,
+                          grid=50, t0=m.t_end)
+    sc = rc.Scenario([m, second])
+    assert sc.modes == ["1R2T", "2R1T"] and sc.duration == pytest.approx(m.duration + second.duration)
+    assert [t.mode.name for t in sc.sample(500.0)] == ["1R2T", "2R1T"]

@@ -114,7 +114,7 @@ def test_solve_trajectory_and_time_optimal_path_name_the_limit():
     assert exc.value.limit == "d1" and exc.value.index == 0
     path = rc.SegmentPath(q0, [0.0, 0.0, 0.23], mode=mode)
     with pytest.raises(WorkspaceError, match=r"path position s = 0: .*limit d1") as exc:
-        rc.time_optimal(path, Mechanism(mode, p), fmin=-50, fmax=50, grid=20)
+        rc.time_optimal(path, Mechanism(mode, p), split=rc.ForceSplit("exact", fmin=-50, fmax=50), grid=20)
     assert exc.value.limit == "d1"
 
 
