@@ -3,13 +3,17 @@
 Small grids and rates keep every run to a few seconds (the SX virtual machine, see conftest).
 """
 
+import contextlib
+import io
+import os
 import re
-import subprocess
-import sys
+import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from rpm_casadi.cli.main import main
 from rpm_casadi.io import read_forces_csv
 from rpm_casadi.trajectories import PAPER_POSES
 
@@ -21,8 +25,19 @@ ROUND = 1e-9
 
 
 def run(args, cwd):
-    return subprocess.run([sys.executable, "-m", "rpm_casadi", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=180)
+    """The CLI in-process (``main(argv)`` in folder ``cwd``): an object with returncode, stdout, stderr."""
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as exc:  # argparse's own errors
+                code = exc.code if isinstance(exc.code, int) else 2
+    finally:
+        os.chdir(here)
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 def durations(stdout):
@@ -237,6 +252,10 @@ def test_bad_trajectory_files(tmp_path, text, code, where, what):
     (["--time-optimal", *BOUNDS, "--vmax", "0.1,0.2"], "--vmax"),
     (["--time-optimal", *BOUNDS, "--vmax", "10deg/s"], "takes no unit"),
     (["--time-optimal", *BOUNDS, "--plot", "-"], "two figures"),
+    (["--time-optimal", *BOUNDS, "--mode", "1R2T", "--grid", "2"], "at least 3 gridpoints"),
+    (["--time-optimal", *BOUNDS, "--mode", "1R2T", "--grid", "100000000"], "at most"),
+    (["--time-optimal", "--fmin", "-1e300", "--fmax", "1e300", "--mode", "1R2T"], "numerically infinite"),
+    (["--time-optimal", "--fmin", "-1e300", "--fmax", "1e300"], "numerically infinite"),
 ])
 def test_conflicting_options(tmp_path, args, text):
     (tmp_path / "wp.csv").write_text("theta,x,z\n0.1,0,0.23\n0,0,0.24\n")
@@ -250,3 +269,38 @@ def test_phase_figure_path_checked_before_work(tmp_path):
     r = run(["solve", "--time-optimal", "--mode", "1R2T", *BOUNDS, *FAST, "--plot", "f.png"], tmp_path)
     one_line_error(r, 2, "f-phase.png", "folder")
     assert not (tmp_path / "forces.csv").exists() and not (tmp_path / "f.png").exists()
+
+
+def test_grid_too_coarse_is_usage_and_every_accepted_grid_solves(tmp_path):
+    """--grid 2 used to report "the path cannot be left from rest" (exit 3) on a path that --grid 3 and 1000
+    solve: it is refused (exit 2, naming the minimum), and the coarsest accepted grids solve."""
+    r = run(["solve", "--time-optimal", "--mode", "1R2T", *BOUNDS, "--grid", "2", "--rate", "400", "--no-plot"],
+            tmp_path)
+    one_line_error(r, 2, "--grid", "at least 3")
+    for grid in ("3", "4", "7"):
+        r = run(["solve", "--time-optimal", "--mode", "1R2T", *BOUNDS, "--grid", grid, "--rate", "400", "--no-plot"],
+                tmp_path)
+        assert r.returncode == 0, r.stderr
+
+
+def test_huge_grid_refused_before_any_work(tmp_path):
+    t0 = time.perf_counter()
+    r = run(["solve", "--time-optimal", "--mode", "1R2T", *BOUNDS, "--grid", "100000000", "--no-plot"], tmp_path)
+    one_line_error(r, 2, "--grid 100000000", "at most")
+    assert time.perf_counter() - t0 < 5 and nothing_written(tmp_path)
+    # below the hard limit, the memory estimate decides
+    r = run(["solve", "--time-optimal", *BOUNDS, "--grid", "150000", "--no-plot"], tmp_path)  # two phases
+    one_line_error(r, 2, "gridpoints would need about", "lower --grid")
+
+
+def test_very_wide_bounds_advise_what_can_be_changed(tmp_path):
+    """A very fast motion gives too few samples: the advice is --rate or tighter bounds, not --duration
+    (which --time-optimal refuses)."""
+    r = run(["solve", "--time-optimal", "--mode", "1R2T", "--fmin", "-1e6", "--fmax", "1e6", "--grid", "30",
+             "--rate", "400", "--no-plot"], tmp_path)
+    one_line_error(r, 2, "time-optimal motion", "raise --rate", "Hz or more", "--fmin/--fmax")
+    assert "--duration" not in r.stderr and nothing_written(tmp_path)
+    need = int(re.search(r"to (\d+) Hz or more", r.stderr).group(1))
+    r = run(["solve", "--time-optimal", "--mode", "1R2T", "--fmin", "-1e6", "--fmax", "1e6", "--grid", "30",
+             "--rate", str(need), "--no-plot"], tmp_path)
+    assert r.returncode == 0, r.stderr

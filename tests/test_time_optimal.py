@@ -51,7 +51,8 @@ def null_interval(J, tau, lo, hi):
 
 @pytest.mark.parametrize("case", ["segment", "spline"])
 def test_output_is_feasible_between_gridpoints(case, mech, mech2, topp):
-    m = topp if case == "segment" else time_optimal(SPLINE, mech2, split=bounds([-4, -4, -4, -1], [4, 4, 4, 1]), grid=250)
+    wide = bounds([-4, -4, -4, -1], [4, 4, 4, 1])
+    m = topp if case == "segment" else time_optimal(SPLINE, mech2, split=wide, grid=250)
     rate = 7 * len(m.gridpoints) / m.duration  # ~7 samples per grid interval, off the gridpoints
     traj = m.sample(rate)
     d = exact_feasible(m.mechanism, traj, m.fmin, m.fmax)

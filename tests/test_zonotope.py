@@ -94,3 +94,14 @@ def test_bounds_must_be_finite():
         zonotope_facets(J, [1, 2], 3.0)
     with pytest.raises(InputError):
         zonotope_facets(np.zeros((3, 3)), -1, 1)
+
+
+@pytest.mark.parametrize("lo,hi", [(-1e300, 1e300), (-1e13, 3.0), (-3.0, [3.0, 3.0, 3.0, 1e200])])
+def test_numerically_infinite_bounds_are_refused_not_a_broadcast_error(lo, hi):
+    """Bounds of 1e300 used to end in "could not broadcast input array from shape (0,)" in facet_normals."""
+    J = Mechanism("1R2T").jacobian([0.1, 0.0, 0.24])
+    for call in (lambda: zonotope_facets(J, lo, hi), lambda: contains(J, [0.0, 0.0, 1.0], lo, hi)):
+        with pytest.raises(InputError, match="numerically infinite"):
+            call()
+    A, b = zonotope_facets(J, -1e12, 1e12)  # the largest accepted: finite and sound
+    assert np.all(np.isfinite(A)) and np.all(np.isfinite(b)) and np.all(b > 0)

@@ -12,7 +12,7 @@ import argparse
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from ..description.parameters import Parameters
 from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError
 from ..topp import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, ActuatorSpeed, TimeOptimalMotion, time_optimal
-from ..trajectories import PAPER_POSES, Path, SegmentPath
+from ..trajectories import PAPER_POSES, Path, Scenario, SegmentPath
 from .checks import operation_mode
 from .exit_codes import EXIT_INFEASIBLE
 from .limits import BYTES_PER_SAMPLE, MIN_SAMPLES, check_memory, sample_count
@@ -124,8 +124,11 @@ def _split(args: argparse.Namespace, lo: np.ndarray, hi: np.ndarray, weights: li
 
 def solve_time_optimal(args: argparse.Namespace, params: Parameters, lo: np.ndarray, hi: np.ndarray,
                        paths: list[Path], compiled: bool | None, *,
-                       weights: list[float] | None = None) -> tuple[list[TimeOptimalMotion], float] | int:
-    """Retime each path; returns (motions, seconds taken) or EXIT_INFEASIBLE (after printing one line)."""
+                       weights: list[float] | None = None) -> tuple[Scenario[TimeOptimalMotion], float] | int:
+    """Retime each path; returns (the phases, seconds taken) or EXIT_INFEASIBLE (after printing one line).
+
+    The phases follow each other (each starts at rest where the one before ends): a Scenario.
+    """
     split = _split(args, lo, hi, weights)
     vmax = parse_vmax(args.vmax)
     constraints = [ActuatorSpeed(vmax)] if vmax is not None else []
@@ -143,10 +146,10 @@ def solve_time_optimal(args: argparse.Namespace, params: Parameters, lo: np.ndar
             return EXIT_INFEASIBLE
         motions.append(m)
         t0 = m.t_end
-    return motions, time.perf_counter() - start
+    return Scenario(motions), time.perf_counter() - start
 
 
-def size_time_optimal(motions: list[TimeOptimalMotion], rate: float) -> None:
+def size_time_optimal(motions: Sequence[TimeOptimalMotion], rate: float) -> None:
     """Refuse a ``--rate`` that gives too few samples of the retimed motions, or too many for the memory budget.
 
     The duration is the result here, not an option (``--duration`` does not go with ``--time-optimal``):
@@ -164,7 +167,7 @@ def size_time_optimal(motions: list[TimeOptimalMotion], rate: float) -> None:
     check_memory(sum(counts), BYTES_PER_SAMPLE["solve"], hint="lower --rate")
 
 
-def time_optimal_report(motions: list[TimeOptimalMotion], seconds: float) -> str:
+def time_optimal_report(motions: Sequence[TimeOptimalMotion], seconds: float) -> str:
     """The lines printed about the retiming: durations, shrink, saturated actuators."""
     lines = []
     for m in motions:

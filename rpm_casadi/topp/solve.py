@@ -46,11 +46,11 @@ DEFAULT_GRID = 1000
 #: Fewest gridpoints: a rest-to-rest motion needs one gridpoint between its two ends (with two, x = 0
 #: at both ends of the one interval and the motion cannot move).
 MIN_GRID = 3
-#: Peak memory per gridpoint [bytes], without the constraints' extra rows (measured on 1R2T: the
-#: dynamics, the rows, the passes and the verification in chunks of :data:`VERIFY_CHUNK` samples).
-BYTES_PER_GRIDPOINT = 12_000
-#: Most gridpoints accepted (about 6 GB at :data:`BYTES_PER_GRIDPOINT`): refused before allocating.
-MAX_GRID = 500_000
+#: Peak memory per gridpoint [bytes] with the force bounds alone: the growth of a whole ``solve
+#: --time-optimal`` process's peak between 10 000 and 70 000 gridpoints (1R2T, about 3.9 kB), rounded up.
+BYTES_PER_GRIDPOINT = 5_000
+#: Most gridpoints accepted (about 1 GB at :data:`BYTES_PER_GRIDPOINT`): refused before allocating.
+MAX_GRID = 200_000
 #: Samples verified at once (bounds the verification's memory).
 VERIFY_CHUNK = 100_000
 #: The static load may be outside Z by this much (relative to the zonotope's size) and count as on its boundary.

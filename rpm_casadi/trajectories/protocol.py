@@ -18,7 +18,7 @@ Trajectory, one a phase.
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from typing import Protocol, overload, runtime_checkable
+from typing import Protocol, TypeVar, overload, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -51,7 +51,11 @@ class MotionLike(Protocol):
     def sample(self, rate: float = 1000.0) -> Trajectory: ...
 
 
-class Scenario(Sequence[MotionLike]):
+#: The type of a Scenario's phases (``Scenario[TimeOptimalMotion]``: phases with a time-optimal result's data).
+M = TypeVar("M", bound=MotionLike, covariant=True)
+
+
+class Scenario(Sequence[M]):
     """Phases that follow each other in time, each a :class:`MotionLike` (possibly of different modes).
 
     Parameters
@@ -72,7 +76,7 @@ class Scenario(Sequence[MotionLike]):
     (['1R2T', '2R1T'], 1.0)
     """
 
-    def __init__(self, phases: Sequence[MotionLike]) -> None:
+    def __init__(self, phases: Sequence[M]) -> None:
         phases = list(phases)
         if not phases:
             raise InputError("a Scenario needs at least one phase")
@@ -86,7 +90,7 @@ class Scenario(Sequence[MotionLike]):
             if abs(gap) > 1e-9:
                 raise InputError(f"phase {k} starts at t = {phases[k].t0:g} s, but phase {k - 1} ends at "
                                  f"t = {phases[k - 1].t_end:g} s; the phases must follow each other")
-        self._phases: tuple[MotionLike, ...] = tuple(phases)
+        self._phases: tuple[M, ...] = tuple(phases)
 
     def __repr__(self) -> str:
         inner = ", ".join(f"{self.modes[k]} {p.duration:g} s" for k, p in enumerate(self._phases))
@@ -96,19 +100,19 @@ class Scenario(Sequence[MotionLike]):
         return len(self._phases)
 
     @overload
-    def __getitem__(self, index: int) -> MotionLike: ...
+    def __getitem__(self, index: int) -> M: ...
 
     @overload
-    def __getitem__(self, index: slice) -> Sequence[MotionLike]: ...
+    def __getitem__(self, index: slice) -> Sequence[M]: ...
 
-    def __getitem__(self, index: int | slice) -> MotionLike | Sequence[MotionLike]:
+    def __getitem__(self, index: int | slice) -> M | Sequence[M]:
         return self._phases[index]
 
-    def __iter__(self) -> Iterator[MotionLike]:
+    def __iter__(self) -> Iterator[M]:
         return iter(self._phases)
 
     @property
-    def phases(self) -> tuple[MotionLike, ...]:
+    def phases(self) -> tuple[M, ...]:
         """The phases, in time order."""
         return self._phases
 
