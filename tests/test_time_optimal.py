@@ -293,7 +293,7 @@ def test_closed_form_lps_against_linprog(seed):
     rows = StageRows(aU, bU, gU, idx, aL, bL, gL, idx)
     ds = rng.uniform(0.01, 0.05, K)
     cap = 1e3
-    S = static_bounds(rows, ds, np.full(K, np.inf), cap)
+    S = static_bounds(rows, ds, np.full(K, np.inf), x_cap=cap)
     hi = backward_pass(rows, ds, S)
     x = forward_pass(rows, ds, hi)
     A_rows = lambda k: np.r_[np.c_[aU[k], bU[k]], np.c_[aL[k], bL[k]]]  # noqa: E731

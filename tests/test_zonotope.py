@@ -45,7 +45,7 @@ def test_margin_is_distance_inside(rng):
     lo, hi = -np.ones(4) * 2, np.ones(4) * 3
     A, b = zonotope_facets(J, lo, hi)
     tau = (rng.uniform(lo, hi, 4) * 0.3) @ J
-    m = margin(J, tau, lo, hi)
+    m = margin(J, tau, fmin=lo, fmax=hi)
     assert m > 0
     for e in rng.normal(size=(50, 3)):
         e /= np.linalg.norm(e)
@@ -62,7 +62,7 @@ def test_vectorised_and_contains(rng):
     A, b = zonotope_facets(J, lo, hi)
     assert A.shape == (40, 12, 3) and b.shape == (40, 12)
     tau = rng.normal(size=(40, 3)) * 2
-    inside = contains(J, tau, lo, hi)
+    inside = contains(J, tau, fmin=lo, fmax=hi)
     lp = np.array([lp_feasible(J[n], tau[n], -2 * np.ones(4), 2 * np.ones(4)) for n in range(40)])
     assert inside.any() and (~inside).any()
     assert np.array_equal(inside, lp)
@@ -100,7 +100,7 @@ def test_bounds_must_be_finite():
 def test_numerically_infinite_bounds_are_refused_not_a_broadcast_error(lo, hi):
     """Bounds of 1e300 used to end in "could not broadcast input array from shape (0,)" in facet_normals."""
     J = Mechanism("1R2T").jacobian([0.1, 0.0, 0.24])
-    for call in (lambda: zonotope_facets(J, lo, hi), lambda: contains(J, [0.0, 0.0, 1.0], lo, hi)):
+    for call in (lambda: zonotope_facets(J, lo, hi), lambda: contains(J, [0.0, 0.0, 1.0], fmin=lo, fmax=hi)):
         with pytest.raises(InputError, match="numerically infinite"):
             call()
     A, b = zonotope_facets(J, -1e12, 1e12)  # the largest accepted: finite and sound

@@ -59,7 +59,7 @@ def load_trajectory(file: str, mode: str | None, params: Parameters) -> tuple[Tr
     _check_reach(table, file, "--trajectory", params)
     assert table.t is not None
     try:
-        tr = sampled_trajectory(table.mode, table.t, table.q, table.qd, table.qdd)
+        tr = sampled_trajectory(table.mode, table.t, table.q, qd=table.qd, qdd=table.qdd)
     except InputError as exc:
         raise InputError(f"--trajectory {file}: {exc}") from None
     spline = "a quintic spline through the samples (scipy make_interp_spline, k=5)"

@@ -428,8 +428,8 @@ def _run_time_optimal(args, params, weights, lo, hi, fmt) -> int:
     mode = None if args.mode is None else operation_mode(args.mode).name
     paths = time_optimal_paths(args, lambda: load_path(args.path, mode, params))
     grid = check_grid_option(args, len(paths))
-    done = solve_time_optimal(args, params, lo, hi, paths, _compiled(args, params, 3 * grid * len(paths)),
-                              weights=weights)
+    done = solve_time_optimal(args, paths, params=params, lo=lo, hi=hi, weights=weights,
+                              compiled=_compiled(args, params, 3 * grid * len(paths)))
     if isinstance(done, int):
         return done
     motions, seconds = done

@@ -122,8 +122,8 @@ def _split(args: argparse.Namespace, lo: np.ndarray, hi: np.ndarray, weights: li
     return ForceSplit(args.method, weights=weights, fmin=lo, fmax=hi, **kw)
 
 
-def solve_time_optimal(args: argparse.Namespace, params: Parameters, lo: np.ndarray, hi: np.ndarray,
-                       paths: list[Path], compiled: bool | None, *,
+def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: Parameters, lo: np.ndarray,
+                       hi: np.ndarray, compiled: bool | None,
                        weights: list[float] | None = None) -> tuple[Scenario[TimeOptimalMotion], float] | int:
     """Retime each path; returns (the phases, seconds taken) or EXIT_INFEASIBLE (after printing one line).
 

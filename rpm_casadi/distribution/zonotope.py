@@ -113,7 +113,7 @@ def _cross_pairs(G: NDArray) -> NDArray:
                      a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
 
 
-def facet_normals(Jb: NDArray, lo: NDArray, hi: NDArray, shrink: float = 0.0) -> tuple[NDArray, NDArray, NDArray]:
+def facet_normals(Jb: NDArray, lo: NDArray, hi: NDArray, *, shrink: float = 0.0) -> tuple[NDArray, NDArray, NDArray]:
     """Unit normals of the first six facets of Z (the other six are their opposites), generators and centre.
 
     Parameters
@@ -180,7 +180,7 @@ def zonotope_facets(J: ArrayLike, fmin: ArrayLike, fmax: ArrayLike, *,
     lo, hi = finite_bounds(fmin, fmax)
     if not (0.0 <= shrink < 1.0):
         raise InputError(f"shrink must be in [0, 1), got {shrink!r}")
-    nrm, G, c = facet_normals(Jb, lo, hi, shrink)
+    nrm, G, c = facet_normals(Jb, lo, hi, shrink=shrink)
     d = np.einsum("nkj,nj->nk", nrm, c)
     h = 0.5 * np.abs(nrm @ G.transpose(0, 2, 1)).sum(axis=2)
     A = np.concatenate([nrm, -nrm], axis=1)
@@ -213,7 +213,7 @@ def _tau(tau: ArrayLike, n: int, single: bool) -> NDArray:
     return np.broadcast_to(tb, (n, 3))
 
 
-def margin(J: ArrayLike, tau: ArrayLike, fmin: ArrayLike, fmax: ArrayLike) -> NDArray:
+def margin(J: ArrayLike, tau: ArrayLike, *, fmin: ArrayLike, fmax: ArrayLike) -> NDArray:
     """Facet margin (see :func:`facet_margin`) of tau against Z(J, fmin, fmax).
 
     Parameters
@@ -233,7 +233,7 @@ def margin(J: ArrayLike, tau: ArrayLike, fmin: ArrayLike, fmax: ArrayLike) -> ND
     return m[0] if single else m
 
 
-def contains(J: ArrayLike, tau: ArrayLike, fmin: ArrayLike, fmax: ArrayLike, *, tol: float = 1e-9) -> NDArray:
+def contains(J: ArrayLike, tau: ArrayLike, *, fmin: ArrayLike, fmax: ArrayLike, tol: float = 1e-9) -> NDArray:
     """Whether some F with ``fmin <= F <= fmax`` gives ``J^T F = tau``.
 
     ``tol`` is relative to the zonotope's size ``sum_i |g_i|``: tau counts as inside

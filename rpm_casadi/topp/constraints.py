@@ -191,7 +191,7 @@ class PlatformSpeed(_RateBound):
 _ACC_CACHE: weakref.WeakKeyDictionary[Mechanism, ca.Function] = weakref.WeakKeyDictionary()
 
 
-def actuator_accelerations(mechanism: Mechanism, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Array:
+def actuator_accelerations(mechanism: Mechanism, q: ArrayLike, *, qd: ArrayLike, qdd: ArrayLike) -> Array:
     """Actuator accelerations ``d_ddot = J qdd + (dJ/dt) qd`` [m/s^2, rad/s^2 for d4], shape (N, 4).
 
     q, qd, qdd : arrays, shape (N, n). Exact (CasADi's directional derivative of ``J qd``).
@@ -232,13 +232,13 @@ class ActuatorAcceleration(Constraint):
     def rows(self, dyn: PathDynamics, mechanism: Mechanism) -> Rows:
         fin = np.isfinite(self.amax)
         d1 = np.einsum("nij,nj->ni", dyn.J, dyn.dq)[:, fin]
-        d2 = actuator_accelerations(mechanism, dyn.q, dyn.dq, dyn.ddq)[:, fin]
+        d2 = actuator_accelerations(mechanism, dyn.q, qd=dyn.dq, qdd=dyn.ddq)[:, fin]
         c = np.broadcast_to(self.amax[fin], d1.shape)
         return Rows(a=np.concatenate([d1, -d1], axis=1), b=np.concatenate([d2, -d2], axis=1),
                     c=np.concatenate([c, c], axis=1))
 
     def excess(self, samples: PathSamples) -> float:
-        acc = actuator_accelerations(samples.mechanism, samples.q, samples.qd, samples.qdd)
+        acc = actuator_accelerations(samples.mechanism, samples.q, qd=samples.qd, qdd=samples.qdd)
         return _relative(acc, self.amax)
 
 

@@ -78,7 +78,7 @@ class StageRows:
     iL: NDArray
 
 
-def split_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, offset: int = 0) -> tuple[Half, Half]:
+def split_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, *, offset: int = 0) -> tuple[Half, Half]:
     """Split rows with opposite pairs (j, j + 6) into the upper and the lower row of each pair.
 
     Returns ``(aU, bU, gU, iU), (aL, bL, gL, iL)``, each array of shape (K, 6); i is the
@@ -96,7 +96,7 @@ def split_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, offset: int = 0) -
     return (aU, bU, np.where(up, g1, g2), iU), (-aU, -bU, np.where(up, g2, g1), np.where(up, idx + half, idx))
 
 
-def split_general(a: NDArray, b: NDArray, c: NDArray, scale: NDArray, offset: int = 0) -> tuple[Half, Half]:
+def split_general(a: NDArray, b: NDArray, c: NDArray, *, scale: NDArray, offset: int = 0) -> tuple[Half, Half]:
     """Split rows without opposite partners into upper (a >= 0) and lower (a < 0) bounds on u.
 
     Every row takes one slot of each half; in the half it does not belong to, the slot holds an
@@ -121,21 +121,21 @@ def _alpha_scale(alpha: NDArray, general: GeneralRows | None) -> NDArray:
     return np.where(m > 0, m, 1.0)
 
 
-def _halves(alpha: NDArray, beta: NDArray, gamma: NDArray, general: GeneralRows | None,
-            scale: NDArray) -> tuple[Half, Half]:
+def _halves(force: GeneralRows, general: GeneralRows | None, scale: NDArray) -> tuple[Half, Half]:
+    alpha, beta, gamma = force
     U, L = split_rows(alpha, beta, gamma)
     if general is None or general[0].shape[1] == 0:
         return U, L
-    U2, L2 = split_general(*general, scale, offset=alpha.shape[1])
+    U2, L2 = split_general(*general, scale=scale, offset=alpha.shape[1])
     return (tuple(np.concatenate([p, q], axis=1) for p, q in zip(U, U2, strict=True)),  # type: ignore[return-value]
             tuple(np.concatenate([p, q], axis=1) for p, q in zip(L, L2, strict=True)))
 
 
-def stage_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, ds: NDArray, scheme: str = "interpolation",
+def stage_rows(force: GeneralRows, ds: NDArray, *, scheme: str = "interpolation",
                general: GeneralRows | None = None) -> StageRows:
     """Rows of each stage from rows at the K + 1 gridpoints.
 
-    ``alpha``, ``beta``, ``gamma`` (K + 1, 12) are the force rows (opposite pairs j, j + 6);
+    ``force = (alpha, beta, gamma)``, each (K + 1, 12), are the force rows (opposite pairs j, j + 6);
     ``general`` optional rows ``(a, b, c)`` (K + 1, m) of the other constraints, with any signs.
     ``collocation``: stage k has gridpoint k's rows (on ``(u_k, x_k)``).
     ``interpolation``: also gridpoint k+1's rows on ``(u_k, x_{k+1} = x_k + 2 Delta u_k)``,
@@ -145,14 +145,15 @@ def stage_rows(alpha: NDArray, beta: NDArray, gamma: NDArray, ds: NDArray, schem
     """
     if scheme not in ("collocation", "interpolation"):
         raise ValueError(f"unknown scheme {scheme!r}")
+    alpha, beta, gamma = force
     scale = _alpha_scale(alpha, general)
     head = None if general is None else (general[0][:-1], general[1][:-1], general[2][:-1])
-    U, L = _halves(alpha[:-1], beta[:-1], gamma[:-1], head, scale[:-1])
+    U, L = _halves((alpha[:-1], beta[:-1], gamma[:-1]), head, scale[:-1])
     if scheme == "collocation":
         return StageRows(*U, *L)
     d2 = 2 * ds[:, None]
     tail = None if general is None else (general[0][1:] + d2 * general[1][1:], general[1][1:], general[2][1:])
-    U2, L2 = _halves(alpha[1:] + d2 * beta[1:], beta[1:], gamma[1:], tail, np.maximum(scale[1:], scale[:-1]))
+    U2, L2 = _halves((alpha[1:] + d2 * beta[1:], beta[1:], gamma[1:]), tail, np.maximum(scale[1:], scale[:-1]))
     n = U[0].shape[1]
     U2 = (*U2[:3], U2[3] + n)
     L2 = (*L2[:3], L2[3] + n)
@@ -198,7 +199,7 @@ def _u_bound(a: NDArray, b: NDArray, g: NDArray, x: NDArray, upper: bool) -> NDA
     return out
 
 
-def static_bounds(rows: StageRows, ds: NDArray, x_speed: NDArray, x_cap: float, iterations: int = 6) -> NDArray:
+def static_bounds(rows: StageRows, ds: NDArray, x_speed: NDArray, *, x_cap: float, iterations: int = 6) -> NDArray:
     """S_k: the upper bound on x_k from every condition that does not involve hi_{k+1}, shape (K,).
 
     The gamma must be >= 0 (static load feasible), so every right-hand side is >= 0.
@@ -267,7 +268,7 @@ def _envelope(c0: NDArray, c1: NDArray, xend: NDArray, ceiling: NDArray) -> tupl
     return c0[keep].tolist(), c1[keep].tolist(), off.tolist()
 
 
-def backward_pass(rows: StageRows, ds: NDArray, S: NDArray, x_end: float = 0.0) -> NDArray:
+def backward_pass(rows: StageRows, ds: NDArray, S: NDArray, *, x_end: float = 0.0) -> NDArray:
     """Upper ends hi_k of the controllable sets K_k = [0, hi_k], shape (K + 1,); hi_K = x_end."""
     d2 = 2 * ds[:, None]
     coef = d2 * rows.bL - rows.aL
@@ -290,7 +291,7 @@ def backward_pass(rows: StageRows, ds: NDArray, S: NDArray, x_end: float = 0.0) 
     return np.array(hi)
 
 
-def forward_pass(rows: StageRows, ds: NDArray, hi: NDArray, x_start: float = 0.0) -> NDArray:
+def forward_pass(rows: StageRows, ds: NDArray, hi: NDArray, *, x_start: float = 0.0) -> NDArray:
     """The greedy forward pass: x_k (K + 1,), each step the largest u keeping x_{k+1} in K_{k+1}."""
     a, b, g = rows.aU, rows.bU, rows.gU
     ok = a > EPS_ALPHA * np.maximum(a.max(axis=1), -rows.aL.min(axis=1))[:, None]
@@ -315,10 +316,12 @@ def forward_pass(rows: StageRows, ds: NDArray, hi: NDArray, x_start: float = 0.0
     return np.array(x)
 
 
-def max_velocity_curve(alpha: NDArray, beta: NDArray, gamma: NDArray, x_speed: NDArray,
-                       general: GeneralRows | None = None) -> NDArray:
-    """Largest x at each gridpoint for which some u satisfies that gridpoint's rows (K + 1,); inf if unbounded."""
-    U, L = _halves(alpha, beta, gamma, general, _alpha_scale(alpha, general))
+def max_velocity_curve(force: GeneralRows, x_speed: NDArray, *, general: GeneralRows | None = None) -> NDArray:
+    """Largest x at each gridpoint for which some u satisfies that gridpoint's rows (K + 1,); inf if unbounded.
+
+    ``force = (alpha, beta, gamma)`` (K + 1, 12) in opposite pairs, ``general`` other rows (K + 1, m).
+    """
+    U, L = _halves(force, general, _alpha_scale(force[0], general))
     r = StageRows(*U, *L)
     aU, bU, gU = r.aU[:, :, None], r.bU[:, :, None], r.gU[:, :, None]
     aL, bL, gL = r.aL[:, None, :], r.bL[:, None, :], r.gL[:, None, :]

@@ -245,8 +245,8 @@ class TimeOptimalMotion(Motion):
         """
         rows: ForceRows = self._rows
         a, b, c = _stack(self._general, len(self.x))
-        return max_velocity_curve(rows.alpha, rows.beta, np.maximum(rows.gamma(self.shrink), 0.0),
-                                  np.full(len(self.x), np.inf), (a, b, (1.0 - self.shrink) * c))
+        return max_velocity_curve((rows.alpha, rows.beta, np.maximum(rows.gamma(self.shrink), 0.0)),
+                                  np.full(len(self.x), np.inf), general=(a, b, (1.0 - self.shrink) * c))
 
     @property
     def sdot_mvc(self) -> NDArray:
@@ -284,7 +284,7 @@ def _stack(general: Sequence[Rows], n: int) -> tuple[NDArray, NDArray, NDArray]:
 class _Problem:
     """The rows of one time-optimal problem, ready for the reachability passes at any shrink."""
 
-    def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, scheme: str, x_cap: float) -> None:
+    def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, *, scheme: str, x_cap: float) -> None:
         self.force, self.ds, self.scheme, self.x_cap = force, ds, scheme, x_cap
         a, b, c = _stack(general, len(ds) + 1)
         pure = np.all(a == 0, axis=0)
@@ -298,9 +298,9 @@ class _Problem:
         """x at the gridpoints, the controllable sets' upper ends, and the stage bounds S (K,)."""
         gamma = np.maximum(self.force.gamma(shrink), 0.0)
         a, b, c = self.general
-        st = stage_rows(self.force.alpha, self.force.beta, gamma, self.ds, self.scheme,
-                        (a, b, (1.0 - shrink) * c) if a.shape[1] else None)
-        S = static_bounds(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], self.x_cap)
+        st = stage_rows((self.force.alpha, self.force.beta, gamma), self.ds, scheme=self.scheme,
+                        general=(a, b, (1.0 - shrink) * c) if a.shape[1] else None)
+        S = static_bounds(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], x_cap=self.x_cap)
         hi = backward_pass(st, self.ds, S)
         return forward_pass(st, self.ds, hi), hi, S
 
@@ -501,7 +501,7 @@ def time_optimal(path: Path, mechanism: Mechanism | str, *, split: SplitLike,
     t1 = time.perf_counter()
     rows = ForceConstraint(fs.lower, fs.upper).rows(dyn)
     general = [c.rows(dyn, mech) for c in cons]
-    problem = _Problem(rows, general, ds, scheme, x_cap)
+    problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap)
     t_rows = time.perf_counter() - t1
     _check_rest(problem, cons, general, 0.0, dyn, mech)
     shrink, iterations, excess, whose = 0.0, 0, None, "force"

@@ -36,7 +36,7 @@ class Motion:
         The mode of the path's coordinates; default ``path.mode``. Needed by :meth:`sample`.
     """
 
-    def __init__(self, path: Path, law: TimeLaw, t0: float = 0.0, mode: str | None = None):
+    def __init__(self, path: Path, law: TimeLaw, *, t0: float = 0.0, mode: str | Mode | None = None) -> None:
         if not isinstance(path, Path):
             raise InputError(f"path must be a Path, got {type(path).__name__}")
         if not isinstance(law, TimeLaw):

@@ -15,7 +15,7 @@ __all__ = ["SPLINE_DEGREE", "sampled_trajectory"]
 SPLINE_DEGREE = 5
 
 
-def sampled_trajectory(mode: str | Mode, t: ArrayLike, q: ArrayLike, qd: ArrayLike | None = None,
+def sampled_trajectory(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, qd: ArrayLike | None = None,
                        qdd: ArrayLike | None = None) -> Trajectory:
     """A :class:`Trajectory` at the given samples.
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -30,7 +30,7 @@ def sample_times(t0: float, t1: float, rate: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Samples of a motion in one mode.
+    """Samples of a motion in one mode: ``Trajectory(mode, t, q, *, qd, qdd)``.
 
     Attributes
     ----------
@@ -44,8 +44,8 @@ class Trajectory:
     mode: Mode
     t: np.ndarray
     q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
+    qd: np.ndarray = field(kw_only=True)
+    qdd: np.ndarray = field(kw_only=True)
 
     def __post_init__(self) -> None:
         mode = get_mode(self.mode)
