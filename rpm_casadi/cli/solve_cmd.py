@@ -83,7 +83,7 @@ def register(sub) -> None:
                    help="with --time-optimal: actuator speed bounds, one number for all (m/s for d1-d3, rad/s "
                         "for d4) or four, e.g. 0.2,0.2,0.2,90deg/s")
     p.add_argument("--grid", type=int, metavar="N", help="with --time-optimal: gridpoints along each path "
-                                                         "(default 1000)")
+                                                         "(default 1000; 3 to 200000)")
     p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (positive; default 1,1,1,1)")
     p.add_argument("--method", metavar="NAME",
                    help="distribution method: pinv (default; exact with --time-optimal), exact, max-margin, min-max, "

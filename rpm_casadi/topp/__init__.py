@@ -19,7 +19,7 @@ from .constraints import (
     Rows,
     actuator_accelerations,
 )
-from .dynamics import PathDynamics, as_mechanism, path_dynamics
+from .dynamics import PathDynamics, path_dynamics, path_mechanism
 from .reachability import (
     StageRows,
     backward_pass,
@@ -33,6 +33,6 @@ from .solve import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, TimeOp
 __all__ = [
     "ActuatorAcceleration", "ActuatorSpeed", "BYTES_PER_GRIDPOINT", "Constraint", "DEFAULT_GRID", "ForceConstraint",
     "ForceRows", "MAX_GRID", "MIN_GRID", "PathConstraint", "PathDynamics", "PathSamples", "PlatformSpeed", "Rows",
-    "StageRows", "TimeOptimalMotion", "actuator_accelerations", "as_mechanism", "backward_pass", "check_grid",
-    "forward_pass", "max_velocity_curve", "path_dynamics", "stage_rows", "static_bounds", "time_optimal",
+    "StageRows", "TimeOptimalMotion", "actuator_accelerations", "backward_pass", "check_grid", "forward_pass",
+    "max_velocity_curve", "path_dynamics", "path_mechanism", "stage_rows", "static_bounds", "time_optimal",
 ]

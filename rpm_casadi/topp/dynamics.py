@@ -24,7 +24,7 @@ from ..mechanism.resolve import MechanismLike
 from ..mechanism.resolve import as_mechanism as resolve_mechanism
 from ..trajectories.paths import Path
 
-__all__ = ["PathDynamics", "as_mechanism", "path_dynamics"]
+__all__ = ["PathDynamics", "path_dynamics", "path_mechanism"]
 
 
 @dataclass(frozen=True)
@@ -54,8 +54,8 @@ class PathDynamics:
         return len(self.s)
 
 
-def as_mechanism(mode_or_mechanism: MechanismLike, path: Path | None = None, *, params: Parameters | None = None,
-                 compiled: bool | None = None) -> Mechanism:
+def path_mechanism(mode_or_mechanism: MechanismLike, path: Path | None = None, *, params: Parameters | None = None,
+                   compiled: bool | None = None) -> Mechanism:
     """A Mechanism from a mode name, a Mode or a Mechanism (see :func:`rpm_casadi.mechanism.as_mechanism`);
     checks that it has 3 DOF and the path's mode and size."""
     mech = resolve_mechanism(mode_or_mechanism, params=params, compiled=compiled)

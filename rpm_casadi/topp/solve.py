@@ -27,7 +27,7 @@ from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
 from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
-from .dynamics import PathDynamics, as_mechanism, path_dynamics
+from .dynamics import PathDynamics, path_dynamics, path_mechanism
 from .reachability import (
     backward_pass,
     forward_pass,
@@ -493,7 +493,7 @@ def time_optimal(path: Path, mechanism: Mechanism | str, *, split: SplitLike,
     fs = _finite_split(split)
     cons = _constraints(constraints)
     s = check_grid(grid)
-    mech = as_mechanism(mechanism, path, params=params, compiled=compiled)
+    mech = path_mechanism(mechanism, path, params=params, compiled=compiled)
     ds = np.diff(s)
     K = len(ds)
 
