@@ -60,7 +60,7 @@ def load_trajectory(file: str, mode: str | None, params: Parameters) -> tuple[Tr
     assert table.t is not None
     warn_inconsistent_rates(table, file)
     try:
-        tr = sampled_trajectory(table.mode, table.t, table.q, table.qd, table.qdd)
+        tr = sampled_trajectory(table.mode, table.t, table.q, qd=table.qd, qdd=table.qdd)
     except InputError as exc:
         raise InputError(f"--trajectory {file}: {exc}") from None
     spline = "a quintic spline through the samples (scipy make_interp_spline, k=5)"

@@ -48,6 +48,10 @@ _K = np.array([p[1] for p in PAIRS])
 #: Relative size below which a cross product (or a triple product) counts as zero.
 EPS_PARALLEL = 1e-12
 
+#: Bounds of larger magnitude [N, N m] are numerically infinite (as :attr:`ForceSplit.INFINITE
+#: <rpm_casadi.distribution.force_split.ForceSplit.INFINITE>`): their generators' products overflow.
+HUGE_BOUND = 1e12
+
 
 def finite_bounds(fmin: ArrayLike, fmax: ArrayLike) -> tuple[NDArray, NDArray]:
     """Bounds as two finite arrays of shape (4,) [N, N, N, N m] (one number or four each).
@@ -56,7 +60,8 @@ def finite_bounds(fmin: ArrayLike, fmax: ArrayLike) -> tuple[NDArray, NDArray]:
     ------
     InputError
         A bound is missing or infinite (the zonotope, and the time-optimal
-        parametrisation built on it, need finite fmin and fmax), NaN, or fmin > fmax.
+        parametrisation built on it, need finite fmin and fmax), beyond :data:`HUGE_BOUND`
+        in magnitude (numerically infinite), NaN, or fmin > fmax.
     """
     if fmin is None or fmax is None:
         raise InputError("the feasible-force zonotope needs both fmin and fmax (one number or 4 numbers each); "
@@ -65,6 +70,10 @@ def finite_bounds(fmin: ArrayLike, fmax: ArrayLike) -> tuple[NDArray, NDArray]:
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise InputError(f"fmin and fmax must be finite, got fmin = {lo.tolist()}, fmax = {hi.tolist()}; "
                          "the feasible-force zonotope and the time-optimal parametrisation need finite bounds")
+    if np.any(np.abs(lo) > HUGE_BOUND) or np.any(np.abs(hi) > HUGE_BOUND):
+        raise InputError(f"fmin and fmax beyond {HUGE_BOUND:g} in magnitude are numerically infinite (got fmin = "
+                         f"{lo.tolist()}, fmax = {hi.tolist()}); the feasible-force zonotope needs finite bounds "
+                         "of a physical size")
     return lo, hi
 
 
@@ -104,7 +113,7 @@ def _cross_pairs(G: NDArray) -> NDArray:
                      a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
 
 
-def facet_normals(Jb: NDArray, lo: NDArray, hi: NDArray, shrink: float = 0.0) -> tuple[NDArray, NDArray, NDArray]:
+def facet_normals(Jb: NDArray, lo: NDArray, hi: NDArray, *, shrink: float = 0.0) -> tuple[NDArray, NDArray, NDArray]:
     """Unit normals of the first six facets of Z (the other six are their opposites), generators and centre.
 
     Parameters
@@ -171,7 +180,7 @@ def zonotope_facets(J: ArrayLike, fmin: ArrayLike, fmax: ArrayLike, *,
     lo, hi = finite_bounds(fmin, fmax)
     if not (0.0 <= shrink < 1.0):
         raise InputError(f"shrink must be in [0, 1), got {shrink!r}")
-    nrm, G, c = facet_normals(Jb, lo, hi, shrink)
+    nrm, G, c = facet_normals(Jb, lo, hi, shrink=shrink)
     d = np.einsum("nkj,nj->nk", nrm, c)
     h = 0.5 * np.abs(nrm @ G.transpose(0, 2, 1)).sum(axis=2)
     A = np.concatenate([nrm, -nrm], axis=1)
@@ -204,7 +213,7 @@ def _tau(tau: ArrayLike, n: int, single: bool) -> NDArray:
     return np.broadcast_to(tb, (n, 3))
 
 
-def margin(J: ArrayLike, tau: ArrayLike, fmin: ArrayLike, fmax: ArrayLike) -> NDArray:
+def margin(J: ArrayLike, tau: ArrayLike, *, fmin: ArrayLike, fmax: ArrayLike) -> NDArray:
     """Facet margin (see :func:`facet_margin`) of tau against Z(J, fmin, fmax).
 
     Parameters
@@ -224,7 +233,7 @@ def margin(J: ArrayLike, tau: ArrayLike, fmin: ArrayLike, fmax: ArrayLike) -> ND
     return m[0] if single else m
 
 
-def contains(J: ArrayLike, tau: ArrayLike, fmin: ArrayLike, fmax: ArrayLike, *, tol: float = 1e-9) -> NDArray:
+def contains(J: ArrayLike, tau: ArrayLike, *, fmin: ArrayLike, fmax: ArrayLike, tol: float = 1e-9) -> NDArray:
     """Whether some F with ``fmin <= F <= fmax`` gives ``J^T F = tau``.
 
     ``tol`` is relative to the zonotope's size ``sum_i |g_i|``: tau counts as inside
