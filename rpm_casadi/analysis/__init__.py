@@ -8,14 +8,19 @@
 """
 
 from .ellipsoids import RANK_RTOL, EllipsoidPart, part_from_grams, part_from_matrices, part_grams, sym_eigh, sym_eigvals
-from .indices import PARTS, DmeIndices, dme_function, dme_indices, part_rows
+from .indices import PARTS, DmeIndices, concat_indices, dme_function, dme_indices, part_rows
 from .maps import (
                    DEFAULT_GRID,
                    DEFAULT_RANGES,
                    DEFAULT_Z,
+                   MAX_ANGLE,
                    MAX_GRID,
+                   MAX_LENGTH,
                    DmeMap,
+                   Grid,
+                   GridLike,
                    MapGrid,
+                   as_grid,
                    base_coordinates,
                    dme_map,
                    map_grid,
@@ -38,8 +43,8 @@ from .summary import (
 
 __all__ = [
     "CLAIM_BAND", "DEFAULT_GRID", "DEFAULT_RANGES", "DEFAULT_Z", "DmeIndices", "DmeMap", "EllipsoidPart",
-    "Extremum", "IsotropyTest", "MAP_FIELDS", "MAX_GRID", "MapGrid", "PARTS", "RANK_RTOL", "base_coordinates",
-    "dme_function", "dme_indices", "dme_map", "extrema", "isotropy_test", "map_grid", "mirror_symmetric",
+    "Extremum", "Grid", "GridLike", "IsotropyTest", "MAP_FIELDS", "MAX_ANGLE", "MAX_GRID", "MAX_LENGTH", "MapGrid",
+    "PARTS", "RANK_RTOL", "as_grid", "base_coordinates", "concat_indices", "dme_function", "dme_indices", "dme_map", "extrema", "isotropy_test", "map_grid", "mirror_symmetric",
     "no_valid_cell_error", "part_from_grams", "part_from_matrices", "part_grams", "part_rows", "pose_text",
     "range_text", "second_coordinate", "summary_text", "sym_eigh", "sym_eigvals", "symmetry_text",
 ]

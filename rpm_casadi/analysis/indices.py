@@ -8,8 +8,10 @@ step (one batched ``eigh`` per part) runs in numpy over the batch.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -20,12 +22,12 @@ from ..description.parameters import DEFAULT_PARAMETERS, Parameters
 from ..description.workspace import within_limits
 from ..distribution.closed_form import DEFAULT_COND_MAX, condition_numbers
 from ..errors import InputError
-from ..mechanism.mechanism import Mechanism
+from ..mechanism.resolve import MechanismLike, as_mechanism
 from ..model.batch import FixedInputFunction, as_batch, evaluate
 from ..model.dynamics import Symbolic, model_functions, symbolic_model
 from .ellipsoids import RANK_RTOL, EllipsoidPart, part_from_grams
 
-__all__ = ["PARTS", "DmeIndices", "dme_function", "dme_function_of", "dme_indices", "part_rows"]
+__all__ = ["PARTS", "DmeIndices", "concat_indices", "dme_function", "dme_function_of", "dme_indices", "part_rows"]
 
 #: The parts of the platform map ``J_P`` = K (rows of the twist map): rotation, translation, whole.
 PARTS = {"R": slice(0, 3), "T": slice(3, 6), "P": slice(0, 6)}
@@ -130,20 +132,20 @@ def dme_function_of(s: Symbolic, parts: tuple[str, ...] = ("R", "T")) -> ca.Func
                        ["q"] + ["p"] * len(extra), names)
 
 
-def dme_indices(mode: str | Mode, q: ArrayLike, params: Parameters | None = None, *, platform: bool = False,
+def dme_indices(mech: MechanismLike, q: ArrayLike, *, params: Parameters | None = None, platform: bool = False,
                 rtol: float = RANK_RTOL, cond_max: float = DEFAULT_COND_MAX,
                 function: ca.Function | FixedInputFunction | None = None) -> DmeIndices:
     """Dynamic manipulability indices and ellipsoids at a batch of poses.
 
     Parameters
     ----------
-    mode : str, Mode or Mechanism
-        ``"1R2T"`` (q = theta, x, z), ``"2R1T"`` (q = theta, phi, z) or ``"4DOF"``; a
-        Mechanism brings its own parameters.
+    mech : Mechanism, str or Mode
+        A Mechanism (its mode and parameters), or a mode name: ``"1R2T"`` (q = theta, x, z),
+        ``"2R1T"`` (q = theta, phi, z) or ``"4DOF"``, built with ``params``.
     q : array, shape (n,) or (N, n) [rad, m]
         Poses; they need not be reachable (unreachable ones are masked, not an error).
     params : Parameters, optional
-        Default :data:`~rpm_casadi.description.DEFAULT_PARAMETERS` (or the Mechanism's).
+        With a mode name; default :data:`~rpm_casadi.description.DEFAULT_PARAMETERS`.
     platform : bool
         Also the whole ``J_P`` (Eq. 40), where the literal and the forward-map ratios agree.
     rtol : float
@@ -151,8 +153,8 @@ def dme_indices(mode: str | Mode, q: ArrayLike, params: Parameters | None = None
     cond_max : float
         Poses where ``J^T J`` has a larger 2-norm condition number are masked as near-singular.
     function : casadi.Function or FixedInputFunction, optional
-        The Function of :func:`dme_function` to evaluate (default: built for ``params``),
-        e.g. a parametric one bound to the parameter vector of ``params``.
+        The Function of :func:`dme_function` to evaluate (default: built for the parameters),
+        e.g. a parametric one bound to the parameter vector of the parameters.
 
     Returns
     -------
@@ -165,13 +167,8 @@ def dme_indices(mode: str | Mode, q: ArrayLike, params: Parameters | None = None
     >>> r.rank_R.tolist(), r.omega_R.shape
     ([2], (1,))
     """
-    if isinstance(mode, Mechanism):
-        params = mode.params if params is None else params
-        mode = mode.mode
-    m = get_mode(mode)
-    params = DEFAULT_PARAMETERS if params is None else params
-    if not isinstance(params, Parameters):
-        raise InputError(f"params must be a Parameters object, got {type(params).__name__}")
+    mechanism = as_mechanism(mech, params=params)
+    m, params = mechanism.mode, mechanism.params
     if not (cond_max > 1):
         raise InputError(f"cond_max must be > 1, got {cond_max}")
     arr, _ = as_batch(q, m.dof, "q")
@@ -201,3 +198,18 @@ def dme_indices(mode: str | Mode, q: ArrayLike, params: Parameters | None = None
         parts = [p.masked(~bad) for p in parts]
     return DmeIndices(mode=m, q=arr, reachable=reachable, near_singular=near_singular, condition=condition,
                       rotational=parts[0], translational=parts[1], platform=parts[2] if platform else None)
+
+
+def concat_indices(parts: list[DmeIndices]) -> DmeIndices:
+    """The indices of consecutive batches of poses of one mode as one batch (in order)."""
+    def cat(items: list[Any]) -> Any:
+        first = items[0]
+        if first is None:
+            return None
+        if isinstance(first, EllipsoidPart):
+            return EllipsoidPart(**{f.name: np.concatenate([getattr(x, f.name) for x in items])
+                                    for f in dataclasses.fields(EllipsoidPart)})
+        if isinstance(first, np.ndarray):
+            return np.concatenate(items)
+        return first
+    return DmeIndices(**{f.name: cat([getattr(p, f.name) for p in parts]) for f in dataclasses.fields(DmeIndices)})

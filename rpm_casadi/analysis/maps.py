@@ -9,21 +9,29 @@ valid cell at all is an error, not an empty map.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..description.modes import OPERATION_MODES, Mode, get_mode
-from ..description.parameters import DEFAULT_PARAMETERS, Parameters
+from ..description.parameters import Parameters
+from ..distribution.closed_form import DEFAULT_COND_MAX
 from ..errors import InputError, SingularityError, WorkspaceError
+from ..logs import progress_iter
 from ..mechanism.mechanism import Mechanism
-from .indices import DmeIndices, dme_indices
+from ..mechanism.resolve import MechanismLike, as_mechanism
+from ..model.batch import FixedInputFunction
+from .ellipsoids import RANK_RTOL
+from .indices import DmeIndices, concat_indices, dme_indices
 
-__all__ = ["DEFAULT_Z", "DEFAULT_GRID", "MAX_GRID", "DEFAULT_RANGES", "DmeMap", "MapGrid", "base_coordinates",
-           "dme_map", "map_grid", "no_valid_cell_error", "second_coordinate"]
+__all__ = ["CHUNK", "DEFAULT_GRID", "DEFAULT_RANGES", "DEFAULT_Z", "MAX_ANGLE", "MAX_GRID", "MAX_LENGTH", "DmeMap",
+           "Grid", "GridLike", "MapGrid", "as_grid", "base_coordinates", "dme_map", "map_grid", "no_valid_cell_error",
+           "second_coordinate"]
 
 _DEG = math.pi / 180
 #: Height of the paper's maps [m].
@@ -141,51 +149,141 @@ class MapGrid:
         return (len(self.theta), len(self.second))
 
 
-def _axis(values: tuple[float, float], n: int, name: str) -> np.ndarray:
-    lo, hi = (float(v) for v in values)
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-        raise InputError(f"{name} range must be two finite numbers A < B, got ({lo}, {hi})")
-    return np.linspace(lo, hi, n)
+#: Largest magnitude of a grid angle (theta, phi) [rad]: beyond 90 deg the platform is upside down
+#: and x = z tan(theta) of the 2R1T map is undefined.
+MAX_ANGLE = math.pi / 2
+#: Largest magnitude of a grid length (x, z) [m]: far beyond the reach of any plausible build of
+#: the mechanism (its links are about 0.1-0.3 m long).
+MAX_LENGTH = 10.0
 
 
 def _sizes(grid: Any) -> tuple[int, int]:
     sizes = (grid, grid) if np.ndim(grid) == 0 else tuple(grid)
     if len(sizes) != 2:
-        raise InputError(f"grid must be N or (N1, N2), got {grid!r}")
+        raise InputError(f"grid size must be N or (N1, N2), got {grid!r}")
     out = []
     for s in sizes:
-        if isinstance(s, bool) or not float(s).is_integer() or not (2 <= int(s) <= MAX_GRID):
+        try:
+            whole = not isinstance(s, bool) and float(s).is_integer()
+        except (TypeError, ValueError, OverflowError):
+            whole = False
+        if not whole or not (2 <= int(s) <= MAX_GRID):
             raise InputError(f"grid size must be a whole number from 2 to {MAX_GRID}, got {s!r}")
         out.append(int(s))
     return out[0], out[1]
 
 
-def dme_map(mode: str | Mode, *, z: float = DEFAULT_Z, theta_range: tuple[float, float] | None = None,
-            second_range: tuple[float, float] | None = None, grid: int | tuple[int, int] = DEFAULT_GRID,
-            params: Parameters | None = None, **kwargs: Any) -> DmeMap:
-    """The indices of ``mode`` over a grid at height ``z``.
+def _range(values: tuple[float, float] | None, name: str, unit: str, bound: float) -> tuple[float, float] | None:
+    """A checked range (lo, hi): two finite numbers, lo < hi, both within [-bound, bound] (open for angles)."""
+    if values is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in values)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} range must be two numbers A < B, got {values!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise InputError(f"{name} range must be two finite numbers A < B, got ({lo}, {hi})")
+    if unit == "rad":
+        if not (-bound < lo and hi < bound):
+            raise InputError(f"{name} range must lie within (-{math.degrees(bound):g}, {math.degrees(bound):g}) deg, "
+                             f"got ({math.degrees(lo):g}, {math.degrees(hi):g}) deg")
+    elif not (-bound <= lo and hi <= bound):
+        raise InputError(f"{name} range must lie within [-{bound:g}, {bound:g}] m, got ({lo:g}, {hi:g}) m")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The grid of a map (shared by :func:`dme_map` and :func:`~rpm_casadi.force_capability.capability_map`).
 
     Parameters
     ----------
-    mode : str or Mode
-        ``"1R2T"`` (grid over theta and x) or ``"2R1T"`` (grid over theta and phi).
     z : float [m]
-        Height of the platform origin; default 0.230. A grid at or below ``params.z_min``
-        has no cell within the limits (:class:`WorkspaceError` naming the limit ``z``).
+        Height of the platform origin; default 0.230 (the paper's maps). Finite, within
+        ``[-MAX_LENGTH, MAX_LENGTH]``.
+    size : int or (int, int)
+        Points per axis (theta, second), each 2 to :data:`MAX_GRID`; default 101. Stored as a pair.
     theta_range : (float, float) [rad], optional
-        Default (-15 deg, 15 deg).
-    second_range : (float, float) [m for x, rad for phi], optional
-        Default x in (-0.050, 0.050) m, phi in (-15 deg, 15 deg).
-    grid : int or (int, int)
-        Points per axis (theta, second), 2 to :data:`MAX_GRID`; default 101.
+        Default (-15 deg, 15 deg); within (-90 deg, 90 deg).
+    second_range : (float, float) [m for x (1R2T), rad for phi (2R1T)], optional
+        Default x in (-0.050, 0.050) m, phi in (-15 deg, 15 deg); x within
+        ``[-MAX_LENGTH, MAX_LENGTH]``, phi within (-90 deg, 90 deg) (checked by :func:`map_grid`,
+        which knows the mode).
+
+    Bad values are an :class:`InputError` at construction. ``Grid(size=21)`` and the shorthand
+    ``grid=21`` of the map functions are the same.
+    """
+
+    z: float = DEFAULT_Z
+    size: int | tuple[int, int] = DEFAULT_GRID
+    theta_range: tuple[float, float] | None = None
+    second_range: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        try:
+            z = float(self.z)
+        except (TypeError, ValueError):
+            raise InputError(f"z must be a finite height in metres, got {self.z!r}") from None
+        if isinstance(self.z, bool) or not math.isfinite(z):
+            raise InputError(f"z must be a finite height in metres, got {self.z!r}")
+        if abs(z) > MAX_LENGTH:
+            raise InputError(f"z must be within [-{MAX_LENGTH:g}, {MAX_LENGTH:g}] m, got {z:g} m")
+        object.__setattr__(self, "z", z)
+        object.__setattr__(self, "size", _sizes(self.size))
+        object.__setattr__(self, "theta_range", _range(self.theta_range, "theta", "rad", MAX_ANGLE))
+        if self.second_range is not None:
+            try:
+                pair = tuple(float(v) for v in self.second_range)
+            except (TypeError, ValueError):
+                raise InputError(f"second range must be two numbers A < B, got {self.second_range!r}") from None
+            object.__setattr__(self, "second_range", pair)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(n1, n2): points along theta and along the second coordinate."""
+        return self.size  # type: ignore[return-value]
+
+    def replace(self, **changes: Any) -> Grid:
+        """A copy with some fields changed (checked again)."""
+        return dataclasses.replace(self, **changes)
+
+
+#: What the ``grid=`` of the map functions takes: a Grid, or its size (N or (N1, N2)) for short.
+GridLike = Grid | int | tuple[int, int]
+
+
+def as_grid(grid: GridLike | None) -> Grid:
+    """``grid=`` as a :class:`Grid` (None: the default grid; a number or pair: that size)."""
+    if grid is None:
+        return Grid()
+    if isinstance(grid, Grid):
+        return grid
+    return Grid(size=grid)
+
+
+def dme_map(mech: MechanismLike, *, grid: GridLike = DEFAULT_GRID, params: Parameters | None = None,
+            platform: bool = False, rtol: float = RANK_RTOL, cond_max: float = DEFAULT_COND_MAX,
+            function: ca.Function | FixedInputFunction | None = None, progress: bool = False) -> DmeMap:
+    """The indices of a mode over a grid at height ``grid.z``.
+
+    Parameters
+    ----------
+    mech : Mechanism, str or Mode
+        ``"1R2T"`` (grid over theta and x) or ``"2R1T"`` (grid over theta and phi), or a
+        Mechanism of one of them (its parameters).
+    grid : Grid, int or (int, int)
+        The poses (see :class:`Grid`); a number is the points per axis of the default grid.
     params : Parameters, optional
-    **kwargs
-        Passed to :func:`~rpm_casadi.analysis.indices.dme_indices` (``rtol``, ``cond_max``, ``platform``).
+        With a mode name; default the paper's.
+    platform, rtol, cond_max, function
+        As :func:`~rpm_casadi.analysis.indices.dme_indices`.
+    progress : bool
+        Draw a progress bar over the chunks of poses (on a terminal only).
 
     Raises
     ------
     InputError
-        Bad ranges, grid size or a non-finite z.
+        Bad ranges, grid size or z.
     WorkspaceError, SingularityError
         No cell of the grid is both within reach and regular.
 
@@ -195,18 +293,24 @@ def dme_map(mode: str | Mode, *, z: float = DEFAULT_Z, theta_range: tuple[float,
     >>> m.field("omega_T").shape, m.counts()["valid"]
     ((5, 5), 25)
     """
-    params = DEFAULT_PARAMETERS if params is None else params
-    g = map_grid(mode, z=z, theta_range=theta_range, second_range=second_range, grid=grid)
-    ix = dme_indices(g.mode, g.q, params, **kwargs)
+    m = as_mechanism(mech, params=params)
+    g = map_grid(m.mode, as_grid(grid))
+    parts = [dme_indices(m, g.q[k:k + CHUNK], platform=platform, rtol=rtol, cond_max=cond_max, function=function)
+             for k in progress_iter(range(0, len(g.q), CHUNK), desc=f"dme {m.mode.name}", progress=progress,
+                                    unit="chunk")]
+    ix = parts[0] if len(parts) == 1 else concat_indices(parts)
     if not ix.valid.any():
-        raise no_valid_cell_error(g, params, ix.reachable, ix.condition)
+        raise no_valid_cell_error(g, m.params, ix.reachable, ix.condition)
     return DmeMap(mode=g.mode, z=g.z, theta=g.theta, second=g.second, second_name=g.second_name, indices=ix,
-                  params=params)
+                  params=m.params)
 
 
-def map_grid(mode: str | Mode, *, z: float = DEFAULT_Z, theta_range: tuple[float, float] | None = None,
-             second_range: tuple[float, float] | None = None, grid: int | tuple[int, int] = DEFAULT_GRID) -> MapGrid:
-    """The poses of a map of ``mode`` at height ``z`` (arguments and defaults as :func:`dme_map`).
+#: Poses per evaluation of a map (the step of its progress bar).
+CHUNK = 4096
+
+
+def map_grid(mode: str | Mode, grid: GridLike = DEFAULT_GRID) -> MapGrid:
+    """The poses of a map of ``mode`` on ``grid`` (see :class:`Grid`).
 
     Raises
     ------
@@ -215,15 +319,15 @@ def map_grid(mode: str | Mode, *, z: float = DEFAULT_Z, theta_range: tuple[float
     """
     m = get_mode(mode)
     name = second_coordinate(m)
-    z = float(z)
-    if not math.isfinite(z):
-        raise InputError(f"z must be a finite height in metres, got {z}")
-    n1, n2 = _sizes(grid)
-    theta = _axis(DEFAULT_RANGES["theta"] if theta_range is None else theta_range, n1, "theta")
-    second = _axis(DEFAULT_RANGES[name] if second_range is None else second_range, n2, name)
+    spec = as_grid(grid)
+    n1, n2 = spec.shape
+    unit, bound = ("rad", MAX_ANGLE) if name == "phi" else ("m", MAX_LENGTH)
+    second_range = _range(spec.second_range, name, unit, bound)
+    theta = np.linspace(*(DEFAULT_RANGES["theta"] if spec.theta_range is None else spec.theta_range), n1)
+    second = np.linspace(*(DEFAULT_RANGES[name] if second_range is None else second_range), n2)
     T, S = np.meshgrid(theta, second, indexing="ij")
-    q = np.column_stack([T.ravel(), S.ravel(), np.full(T.size, z)])
-    return MapGrid(mode=m, z=z, theta=theta, second=second, second_name=name, q=q)
+    q = np.column_stack([T.ravel(), S.ravel(), np.full(T.size, spec.z)])
+    return MapGrid(mode=m, z=spec.z, theta=theta, second=second, second_name=name, q=q)
 
 
 def no_valid_cell_error(g: MapGrid, params: Parameters, reachable: np.ndarray,

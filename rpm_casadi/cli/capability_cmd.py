@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
-from ..description.limits import check_bounds
+from ..distribution.force_split import ForceSplit
 from ..errors import InputError
 from ..force_capability.maps import capability_map
+from ..force_capability.pose import check_length
 from ..force_capability.summary import capability_summary
 from ..io.capability_csv import capability_csv_text
 from ..plotting.capability import render_capability
@@ -42,26 +41,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _bounds(args: argparse.Namespace) -> tuple[np.ndarray, np.ndarray]:
-    lo, hi = check_bounds(parse_floats(args.fmin, 4, "--fmin", allow_single=True),
-                          parse_floats(args.fmax, 4, "--fmax", allow_single=True))
-    return lo, hi
+def _split(args: argparse.Namespace) -> ForceSplit:
+    """The bounds of --fmin/--fmax as a ForceSplit (bounds beyond ForceSplit.INFINITE are infinite: refused)."""
+    split = ForceSplit(fmin=parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True),
+                       fmax=parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True))
+    if not split.finite:
+        raise InputError(f"--fmin and --fmax must be finite on every actuator (the capability measures the distance "
+                         f"to the boundary of the feasible forces; bounds beyond {ForceSplit.INFINITE:g} count as "
+                         f"infinite), got fmin = {args.fmin}, fmax = {args.fmax}")
+    return split
 
 
 def run(args: argparse.Namespace) -> int:
     requests = map_requests(args)
-    lo, hi = _bounds(args)
+    split = _split(args)
     payload = parse_quantity(args.payload, "kg", "--payload")
     if not payload >= 0:
         raise InputError(f"--payload must be a mass >= 0, got {args.payload!r}")
     length = parse_quantity(args.length, "m", "--length")
-    if not length > 0:
-        raise InputError(f"--length must be a positive length, got {args.length!r}")
+    try:
+        check_length(length)
+    except InputError as exc:
+        raise InputError(f"--length: {exc}") from None
     fmt = check_outputs(args)
-    check_memory(sum(kw["grid"] ** 2 for _, kw in requests), BYTES_PER_CAPABILITY_CELL, "cells", "lower --grid")
+    check_memory(sum(g.shape[0] * g.shape[1] for _, g in requests), BYTES_PER_CAPABILITY_CELL, "cells", "lower --grid")
     params = load_params(args)
     t0 = time.perf_counter()
-    maps = [capability_map(mode, lo, hi, payload, params=params, length=length, **kw) for mode, kw in requests]
+    maps = [capability_map(mode, split=split, grid=g, payload=payload, length=length, params=params, progress=True)
+            for mode, g in requests]
     elapsed = time.perf_counter() - t0
     wrote = write_outputs(args, lambda: capability_csv_text(maps),
                           lambda tmp, f: render_capability(maps, tmp, fmt=f), fmt)

@@ -32,10 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     requests = map_requests(args)
     fmt = check_outputs(args)
-    check_memory(sum(kw["grid"] ** 2 for _, kw in requests), BYTES_PER_CELL, "cells", "lower --grid")
+    check_memory(sum(g.shape[0] * g.shape[1] for _, g in requests), BYTES_PER_CELL, "cells", "lower --grid")
     params = load_params(args)
     t0 = time.perf_counter()
-    maps = [dme_map(mode, params=params, **kw) for mode, kw in requests]
+    maps = [dme_map(mode, params=params, grid=g, progress=True) for mode, g in requests]
     elapsed = time.perf_counter() - t0
     wrote = write_outputs(args, lambda: dme_csv_text(maps), lambda tmp, f: render_dme(maps, tmp, fmt=f), fmt)
 

@@ -7,9 +7,7 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
-
-from ..analysis.maps import DEFAULT_GRID, MAX_GRID
+from ..analysis.maps import DEFAULT_GRID, MAX_GRID, Grid, map_grid
 from ..description.modes import OPERATION_MODES
 from ..errors import InputError
 from .checks import operation_mode
@@ -42,8 +40,8 @@ def parse_grid(text: str) -> int:
     return n
 
 
-def map_requests(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
-    """The maps the options ask for: (mode name, keyword arguments ``z, grid, theta_range, second_range``)."""
+def map_requests(args: argparse.Namespace) -> list[tuple[str, Grid]]:
+    """The maps the options ask for: (mode name, its :class:`~rpm_casadi.analysis.Grid`), checked."""
     if args.mode is not None:
         modes = [operation_mode(args.mode).name]
     else:
@@ -57,4 +55,19 @@ def map_requests(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
     theta = parse_range(args.theta_range, "rad", "--theta-range") if args.theta_range else None
     second = {"1R2T": parse_range(args.x_range, "m", "--x-range") if args.x_range else None,
               "2R1T": parse_range(args.phi_range, "rad", "--phi-range") if args.phi_range else None}
-    return [(m, {"z": z, "grid": grid, "theta_range": theta, "second_range": second[m]}) for m in modes]
+    flags = {"1R2T": "--x-range", "2R1T": "--phi-range"}
+    out = []
+    for m in modes:
+        try:
+            g = Grid(z=z, size=grid, theta_range=theta, second_range=second[m])
+            map_grid(m, g.replace(size=2))  # the second range's bounds need the mode
+        except InputError as exc:
+            text = str(exc)
+            for name, flag in (("theta", "--theta-range"), ("x", flags["1R2T"]), ("phi", flags["2R1T"]),
+                               ("z", "--z")):
+                if text.startswith(f"{name} "):
+                    text = f"{flag}: {text}"
+                    break
+            raise InputError(text) from None
+        out.append((m, g))
+    return out

@@ -13,14 +13,16 @@ from .pose import (
     Capability,
     capability,
     capability_from_terms,
+    LENGTH_RANGE,
     check_length,
     scale_vector,
+    split_bounds,
 )
 from .summary import capability_summary, extreme
 from .terms import RestTerms, check_payload, rest_function, rest_terms
 
 __all__ = [
-    "MAP_FIELDS", "Capability", "CapabilityMap", "RestTerms", "capability", "capability_from_terms",
+    "LENGTH_RANGE", "MAP_FIELDS", "Capability", "CapabilityMap", "RestTerms", "capability", "capability_from_terms",
     "capability_map", "capability_summary", "check_length", "check_payload", "extreme", "rest_function",
-    "rest_terms", "scale_vector", "signed_distance",
+    "rest_terms", "scale_vector", "signed_distance", "split_bounds",
 ]

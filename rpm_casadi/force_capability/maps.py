@@ -9,25 +9,30 @@ error. The model terms come from one batched CasADi call, the capability from nu
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from ..analysis.maps import (
+    CHUNK,
     DEFAULT_GRID,
-    DEFAULT_Z,
+    GridLike,
     MapGrid,
+    as_grid,
     base_coordinates,
     map_grid,
     no_valid_cell_error,
 )
 from ..description.modes import Mode
-from ..description.parameters import DEFAULT_PARAMETERS, Parameters
-from ..distribution.zonotope import finite_bounds
+from ..description.parameters import Parameters
+from ..distribution.force_split import ForceSplit, SplitLike
 from ..errors import InputError
-from .pose import Capability, capability_from_terms, check_length
-from .terms import check_payload, rest_terms
+from ..logs import progress_iter
+from ..mechanism.resolve import MechanismLike, as_mechanism
+from .pose import Capability, capability_from_terms, check_length, split_bounds
+from .terms import RestTerms, check_payload, rest_terms
 
 __all__ = ["CapabilityMap", "MAP_FIELDS", "capability_map"]
 
@@ -114,65 +119,54 @@ class CapabilityMap:
                 "feasible": f, "infeasible": r - f}
 
 
-def capability_map(mode: str | Mode, fmin: ArrayLike, fmax: ArrayLike, payload: float = 0.0, *,
-                   z: float = DEFAULT_Z, grid: int | tuple[int, int] = DEFAULT_GRID,
-                   theta_range: tuple[float, float] | None = None, second_range: tuple[float, float] | None = None,
-                   x_range: tuple[float, float] | None = None, phi_range: tuple[float, float] | None = None,
-                   params: Parameters | None = None, length: float = 1.0) -> CapabilityMap:
-    """The force capability of ``mode`` over a grid at height ``z``.
+def capability_map(mech: MechanismLike, *, split: SplitLike, grid: GridLike = DEFAULT_GRID, payload: float = 0.0,
+                   length: float = 1.0, params: Parameters | None = None, progress: bool = False) -> CapabilityMap:
+    """The force capability of a mode over a grid at height ``grid.z``.
 
     Parameters
     ----------
-    mode : str or Mode
-        ``"1R2T"`` (grid over theta and x) or ``"2R1T"`` (grid over theta and phi).
-    fmin, fmax : float or array of 4
-        Finite force bounds [N, N, N, N m].
+    mech : Mechanism, str or Mode
+        ``"1R2T"`` (grid over theta and x) or ``"2R1T"`` (grid over theta and phi), or a
+        Mechanism of one of them.
+    split : ForceSplit
+        Its finite bounds ``fmin``, ``fmax`` [N, N, N, N m] (see :func:`~.pose.capability`).
+    grid : Grid, int or (int, int)
+        The poses, as :func:`~rpm_casadi.analysis.dme_map` (a number: points per axis of the
+        default ranges); default 101 x 101 at z = 0.230 m.
     payload : float [kg]
         Point mass at the platform centre.
-    z : float [m]
-        Height of the platform origin (> 0); default 0.230.
-    grid : int or (int, int)
-        Points per axis (theta, second), as :func:`~rpm_casadi.analysis.dme_map`; default 101.
-    theta_range : (float, float) [rad], optional
-        Default (-15 deg, 15 deg).
-    second_range, x_range, phi_range : (float, float), optional
-        The range of the second coordinate [m for x, rad for phi] (give at most one;
-        ``x_range`` only for 1R2T, ``phi_range`` only for 2R1T). Defaults as ``dme_map``.
-    params : Parameters, optional
     length : float [m]
         Characteristic length of the norm (see :mod:`rpm_casadi.force_capability.pose`).
+    params : Parameters, optional
+        With a mode name; default the paper's.
+    progress : bool
+        Draw a progress bar over the chunks of poses (on a terminal only).
 
     Raises
     ------
     InputError
-        Bad bounds, payload, length, ranges, grid size or z.
+        Infinite bounds, bad payload, length, ranges, grid size or z.
     WorkspaceError
         No cell of the grid is within reach.
 
     Examples
     --------
-    >>> m = capability_map("1R2T", -3.0, 3.0, grid=5)
+    >>> m = capability_map("1R2T", split=ForceSplit(fmin=-3.0, fmax=3.0), grid=5)
     >>> m.field("margin").shape, m.counts()["reachable"]
     ((5, 5), 25)
     """
-    lo, hi = finite_bounds(fmin, fmax)
+    lo, hi = split_bounds(split)
     payload = check_payload(payload)
     length = check_length(length)
-    params = DEFAULT_PARAMETERS if params is None else params
-    if not isinstance(params, Parameters):
-        raise InputError(f"params must be a Parameters object, got {type(params).__name__}")
-    given = {k: v for k, v in (("second_range", second_range), ("x_range", x_range), ("phi_range", phi_range))
-             if v is not None}
-    if len(given) > 1:
-        raise InputError(f"give at most one of {', '.join(given)}")
-    g0 = map_grid(mode, z=z, grid=2)  # the mode and its second coordinate
-    for key, owner in (("x_range", "x"), ("phi_range", "phi")):
-        if key in given and g0.second_name != owner:
-            raise InputError(f"{key} applies to the {'1R2T' if owner == 'x' else '2R1T'} map, not to {g0.mode.name}")
-    g = map_grid(mode, z=z, theta_range=theta_range, second_range=next(iter(given.values()), None), grid=grid)
-    t = rest_terms(params, g.mode.name, g.q, payload)
+    m = as_mechanism(mech, params=params)
+    g = map_grid(m.mode, as_grid(grid))
+    chunks = [rest_terms(m.params, g.mode.name, g.q[k:k + CHUNK], payload)
+              for k in progress_iter(range(0, len(g.q), CHUNK), desc=f"capability {m.mode.name}",
+                                     progress=progress, unit="chunk")]
+    t = chunks[0] if len(chunks) == 1 else RestTerms(**{f.name: np.concatenate([getattr(c, f.name) for c in chunks])
+                                                        for f in dataclasses.fields(RestTerms)})
     if not t.reachable.any():
-        raise no_valid_cell_error(g, params, t.reachable)
+        raise no_valid_cell_error(g, m.params, t.reachable)
     r = t.reachable
     cap = capability_from_terms(g.mode, g.q[r], t.J[r], t.M[r], t.G[r], lo, hi, payload=payload, length=length)
-    return CapabilityMap(grid=g, reachable=r, capability=cap, params=params)
+    return CapabilityMap(grid=g, reachable=r, capability=cap, params=m.params)

@@ -38,25 +38,57 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..description.modes import Mode, get_mode
+from ..description.parameters import Parameters
+from ..distribution.force_split import ForceSplit, SplitLike, as_split
 from ..distribution.zonotope import finite_bounds
 from ..errors import InputError
-from ..mechanism.mechanism import Mechanism
+from ..mechanism.resolve import MechanismLike, as_mechanism
 from ..model.batch import as_batch, as_real_array
+from ..distribution.zonotope import facet_margin, zonotope_facets
 from .distance import signed_distance
 from .terms import check_payload, rest_terms
 
-__all__ = ["Capability", "capability", "capability_from_terms", "check_length", "scale_vector"]
+__all__ = ["LENGTH_RANGE", "Capability", "capability", "capability_from_terms", "check_length", "scale_vector",
+           "split_bounds"]
+
+
+#: Accepted characteristic lengths of the norm [m]: a micrometre to a thousand kilometres. Beyond
+#: them the scaled moments and angular terms differ from the forces by more than 12 orders of
+#: magnitude and the margin's arithmetic loses its digits (at 1e-300 it overflows).
+LENGTH_RANGE = (1e-6, 1e6)
 
 
 def check_length(length: float) -> float:
-    """The characteristic length [m] of the norm: finite and > 0."""
+    """The characteristic length [m] of the norm: a number within :data:`LENGTH_RANGE`."""
     try:
         v = float(length)
     except (TypeError, ValueError):
         raise InputError(f"length must be a positive length in metres, got {length!r}") from None
     if isinstance(length, bool) or not (np.isfinite(v) and v > 0):
         raise InputError(f"length must be a positive finite length in metres, got {length!r}")
+    lo, hi = LENGTH_RANGE
+    if not lo <= v <= hi:
+        raise InputError(f"length must be from {lo:g} m to {hi:g} m (a characteristic length of the mechanism), "
+                         f"got {v:g} m")
     return v
+
+
+def split_bounds(split: SplitLike) -> tuple[NDArray, NDArray]:
+    """The finite bounds (fmin, fmax), each (4,) [N, N, N, N m], of ``split=`` for the capability.
+
+    Raises
+    ------
+    InputError
+        The split has an infinite bound (none given, or beyond ``ForceSplit.INFINITE``): the
+        feasible generalised forces then have no boundary to measure a margin to.
+    """
+    s = as_split(split)
+    if not s.finite:
+        raise InputError("the capability needs finite force bounds on every actuator: give "
+                         "split=ForceSplit(fmin=..., fmax=...) (bounds beyond "
+                         f"{ForceSplit.INFINITE:g} count as infinite); got fmin = {list(s.fmin)}, "
+                         f"fmax = {list(s.fmax)}")
+    return s.lower, s.upper
 
 
 def scale_vector(mode: Mode, length: float = 1.0) -> NDArray:
@@ -147,6 +179,14 @@ def capability_from_terms(mode: Mode, q: NDArray, J: NDArray, M: NDArray, G: NDA
     Js, Gs = J * d[None, None, :], G * d[None, :]
     Ms = d[None, :, None] * M * d[None, None, :]
     margin, A, b = signed_distance(Js, Gs, lo, hi)
+    if np.any(d != 1.0):
+        # Whether G is in Z does not depend on the norm: decide it in the units as they are, and keep
+        # the sign of the scaled margin consistent with it (they can differ by rounding at the boundary).
+        A1, b1 = zonotope_facets(J, lo, hi)
+        inside = facet_margin(A1, b1, G) >= 0
+        margin = np.where(inside, np.maximum(margin, 0.0), np.minimum(margin, -0.0))
+    else:
+        inside = margin >= 0
     slack = b - (A @ Gs[:, :, None])[..., 0]                          # (N, 12)
     MA = A @ Ms                                                       # rows M_s a_k (M_s symmetric), (N, 12, n)
     nMA = np.sqrt((MA * MA).sum(axis=2))
@@ -154,7 +194,7 @@ def capability_from_terms(mode: Mode, q: NDArray, J: NDArray, M: NDArray, G: NDA
         r = np.where(nMA > 0, slack / nMA, np.inf)
     k = np.argmin(r, axis=1)
     rows = np.arange(len(q))
-    feasible = margin >= 0
+    feasible = inside
     accel_iso = np.where(feasible, r[rows, k], np.nan)
     # Unit direction in the scaled coordinates y = D^-1 qdd, then back to qdd = D y.
     worst = MA[rows, k] / nMA[rows, k][:, None] * d[None, :]
@@ -167,23 +207,27 @@ def capability_from_terms(mode: Mode, q: NDArray, J: NDArray, M: NDArray, G: NDA
                       payload=payload, length=length)
 
 
-def capability(mech: Mechanism, q: ArrayLike, fmin: ArrayLike, fmax: ArrayLike, payload: float = 0.0, *,
-               length: float = 1.0) -> Capability:
+def capability(mech: MechanismLike, q: ArrayLike, *, split: SplitLike, payload: float = 0.0, length: float = 1.0,
+               params: Parameters | None = None) -> Capability:
     """Force capability at rest at one pose or a batch.
 
     Parameters
     ----------
     mech : Mechanism, or a mode name / Mode
-        A 3-DOF operation mode (1R2T or 2R1T) and its parameters (a name: the default parameters).
+        A 3-DOF operation mode (1R2T or 2R1T) and its parameters (a name: built with ``params``).
     q : array, shape (n,) or (N, n) [rad, m]
         Poses (within reach).
-    fmin, fmax : float or array of 4
-        Finite force bounds [N, N, N, N m].
+    split : ForceSplit
+        Its bounds ``fmin``, ``fmax`` [N, N, N, N m] (finite on every actuator) define the
+        feasible generalised forces; its method and weights play no part.
     payload : float [kg]
         A point mass at the platform centre o', added to G and M.
     length : float [m]
         Characteristic length of the norm of ``margin`` and ``accel_iso`` (default 1: the
-        plain Euclidean norm of the mixed components; see the module docstring).
+        plain Euclidean norm of the mixed components; see the module docstring), within
+        :data:`LENGTH_RANGE`. ``feasible`` does not depend on it.
+    params : Parameters, optional
+        With a mode name; default the paper's.
 
     Returns
     -------
@@ -193,24 +237,21 @@ def capability(mech: Mechanism, q: ArrayLike, fmin: ArrayLike, fmax: ArrayLike, 
     Raises
     ------
     InputError
-        Bad bounds (infinite, NaN, fmin > fmax), payload or length, or a 4-DOF mechanism.
+        Infinite bounds, bad payload or length, or a 4-DOF mechanism.
     WorkspaceError
         A pose out of reach.
 
     Examples
     --------
-    >>> c = capability(Mechanism("1R2T"), [0.0, 0.0, 0.23], -3.0, 3.0)
+    >>> c = capability("1R2T", [0.0, 0.0, 0.23], split=ForceSplit(fmin=-3.0, fmax=3.0))
     >>> bool(c.feasible), c.accel_pos.shape
     (True, (3,))
     """
-    if isinstance(mech, (str, Mode)):
-        mech = Mechanism(mech)
-    if not isinstance(mech, Mechanism):
-        raise InputError(f"mech must be a Mechanism or a mode name, got {type(mech).__name__}")
+    mech = as_mechanism(mech, params=params)
     mode = get_mode(mech.mode)
     if mode.dof != 3:
         raise InputError(f"the capability is defined for the 3-DOF operation modes (1R2T, 2R1T), not {mode.name}")
-    finite_bounds(fmin, fmax)
+    fmin, fmax = split_bounds(split)
     payload = check_payload(payload)
     check_length(length)
     arr, single = as_batch(q, mode.dof, "q")
