@@ -44,7 +44,8 @@ from .summary import (
 __all__ = [
     "CLAIM_BAND", "DEFAULT_GRID", "DEFAULT_RANGES", "DEFAULT_Z", "DmeIndices", "DmeMap", "EllipsoidPart",
     "Extremum", "Grid", "GridLike", "IsotropyTest", "MAP_FIELDS", "MAX_ANGLE", "MAX_GRID", "MAX_LENGTH", "MapGrid",
-    "PARTS", "RANK_RTOL", "as_grid", "base_coordinates", "concat_indices", "dme_function", "dme_indices", "dme_map", "extrema", "isotropy_test", "map_grid", "mirror_symmetric",
-    "no_valid_cell_error", "part_from_grams", "part_from_matrices", "part_grams", "part_rows", "pose_text",
-    "range_text", "second_coordinate", "summary_text", "sym_eigh", "sym_eigvals", "symmetry_text",
+    "PARTS", "RANK_RTOL", "as_grid", "base_coordinates", "concat_indices", "dme_function", "dme_indices", "dme_map",
+    "extrema", "isotropy_test", "map_grid", "mirror_symmetric", "no_valid_cell_error", "part_from_grams",
+    "part_from_matrices", "part_grams", "part_rows", "pose_text", "range_text", "second_coordinate", "summary_text",
+    "sym_eigh", "sym_eigvals", "symmetry_text",
 ]

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..description.modes import Mode, get_mode
-from ..description.parameters import DEFAULT_PARAMETERS, Parameters
+from ..description.parameters import Parameters
 from ..description.workspace import within_limits
 from ..distribution.closed_form import DEFAULT_COND_MAX, condition_numbers
 from ..errors import InputError

@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+
 from ..analysis.maps import DEFAULT_GRID, MAX_GRID, Grid, map_grid
 from ..description.modes import OPERATION_MODES
 from ..errors import InputError

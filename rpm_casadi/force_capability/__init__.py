@@ -10,10 +10,10 @@
 from .distance import signed_distance
 from .maps import MAP_FIELDS, CapabilityMap, capability_map
 from .pose import (
+    LENGTH_RANGE,
     Capability,
     capability,
     capability_from_terms,
-    LENGTH_RANGE,
     check_length,
     scale_vector,
     split_bounds,

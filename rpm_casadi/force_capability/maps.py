@@ -27,7 +27,7 @@ from ..analysis.maps import (
 )
 from ..description.modes import Mode
 from ..description.parameters import Parameters
-from ..distribution.force_split import ForceSplit, SplitLike
+from ..distribution.force_split import SplitLike
 from ..errors import InputError
 from ..logs import progress_iter
 from ..mechanism.resolve import MechanismLike, as_mechanism

@@ -40,11 +40,10 @@ from numpy.typing import ArrayLike, NDArray
 from ..description.modes import Mode, get_mode
 from ..description.parameters import Parameters
 from ..distribution.force_split import ForceSplit, SplitLike, as_split
-from ..distribution.zonotope import finite_bounds
+from ..distribution.zonotope import facet_margin, finite_bounds, zonotope_facets
 from ..errors import InputError
 from ..mechanism.resolve import MechanismLike, as_mechanism
 from ..model.batch import as_batch, as_real_array
-from ..distribution.zonotope import facet_margin, zonotope_facets
 from .distance import signed_distance
 from .terms import check_payload, rest_terms
 

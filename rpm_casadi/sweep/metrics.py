@@ -32,8 +32,8 @@ import numpy as np
 
 from ..analysis.maps import dme_map
 from ..description.modes import OPERATION_MODES
-from ..errors import InfeasibleError, InputError
 from ..distribution.force_split import ForceSplit
+from ..errors import InfeasibleError, InputError
 from ..force_capability.maps import capability_map
 from ..mechanism import distribute_state
 from ..topp import DEFAULT_GRID, time_optimal
@@ -205,7 +205,8 @@ def _capability(ctx: MetricContext) -> dict[str, float]:
     feasible = reachable = 0
     margins = []
     for mode in OPERATION_MODES:
-        cmap = capability_map(mode, split=ForceSplit(fmin=ctx.fmin, fmax=ctx.fmax), params=ctx.params, grid=ctx.dme_grid)
+        cmap = capability_map(mode, split=ForceSplit(fmin=ctx.fmin, fmax=ctx.fmax), params=ctx.params,
+                              grid=ctx.dme_grid)
         counts = cmap.counts()
         feasible += counts["feasible"]
         reachable += counts["reachable"]
