@@ -1,5 +1,12 @@
-"""Forward simulation: integrate the mechanism's motion under given actuator forces."""
+"""Forward simulation: integrate the mechanism's motion under given actuator forces, or track a motion.
 
-from .integrate import METHODS, SimulatedMotion, rk4, simulate
+- :mod:`.integrate`: :func:`simulate` (forces given: a law, samples), the shared :func:`rk4`, and
+  :class:`SimulatedMotion` (a MotionLike);
+- :mod:`.track`: :func:`track`, feedforward + PD tracking of a motion on the same RK4.
+"""
 
-__all__ = ["METHODS", "SimulatedMotion", "rk4", "simulate"]
+from .integrate import INTEGRATORS, MAX_STEPS, SimulatedMotion, check_step_count, rk4, simulate
+from .track import DEFAULT_WN, DEFAULT_ZETA, Plant, Tracking, track
+
+__all__ = ["DEFAULT_WN", "DEFAULT_ZETA", "INTEGRATORS", "MAX_STEPS", "Plant", "SimulatedMotion", "Tracking",
+           "check_step_count", "rk4", "simulate", "track"]

@@ -1,45 +1,31 @@
-"""Forward simulation: feedforward forces plus a weak PD, fixed-step RK4.
+"""Forward simulation of the verification: feedforward forces plus a weak PD, on the shared RK4.
 
-The plant integrates ``M(q) qdd = J(q)^T F - h(q, qd)`` (``h = C qd + G``) in the mode's
-coordinates. By default the plant is the **full-coordinate model**
-(:meth:`.multibody.FullCoordinateModel.reduced`: its bodies projected on the mode's
-motions), so the project model's forces are tried on a mechanism that shares no code
-with it; ``plant="model"`` uses the project's own CasADi model instead (fast, a check of
-the integrator and of ``J^T F = tau`` only).
-
-Control: ``F = F_ff(t) + F_fb``, with ``F_ff`` the project model's forces of the chosen
-method at the time of each RK4 stage, and a weak PD on the pose error
-``e = q - q_ref(t)``::
-
-    tau_fb = -M0 (wn^2 e + 2 zeta wn de/dt),   F_fb = pinv split of tau_fb (same W)
-
-``M0`` is the model's mass matrix at the start pose; ``wn`` and ``zeta`` default to
-:data:`DEFAULT_WN` [rad/s] and :data:`DEFAULT_ZETA` (critically damped; the gains are weak,
-they only stop the drift of a force-driven mechanism). The plant sees only ``J^T F``, so how ``tau_fb`` is split
-changes nothing in the motion; the pinv split (its smallest ``F^T W F``) is what the
-reported feedback share measures. When the feedforward is right, the feedback share
-``max |F_fb| / max |F_ff|`` is small (discretisation only).
+The tracking itself is :func:`rpm_casadi.simulation.track` (the control law, the gains
+:data:`DEFAULT_WN`, :data:`DEFAULT_ZETA` and the integrator are described there). What the
+verification adds is the plant and the feedforward: by default the plant is the
+**full-coordinate model** (:meth:`.multibody.FullCoordinateModel.reduced`: its bodies projected on
+the mode's motions), so the project model's forces are tried on a mechanism that shares no code
+with it; ``plant="model"`` uses the project's own CasADi model instead (fast, a check of the
+integrator and of ``J^T F = tau`` only). The feedforward is the project model's forces of the
+chosen method (:func:`.model_forces.model_forces`) at the time of each RK4 stage.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...description import check_weights
 from ...distribution.closed_form import DEFAULT_COND_MAX
+from ...distribution.force_split import ForceSplit
 from ...errors import InputError
-from ...mechanism import Mechanism, distribute
+from ...mechanism import Mechanism
+from ...simulation.track import DEFAULT_WN, DEFAULT_ZETA, track
 from ..independent.multibody import FullCoordinateModel
 from .model_forces import model_forces
 
 __all__ = ["DEFAULT_WN", "DEFAULT_ZETA", "SimulationResult", "simulate"]
-
-#: PD natural frequency [rad/s] and damping ratio.
-DEFAULT_WN = 2 * math.pi * 5.0
-DEFAULT_ZETA = 1.0
 
 
 @dataclass(frozen=True)
@@ -81,16 +67,6 @@ def simulate(motion, *, params=None, method: str = "pinv", weights=None, steps: 
     mode = motion.mode
     mech = Mechanism(mode, params)
     pp = plant_params if plant_params is not None else mech.params
-    n = mode.dof
-    h = motion.duration / steps
-    t = motion.t0 + h * np.arange(steps + 1)
-    t_stage = np.concatenate([t, t[:-1] + h / 2])
-    q_all, qd_all, qdd_all = motion.evaluate(t_stage)
-    F_all = model_forces(mode, q_all, qd_all, qdd_all, method=method, weights=w, params=mech.params,
-                         cond_max=cond_max)
-    ff = {round(float(tt) / h * 2): F for tt, F in zip(t_stage - motion.t0, F_all)}
-
-    M0 = mech.mass_matrix(q_all[0])
     if plant == "full-coordinate":
         fc = FullCoordinateModel(pp)
 
@@ -103,39 +79,12 @@ def simulate(motion, *, params=None, method: str = "pinv", weights=None, steps: 
         def dynamics(q, qd):
             return pm.mass_matrix(q), pm.coriolis(q, qd) + pm.gravity(q), pm.jacobian(q)
 
-    def control(k2: int, q, qd):
-        F_ff = ff[k2]
-        if not feedback:
-            return F_ff, np.zeros(4)
-        qr, qdr, _ = motion.evaluate([motion.t0 + k2 * h / 2])
-        tau = -M0 @ (wn**2 * (q - qr[0]) + 2 * zeta * wn * (qd - qdr[0]))
-        F_fb = distribute(mech.jacobian(q)[None], tau[None], weights=w, cond_max=cond_max).F
-        return F_ff, F_fb[0]
+    def feedforward(t):
+        q, qd, qdd = motion.evaluate(t)
+        return model_forces(mode, q, qd, qdd, method=method, weights=w, params=mech.params, cond_max=cond_max)
 
-    def rhs(k2, x):
-        q, qd = x[:n], x[n:]
-        Mq, hq, Jq = dynamics(q, qd)
-        F_ff, F_fb = control(k2, q, qd)
-        return np.concatenate([qd, np.linalg.solve(Mq, Jq.T @ (F_ff + F_fb) - hq)]), F_ff, F_fb
-
-    x = np.concatenate([q_all[0], qd_all[0]])
-    X = np.zeros((steps + 1, 2 * n))
-    Fff, Ffb = np.zeros((steps + 1, 4)), np.zeros((steps + 1, 4))
-    X[0] = x
-    for k in range(steps):
-        k1, Fff[k], Ffb[k] = rhs(2 * k, x)
-        k2, _, _ = rhs(2 * k + 1, x + 0.5 * h * k1)
-        k3, _, _ = rhs(2 * k + 1, x + 0.5 * h * k2)
-        k4, _, _ = rhs(2 * k + 2, x + h * k3)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if not np.all(np.isfinite(x)):
-            raise InputError(f"the simulation diverged at t = {t[k + 1]:.6g} s")
-        X[k + 1] = x
-    _, Fff[-1], Ffb[-1] = rhs(2 * steps, x)
-    q_ref = motion.evaluate(t)[0]
-    share = float(np.max(np.abs(Ffb)) / np.max(np.abs(Fff)))
-    return SimulationResult(
-        t=t, q=X[:, :n], qd=X[:, n:], q_ref=q_ref, F_ff=Fff, F_fb=Ffb,
-        tracking_error=np.max(np.abs(X[:, :n] - q_ref), axis=0), feedback_share=share,
-        closed_loop=feedback, plant=plant,
-    )
+    r = track(mech, motion, split=ForceSplit(weights=weights, cond_max=cond_max), steps=steps, feedback=feedback,
+              wn=wn, zeta=zeta, feedforward=feedforward, plant=dynamics)
+    return SimulationResult(t=r.t, q=r.q, qd=r.qd, q_ref=r.q_ref, F_ff=r.F_ff, F_fb=r.F_fb,
+                            tracking_error=r.tracking_error, feedback_share=r.feedback_share,
+                            closed_loop=r.closed_loop, plant=plant)
