@@ -35,7 +35,7 @@ def test_serial_sweep_writes_rows_figure_and_summary(tmp_path):
     assert sorted({row[0] for row in rows}) == pytest.approx([0.085, 0.09, 0.095], rel=1e-12)
     assert (tmp_path / "sweep.png").stat().st_size > 1000
     assert "best peak_f1 (min)" in r.stdout and "6 designs: 6 ok" in r.stdout
-    assert "6/6 designs" in r.stderr  # progress, plain lines when stderr is not a terminal
+    assert "designs" not in r.stderr  # the progress bar is drawn on a terminal only, never into a pipe
     # the best design named is the row with the smallest value
     best = min(rows, key=lambda row: row[2])
     line = next(ln for ln in r.stdout.splitlines() if "best peak_f1" in ln)
@@ -90,8 +90,36 @@ def test_without_dask_runs_in_one_process_and_says_how(tmp_path, monkeypatch, ca
     err = capsys.readouterr().err
     assert err.count("pip install 'rpm-casadi[sweep]'") == 1
     with pytest.warns(RuntimeWarning, match="rpm-casadi\\[sweep\\]"):  # the Python API warns
-        run_mod.run_sweep({"a": "0.085,0.09"}, rate=20.0, workers=2)
+        run_mod.run_sweep({"a": "0.085,0.09"}, options=run_mod.SweepOptions(rate=20.0),
+                          execution=run_mod.Execution(workers=2))
     assert len(read_sweep_csv(tmp_path / "sweep.csv")[1]) == 2
+
+
+def test_resume_of_another_sweep_is_exit_2_naming_what_differs(tmp_path, monkeypatch, capsys):
+    """Issue 18, item 4: the same header but another rate, bounds or parameter file."""
+    monkeypatch.chdir(tmp_path)
+    base = ["sweep", "--vary", "a=0.085,0.09", "--rate", "20", "--serial", "--no-plot", "--out", "s.csv"]
+    assert main(base) == EXIT_OK
+    before = (tmp_path / "s.csv").read_bytes()
+    (tmp_path / "p.toml").write_text("m_platform = 0.3\n")
+    for extra, named in ((["--rate", "25"], "rate"), (["--method", "min-max"], "method"),
+                         (["--params", "p.toml"], "parameters"), (["--duration", "4"], "task")):
+        capsys.readouterr()
+        assert main([*base, *extra, "--resume"]) == 2
+        err = capsys.readouterr().err
+        assert f"computed for another {named}" in err, err
+    assert (tmp_path / "s.csv").read_bytes() == before
+    capsys.readouterr()
+    assert main([*base, "--resume"]) == EXIT_OK
+    assert "0 designs evaluated, 2 already in s.csv" in capsys.readouterr().out
+
+
+def test_a_range_too_large_is_exit_2_at_once(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    t0 = time.perf_counter()
+    assert main(["sweep", "--vary", "a=0.08:0.10:100000000", "--serial", "--no-plot"]) == 2
+    assert time.perf_counter() - t0 < 2.0 and "more than the 1000000 designs" in capsys.readouterr().err
+    assert not (tmp_path / "sweep.csv").exists()
 
 
 @pytest.mark.slow

@@ -16,13 +16,14 @@ from rpm_casadi.codegen.parametric import parametric_export_functions
 from rpm_casadi.errors import InputError, ParameterError
 from rpm_casadi.model.dynamics import model_functions
 from rpm_casadi.model.parametric import parameter_layout, parameter_vector, parametric_functions
-from rpm_casadi.sweep import designs, parse_vary, run_sweep, sweep
+from rpm_casadi.sweep import SweepOptions, designs, parse_vary, run_sweep, sweep
 from rpm_casadi.sweep.evaluator import ParametricMechanism, sweep_core
 from rpm_casadi.sweep.grid import apply_design, explicit_values
 from rpm_casadi.sweep.table import read_sweep_csv
 from rpm_casadi.trajectories.paper import PAPER_POSES
 
-FAST = dict(rate=20.0, topp_grid=60, dme_grid=5)
+FAST = SweepOptions(rate=20.0, topp_grid=60, dme_grid=5)
+SLOW20 = SweepOptions(rate=20.0)
 
 
 def random_parameters(rng, k: int) -> list[rc.Parameters]:
@@ -180,8 +181,8 @@ AXES = {"a": "0.085,0.095", "L": "0.32,0.34"}
 
 
 def test_peak_force_equals_solve_trajectory():
-    t = sweep({"a": "0.085,0.095"}, ["peak-force"], rate=FAST["rate"])
-    task = [m.sample(FAST["rate"]) for m in rc.paper_scenario()]
+    t = sweep({"a": "0.085,0.095"}, metrics=["peak-force"], options=SLOW20)
+    task = [m.sample(FAST.rate) for m in rc.paper_scenario()]
     for row in t:
         sols = rc.solve_trajectories(task, rc.Parameters(a=float(row["a"])))
         for i in range(4):
@@ -194,10 +195,10 @@ def test_waypoint_file_task_is_the_spline_of_solve_path(tmp_path):
     """A waypoint CSV task (the format of solve --path) is the quintic-timed C2 spline through it."""
     f = tmp_path / "wp.csv"
     f.write_text("theta,x,z\n0.0,0.0,0.23\n0.05,0.01,0.24\n0.1,0.0,0.25\n")
-    t = sweep({"a": "0.085,0.095"}, ["peak-force"], task=str(f), rate=FAST["rate"])
+    t = sweep({"a": "0.085,0.095"}, metrics=["peak-force"], task=str(f), options=SLOW20)
     W = np.array([[0.0, 0.0, 0.23], [0.05, 0.01, 0.24], [0.1, 0.0, 0.25]])
     traj = rc.Motion(rc.SplinePath(W, mode="1R2T"), rc.QuinticLaw(rc.trajectories.PAPER_DURATION),
-                     mode="1R2T").sample(FAST["rate"])
+                     mode="1R2T").sample(FAST.rate)
     for row in t:
         sol = rc.solve_trajectory(traj, rc.Parameters(a=float(row["a"])))
         for i in range(4):
@@ -206,13 +207,13 @@ def test_waypoint_file_task_is_the_spline_of_solve_path(tmp_path):
 
 
 def test_time_optimal_and_dme_equal_direct_calls():
-    t = sweep({"L": "0.32,0.34"}, ["time-optimal", "dme"], fmin=-20, fmax=20, **FAST)
+    t = sweep({"L": "0.32,0.34"}, metrics=["time-optimal", "dme"], split=rc.ForceSplit(fmin=-20, fmax=20), options=FAST)
     for row in t:
         P = rc.Parameters(L=float(row["L"]))
         total = sum(rc.time_optimal(rc.SegmentPath(*PAPER_POSES[m], mode=m), rc.Mechanism(m, P), -20, 20,
-                                    grid=FAST["topp_grid"]).duration for m in ("1R2T", "2R1T"))
+                                    grid=FAST.topp_grid).duration for m in ("1R2T", "2R1T"))
         assert row["time_optimal_duration"] == pytest.approx(total, rel=1e-9)
-        om = rc.dme_map("2R1T", grid=FAST["dme_grid"], params=P).field("omega_R")
+        om = rc.dme_map("2R1T", grid=FAST.dme_grid, params=P).field("omega_R")
         assert row["dme_2r1t_omega_R_max"] == pytest.approx(np.nanmax(om), rel=1e-9)
         assert row["dme_2r1t_omega_R_mean"] == pytest.approx(np.nanmean(om), rel=1e-9)
 
@@ -230,7 +231,8 @@ def test_parametric_mechanism_has_the_mechanisms_attributes():
 
 # -- failures --------------------------------------------------------------------------
 def test_failing_designs_are_rows_with_their_reason():
-    t = sweep({"L": "0.2,0.33", "a": "-0.01,0.09"}, ["peak-force", "time-optimal"], fmin=-0.5, fmax=0.5, **FAST)
+    t = sweep({"L": "0.2,0.33", "a": "-0.01,0.09"}, metrics=["peak-force", "time-optimal"],
+              split=rc.ForceSplit(fmin=-0.5, fmax=0.5), options=FAST)
     status = {(float(r["L"]), float(r["a"])): str(r["status"]) for r in t}
     assert status[(0.2, 0.09)].startswith("peak-force: out of reach") and "limb" in status[(0.2, 0.09)]
     assert status[(0.33, -0.01)].startswith("invalid parameters") and "a" in status[(0.33, -0.01)]
@@ -244,19 +246,21 @@ def test_failing_designs_are_rows_with_their_reason():
 
 def test_metrics_are_checked_before_work():
     with pytest.raises(InputError, match="fmin and fmax"):
-        sweep(AXES, ["time-optimal"])
+        sweep(AXES, metrics=["time-optimal"])
     with pytest.raises(InputError, match="unknown metric"):
-        sweep(AXES, ["speed"])
+        sweep(AXES, metrics=["speed"])
     with pytest.raises(InputError, match="fmin and fmax"):
-        sweep(AXES, ["capability"])
+        sweep(AXES, metrics=["capability"])
 
 
 def test_capability_metric_is_the_maps_of_each_design(params):
     """Each row's capability statistics are those of the maps of that design's parameters."""
-    t = sweep({"L": [0.32, 0.34]}, ["capability"], fmin=-3.0, fmax=3.0, dme_grid=7)
+    t = sweep({"L": [0.32, 0.34]}, metrics=["capability"], split=rc.ForceSplit(fmin=-3.0, fmax=3.0),
+              options=SweepOptions(dme_grid=7))
     assert len(t) == 2 and len({float(r["cap_feasible_fraction"]) for r in t}) == 2  # the designs differ
     for row in t:
-        maps = [rc.capability_map(m, -3.0, 3.0, params=params.replace(L=float(row["L"])), grid=7)
+        maps = [rc.capability_map(m, split=rc.ForceSplit(fmin=-3.0, fmax=3.0), params=params.replace(L=float(row["L"])),
+                                  grid=7)
                 for m in ("1R2T", "2R1T")]
         feasible = sum(m.counts()["feasible"] for m in maps)
         reachable = sum(m.counts()["reachable"] for m in maps)
@@ -267,7 +271,7 @@ def test_capability_metric_is_the_maps_of_each_design(params):
 
 def test_bad_base_parameters_name_the_key():
     with pytest.raises(ParameterError, match="m_links"):
-        sweep(AXES, base={"m_links": [1, 2]})
+        sweep(AXES, options=SweepOptions(base={"m_links": [1, 2]}))
 
 
 # -- interrupted and resumed -----------------------------------------------------------
@@ -276,7 +280,7 @@ class Stop(Exception):
 
 
 def test_interrupted_and_resumed_sweep_equals_uninterrupted(tmp_path):
-    kw = dict(vary={"a": "0.085:0.095:3", "L": "0.32,0.34"}, metrics=["peak-force"], rate=20.0)
+    kw = dict(vary={"a": "0.085:0.095:3", "L": "0.32,0.34"}, metrics=["peak-force"], options=SLOW20)
     full = tmp_path / "full.csv"
     part = tmp_path / "part.csv"
     ref = sweep(out=full, **kw)
@@ -286,14 +290,14 @@ def test_interrupted_and_resumed_sweep_equals_uninterrupted(tmp_path):
             raise Stop()
 
     with pytest.raises(Stop):
-        sweep(out=part, progress=stop_after_2, **kw)
+        sweep(out=part, on_rows=stop_after_2, **kw)
     header, rows = read_sweep_csv(part)
     assert len(rows) == 2
     # a kill in the middle of a write leaves a partial line: it is dropped on resume
     with open(part, "a") as fh:
         fh.write("0.095,0.3")
     seen = []
-    res = sweep(out=part, resume=True, progress=lambda d, n: seen.append((d, n)), **kw)
+    res = sweep(out=part, resume=True, on_rows=lambda d, n: seen.append((d, n)), **kw)
     assert seen[-1] == (4, 4)
     assert part.read_bytes() == full.read_bytes()
     assert res.tolist() == ref.tolist()
@@ -301,17 +305,61 @@ def test_interrupted_and_resumed_sweep_equals_uninterrupted(tmp_path):
 
 def test_resume_refuses_another_header(tmp_path):
     out = tmp_path / "s.csv"
-    sweep({"a": "0.085,0.09"}, ["peak-force"], rate=20.0, out=out)
+    sweep({"a": "0.085,0.09"}, metrics=["peak-force"], options=SLOW20, out=out)
     with pytest.raises(InputError, match="header"):
-        sweep({"L": "0.32,0.34"}, ["peak-force"], rate=20.0, out=out, resume=True)
+        sweep({"L": "0.32,0.34"}, metrics=["peak-force"], options=SLOW20, out=out, resume=True)
     assert os.path.getsize(out) > 0
 
 
 def test_resume_of_a_finished_sweep_evaluates_nothing(tmp_path):
     out = tmp_path / "s.csv"
-    sweep({"a": "0.085,0.09"}, ["peak-force"], rate=20.0, out=out)
-    r = run_sweep({"a": "0.085,0.09"}, ["peak-force"], rate=20.0, out=out, resume=True)
+    sweep({"a": "0.085,0.09"}, metrics=["peak-force"], options=SLOW20, out=out)
+    r = run_sweep({"a": "0.085,0.09"}, metrics=["peak-force"], options=SLOW20, out=out, resume=True)
     assert r.evaluated == 0 and r.skipped == 2 and len(r.table) == 2
+
+
+@pytest.mark.parametrize("change, named", [
+    (dict(options=SweepOptions(rate=25.0)), "rate"),
+    (dict(options=SweepOptions(rate=20.0, duration=4.0)), "task"),
+    (dict(task="1R2T:theta=0,x=0,z=0.23:theta=0.05,x=0.01,z=0.25"), "task"),
+    (dict(split=rc.ForceSplit(fmin=-30.0, fmax=30.0)), "fmax, fmin"),
+    (dict(split="min-max"), "method"),
+    (dict(options=SweepOptions(rate=20.0, base={"m_platform": 0.3})), "parameters"),
+])
+def test_resume_refuses_rows_computed_for_another_sweep(tmp_path, change, named):
+    """Issue 18, item 4: the same header but another task, duration, rate, bounds, method or parameters."""
+    out = tmp_path / "s.csv"
+    kw = dict(metrics=["peak-force"], options=SLOW20)
+    sweep({"a": "0.085,0.09"}, out=out, **kw)
+    before = out.read_bytes()
+    with pytest.raises(InputError, match=rf"--resume: the rows of .* were computed for another {named} "):
+        sweep({"a": "0.085,0.09,0.095"}, out=out, resume=True, **{**kw, **change})
+    assert out.read_bytes() == before
+
+
+def test_resume_refuses_another_code_version_and_a_file_without_record(tmp_path):
+    out = tmp_path / "s.csv"
+    sweep({"a": "0.085,0.09"}, metrics=["peak-force"], options=SLOW20, out=out)
+    text = out.read_text()
+    assert text.startswith("# rpm-casadi sweep: {") and f'"version": "{rc.__version__}"' in text.splitlines()[0]
+    out.write_text(text.replace(f'"version": "{rc.__version__}"', '"version": "0.0.1"'))
+    with pytest.raises(InputError, match="another version"):
+        sweep({"a": "0.085,0.09"}, metrics=["peak-force"], options=SLOW20, out=out, resume=True)
+    out.write_text("".join(text.splitlines(keepends=True)[1:]))  # the header and rows of an older version
+    with pytest.raises(InputError, match="no record"):
+        sweep({"a": "0.085,0.09"}, metrics=["peak-force"], options=SLOW20, out=out, resume=True)
+
+
+def test_a_huge_range_is_refused_before_its_values_are_made():
+    """Issue 18, item 11: a=0.08:0.10:100000000 allocated 3.7 GB before failing; now refused at once."""
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(InputError, match="100000000, more than the 1000000 designs"):
+        sweep({"a": "0.08:0.10:100000000"})
+    with pytest.raises(InputError, match="designs, more than"):
+        sweep({"a": "0.08:0.10:1000", "L": "0.3:0.34:1001"})
+    assert time.perf_counter() - t0 < 1.0
 
 
 def test_codegen_parametric_documents_the_vector(tmp_path):

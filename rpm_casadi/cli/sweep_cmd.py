@@ -5,18 +5,18 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 import warnings
-from typing import Any, TextIO
+from typing import Any
 
 from ..description.modes import Mode
 from ..description.parameters import load_parameters
+from ..distribution.force_split import ForceSplit
 from ..errors import InputError
 from ..io.atomic import atomic_path
 from ..io.targets import check_output_paths, is_stdout
 from ..plotting.backend import checked_figure_format
 from ..sweep.metrics import METRICS
-from ..sweep.run import SweepRun, run_sweep
+from ..sweep.run import Execution, SweepOptions, SweepRun, run_sweep
 from ..sweep.summary import summary_lines
 from .checks import check_duration, check_rate
 from .exit_codes import EXIT_OK
@@ -70,7 +70,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--plot", default="sweep.png", metavar="FILE", help="figure output (default sweep.png)")
     g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
     p.add_argument("--resume", action="store_true",
-                   help="continue --out: skip the designs already there (same header required)")
+                   help="continue --out: skip the designs already there (the file's record of task, metrics, "
+                   "method and bounds, rate, grids, parameters and version must match)")
     p.set_defaults(func=run)
 
 
@@ -91,36 +92,6 @@ def quantity(text: str, unit: str, name: str) -> float:
 
 def _pose(text: str, mode: Mode) -> tuple[float, ...]:
     return parse_pose(text, mode)
-
-
-class Progress:
-    """A progress bar on stderr (designs done, rate, time left); plain lines when stderr is not a terminal."""
-
-    def __init__(self, stream: TextIO | None = None) -> None:
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.t0 = time.perf_counter()
-        self.last = -1.0
-
-    def __call__(self, done: int, total: int) -> None:
-        now = time.perf_counter()
-        if not self.tty and done not in (0, total) and now - self.last < 5.0:
-            return
-        self.last = now
-        el = now - self.t0
-        rate = done / el if el > 0 and done else 0.0
-        left = (total - done) / rate if rate > 0 else float("nan")
-        eta = f"{left:.0f} s left" if left == left else "time left unknown"
-        text = f"{done}/{total} designs, {rate:.2f}/s, {eta}"
-        if self.tty:
-            width = 30
-            fill = int(width * done / total) if total else width
-            self.stream.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {text}   ")
-            if done == total:
-                self.stream.write("\n")
-        else:
-            self.stream.write(f"sweep: {text}\n")
-        self.stream.flush()
 
 
 def _bounds(text: str | None, name: str) -> tuple[float, ...] | None:
@@ -159,13 +130,13 @@ def _base(args: argparse.Namespace) -> dict[str, Any] | None:
         return tomllib.load(fh)
 
 
-def _run(args: argparse.Namespace, base: dict[str, Any] | None, workers: int | None,
-         progress: Progress) -> SweepRun:
-    return run_sweep(args.vary, args.metrics, args.task, fmin=_bounds(args.fmin, "--fmin"),
-                     fmax=_bounds(args.fmax, "--fmax"), method=args.method, samples=args.samples, seed=args.seed,
-                     base=base, rate=args.rate, duration=args.duration, topp_grid=args.topp_grid,
-                     dme_grid=args.dme_grid, scheduler=args.scheduler, workers=workers, progress=progress,
-                     out=args.out, resume=args.resume, quantity=quantity, pose=_pose)
+def _run(args: argparse.Namespace, base: dict[str, Any] | None, workers: int | None) -> SweepRun:
+    split = ForceSplit(args.method, fmin=_bounds(args.fmin, "--fmin"), fmax=_bounds(args.fmax, "--fmax"))
+    options = SweepOptions(base=base, rate=args.rate, duration=args.duration, topp_grid=args.topp_grid,
+                           dme_grid=args.dme_grid, samples=args.samples, seed=args.seed)
+    return run_sweep(args.vary, metrics=args.metrics, task=args.task, split=split, options=options,
+                     execution=Execution(workers=workers, scheduler=args.scheduler), out=args.out,
+                     resume=args.resume, progress=True, quantity=quantity, pose=_pose)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -176,10 +147,9 @@ def run(args: argparse.Namespace) -> int:
     workers = None
     if not args.serial and not args.scheduler:
         workers = args.workers or os.cpu_count() or 1
-    progress = Progress()
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="dask is not installed")  # said below, once
-        run_ = _run(args, base, workers, progress)
+        run_ = _run(args, base, workers)
     for note in run_.notes:
         print(f"rpm-casadi sweep: {note}", file=sys.stderr)
     varied = [ax.name for ax in run_.axes]

@@ -18,14 +18,15 @@ from .design import SweepConfig, evaluate_designs
 from .evaluator import ParametricMechanism, sweep_core
 from .grid import Axis, designs, parameter_keys, parse_axis, parse_vary
 from .metrics import METRICS, Metric, register_metric
-from .run import DASK_HINT, SweepRun, dask_available, read_table, run_sweep, sweep
+from .run import DASK_HINT, Execution, SweepOptions, SweepRun, dask_available, read_table, record, run_sweep, sweep
 from .summary import best_designs, summary_lines
 from .task import Segment, Task, parse_task
 
 __all__ = [
-    "Axis", "DASK_HINT", "METRICS", "Metric", "ParametricMechanism", "Segment", "SweepConfig", "SweepRun", "Task",
-    "best_designs", "dask_available", "designs", "evaluate_designs", "parameter_keys", "parse_axis", "parse_task",
-    "parse_vary", "read_table", "register_metric", "run_sweep", "summary_lines", "sweep", "sweep_core",
+    "Axis", "DASK_HINT", "Execution", "METRICS", "Metric", "ParametricMechanism", "Segment", "SweepConfig",
+    "SweepOptions", "SweepRun", "Task", "best_designs", "dask_available", "designs", "evaluate_designs",
+    "parameter_keys", "parse_axis", "parse_task", "parse_vary", "read_table", "record", "register_metric",
+    "run_sweep", "summary_lines", "sweep", "sweep_core",
 ]
 
 

@@ -127,6 +127,8 @@ def _range(text: str, read: Quantity, unit: str, name: str) -> tuple[list[float]
         raise InputError(f"--vary {name}: n in lo:hi:n must be a whole number, got {parts[2]!r}") from None
     if n < 1 or (n == 1 and lo != hi):
         raise InputError(f"--vary {name}: n in lo:hi:n must be at least 2 (1 only if lo = hi), got {n}")
+    if n > MAX_DESIGNS:  # before the values are made
+        raise InputError(f"--vary {name}: n in lo:hi:n is {n}, more than the {MAX_DESIGNS} designs a sweep accepts")
     if not lo <= hi:
         raise InputError(f"--vary {name}: lo must not exceed hi in lo:hi:n, got {text!r}")
     return [float(v) for v in np.linspace(lo, hi, n)], (lo, hi)
@@ -191,7 +193,7 @@ def _touched(ax: Axis) -> list[tuple]:
 def designs(axes: list[Axis], samples: int | None = None, seed: int = 0) -> np.ndarray:
     """The designs, shape (N, len(axes)) [SI]: the full grid, or ``samples`` Latin-hypercube points."""
     if samples is None:
-        n = math.prod(len(ax.values) for ax in axes)
+        n = math.prod(len(ax.values) for ax in axes)  # a Python int: no overflow however many axes
         if n > MAX_DESIGNS:
             raise InputError(f"the grid has {n} designs, more than {MAX_DESIGNS}; use fewer values or --samples")
         return np.array(list(itertools.product(*(ax.values for ax in axes))), dtype=float).reshape(n, len(axes))

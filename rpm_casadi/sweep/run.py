@@ -29,11 +29,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import NDArray
 
+from .._version import __version__
 from ..backend import wants_compiled
 from ..description.parameters import Parameters
+from ..distribution.force_split import SplitLike, as_split
 from ..errors import InputError
+from ..logs import progress_bar
 from ..trajectories.paper import PAPER_DURATION
 from .design import Evaluator, SweepConfig, evaluate_designs
 from .evaluator import sweep_core
@@ -46,7 +49,8 @@ if TYPE_CHECKING:
     import pandas as pd
     from distributed import Client, LocalCluster
 
-__all__ = ["DASK_HINT", "SweepRun", "dask_available", "read_table", "run_sweep", "sweep"]
+__all__ = ["DASK_HINT", "Execution", "SweepOptions", "SweepRun", "dask_available", "read_table", "record", "run_sweep",
+           "sweep"]
 
 #: A design to evaluate: its index in the grid and its values (one per axis, SI).
 Design = tuple[int, tuple]
@@ -151,42 +155,99 @@ def _local_client(workers: int) -> tuple[Client, LocalCluster]:
     return Client(cluster), cluster
 
 
-def _config(vary: Mapping[str, Any] | list[str], metrics: str | Iterable[str], task: str | Task, *,
-            fmin: ArrayLike | None, fmax: ArrayLike | None, method: str, weights: ArrayLike | None,
-            base: Parameters | Mapping[str, Any] | None, rate: float, duration: float, topp_grid: int | None,
-            dme_grid: int, compiled: bool | None, quantity: Quantity | None,
+@dataclass(frozen=True)
+class SweepOptions:
+    """How finely and against what every design is evaluated (besides the metrics, task and split).
+
+    Parameters
+    ----------
+    base : Parameters or mapping, optional
+        What is not varied: Parameters, or a mapping of keys of the parameters file (keys left
+        out, e.g. inertias, are derived again per design from the varied masses and lengths).
+    rate : float [Hz]
+        Samples per second of the task's motions (default 1000).
+    duration : float [s]
+        Duration of each task segment's motion for ``peak-force`` (default 5).
+    topp_grid : int, optional
+        Gridpoints of ``time-optimal`` (default that of :func:`~rpm_casadi.time_optimal`).
+    dme_grid : int
+        Points per axis of the maps of ``dme`` and ``capability`` (default 21).
+    samples : int, optional
+        Draw this many Latin-hypercube designs (``seed``) instead of the full grid.
+    seed : int
+    compiled : bool, optional
+        Run on the compiled parametric core (default: as the environment says).
+    """
+
+    base: Parameters | Mapping[str, Any] | None = None
+    rate: float = 1000.0
+    duration: float = PAPER_DURATION
+    topp_grid: int | None = None
+    dme_grid: int = 21
+    samples: int | None = None
+    seed: int = 0
+    compiled: bool | None = None
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Where a sweep runs: ``client`` (a ``distributed.Client``), ``scheduler`` (its address, e.g.
+    ``tcp://host:8786``), ``workers`` (a local Dask cluster of that many processes, started and
+    stopped by the sweep), or none of them: this process."""
+
+    workers: int | None = None
+    client: Client | None = None
+    scheduler: str | None = None
+
+    def __post_init__(self) -> None:
+        w = self.workers
+        if w is not None and (isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < 1):
+            raise InputError(f"workers must be a whole number of at least 1, got {w!r}")
+        if sum(x is not None for x in (self.workers, self.client, self.scheduler)) > 1:
+            raise InputError("give at most one of workers, client and scheduler")
+
+
+def _bound(values: NDArray, infinite: float) -> tuple[float, ...] | None:
+    """A ForceSplit bound as the config's tuple, None where no actuator is bounded."""
+    return None if np.all(values == infinite) else tuple(float(v) for v in values)
+
+
+def _config(vary: Mapping[str, Any] | list[str], metrics: str | Iterable[str], task: str | Task, split: SplitLike,
+            options: SweepOptions, quantity: Quantity | None,
             pose: PoseReader | None) -> tuple[SweepConfig, list[Axis], list[Metric]]:
     """The checked configuration, the axes and the metrics (every input error raised here, before any work)."""
     axes = parse_vary(vary, quantity)
-    finite = all(v is not None and np.all(np.isfinite(np.broadcast_to(np.asarray(v, dtype=float), 4)))
-                 for v in (fmin, fmax))
-    chosen = resolve_metrics(metrics, bounds=finite)
-    if not (np.isfinite(rate) and rate > 0):
-        raise InputError(f"rate must be a positive number of samples per second, got {rate}")
-
-    def four(v: ArrayLike | None) -> tuple[float, ...] | None:
-        return None if v is None else tuple(np.broadcast_to(np.asarray(v, dtype=float), 4).tolist())
-
-    config = SweepConfig(axes=tuple(axes), base=explicit_values(base),
-                         task=parse_task(task, duration=duration, pose=pose), metrics=tuple(m.name for m in chosen),
-                         method=method, weights=None if weights is None else tuple(np.asarray(weights, float).tolist()),
-                         fmin=four(fmin), fmax=four(fmax), rate=float(rate), topp_grid=topp_grid,
-                         dme_grid=int(dme_grid), compiled=compiled)
+    s = as_split(split)
+    chosen = resolve_metrics(metrics, bounds=s.finite)
+    rate = options.rate
+    if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
+        raise InputError(f"rate must be a positive number of samples per second, got {rate!r}")
+    config = SweepConfig(axes=tuple(axes), base=explicit_values(options.base),
+                         task=parse_task(task, duration=options.duration, pose=pose),
+                         metrics=tuple(m.name for m in chosen), method=s.method, weights=s.weights,
+                         fmin=_bound(s.lower, -np.inf), fmax=_bound(s.upper, np.inf), rate=float(rate),
+                         topp_grid=options.topp_grid, dme_grid=int(options.dme_grid), compiled=options.compiled)
     Evaluator(config)  # bad bounds or weights fail here
     return config, axes, chosen
 
 
-def _check_execution(workers: int | None, resume: bool, out: str | os.PathLike | None) -> None:
-    if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
-        raise InputError(f"workers must be a whole number of at least 1, got {workers!r}")
+def record(config: SweepConfig) -> dict[str, Any]:
+    """What defines a row of ``config`` besides its varied values (the record line of the CSV, checked on resume)."""
+    return {"task": repr(config.task), "metrics": list(config.metrics), "method": config.method,
+            "weights": config.weights, "fmin": config.fmin, "fmax": config.fmax, "rate": config.rate,
+            "topp_grid": config.topp_grid, "dme_grid": config.dme_grid, "parameters": config.base,
+            "version": __version__}
+
+
+def _check_execution(resume: bool, out: str | os.PathLike | None) -> None:
     if resume and out is None:
         raise InputError("resume needs the file to continue (out)")
 
 
 @contextlib.contextmanager
-def _executor(client: Client | None, scheduler: str | None, workers: int | None,
-              notes: list[str]) -> Iterator[tuple[Client | None, str]]:
+def _executor(execution: Execution, notes: list[str]) -> Iterator[tuple[Client | None, str]]:
     """(Dask client or None for this process, description); a cluster or client made here is closed after."""
+    client, scheduler, workers = execution.client, execution.scheduler, execution.workers
     parallel = client is not None or scheduler is not None or workers is not None
     if parallel and not dask_available():
         if client is not None or scheduler is not None:
@@ -221,48 +282,49 @@ def _executor(client: Client | None, scheduler: str | None, workers: int | None,
         cluster.close()
 
 
-def run_sweep(vary: Mapping[str, Any] | list[str], metrics: str | Iterable[str] = ("peak-force",),
-              task: str | Task = "paper", *, fmin: ArrayLike | None = None, fmax: ArrayLike | None = None,
-              method: str = "pinv", weights: ArrayLike | None = None, samples: int | None = None, seed: int = 0,
-              base: Parameters | Mapping[str, Any] | None = None, rate: float = 1000.0,
-              duration: float = PAPER_DURATION, topp_grid: int | None = None, dme_grid: int = 21,
-              client: Client | None = None, scheduler: str | None = None, workers: int | None = None,
-              progress: Callable[[int, int], None] | None = None, out: str | os.PathLike | None = None,
-              resume: bool = False, compiled: bool | None = None, quantity: Quantity | None = None,
-              pose: PoseReader | None = None) -> SweepRun:
-    """Run a sweep; see :func:`sweep` for the parameters. Returns a :class:`SweepRun`."""
-    _check_execution(workers, resume, out)
-    config, axes, chosen = _config(vary, metrics, task, fmin=fmin, fmax=fmax, method=method, weights=weights,
-                                   base=base, rate=rate, duration=duration, topp_grid=topp_grid, dme_grid=dme_grid,
-                                   compiled=compiled, quantity=quantity, pose=pose)
+def run_sweep(vary: Mapping[str, Any] | list[str], *, metrics: str | Iterable[str] = ("peak-force",),
+              task: str | Task = "paper", split: SplitLike = None, options: SweepOptions | None = None,
+              execution: Execution | None = None, out: str | os.PathLike | None = None, resume: bool = False,
+              progress: bool = False, on_rows: Callable[[int, int], None] | None = None,
+              quantity: Quantity | None = None, pose: PoseReader | None = None) -> SweepRun:
+    """Run a sweep; see :func:`sweep` for the parameters. Returns a :class:`SweepRun`.
+
+    ``quantity`` and ``pose`` read the values of ``vary`` and the poses of ``task`` with units
+    (the command line's readers).
+    """
+    options = SweepOptions() if options is None else options
+    execution = Execution() if execution is None else execution
+    _check_execution(resume, out)
+    config, axes, chosen = _config(vary, metrics, task, split, options, quantity, pose)
     header = [ax.name for ax in axes] + metric_columns(chosen) + ["status"]
-    grid = [tuple(float(x) for x in v) for v in designs(axes, samples, seed)]
+    grid = [tuple(float(x) for x in v) for v in designs(axes, options.samples, options.seed)]
     notes: list[str] = []
-    writer = SweepWriter(out, header, resume) if out is not None else None
+    writer = SweepWriter(out, header, resume, record=record(config)) if out is not None else None
     rows: list[list] = list(writer.done) if writer is not None else []
     done_keys = {tuple(r[:len(axes)]) for r in rows}
     todo = [(i, v) for i, v in enumerate(grid) if v not in done_keys]
     done = [0]
-
-    def emit(batch: list) -> None:
-        if writer is not None:
-            writer.write(batch)
-        rows.extend(batch)
-        done[0] += len(batch)
-        if progress is not None:
-            progress(done[0], len(todo))
-
-    sink = _OrderedSink([i for i, _ in todo], emit)
     try:
-        with _executor(client, scheduler, workers, notes) as (dask_client, executor):
-            if todo and wants_compiled(compiled):
-                sweep_core(True)  # compile (or load) once here, so that local workers only load it
-            if progress is not None:
-                progress(0, len(todo))
-            if dask_client is None:
-                _run_serial(config, todo, sink)
-            elif todo:
-                _run_dask(dask_client, config, todo, sink, len(header) - len(axes) - 1)
+        with progress_bar(len(todo), desc="sweep", progress=progress, unit="design") as bar:
+            def emit(batch: list) -> None:
+                if writer is not None:
+                    writer.write(batch)
+                rows.extend(batch)
+                done[0] += len(batch)
+                bar.update(len(batch))
+                if on_rows is not None:
+                    on_rows(done[0], len(todo))
+
+            sink = _OrderedSink([i for i, _ in todo], emit)
+            with _executor(execution, notes) as (dask_client, executor):
+                if todo and wants_compiled(options.compiled):
+                    sweep_core(True)  # compile (or load) once here, so that local workers only load it
+                if on_rows is not None:
+                    on_rows(0, len(todo))
+                if dask_client is None:
+                    _run_serial(config, todo, sink)
+                elif todo:
+                    _run_dask(dask_client, config, todo, sink, len(header) - len(axes) - 1)
     finally:
         if writer is not None:
             writer.close()
@@ -271,11 +333,11 @@ def run_sweep(vary: Mapping[str, Any] | list[str], metrics: str | Iterable[str] 
                     skipped=len(grid) - len(todo), notes=notes)
 
 
-def sweep(vary: Mapping[str, Any] | list[str], metrics: str | Iterable[str] = ("peak-force",),
-          task: str | Task = "paper", *, fmin: ArrayLike | None = None, fmax: ArrayLike | None = None,
-          method: str = "pinv", samples: int | None = None, client: Client | None = None,
-          workers: int | None = None, progress: Callable[[int, int], None] | None = None, frame: bool = False,
-          **kwargs: Any) -> np.ndarray | pd.DataFrame:
+def sweep(vary: Mapping[str, Any] | list[str], *, metrics: str | Iterable[str] = ("peak-force",),
+          task: str | Task = "paper", split: SplitLike = None, options: SweepOptions | None = None,
+          execution: Execution | None = None, out: str | os.PathLike | None = None, resume: bool = False,
+          progress: bool = False, on_rows: Callable[[int, int], None] | None = None,
+          frame: bool = False) -> np.ndarray | pd.DataFrame:
     """Evaluate designs over a grid (or a Latin hypercube) of parameter values.
 
     Parameters
@@ -283,33 +345,33 @@ def sweep(vary: Mapping[str, Any] | list[str], metrics: str | Iterable[str] = ("
     vary : dict or list of str
         ``{key: values}`` or ``["key=values", ...]`` over keys of the parameters file:
         values ``"lo:hi:n"``, ``"v1,v2"`` or a sequence of numbers (SI); a vector key sets
-        every element (``m_links``) or one (``m_links[2]``, 1-based). See :mod:`.grid`.
+        every element (``m_links``) or one (``m_links[2]``, 1-based). See :mod:`.grid`. At most
+        :data:`~.grid.MAX_DESIGNS` designs (checked before any is made).
     metrics : list of str or str
         Any of ``peak-force``, ``time-optimal``, ``dme``, ``capability`` (see :mod:`.metrics`).
     task : str
         ``"paper"``, ``"MODE:POSE:POSE..."`` (SI values) or a file of such lines (see :mod:`.task`).
-    fmin, fmax : float or 4 floats, optional
-        Force bounds [N, N, N, N m]; needed by ``time-optimal`` and ``capability``, and
-        used by the bounded methods of ``peak-force``.
-    method : str
-        The split of ``peak-force`` (default ``pinv``).
-    samples : int, optional
-        Draw this many Latin-hypercube designs (``seed``, default 0) instead of the full grid.
-    client : distributed.Client, optional
-        Run on this Dask cluster (or give ``scheduler="tcp://host:8786"``).
-    workers : int, optional
-        Run on a local Dask cluster of this many processes (started and stopped here).
-        Neither: in this process.
-    progress : callable, optional
-        ``progress(done, total)`` after every chunk of rows (an exception it raises stops
-        the sweep; the rows done are kept).
+    split : ForceSplit or str, optional
+        The split of ``peak-force`` (method, weights; default pinv) and the force bounds
+        [N, N, N, N m] that ``time-optimal`` and ``capability`` need (finite) and the bounded
+        methods of ``peak-force`` use.
+    options : SweepOptions, optional
+        The base parameters, rate, duration, grids, Latin-hypercube samples and seed, backend.
+    execution : Execution, optional
+        Where it runs (a Dask client, a scheduler, a local cluster of workers); default this process.
+    out : path, optional
+        A CSV written in chunks of whole rows, with a record line of what defines a row.
+    resume : bool
+        Continue ``out``: skip the designs already there. Its record (task, metrics, split and
+        bounds, rate, grids, parameters, code version) and header must match this sweep's, else
+        :class:`InputError` naming what differs.
+    progress : bool
+        Draw a progress bar of the designs (on a terminal only).
+    on_rows : callable, optional
+        ``on_rows(done, total)`` after every chunk of rows (an exception it raises stops the
+        sweep; the rows done are kept).
     frame : bool
         Return a pandas DataFrame (pandas must be installed).
-    **kwargs
-        ``base`` (Parameters, a mapping of keys or None: what is not varied), ``seed``,
-        ``rate`` [Hz] (default 1000) and ``duration`` [s] (default 5) of the task's motions,
-        ``weights``, ``topp_grid``, ``dme_grid`` (default 21), ``out`` (a CSV written in chunks
-        of whole rows), ``resume`` (continue ``out``), ``scheduler``, ``compiled``.
 
     Returns
     -------
@@ -317,8 +379,8 @@ def sweep(vary: Mapping[str, Any] | list[str], metrics: str | Iterable[str] = ("
         One row a design: the varied keys (SI), the metric columns, ``status`` (``ok`` or why
         not: e.g. ``peak-force: out of reach: ...``; NaN in the failed metric's columns).
     """
-    run = run_sweep(vary, metrics, task, fmin=fmin, fmax=fmax, method=method, samples=samples, client=client,
-                    workers=workers, progress=progress, **kwargs)
+    run = run_sweep(vary, metrics=metrics, task=task, split=split, options=options, execution=execution, out=out,
+                    resume=resume, progress=progress, on_rows=on_rows)
     if not frame:
         return run.table
     try:

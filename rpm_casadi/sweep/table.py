@@ -1,7 +1,10 @@
 """The sweep table: a CSV written in chunks of whole rows, resumable, and its in-memory forms.
 
-One header line (the varied keys, the metric columns, ``status``), then one row a
-design; floats with ``repr`` (they read back exactly, NaN as ``nan``), SI units. Rows
+A record line ``# rpm-casadi sweep: {...}`` (JSON: what defines a row besides the varied values:
+the task, metrics, split and bounds, rate, grids, the parameters not varied and the code version;
+read it with :func:`read_record`, skip it with ``pandas.read_csv(path, comment="#")``), one header
+line (the varied keys, the metric columns, ``status``), then one row a design; floats with
+``repr`` (they read back exactly, NaN as ``nan``), SI units. Rows
 are appended in chunks: each chunk is one write of whole lines, then flush and fsync,
 so an interrupted sweep leaves every finished row and at most one partial last line,
 which :class:`SweepWriter` drops when it resumes the file.
@@ -11,15 +14,21 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
 from ..io.atomic import atomic_write_text
 
-__all__ = ["SweepWriter", "header_text", "read_sweep_csv", "rows_text", "structured_table"]
+__all__ = ["RECORD_PREFIX", "SweepWriter", "header_text", "read_record", "read_sweep_csv", "record_text", "rows_text",
+           "structured_table"]
+
+#: The start of the record line.
+RECORD_PREFIX = "# rpm-casadi sweep: "
 
 
 def rows_text(rows: Sequence[Sequence]) -> str:
@@ -38,6 +47,32 @@ def header_text(header: Sequence[str]) -> str:
     return buf.getvalue()
 
 
+def record_text(record: Mapping[str, Any]) -> str:
+    """The record line of ``record`` (JSON, keys sorted)."""
+    return RECORD_PREFIX + json.dumps(dict(record), sort_keys=True, default=repr) + "\n"
+
+
+def _split_record(lines: list[str]) -> tuple[dict[str, Any] | None, list[str]]:
+    """(the record of the first line, or None) and the lines after the comment lines."""
+    record = None
+    k = 0
+    while k < len(lines) and lines[k].startswith("#"):
+        if k == 0 and lines[0].startswith(RECORD_PREFIX):
+            try:
+                record = json.loads(lines[0][len(RECORD_PREFIX):])
+            except json.JSONDecodeError:
+                record = None
+        k += 1
+    return record, lines[k:]
+
+
+def read_record(path: str | os.PathLike) -> dict[str, Any] | None:
+    """The record of a sweep CSV (None if it has none: a file of an older version, or not a sweep table)."""
+    with open(path, encoding="utf-8", newline="") as fh:
+        first = fh.readline()
+    return _split_record([first.rstrip("\n")])[0]
+
+
 def _parse(lines: list[str]) -> list[list]:
     out = []
     for cells in csv.reader(lines):
@@ -52,7 +87,7 @@ def read_sweep_csv(path: str | os.PathLike) -> tuple[list[str], list[list]]:
     if not text:
         raise InputError(f"{os.fspath(path)!r} is empty, not a sweep table")
     lines = text.split("\n")
-    complete = lines[:-1]  # the text after the last newline is empty or a partial row
+    complete = _split_record(lines[:-1])[1]  # the text after the last newline is empty or a partial row
     if not complete:
         raise InputError(f"{os.fspath(path)!r} has no complete header line")
     header = next(csv.reader([complete[0]]))
@@ -72,16 +107,22 @@ class SweepWriter:
     path : path
     header : list of str
     resume : bool
-        Continue the file at ``path`` if it exists: its header must equal ``header``
-        (else :class:`InputError`); its whole rows are kept (:attr:`done`), a partial
-        last line is cut off. Without ``resume`` the file is (re)created with the header.
+        Continue the file at ``path`` if it exists: its record must equal ``record`` and its
+        header ``header`` (else :class:`InputError` naming what differs); its whole rows are kept
+        (:attr:`done`), a partial last line is cut off. Without ``resume`` the file is
+        (re)created with the record and the header.
+    record : mapping, optional
+        What defines a row besides its varied values (see the module docstring).
     """
 
-    def __init__(self, path: str | os.PathLike, header: list[str], resume: bool = False):
+    def __init__(self, path: str | os.PathLike, header: list[str], resume: bool = False, *,
+                 record: Mapping[str, Any] | None = None):
         self.path = os.fspath(path)
         self.header = list(header)
         self.done: list[list] = []
+        record = {} if record is None else json.loads(json.dumps(dict(record), sort_keys=True, default=repr))
         if resume and os.path.exists(self.path):
+            self._check_record(read_record(self.path), record)
             old, self.done = read_sweep_csv(self.path)
             if old != self.header:
                 raise InputError(f"--resume: the header of {self.path!r} ({header_text(old).strip()}) is "
@@ -91,8 +132,19 @@ class SweepWriter:
                 data = fh.read()
                 fh.truncate(data.rfind(b"\n") + 1)
         else:
-            atomic_write_text(self.path, header_text(self.header))
+            atomic_write_text(self.path, record_text(record) + header_text(self.header))
         self._fh = open(self.path, "a", encoding="utf-8", newline="")
+
+    def _check_record(self, old: dict[str, Any] | None, new: dict[str, Any]) -> None:
+        if old is None:
+            raise InputError(f"--resume: {self.path!r} has no record of what its rows were computed for (a file "
+                             "of an older version, or not a sweep table); its rows cannot be trusted to match: "
+                             "write to another file")
+        differ = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        if differ:
+            what = "; ".join(f"{k}: {_short(old.get(k))} in the file, {_short(new.get(k))} now" for k in differ)
+            raise InputError(f"--resume: the rows of {self.path!r} were computed for another "
+                             f"{', '.join(differ)} ({what}); resume with the same options, or write to another file")
 
     def write(self, rows: Sequence[Sequence]) -> None:
         """Append whole rows, then flush and fsync."""
@@ -104,6 +156,11 @@ class SweepWriter:
 
     def close(self) -> None:
         self._fh.close()
+
+
+def _short(value: Any, width: int = 60) -> str:
+    text = json.dumps(value, sort_keys=True)
+    return text if len(text) <= width else text[:width - 3] + "..."
 
 
 def structured_table(header: list[str], rows: Sequence[Sequence]) -> np.ndarray:
