@@ -18,12 +18,20 @@ import pytest
 from scipy.optimize import linprog, lsq_linear
 from scipy.spatial import ConvexHull
 
-from rpm_casadi import InputError, Mechanism, Parameters, WorkspaceError
+from rpm_casadi import ForceSplit, InputError, Mechanism, Parameters, WorkspaceError
+from rpm_casadi.analysis import Grid
 from rpm_casadi.force_capability import capability, capability_map, signed_distance
 from rpm_casadi.topp import time_optimal
 from rpm_casadi.trajectories import SegmentPath, SplinePath
 
 DEG = math.pi / 180
+
+
+def B(lo, hi):
+    """The split of bounds lo, hi (what the capability takes them as)."""
+    return ForceSplit(fmin=lo, fmax=hi)
+
+
 CORNERS = np.array(list(itertools.product((0, 1), repeat=4)), dtype=float)
 
 
@@ -72,7 +80,7 @@ def test_feasible_and_margin_against_an_lp_the_hull_and_least_squares(mode, mech
     for _ in range(12):
         lo, hi = random_bounds(rng)
         q = random_poses(mode, rng, 8)
-        c = capability(mech, q, lo, hi)
+        c = capability(mech, q, split=B(lo, hi))
         for k in range(len(q)):
             J, G = c.J[k], c.G[k]
             if abs(c.margin[k]) < 1e-7:
@@ -110,7 +118,7 @@ def test_accel_iso_sampled_and_in_the_worst_direction(mode, length, mechs, rng):
     mech = mechs[mode]
     lo, hi = np.array([-3.0, -3.2, -2.9, -3.0]), np.array([2.8, 3.1, 2.5, 3.0])
     q = random_poses(mode, rng, 40)
-    c = capability(mech, q, lo, hi, length=length)
+    c = capability(mech, q, split=B(lo, hi), length=length)
     d = np.array([1 / length if u == "rad" else 1.0 for u in mech.mode.units])
     tested = 0
     for k in np.flatnonzero(c.feasible)[:6]:
@@ -137,7 +145,7 @@ def test_accel_iso_sampled_and_in_the_worst_direction(mode, length, mechs, rng):
 @pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
 def test_per_coordinate_accelerations_against_an_lp(mode, mechs, rng):
     lo, hi = np.array([-3.0, -3.0, -2.5, -2.0]), np.array([3.0, 2.7, 3.0, 2.0])
-    c = capability(mechs[mode], random_poses(mode, rng, 30), lo, hi)
+    c = capability(mechs[mode], random_poses(mode, rng, 30), split=B(lo, hi))
     ks = np.flatnonzero(c.feasible)[:5]
     assert len(ks) >= 3
     for k in ks:
@@ -152,19 +160,22 @@ def test_per_coordinate_accelerations_against_an_lp(mode, mechs, rng):
 
 
 def test_single_pose_and_errors(mechs):
-    c = capability(mechs["1R2T"], [0.0, 0.0, 0.23], -3.0, 3.0)
+    c = capability(mechs["1R2T"], [0.0, 0.0, 0.23], split=B(-3.0, 3.0))
     assert c.margin.shape == () and c.accel_pos.shape == (3,) and c.J.shape == (4, 3) and bool(c.feasible)
     t_lo, t_hi = c.along([0.0, 0.0, 1.0])
     assert t_hi == pytest.approx(c.accel_pos[2]) and -t_lo == pytest.approx(c.accel_neg[2])
-    for kw, text in [({"fmin": -np.inf, "fmax": 3.0}, "finite"), ({"fmin": 3.0, "fmax": -3.0}, "fmin"),
-                     ({"fmin": -3.0, "fmax": 3.0, "payload": -1.0}, "payload"),
-                     ({"fmin": -3.0, "fmax": 3.0, "length": 0.0}, "length")]:
+    for kw, text in [({"split": B(-np.inf, 3.0)}, "finite"), ({"split": "pinv"}, "finite force bounds"),
+                     ({"split": B(-3.0, 3.0), "payload": -1.0}, "payload"),
+                     ({"split": B(-3.0, 3.0), "length": 0.0}, "length"),
+                     ({"split": B(-3.0, 3.0), "length": 1e9}, "length must be from 1e-06 m to 1e\\+06 m")]:
         with pytest.raises(InputError, match=text):
             capability(mechs["1R2T"], [0.0, 0.0, 0.23], **kw)
+    with pytest.raises(InputError, match="fmin"):
+        B(3.0, -3.0)
     with pytest.raises(WorkspaceError, match="limb"):
-        capability(mechs["1R2T"], [0.0, 0.0, 0.40], -3.0, 3.0)
+        capability(mechs["1R2T"], [0.0, 0.0, 0.40], split=B(-3.0, 3.0))
     with pytest.raises(InputError, match="3-DOF"):
-        capability(Mechanism("4DOF"), [0.0, 0.0, 0.0, 0.23], -3.0, 3.0)
+        capability(Mechanism("4DOF"), [0.0, 0.0, 0.0, 0.23], split=B(-3.0, 3.0))
 
 
 # -- payload ---------------------------------------------------------------------------------
@@ -172,8 +183,8 @@ def test_single_pose_and_errors(mechs):
 def test_payload_against_a_heavier_platform_and_energies(mode, mechs, rng, params):
     mp = 0.37
     q = random_poses(mode, rng, 6)
-    c0 = capability(mechs[mode], q, -3.0, 3.0)
-    c = capability(mechs[mode], q, -3.0, 3.0, payload=mp)
+    c0 = capability(mechs[mode], q, split=B(-3.0, 3.0))
+    c = capability(mechs[mode], q, split=B(-3.0, 3.0), payload=mp)
     heavy = Mechanism(mode, dataclasses.replace(params, m_platform=params.m_platform + mp))
     # A point mass at o' is the platform's own mass grown (its inertia about o' does not change).
     assert np.allclose(c.M, heavy.mass_matrix(q), rtol=1e-12, atol=1e-14)
@@ -192,7 +203,7 @@ def test_payload_against_a_heavier_platform_and_energies(mode, mechs, rng, param
         assert np.allclose(c.G[k] - c0.G[k], dG, rtol=1e-7, atol=1e-9)
     # More weight, less margin where the load was held; the map sees it too.
     assert np.all(c.margin < c0.margin + 1e-12)
-    m0, m1 = (capability_map(mode, -3.0, 3.0, p, grid=9) for p in (0.0, mp))
+    m0, m1 = (capability_map(mode, split=B(-3.0, 3.0), payload=p, grid=9) for p in (0.0, mp))
     assert m1.counts()["feasible"] < m0.counts()["feasible"]
 
 
@@ -206,7 +217,7 @@ def _mirror(mode, Z):
 
 @pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
 def test_maps_are_symmetric_with_a_symmetric_mechanism_and_bounds(mode):
-    m = capability_map(mode, *SYMMETRIC, grid=(21, 17))
+    m = capability_map(mode, split=B(*SYMMETRIC), grid=(21, 17))
     assert 0 < m.counts()["feasible"] < m.counts()["reachable"]  # the boundary crosses the map
     for f in ("margin", "accel_iso", "feasible"):
         Z = m.field(f)
@@ -221,7 +232,7 @@ def test_maps_are_symmetric_with_a_symmetric_mechanism_and_bounds(mode):
 @pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
 def test_symmetry_breaks_with_unequal_limbs_or_bounds(mode, params):
     def asymmetry(field, lo=SYMMETRIC[0], p=params):
-        Z = capability_map(mode, lo, SYMMETRIC[1], grid=(21, 17), params=p).field(field)
+        Z = capability_map(mode, split=B(lo, SYMMETRIC[1]), grid=(21, 17), params=p).field(field)
         return np.nanmax(np.abs(Z - _mirror(mode, Z))) / np.nanmax(np.abs(Z))
 
     uneven = dataclasses.replace(params, m_links=(0.238, 0.32, 0.393))
@@ -237,30 +248,31 @@ def test_symmetry_breaks_with_unequal_limbs_or_bounds(mode, params):
 
 
 def test_map_matches_the_per_pose_call_and_masks_unreachable_cells(mechs, params):
-    m = capability_map("1R2T", -3.0, 3.0, 0.1, z=0.31, grid=(9, 7), theta_range=(-30 * DEG, 30 * DEG),
-                       x_range=(-0.08, 0.08))
+    m = capability_map("1R2T", split=B(-3.0, 3.0), payload=0.1,
+                       grid=Grid(z=0.31, size=(9, 7), theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08)))
     out = ~m.reachable
     assert np.array_equal(out, np.abs(m.grid.q[:, 0]) > math.asin((params.L - 0.31) / params.a))
     assert 0 < out.sum() < len(out)
     for f in ("margin", "accel_iso"):
         assert np.all(np.isnan(m.values(f)[out]))
-    c = capability(mechs["1R2T"], m.grid.q[m.reachable], -3.0, 3.0, 0.1)
+    c = capability(mechs["1R2T"], m.grid.q[m.reachable], split=B(-3.0, 3.0), payload=0.1)
     assert np.array_equal(m.values("margin")[m.reachable], c.margin)
     assert np.array_equal(m.field("accel_z_pos").ravel()[m.reachable], c.accel_pos[:, 2], equal_nan=True)
 
 
 def test_map_arguments():
-    with pytest.raises(InputError, match="phi_range applies"):
-        capability_map("1R2T", -3.0, 3.0, phi_range=(-0.1, 0.1), grid=3)
-    with pytest.raises(InputError, match="at most one"):
-        capability_map("1R2T", -3.0, 3.0, x_range=(-0.01, 0.01), second_range=(-0.01, 0.01), grid=3)
+    S = B(-3.0, 3.0)
+    with pytest.raises(InputError, match="phi range must lie within"):  # 2 rad is not a phi of 2R1T
+        capability_map("2R1T", split=S, grid=Grid(size=3, second_range=(-2.0, 0.1)))
     with pytest.raises(InputError, match="grid size"):
-        capability_map("2R1T", -3.0, 3.0, grid=1)
+        capability_map("2R1T", split=S, grid=1)
     with pytest.raises(WorkspaceError, match="limb"):
-        capability_map("2R1T", -3.0, 3.0, z=0.40, grid=3)
+        capability_map("2R1T", split=S, grid=Grid(z=0.40, size=3))
     with pytest.raises(InputError, match="no coordinate"):
-        capability_map("2R1T", -3.0, 3.0, grid=3).field("accel_x_pos")
-    m = capability_map("2R1T", -3.0, 3.0, phi_range=(-0.1, 0.1), grid=3)
+        capability_map("2R1T", split=S, grid=3).field("accel_x_pos")
+    with pytest.raises(InputError, match="finite force bounds"):  # issue 18, item 8: -1e300..1e300 is infinite
+        capability_map("2R1T", split=B(-1e300, 1e300), grid=3)
+    m = capability_map("2R1T", split=S, grid=Grid(size=3, second_range=(-0.1, 0.1)))
     assert m.second[0] == -0.1 and isinstance(m.params, Parameters)
 
 
@@ -273,7 +285,7 @@ def test_initial_sddot_of_the_time_optimal_law_is_the_capability_along_the_path(
     lo, hi = np.array([-3.5, -3.5, -3.5, -1.5]), np.array([3.0, 3.0, 3.0, 1.5])
     m = time_optimal(path, mechs[mode], lo, hi, grid=400, scheme="collocation", verify=False)
     q, dq, _ = path.derivatives(np.array([0.0]))
-    c = capability(mechs[mode], q[0], lo, hi)
+    c = capability(mechs[mode], q[0], split=B(lo, hi))
     assert bool(c.feasible)
     _, t_hi = c.along(dq[0])
     # From rest the law accelerates as hard as the bounds allow along q'(0): the 1-D LP.
@@ -286,8 +298,28 @@ def test_top_level_names_are_the_functions_whatever_was_imported_first():
     import rpm_casadi.force_capability as fc
 
     assert rc.capability is fc.capability and rc.capability_map is fc.capability_map
-    c = rc.capability(Mechanism("2R1T"), [0.0, 0.0, 0.23], -3.0, 3.0)
+    c = rc.capability(Mechanism("2R1T"), [0.0, 0.0, 0.23], split=B(-3.0, 3.0))
     assert isinstance(c, rc.Capability) and c.mode.name == "2R1T"
-    assert rc.capability("2r1t", [0.0, 0.0, 0.23], -3.0, 3.0).margin == c.margin
+    assert rc.capability("2r1t", [0.0, 0.0, 0.23], split=B(-3.0, 3.0)).margin == c.margin
     with pytest.raises(InputError, match="Mechanism or a mode name"):
-        rc.capability(3, [0.0, 0.0, 0.23], -3.0, 3.0)
+        rc.capability(3, [0.0, 0.0, 0.23], split=B(-3.0, 3.0))
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_feasibility_does_not_depend_on_the_length_of_the_norm(mode, mechs, rng):
+    """Issue 18, item 5: length=1e9 made every cell feasible; G in Z is a fact of the forces, not of the norm.
+
+    The reference: the LP (scipy's linprog) of whether some lo <= F <= hi has J^T F = G, at every pose."""
+    lo, hi = np.full(4, -3.0), np.full(4, 3.0)
+    q = random_poses(mode, rng, 60)
+    ref = None
+    for length in (1e-6, 1e-3, 1.0, 1e3, 1e6):
+        c = capability(mechs[mode], q, split=B(lo, hi), length=length)
+        if ref is None:
+            ref = np.array([lp_feasible(c.J[k], c.G[k], lo, hi) for k in range(len(q))])
+            assert 0 < ref.sum() < len(q)  # both kinds of pose
+        assert np.array_equal(c.feasible, ref), length
+        assert np.array_equal(c.margin >= 0, ref)  # the sign of the margin agrees
+    for absurd in (1e9, 1e-300):
+        with pytest.raises(InputError, match="length"):
+            capability_map(mode, split=B(lo, hi), grid=5, length=absurd)

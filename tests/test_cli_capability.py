@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from rpm_casadi import Mechanism
+from rpm_casadi import ForceSplit, Mechanism
+from rpm_casadi.analysis import Grid
 from rpm_casadi.cli.main import main
 from rpm_casadi.force_capability import capability_map
 from rpm_casadi.io import CAPABILITY_HEADER, read_capability_csv
@@ -63,8 +64,8 @@ def test_one_mode_csv_with_masked_cells(in_tmp, capsys, params):
         if abs(c["margin"][i]) > 1e-7:
             assert (r.status == 0) == feasible[i]
     # The same numbers as the Python API.
-    m = capability_map("1R2T", -2.6, 2.6, 0.02, z=0.31, grid=9, theta_range=(-30 * DEG, 30 * DEG),
-                       x_range=(-0.08, 0.08))
+    m = capability_map("1R2T", split=ForceSplit(fmin=-2.6, fmax=2.6), payload=0.02,
+                       grid=Grid(z=0.31, size=9, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08)))
     assert np.array_equal(c["margin"], m.values("margin"), equal_nan=True)
     assert np.array_equal(c["accel_x_pos"], m.values("accel_pos")[:, 1], equal_nan=True)
     assert f"masked: {int(masked.sum())} unreachable" in out and "wrote c.csv, c.png" in out
@@ -99,6 +100,11 @@ def test_stdout_output(in_tmp, capfd):
     (["--fmin", "-3", "--fmax", "3", "--payload", "-1"], 2, "--payload"),
     (["--fmin", "-3", "--fmax", "3", "--payload", "1m"], 2, "not a unit of mass"),
     (["--fmin", "-3", "--fmax", "3", "--length", "0"], 2, "--length"),
+    (["--fmin", "-3", "--fmax", "3", "--length", "1e9"], 2, "--length: length must be from"),     # issue 18, item 5
+    (["--fmin", "-3", "--fmax", "3", "--length", "1e-300"], 2, "--length: length must be from"),
+    (["--fmin", "-1e300", "--fmax", "1e300"], 2, "must be finite on every actuator"),            # issue 18, item 8
+    (["--fmin", "-3", "--fmax", "3", "--theta-range", "-1e300,1e300"], 2, "--theta-range: theta range must lie"),
+    (["--fmin", "-3", "--fmax", "3", "--mode", "1R2T", "--x-range", "-1e300,1e300"], 2, "--x-range: x range"),
     (["--fmin", "-3", "--fmax", "3", "--mode", "2R1T", "--x-range", "-1mm,1mm"], 2, "applies to the 1R2T"),
     (["--fmin", "-3", "--fmax", "3", "--grid", "1"], 2, "from 2 to"),
     (["--fmin", "-3", "--fmax", "3", "--z", "400mm"], 1, "limb 1"),

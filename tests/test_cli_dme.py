@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from rpm_casadi.analysis import dme_map
+from rpm_casadi.analysis import Grid, dme_map
 from rpm_casadi.cli.main import attach_negative_values, main
 from rpm_casadi.io import DME_HEADER, read_dme_csv
 
@@ -48,7 +48,7 @@ def test_one_mode_csv_with_masked_cells(in_tmp, capsys, params):
     assert np.array_equal(masked, np.abs(c["theta"]) > math.asin((params.L - 0.31) / params.a))
     assert np.all(c["rank_R"][~masked] == 1) and np.all(c["omega_R"][~masked] == 1)
     # The same numbers as the Python API.
-    m = dme_map("1R2T", z=0.31, grid=9, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08))
+    m = dme_map("1R2T", grid=Grid(z=0.31, size=9, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08)))
     assert np.array_equal(c["omega_T"], m.indices.omega_T, equal_nan=True)
     assert np.array_equal(c["volume_T"], m.indices.translational.volume, equal_nan=True)
     assert f"masked: {int(masked.sum())} unreachable" in out and "wrote m.csv, m.png" in out
@@ -82,6 +82,10 @@ def test_both_flag_and_no_plot(in_tmp):
     (["--mode", "4DOF"], 2, "--mode must be one of"),
     (["--theta-range", "15deg,-15deg"], 2, "first value must be below"),
     (["--theta-range", "-15deg"], 2, "two values"),
+    (["--theta-range", "-1e300,1e300"], 2, "--theta-range: theta range must lie within (-90, 90) deg"),  # issue 18
+    (["--mode", "2R1T", "--phi-range", "-100deg,0"], 2, "--phi-range: phi range must lie within (-90, 90) deg"),
+    (["--mode", "1R2T", "--x-range", "-20m,1m"], 2, "--x-range: x range must lie within [-10, 10] m"),
+    (["--z", "1e300"], 2, "--z: z must be within"),
     (["--x-range", "-50kg,50mm"], 2, "not a unit of length"),
     (["--z", "-1mm"], 1, "limit z: z = -0.001 m must be above z_min"),
     (["--grid", "1"], 2, "from 2 to"),

@@ -13,6 +13,7 @@ import pytest
 import reference as ref
 from rpm_casadi import InputError, Parameters, SingularityError, WorkspaceError
 from rpm_casadi.analysis import (
+    Grid,
     dme_indices,
     dme_map,
     extrema,
@@ -68,7 +69,7 @@ def reference_indices(mode, q, p):
 @pytest.mark.parametrize("mode, ranks", [("1R2T", (1, 2)), ("2R1T", (2, 2))])
 def test_indices_match_independent_finite_differences(mode, ranks, rng, params):
     q = ref.random_poses(mode, rng, 6)
-    got = dme_indices(mode, q, params)
+    got = dme_indices(mode, q, params=params)
     assert got.valid.all()
     for k, qk in enumerate(q):
         parts = (got.rotational, got.translational)
@@ -95,7 +96,7 @@ def test_mechanism_argument_brings_its_parameters(rng):
     heavy = Parameters(m_platform=2.0)
     q = ref.random_poses("2R1T", rng, 3)
     a = dme_indices(Mechanism("2R1T", heavy), q)
-    b = dme_indices("2R1T", q, heavy)
+    b = dme_indices("2R1T", q, params=heavy)
     c = dme_indices("2R1T", q)
     assert np.array_equal(a.omega_T, b.omega_T) and not np.allclose(a.omega_T, c.omega_T, rtol=1e-3)
 
@@ -122,7 +123,7 @@ def test_indices_are_mirror_symmetric(mode, rng):
     assert np.allclose(a, b, rtol=1e-9, atol=0)
     # The test has teeth: limbs 1 and 2 of unequal mass break the symmetry.
     lopsided = Parameters(m_links=(0.238, 0.5, 0.393))
-    c, d = _fields(dme_indices(mode, q, lopsided)), _fields(dme_indices(mode, _mirror(mode, q), lopsided))
+    c, d = (_fields(dme_indices(mode, x, params=lopsided)) for x in (q, _mirror(mode, q)))
     assert not np.allclose(c, d, rtol=1e-6, atol=0)
 
 
@@ -249,32 +250,44 @@ def test_unreachable_and_near_singular_poses_are_masked():
 
 def test_grid_without_a_valid_cell_is_an_error():
     with pytest.raises(WorkspaceError, match="limb 1") as e:
-        dme_map("1R2T", z=0.40, grid=3)
+        dme_map("1R2T", grid=Grid(z=0.40, size=3))
     assert e.value.limb == 1 and e.value.shortfall == pytest.approx(0.07)
     with pytest.raises(SingularityError):
         dme_map("2R1T", grid=3, cond_max=2.0)
 
 
 @pytest.mark.parametrize("kwargs, text", [
-    (dict(grid=1), "grid size"), (dict(grid=2.5), "grid size"), (dict(grid=(3, 3, 3)), "grid must"),
-    (dict(z=float("nan")), "finite height"), (dict(theta_range=(0.2, -0.2)), "A < B"),
-    (dict(second_range=(0.0, float("inf"))), "finite"),
+    (dict(size=1), "grid size"), (dict(size=2.5), "grid size"), (dict(size=(3, 3, 3)), "grid size must be N"),
+    (dict(size=1e300), "grid size"), (dict(z=float("nan")), "finite height"), (dict(z=1e300), "within"),
+    (dict(theta_range=(0.2, -0.2)), "A < B"), (dict(second_range=(0.0, float("inf"))), "finite"),
+    # Issue 18, item 17: the angles wrapped, so cells at 5.7e301 deg were "within reach".
+    (dict(theta_range=(-1e300, 1e300)), r"theta range must lie within \(-90, 90\) deg"),
+    (dict(second_range=(-1e300, 1e300)), r"phi range must lie within \(-90, 90\) deg"),
+    (dict(second_range=(-0.1, 1.6)), r"phi range must lie within"),
 ])
 def test_bad_map_arguments(kwargs, text):
     with pytest.raises(InputError, match=text):
-        dme_map("2R1T", **kwargs)
+        dme_map("2R1T", grid=Grid(**kwargs))
+
+
+def test_x_range_has_plausible_bounds():
+    with pytest.raises(InputError, match=r"x range must lie within \[-10, 10\] m"):
+        dme_map("1R2T", grid=Grid(size=3, second_range=(-1e300, 1e300)))
+    # 2 m is out of reach, not out of the plausible: masked, then no cell left.
+    with pytest.raises(WorkspaceError):
+        dme_map("1R2T", grid=Grid(size=3, second_range=(1.0, 2.0)))
 
 
 def test_grid_below_the_base_breaks_the_z_limit():
     # The shared limits check of every entry point: z <= z_min has no cell within the limits.
     with pytest.raises(WorkspaceError, match=r"limit z: z = -0.1 m must be above z_min = 0 m.*by 0.1 m") as e:
-        dme_map("2R1T", z=-0.1, grid=3)
+        dme_map("2R1T", grid=Grid(z=-0.1, size=3))
     assert e.value.limit == "z" and e.value.limb is None and e.value.shortfall == pytest.approx(0.1)
 
 
 def test_cells_outside_the_limits_are_masked_like_unreachable_ones():
-    # theta up to -115 deg: the platform tips over; those cells break a joint limit and are masked.
-    m = dme_map("1R2T", theta_range=(-2.0, 0.1), grid=(12, 3))
+    # theta up to -86 deg: the platform tips over; those cells break a joint limit and are masked.
+    m = dme_map("1R2T", grid=Grid(theta_range=(-1.5, 0.1), size=(12, 3)))
     reach = m.field("reachable")
     assert reach[-1].all() and not reach[0].any()
     tight = Parameters().replace(d4_range=(-0.01, 0.01))  # d4 = atan2(x, z) in 1R2T: only x near 0 is kept
@@ -296,7 +309,7 @@ def test_bad_index_arguments():
 
 # -- maps and their summary -----------------------------------------------------------------
 def test_map_layout_and_counts(params):
-    m = dme_map("1R2T", z=0.31, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08), grid=(21, 11))
+    m = dme_map("1R2T", grid=Grid(z=0.31, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08), size=(21, 11)))
     assert m.shape == (21, 11) and m.field("omega_T").shape == (21, 11)
     c = m.counts()
     assert c["total"] == 231 and c["reachable"] + c["unreachable"] == 231 and 0 < c["valid"] < 231
@@ -318,7 +331,7 @@ def test_extrema_and_isotropy_test_on_a_known_field():
     assert best.value == np.nanmin(Z) and worst.value == np.nanmax(Z)
     assert Z.ravel()[best.index] == best.value and m.theta[best.index // 31] == best.theta
     assert isotropy_test(dme_map("1R2T", grid=5), "omega_R").holds is None          # rank 1
-    assert isotropy_test(dme_map("1R2T", grid=5, theta_range=(-0.1, 0.1)), "omega_T").holds is None
+    assert isotropy_test(dme_map("1R2T", grid=Grid(size=5, theta_range=(-0.1, 0.1))), "omega_T").holds is None
 
 
 def _claim_by_hand(m, field):
@@ -339,12 +352,12 @@ def _claim_by_hand(m, field):
 
 # Grids with no row at theta = +-10 deg exactly (there the side would depend on rounding).
 @pytest.mark.parametrize("mode, kwargs", [
-    ("2R1T", dict(grid=(30, 21))),
-    ("1R2T", dict(grid=(30, 21))),
-    ("1R2T", dict(z=0.31, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08), grid=41)),  # masked cells
+    ("2R1T", dict(size=(30, 21))),
+    ("1R2T", dict(size=(30, 21))),
+    ("1R2T", dict(z=0.31, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08), size=41)),  # masked cells
 ])
 def test_isotropy_test_against_the_map_arrays(mode, kwargs):
-    m = dme_map(mode, **kwargs)
+    m = dme_map(mode, grid=Grid(**kwargs))
     inner, outer, lines, better = _claim_by_hand(m, "omega_T")
     t = isotropy_test(m, "omega_T")
     assert (t.n_inner, t.n_outer, t.lines, t.lines_better) == (len(inner), len(outer), lines, better)
@@ -377,3 +390,16 @@ def test_summary_names_everything():
     assert text.count("; worst ") == 3 and text.count("claim \"isotropy is better") == 2
     assert "(and its mirror image theta=" in text
     assert "symmetry line" not in text and "theta -> -theta about the line theta = 0" in text
+
+
+def test_a_map_in_several_chunks_equals_one_batch():
+    """dme_map evaluates CHUNK poses at a time (the steps of its progress bar): the same numbers as one call."""
+    from rpm_casadi.analysis.maps import CHUNK, map_grid
+
+    g = Grid(size=(70, 70), z=0.31, theta_range=(-30 * DEG, 30 * DEG), second_range=(-0.08, 0.08))
+    assert 70 * 70 > CHUNK
+    m = dme_map("1R2T", grid=g, progress=True)
+    whole = dme_indices("1R2T", map_grid("1R2T", g).q)
+    assert np.array_equal(m.indices.reachable, whole.reachable) and 0 < (~whole.reachable).sum()
+    for name in ("omega_T", "omega_R", "condition"):
+        assert np.array_equal(m.field(name).ravel(), getattr(whole, name), equal_nan=True), name

@@ -10,6 +10,7 @@
 from .ellipsoids import RANK_RTOL, EllipsoidPart, part_from_grams, part_from_matrices, part_grams, sym_eigh, sym_eigvals
 from .indices import PARTS, DmeIndices, concat_indices, dme_function, dme_indices, part_rows
 from .maps import (
+                   CHUNK,
                    DEFAULT_GRID,
                    DEFAULT_RANGES,
                    DEFAULT_Z,
@@ -42,7 +43,7 @@ from .summary import (
 )
 
 __all__ = [
-    "CLAIM_BAND", "DEFAULT_GRID", "DEFAULT_RANGES", "DEFAULT_Z", "DmeIndices", "DmeMap", "EllipsoidPart",
+    "CHUNK", "CLAIM_BAND", "DEFAULT_GRID", "DEFAULT_RANGES", "DEFAULT_Z", "DmeIndices", "DmeMap", "EllipsoidPart",
     "Extremum", "Grid", "GridLike", "IsotropyTest", "MAP_FIELDS", "MAX_ANGLE", "MAX_GRID", "MAX_LENGTH", "MapGrid",
     "PARTS", "RANK_RTOL", "as_grid", "base_coordinates", "concat_indices", "dme_function", "dme_indices", "dme_map",
     "extrema", "isotropy_test", "map_grid", "mirror_symmetric", "no_valid_cell_error", "part_from_grams",
