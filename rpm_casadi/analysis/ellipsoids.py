@@ -60,7 +60,7 @@ __all__ = ["RANK_RTOL", "EllipsoidPart", "part_from_grams", "part_from_matrices"
 RANK_RTOL = 1e-6
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class EllipsoidPart:
     """Both ellipsoids of one part (rotation or translation) at N poses.
 

@@ -36,7 +36,7 @@ PARTS = {"R": slice(0, 3), "T": slice(3, 6), "P": slice(0, 6)}
 _MIN_PROJECTION = 1e-12
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DmeIndices:
     """Dynamic manipulability at N poses of one mode.
 

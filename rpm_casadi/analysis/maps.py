@@ -52,7 +52,7 @@ def second_coordinate(mode: str | Mode) -> str:
     return "x" if m.name == "1R2T" else "phi"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DmeMap:
     """The indices of one mode over a (theta, second) grid at height z.
 
@@ -123,7 +123,7 @@ def base_coordinates(second_name: str, q: np.ndarray) -> np.ndarray:
     return np.column_stack([theta, q[:, 1], z * np.tan(theta), z])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class MapGrid:
     """The poses of a map: a (theta, second) grid of one mode at height z.
 
@@ -192,7 +192,7 @@ def _range(values: tuple[float, float] | None, name: str, unit: str, bound: floa
     return lo, hi
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Grid:
     """The grid of a map (shared by :func:`dme_map` and :func:`~rpm_casadi.force_capability.capability_map`).
 

@@ -40,7 +40,7 @@ __all__ = ["CapabilityMap", "MAP_FIELDS", "capability_map"]
 MAP_FIELDS = {"margin": ("static capacity margin", "N, N m"), "accel_iso": ("isotropic acceleration", "m/s², rad/s²")}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class CapabilityMap:
     """The capability of one mode over a (theta, second) grid at height z.
 

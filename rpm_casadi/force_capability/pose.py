@@ -95,7 +95,7 @@ def scale_vector(mode: Mode, length: float = 1.0) -> NDArray:
     return np.array([1.0 / length if u == "rad" else 1.0 for u in mode.units])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Capability:
     """Force capability at rest at N poses (scalars and per-pose shapes without N for a single pose).
 

@@ -60,7 +60,7 @@ ForceLaw = Callable[[float, NDArray, NDArray], ArrayLike]
 Forces = ForceLaw | tuple[ArrayLike, ArrayLike] | ArrayLike
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SimulatedMotion:
     """A simulated motion at the output times; a :class:`~rpm_casadi.trajectories.MotionLike`.
 

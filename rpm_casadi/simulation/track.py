@@ -48,7 +48,7 @@ Plant = Callable[[NDArray, NDArray], tuple[NDArray, NDArray, NDArray]]
 Feedforward = Callable[[NDArray], NDArray]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Tracking:
     """A tracked motion at the step times.
 
