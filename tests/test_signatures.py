@@ -75,25 +75,22 @@ SYNONYMS = {"mechanism": "mech", "parameters": "params", "use_compiled": "compil
             "grid_size": "grid", "force_split": "split"}
 
 
+def _methods(name: str, cls: type) -> Iterator[tuple[str, Callable]]:
+    if "__init__" in vars(cls) or hasattr(cls, "__dataclass_fields__"):
+        yield f"{name}.__init__", cls.__init__
+    for attr, value in vars(cls).items():
+        if not attr.startswith("_") and (isinstance(value, (staticmethod, classmethod)) or inspect.isfunction(value)):
+            yield f"{name}.{attr}", getattr(cls, attr)
+
+
 def public_callables() -> Iterator[tuple[str, Callable]]:
     """(qualified name, callable) for every function, class constructor and public method in rc.__all__."""
     for name in sorted(rc.__all__):
         obj = getattr(rc, name)
-        if inspect.isclass(obj):
-            if issubclass(obj, BaseException):
-                continue  # the error tree: constructed by the package, documented in errors.py
-            if "__init__" in vars(obj) or hasattr(obj, "__dataclass_fields__"):
-                yield f"{name}.__init__", obj.__init__
-            for attr, value in vars(obj).items():
-                if attr.startswith("_"):
-                    continue
-                if isinstance(value, (staticmethod, classmethod)):
-                    yield f"{name}.{attr}", getattr(obj, attr)
-                elif inspect.isfunction(value):
-                    yield f"{name}.{attr}", value
-        elif inspect.isfunction(obj) or (callable(obj) and not inspect.ismodule(obj)):
-            if inspect.isfunction(obj):
-                yield name, obj
+        if inspect.isclass(obj) and not issubclass(obj, BaseException):  # the error tree: built by the package
+            yield from _methods(name, obj)
+        elif inspect.isfunction(obj):
+            yield name, obj
 
 
 def parameters(fn: Callable) -> list[inspect.Parameter]:
@@ -106,35 +103,28 @@ def parameters(fn: Callable) -> list[inspect.Parameter]:
 POSITIONAL = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
 
 
+def _kind(ps: list[inspect.Parameter], name: str) -> object:
+    return next((p.kind for p in ps if p.name == name), None)
+
+
 def violations(qualname: str, fn: Callable) -> set[str]:
     """The rules ``fn`` breaks, as ``"qualname: rule"``."""
     ps = parameters(fn)
     names = [p.name for p in ps]
-    out = set()
-    if sum(p.kind in POSITIONAL for p in ps) > 3:
-        out.add("positional")
-    if any(n in SYNONYMS for n in names):
-        out.add("names")
-    if "progress" in names:
-        p = ps[names.index("progress")]
-        if p.default is not False or p.kind is not inspect.Parameter.KEYWORD_ONLY:
-            out.add("progress")
-    if qualname in SPLITTERS:
-        if "split" not in names or ps[names.index("split")].kind is not inspect.Parameter.KEYWORD_ONLY:
-            out.add("split")
-    if "split" in names or qualname in SPLITTERS:
-        if any(n in SPLIT_KEYWORDS for n in names):
-            out.add("split keywords")
-    if qualname in MECH_FIRST:
-        if not names or names[0] != "mech":
-            out.add("mech first")
-    if "mech" in names and "mode" in names[names.index("mech") + 1:]:
-        out.add("no mode after mech")
-    if "mech" in names and "params" in names and ps[names.index("params")].kind is not inspect.Parameter.KEYWORD_ONLY:
-        out.add("params keyword")
-    if qualname == "simulate" and ("integrator" not in names or "method" in names):
-        out.add("integrator")
-    return {f"{qualname}: {rule}" for rule in out}
+    kw = inspect.Parameter.KEYWORD_ONLY
+    after_mech = names[names.index("mech") + 1:] if "mech" in names else []
+    rules = {
+        "positional": sum(p.kind in POSITIONAL for p in ps) > 3,
+        "names": any(n in SYNONYMS for n in names),
+        "progress": any(p.name == "progress" and (p.default is not False or p.kind is not kw) for p in ps),
+        "split": qualname in SPLITTERS and _kind(ps, "split") is not kw,
+        "split keywords": ("split" in names or qualname in SPLITTERS) and any(n in SPLIT_KEYWORDS for n in names),
+        "mech first": qualname in MECH_FIRST and names[:1] != ["mech"],
+        "no mode after mech": "mode" in after_mech,
+        "params keyword": "params" in after_mech and _kind(ps, "params") is not kw,
+        "integrator": qualname == "simulate" and ("integrator" not in names or "method" in names),
+    }
+    return {f"{qualname}: {rule}" for rule, broken in rules.items() if broken}
 
 
 ALL = list(public_callables())
