@@ -34,7 +34,7 @@ import qpsolvers
 sys.path.insert(0, os.path.dirname(__file__))
 from common import best_of, machine  # noqa: E402
 
-from rpm_casadi import DEFAULT_PARAMETERS  # noqa: E402
+from rpm_casadi import DEFAULT_PARAMETERS, ForceSplit  # noqa: E402
 from rpm_casadi.analysis import map_grid  # noqa: E402
 from rpm_casadi.force_capability import (  # noqa: E402
     capability_from_terms,
@@ -44,6 +44,7 @@ from rpm_casadi.force_capability import (  # noqa: E402
 from rpm_casadi.model import symbolic_model  # noqa: E402
 
 FMIN, FMAX = -2.6, 2.6
+SPLIT = ForceSplit(fmin=FMIN, fmax=FMAX)
 
 
 def per_pose_function(mode: str) -> ca.Function:
@@ -80,14 +81,14 @@ def main() -> None:
           f"{'us/pose vec':>12} {'us/pose LP':>11} {'speed-up':>9} {'feasible':>9} {'agree':>7}")
     rng = np.random.default_rng(0)
     for mode in ("1R2T", "2R1T"):
-        capability_map(mode, FMIN, FMAX, grid=args.grid)  # build and cache the graphs outside the timing
-        t_vec = best_of(lambda: capability_map(mode, FMIN, FMAX, grid=args.grid), args.repeat)  # noqa: B023
-        g = map_grid(mode, grid=args.grid)
+        capability_map(mode, split=SPLIT, grid=args.grid)  # build and cache the graphs outside the timing
+        t_vec = best_of(lambda: capability_map(mode, split=SPLIT, grid=args.grid), args.repeat)  # noqa: B023
+        g = map_grid(mode, args.grid)
         t_cas = best_of(lambda: rest_terms(DEFAULT_PARAMETERS, mode, g.q), args.repeat)  # noqa: B023
         terms = rest_terms(DEFAULT_PARAMETERS, mode, g.q)
         t_np = best_of(lambda: capability_from_terms(g.mode, g.q, terms.J, terms.M, terms.G, FMIN, FMAX),  # noqa: B023
                        args.repeat)
-        m = capability_map(mode, FMIN, FMAX, grid=args.grid)
+        m = capability_map(mode, split=SPLIT, grid=args.grid)
         idx = rng.choice(len(g.q), size=min(args.sample, len(g.q)), replace=False)
         fn = per_pose_function(mode)
         t0 = time.perf_counter()

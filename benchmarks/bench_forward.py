@@ -87,7 +87,7 @@ def main() -> None:
         errors = []
         for steps in (20, 40, 80, 160):
             t = np.linspace(0, motion.duration, steps + 1)
-            sim = simulate(m, motion.start, np.zeros(3), feedforward, t)
+            sim = simulate(m, motion.start, feedforward, times=t)
             errors.append(np.max(np.abs(sim.q - motion.evaluate(t)[0])))
         orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
         print(f"{mode} RK4 on the paper quintic (0.5 s), 20/40/80/160 steps: max error "
@@ -95,7 +95,8 @@ def main() -> None:
     m = Mechanism("1R2T")
     t = np.linspace(0, 0.15, 151)
     for method in ("rk4", "cvodes"):
-        sim = simulate(m, [0.05, 0.01, 0.25], [0.2, 0.05, 0.1], lambda t, q, qd: np.zeros(4), t, method=method)
+        sim = simulate(m, [0.05, 0.01, 0.25], lambda t, q, qd: np.zeros(4), times=t, qd0=[0.2, 0.05, 0.1],
+                       integrator=method)
         T, U = m.energy(sim.q, sim.qd)
         print(f"F = 0, 0.15 s, {method}: max |E - E0| = {np.max(np.abs(T + U - T[0] - U[0])):.2e} J "
               f"(T changes by {np.ptp(T):.3f} J)")

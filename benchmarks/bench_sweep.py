@@ -133,7 +133,7 @@ def designs_per_second(args) -> None:
     import numpy as np
 
     import rpm_casadi as rc
-    from rpm_casadi.sweep import dask_available, run_sweep
+    from rpm_casadi.sweep import Execution, SweepOptions, dask_available, run_sweep
     from rpm_casadi.sweep.run import _local_client
 
     traj = [m.sample(args.rate) for m in rc.paper_scenario()]
@@ -145,11 +145,12 @@ def designs_per_second(args) -> None:
     k = max(2, args.designs // 2)
     vary = {"a": f"0.08:0.10:{k}", "L": "0.32,0.34"}
 
-    def timed(label, **kw) -> None:
+    def timed(label, *, compiled, client=None) -> None:
         best = float("inf")
         for _ in range(2):  # best of two: the machine may be shared
             t0 = time.perf_counter()
-            r = run_sweep(vary, ["peak-force"], rate=args.rate, **kw)
+            r = run_sweep(vary, metrics=["peak-force"], options=SweepOptions(rate=args.rate, compiled=compiled),
+                          execution=Execution(client=client))
             best = min(best, time.perf_counter() - t0)
             assert np.all(r.table["status"] == "ok")
         results.append((label, len(r.table), best))
@@ -163,7 +164,8 @@ def designs_per_second(args) -> None:
             client, cluster = _local_client(w)
             try:
                 startup[w] = time.perf_counter() - t0
-                run_sweep({"a": "0.081,0.082"}, ["peak-force"], rate=args.rate, client=client, compiled=True)
+                run_sweep({"a": "0.081,0.082"}, metrics=["peak-force"],
+                          options=SweepOptions(rate=args.rate, compiled=True), execution=Execution(client=client))
                 timed(f"local Dask cluster, {w} worker{'s' if w > 1 else ''} (started)", client=client,
                       compiled=True)
             finally:

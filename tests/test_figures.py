@@ -35,10 +35,11 @@ def test_phase_legend_inside(modes):
 
 @pytest.mark.parametrize("modes", [["1R2T"], ["1R2T", "2R1T"]])
 def test_capability_one_legend_under_the_panels(modes):
+    from rpm_casadi import ForceSplit
     from rpm_casadi.force_capability import capability_map
     from rpm_casadi.plotting.capability import _figure as capability_figure
 
-    fig = capability_figure([capability_map(m, -2.6, 2.6, grid=21) for m in modes], None)
+    fig = capability_figure([capability_map(m, split=ForceSplit(fmin=-2.6, fmax=2.6), grid=21) for m in modes], None)
     assert all(ax.get_legend() is None for ax in fig.axes)  # none over the data
     assert len(fig.legends) == 1
     legend_inside(fig)
