@@ -46,6 +46,9 @@ if TYPE_CHECKING:
 
 __all__ = ["METRICS", "Metric", "MetricContext", "metric_columns", "register_metric", "resolve_metrics"]
 
+#: How to give the bounds a metric needs.
+BOUNDS_HINT = "give fmin and fmax (split=ForceSplit(fmin=..., fmax=...); --fmin, --fmax)"
+
 
 class MetricContext(Protocol):
     """What a metric sees of one design: its parameters, the task and the sweep's options (SI units)."""
@@ -119,7 +122,8 @@ def resolve_metrics(names: str | Iterable[str], *, bounds: bool) -> list[Metric]
         if why:
             raise InputError(f"metric {n} is not available: {why}")
         if m.needs_bounds and not bounds:
-            raise InputError(f"metric {n} needs finite force bounds: give fmin and fmax (--fmin, --fmax)")
+            raise InputError(f"metric {n} needs finite force bounds: "
+                         + BOUNDS_HINT)
         out.append(m)
     return out
 
@@ -156,7 +160,8 @@ register_metric(Metric("peak-force", tuple(f"peak_f{i}" for i in range(1, 5)), (
 # -- time-optimal ----------------------------------------------------------------------
 def _time_optimal(ctx: MetricContext) -> dict[str, float]:
     if ctx.fmin is None or ctx.fmax is None:
-        raise InputError("metric time-optimal needs finite force bounds: give fmin and fmax (--fmin, --fmax)")
+        raise InputError("metric time-optimal needs finite force bounds: "
+                         + BOUNDS_HINT)
     grid = DEFAULT_GRID if ctx.topp_grid is None else ctx.topp_grid
     total = 0.0
     for path in ctx.task.paths():
@@ -201,7 +206,8 @@ def _capability(ctx: MetricContext) -> dict[str, float]:
     margin over those cells [N, N m mixed], negative where a cell is infeasible.
     """
     if ctx.fmin is None or ctx.fmax is None:
-        raise InputError("metric capability needs finite force bounds: give fmin and fmax (--fmin, --fmax)")
+        raise InputError("metric capability needs finite force bounds: "
+                         + BOUNDS_HINT)
     feasible = reachable = 0
     margins = []
     for mode in OPERATION_MODES:
