@@ -142,13 +142,13 @@ class TimeOptimalMotion(Motion):
     dynamics : PathDynamics
     """
 
-    def __init__(self, path: Path, law: PhasePlaneLaw, mechanism: Mechanism, *, t0: float, split: ForceSplit,
+    def __init__(self, path: Path, law: PhasePlaneLaw, mech: Mechanism, *, t0: float, split: ForceSplit,
                  constraints: tuple[Constraint, ...], controllable: NDArray, shrink: float,
                  max_excess: float | None, iterations: int, scheme: str, dynamics: PathDynamics,
                  timings: dict[str, float], rows: ForceRows, general: Sequence[Rows]) -> None:
-        super().__init__(path, law, t0=t0, mode=mechanism.mode.name)
+        super().__init__(path, law, t0=t0, mode=mech.mode.name)
         self.law: PhasePlaneLaw = law
-        self.mechanism = mechanism
+        self.mechanism = mech
         self.split, self.constraints = split, constraints
         self.fmin, self.fmax = split.lower, split.upper
         speeds = [c for c in constraints if isinstance(c, ActuatorSpeed)]
@@ -425,7 +425,7 @@ def _coarse(grid_size: int, shrink: float, whose: str, exc: Exception | None = N
                        f"leaves no motion{cause}; use more gridpoints (grid=)")
 
 
-def time_optimal(path: Path, mechanism: Mechanism | str, *, split: SplitLike,
+def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
                  constraints: Iterable[Constraint] = (), grid: int | ArrayLike = DEFAULT_GRID,
                  progress: bool = False, scheme: str = "interpolation", verify: bool = True, check: int = 8,
                  max_iterations: int = 8, x_cap: float = X_CAP, t0: float = 0.0, params: Any = None,
@@ -443,7 +443,7 @@ def time_optimal(path: Path, mechanism: Mechanism | str, *, split: SplitLike,
     ----------
     path : Path
         ``q(s)``, s in [0, 1], in the mode's coordinates (:class:`SegmentPath`, :class:`SplinePath`).
-    mechanism : Mechanism, or a mode name / Mode
+    mech : Mechanism, or a mode name / Mode
         A 3-DOF operation mode (1R2T or 2R1T). A name builds ``Mechanism(mode, params, compiled=compiled)``.
     split : ForceSplit (or a method name, which has no bounds and is refused)
         Its finite bounds ``fmin``, ``fmax`` [N, N, N, N m] are the feasibility condition; its
@@ -493,7 +493,7 @@ def time_optimal(path: Path, mechanism: Mechanism | str, *, split: SplitLike,
     fs = _finite_split(split)
     cons = _constraints(constraints)
     s = check_grid(grid)
-    mech = path_mechanism(mechanism, path, params=params, compiled=compiled)
+    mech = path_mechanism(mech, path, params=params, compiled=compiled)
     ds = np.diff(s)
     K = len(ds)
 
