@@ -76,7 +76,7 @@ if TYPE_CHECKING:
         solve_trajectories,
         solve_trajectory,
     )
-    from .optimal import OptimalMotion, OptimalPhase, optimize
+    from .optimal import IpoptOptions, OptimalMotion, OptimalPhase, OptimalProblem, Refinement, optimize
     from .simulation import SimulatedMotion, simulate
     from .sweep import sweep
     from .topp import TimeOptimalMotion, time_optimal
@@ -93,7 +93,8 @@ _LAZY = {
     "SimulatedMotion": "simulation", "simulate": "simulation",
     "TimeOptimalMotion": "topp", "time_optimal": "topp",
     "sweep": "sweep",
-    "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal",
+    "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal", "OptimalProblem": "optimal",
+    "IpoptOptions": "optimal", "Refinement": "optimal",
 }
 
 
@@ -112,9 +113,10 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
-    "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError", "KinematicState", "MODES",
-    "Mechanism", "Mode", "Motion", "MotionLike", "OptimalMotion", "OptimalPhase", "ParameterError", "Parameters",
-    "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "RpmError", "Scenario", "SegmentPath", "SimulatedMotion",
+    "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError", "IpoptOptions",
+    "KinematicState", "MODES", "Mechanism", "Mode", "Motion", "MotionLike", "OptimalMotion", "OptimalPhase",
+    "OptimalProblem", "ParameterError", "Parameters", "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "Refinement",
+    "RpmError", "Scenario", "SegmentPath", "SimulatedMotion",
     "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory", "WorkspaceError",
     "__version__", "capability", "capability_map", "distribute", "distribute_state", "dme_indices", "dme_map",
     "get_mode", "load_parameters", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate",

@@ -1,9 +1,13 @@
-"""Optimal motions (rc.optimize): replayed through the model, against the time-optimal law, local optimality of
-the effort, the switch configuration, the mechanism limits, errors."""
+"""Optimal motions (rc.optimize, rc.OptimalProblem): replayed through the model, against the time-optimal law, local
+optimality of the effort, the switch configuration, the mechanism limits, an open problem with a user's constraint and
+cost, the motion protocol, progress, errors."""
 
+import contextlib
 import dataclasses
+import inspect
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -11,38 +15,52 @@ import rpm_casadi as rc
 from rpm_casadi import InfeasibleError, InputError, Mechanism, WorkspaceError
 from rpm_casadi.description.workspace import LIMIT_NAMES, limit_bounds
 from rpm_casadi.model.batch import evaluate
-from rpm_casadi.optimal import check_switch, is_switch, optimize
+from rpm_casadi.optimal import IpoptOptions, OptimalProblem, Refinement, check_switch, is_switch, optimize
 from rpm_casadi.optimal.problem import DEFAULT_LIMITS
-from rpm_casadi.trajectories import PAPER_DURATION, PAPER_POSES, SegmentPath, Trajectory, paper_motion
+from rpm_casadi.trajectories import (
+    PAPER_DURATION,
+    PAPER_POSES,
+    MotionLike,
+    Scenario,
+    SegmentPath,
+    Trajectory,
+    paper_motion,
+)
 
 FMIN, FMAX = -5.0, 5.0
+SPLIT = rc.ForceSplit("exact", fmin=FMIN, fmax=FMAX)
 START, END = PAPER_POSES["1R2T"]
 END2 = PAPER_POSES["2R1T"][1]
 
 
-def _effort(traj: Trajectory, **kw) -> float:
+def _exact(traj: Trajectory, bounded: bool = True, params=None):
+    """The model's bounded exact split of a sampled motion (independent of the NLP)."""
+    kw = {"fmin": FMIN, "fmax": FMAX} if bounded else {}
+    return rc.solve_trajectory(traj, params=params, method="exact", **kw)
+
+
+def _effort(traj: Trajectory, bounded: bool = False) -> float:
     """Integral of F^T F [N^2 s] with the exact split, trapezoidal on the samples (independent of the NLP's sum)."""
-    F = rc.solve_trajectory(traj, method="exact", **kw).F
+    F = _exact(traj, bounded).F
     return float(np.trapezoid(np.sum(F**2, axis=1), traj.t))
 
 
 @pytest.fixture(scope="module")
 def effort():
-    return optimize(START, END, mode="1R2T", objective="effort", duration=PAPER_DURATION, fmin=FMIN, fmax=FMAX,
-                    intervals=30)
+    return optimize("1R2T", START, END, objective="effort", duration=PAPER_DURATION, split=SPLIT, intervals=30)
 
 
 @pytest.fixture(scope="module")
 def fastest():
-    return optimize(START, END, mode="1R2T", objective="time", fmin=FMIN, fmax=FMAX, intervals=30)
+    return optimize("1R2T", START, END, objective="time", split=SPLIT, intervals=30)
 
 
 @pytest.fixture(scope="module")
 def reconfiguration():
-    return optimize(START, END2, objective="time", fmin=FMIN, fmax=FMAX, intervals=20)
+    return optimize(None, START, END2, objective="time", split=SPLIT, intervals=20)
 
 
-@pytest.mark.parametrize("which", ["effort", "fastest"])
+@pytest.mark.parametrize("which", ["effort", pytest.param("fastest", marks=pytest.mark.slow)])
 def test_replayed_forces_are_the_optimisers_and_within_the_bounds(which, request):
     m = request.getfixturevalue(which)
     ph = m.phases[0]
@@ -60,7 +78,7 @@ def test_replayed_forces_are_the_optimisers_and_within_the_bounds(which, request
     assert np.max(np.abs(F_exact - F_opt)) < 1e-3 * FMAX
     # The sampled motion through solve_trajectory: feasible everywhere, between the nodes too.
     traj = m.sample(2000 / m.duration)[0]
-    sol = rc.solve_trajectory(traj, method="exact", fmin=FMIN, fmax=FMAX)
+    sol = _exact(traj)
     assert sol.distribution.all_feasible
     assert np.all(sol.F >= FMIN - 1e-9) and np.all(sol.F <= FMAX + 1e-9)
     assert m.max_violation <= 1e-9
@@ -85,8 +103,9 @@ def test_samples_follow_the_exact_chain(effort):
     assert np.max(np.abs(fdd - traj.qdd[1:-1])[same]) < 1e-6
 
 
+@pytest.mark.slow
 def test_time_on_the_segment_is_the_time_optimal_law(fastest):
-    seg = optimize(START, END, mode="1R2T", objective="time", fmin=FMIN, fmax=FMAX, intervals=40, segment=True)
+    seg = optimize("1R2T", START, END, objective="time", split=SPLIT, intervals=40, segment=True)
     topp = rc.time_optimal(SegmentPath(START, END, mode="1R2T"), "1R2T", FMIN, FMAX, grid=1000)
     assert seg.duration == pytest.approx(topp.duration, rel=1e-2)
     # The path stays on the segment.
@@ -100,8 +119,8 @@ def test_time_on_the_segment_is_the_time_optimal_law(fastest):
 
 def test_effort_is_below_the_quintics(effort):
     quintic = paper_motion("1R2T", PAPER_DURATION).sample(200.0)
-    e_opt = _effort(effort.sample(200.0)[0], fmin=FMIN, fmax=FMAX)
-    e_quintic = _effort(quintic, fmin=FMIN, fmax=FMAX)
+    e_opt = _effort(effort.sample(200.0)[0], bounded=True)
+    e_quintic = _effort(quintic, bounded=True)
     assert e_opt < 0.9 * e_quintic
     assert effort.objective_value == pytest.approx(e_opt, rel=2e-2)
 
@@ -131,6 +150,7 @@ def test_effort_is_a_local_optimum(effort, rng):
     assert raised == 6
 
 
+@pytest.mark.slow
 def test_switch_configuration(reconfiguration):
     m = reconfiguration
     p1, p2 = m.phases
@@ -146,11 +166,12 @@ def test_switch_configuration(reconfiguration):
     assert trajs[1].t[0] == pytest.approx(trajs[0].t[-1])  # t runs on over the switch
     assert m.duration == pytest.approx(p1.duration + p2.duration)
     for tr in trajs:
-        assert rc.solve_trajectory(tr, method="exact", fmin=FMIN, fmax=FMAX).distribution.all_feasible
+        assert _exact(tr).distribution.all_feasible
 
 
+@pytest.mark.slow
 def test_free_switch_beats_the_papers(reconfiguration):
-    fixed = optimize(START, END2, objective="time", fmin=FMIN, fmax=FMAX, intervals=20, switch=(0.0, 0.230))
+    fixed = optimize(None, START, END2, objective="time", split=SPLIT, intervals=20, switch=(0.0, 0.230))
     np.testing.assert_allclose(fixed.switch_pose, [0, 0, 0, 0.23], atol=1e-12)
     np.testing.assert_allclose(fixed.phases[0].q[-1], [0, 0, 0.23], atol=1e-9)
     assert reconfiguration.duration < fixed.duration
@@ -162,6 +183,7 @@ def _limit_values(traj: Trajectory, params=None) -> np.ndarray:
     return evaluate(mech.functions["limits"], len(traj.q), traj.q)[0]
 
 
+@pytest.mark.slow
 def test_stays_within_the_mechanism_limits(fastest):
     """Tightened limits of the parameters (d4 and d1's stroke) that the default optimum breaks between its ends
     hold at every output sample of the optimum with them (at a rate not tied to the nodes)."""
@@ -175,14 +197,14 @@ def test_stays_within_the_mechanism_limits(fastest):
     # ... the optimum without them is not (d4 overshoots the end's d4 = 0 by more than 5 mrad).
     free = _limit_values(fastest.sample(997.0)[0])
     assert free[:, i4].max() > hi[i4] + 1e-3
-    m = optimize(START, END, mode="1R2T", objective="time", fmin=FMIN, fmax=FMAX, intervals=30, params=p)
+    m = optimize("1R2T", START, END, objective="time", split=SPLIT, intervals=30, params=p)
     for rate in (997.0, 5000.0 / m.duration):
         traj = m.sample(rate)[0]
         v = _limit_values(traj, p)
         assert np.all(v >= lo) and np.all(v <= hi), LIMIT_NAMES[int(np.argmax(np.maximum(lo - v, v - hi).max(0)))]
         assert v[:, i4].max() > hi[i4] - 1e-3  # (the limit is what shapes the motion: it is reached)
         # And the motion is still one within the force bounds, through the API with the same parameters.
-        assert rc.solve_trajectory(traj, params=p, method="exact", fmin=FMIN, fmax=FMAX).distribution.all_feasible
+        assert _exact(traj, params=p).distribution.all_feasible
     assert m.duration > fastest.duration  # a constraint more: no faster
     assert v[:, i1].min() >= lo[i1]
 
@@ -190,16 +212,16 @@ def test_stays_within_the_mechanism_limits(fastest):
 def test_end_poses_outside_the_mechanism_limits():
     p = dataclasses.replace(rc.DEFAULT_PARAMETERS, d4_range=(-0.05, 0.05))  # START has d4 = -0.119 rad
     with pytest.raises(WorkspaceError, match="start pose breaks the mechanism limit d4.*d4_range") as info:
-        optimize(START, END, mode="1R2T", fmin=FMIN, fmax=FMAX, params=p)
+        optimize("1R2T", START, END, split=SPLIT, params=p)
     assert info.value.limit == "d4" and info.value.limb == 3 and info.value.value < -0.05
     p = dataclasses.replace(rc.DEFAULT_PARAMETERS, z_min=0.24)  # END has z = 230 mm
     with pytest.raises(WorkspaceError, match="end pose breaks the mechanism limit z") as info:
-        optimize(START, END, mode="1R2T", fmin=FMIN, fmax=FMAX, params=p)
+        optimize("1R2T", START, END, split=SPLIT, params=p)
     assert info.value.limit == "z"
     # The fixed switch configuration too.
     p = dataclasses.replace(rc.DEFAULT_PARAMETERS, d2_range=(0.0, 0.3))
     with pytest.raises(WorkspaceError, match="switch pose breaks the mechanism limit d2"):
-        optimize((0.0, 0.0, 0.28), (0.0, 0.0, 0.28), fmin=FMIN, fmax=FMAX, switch=(0.0, 0.23), params=p)
+        optimize(None, (0.0, 0.0, 0.28), (0.0, 0.0, 0.28), split=SPLIT, switch=(0.0, 0.23), params=p)
 
 
 def test_check_switch():
@@ -215,35 +237,88 @@ def test_check_switch():
     ({"objective": "fastest"}, "unknown objective"),
     ({"objective": "effort"}, "needs a duration"),
     ({"objective": "time", "duration": 1.0}, "do not give a duration"),
-    ({"fmin": 5.0, "fmax": -5.0}, "greater than fmax"),
-    ({"fmin": None, "fmax": None}, "needs finite fmin and fmax"),
+    ({"split": "exact"}, "needs finite fmin and fmax"),
     ({"margin": -1.0}, "margin"),
     ({"intervals": 1}, "intervals"),
     ({"switch": (0.0, 0.23)}, "reconfiguration"),
+    ({"params": dataclasses.replace(rc.DEFAULT_PARAMETERS, g=9.8), "mech": Mechanism("1R2T")}, "its own parameters"),
+    ({"mech": "4DOF"}, "1R2T or 2R1T"),
+    ({"ipopt": {"max_iter": 3}}, "IpoptOptions"),
 ])
 def test_bad_input(kw, match):
-    args = {"mode": "1R2T", "objective": "time", "fmin": FMIN, "fmax": FMAX, **kw}
+    args = {"mech": "1R2T", "objective": "time", "split": SPLIT, **kw}
+    mech = args.pop("mech")
     with pytest.raises(InputError, match=match):
-        optimize(START, END, **args)
+        optimize(mech, START, END, **args)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"tol": 0.0}, "tol"), ({"max_iter": 0}, "max_iter"), ({"max_iter": 2.5}, "max_iter"),
+    ({"print_level": 13}, "print_level"), ({"mu_strategy": "fast"}, "mu_strategy"), ({"extra": {1: 2}}, "extra"),
+])
+def test_bad_ipopt_options(kw, match):
+    with pytest.raises(InputError, match=match):
+        IpoptOptions(**kw)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"max_solves": 0}, "max_solves"), ({"points": 0}, "points"), ({"tolerance": -1.0}, "tolerance"),
+    ({"tolerance": math.nan}, "tolerance"),
+])
+def test_bad_refinement(kw, match):
+    with pytest.raises(InputError, match=match):
+        Refinement(**kw)
+
+
+def test_weights_need_a_split_that_uses_them():
+    with pytest.raises(InputError, match="does not use weights"):
+        optimize("1R2T", START, END, split=rc.ForceSplit("zero-reaction", weights=[1, 2, 3, 4], fmin=-5, fmax=5))
+
+
+def test_identical_poses_are_refused():
+    """Issue 18 item 7: the same start and end pose is no motion (it gave a 1 ms 'motion'), as in SegmentPath."""
+    with pytest.raises(InputError, match="same pose"):
+        optimize("1R2T", START, START, split=SPLIT, intervals=10)
+    with pytest.raises(InputError, match="same pose"):
+        OptimalProblem("2R1T", END2, list(END2), objective="effort", duration=1.0, intervals=10)
+    # A reconfiguration whose fixed switch is its start (or end): one phase would not move.
+    with pytest.raises(InputError, match="start pose is the fixed switch configuration.*2R1T"):
+        optimize(None, (0.0, 0.0, 0.23), END2, split=SPLIT, switch=(0.0, 0.23), intervals=10)
+    with pytest.raises(InputError, match="end pose is the fixed switch configuration.*1R2T"):
+        optimize(None, START, (0.0, 0.0, 0.23), split=SPLIT, switch=(0.0, 0.23), intervals=10)
+
+
+def test_signature_keywords_only():
+    """At most three positional parameters (mechanism, start, end); every option keyword-only."""
+    for f in (optimize, OptimalProblem):
+        params = list(inspect.signature(f).parameters.values())
+        positional = [p.name for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+        assert positional == ["mech", "start", "end"]
+    with pytest.raises(TypeError):
+        optimize(START, END, "1R2T", "effort", 1.0, -5, 5)  # the old positional form
 
 
 def test_unreachable_and_infeasible():
     with pytest.raises(WorkspaceError, match="start pose is unreachable.*limb"):
-        optimize((0.0, 0.0, 0.5), END, mode="1R2T", fmin=FMIN, fmax=FMAX)
+        optimize("1R2T", (0.0, 0.0, 0.5), END, split=SPLIT)
     with pytest.raises(WorkspaceError, match="margin"):
-        optimize(START, END, mode="1R2T", fmin=FMIN, fmax=FMAX, margin=0.3)
+        optimize("1R2T", START, END, split=SPLIT, margin=0.3)
     with pytest.raises(InputError, match="outside the pose limits"):
-        optimize(START, (0.0, 0.0, 0.12), mode="1R2T", fmin=FMIN, fmax=FMAX)
+        optimize("1R2T", START, (0.0, 0.0, 0.12), split=SPLIT)
     with pytest.raises(InfeasibleError, match="static load"):
-        optimize(START, END, mode="1R2T", fmin=-0.5, fmax=0.5)
+        optimize("1R2T", START, END, split=rc.ForceSplit("exact", fmin=-0.5, fmax=0.5))
+
+
+@pytest.mark.slow
+def test_too_short_is_infeasible():
     # Feasible at rest, but 20 ms is too short for the bounds (the time objective finds about 90 ms).
     with pytest.raises(InfeasibleError, match="Infeasible_Problem_Detected"):
-        optimize(START, END, mode="1R2T", objective="effort", duration=0.02, fmin=FMIN, fmax=FMAX, intervals=10)
+        optimize("1R2T", START, END, objective="effort", duration=0.02, split=SPLIT, intervals=10)
 
 
 def test_not_converging_is_a_convergence_error():
     with pytest.raises(rc.ConvergenceError, match="Maximum_Iterations_Exceeded after 3 iterations") as info:
-        optimize(START, END, mode="1R2T", fmin=FMIN, fmax=FMAX, intervals=10, ipopt_options={"max_iter": 3})
+        optimize("1R2T", START, END, split=SPLIT, intervals=10, ipopt=IpoptOptions(max_iter=3))
     assert info.value.iterations == 3 and isinstance(info.value, rc.SolverError)
 
 
@@ -251,10 +326,141 @@ def test_effort_without_force_bounds():
     """Unbounded actuators: the least-effort motion exists (the static check must not demand finite bounds),
     and its forces still balance the model's generalised forces."""
     q0, q1 = PAPER_POSES["1R2T"]
-    m = optimize(q0, q1, mode="1R2T", objective="effort", duration=1.0, intervals=10)
+    m = optimize(Mechanism("1R2T"), q0, q1, objective="effort", duration=1.0, intervals=10)
     traj = m.sample(200.0)[0]
     mech = Mechanism("1R2T")
     st = mech.state(traj.q, traj.qd, traj.qdd)
-    F = rc.distribute_state(st, method="pinv").F
+    F = rc.distribute_state(st, method="pinv").F  # (any split: the bounds are infinite)
     assert np.allclose(np.einsum("nij,ni->nj", st.J, F), st.tau, atol=1e-9)
     assert m.duration == pytest.approx(1.0)
+
+
+# -- the open problem -------------------------------------------------------------------------------------------------
+ZMAX = 0.26  # [m]: the least-effort motion over 5 s climbs to z = 300 mm (the pose limit); this keeps it lower
+THETA_COST = 20.0  # weight of the added cost THETA_COST * integral theta^2 dt [N^2 s / rad^2 s]
+
+
+def _capped(points: int | None, cost: bool) -> rc.OptimalMotion:
+    prob = OptimalProblem("1R2T", START, END, objective="effort", duration=PAPER_DURATION, split=SPLIT, intervals=20)
+    ph = prob.phases[0]
+    assert ph.q.shape == (3, 21) and ph.qd.shape == (3, 21) and ph.qdd.shape == (3, 20) and ph.F.shape == (4, 40)
+    prob.subject_to(ph.q[2, :] <= ZMAX)  # at every node
+    if points is not None:  # and at `points` + 1 instants of every interval
+        prob.subject_to(ph.between(points)[0][2, :] <= ZMAX)
+    if cost:
+        prob.add_cost(THETA_COST * ph.h * ca.sumsqr(ph.q[0, :]))
+    return prob.solve()
+
+
+@pytest.fixture(scope="module")
+def capped():
+    return {"nodes": _capped(None, False), "between": _capped(4, False), "cost": _capped(4, True)}
+
+
+def test_open_problem_constraint_holds_between_the_nodes(capped, effort):
+    """A user's constraint z <= 260 mm: the unconstrained optimum breaks it; with it at the nodes only, the motion
+    between the nodes still does (by more than IPOPT's tolerance); at 5 points per interval too, every output sample
+    at 5 kHz honours it. The motions are still within the force bounds, between the nodes too."""
+    z_nodes = capped["nodes"].sample(5000.0)[0].q[:, 2]
+    assert z_nodes.max() > ZMAX + 1e-6
+    assert np.max(capped["nodes"].phases[0].q[:, 2]) <= ZMAX + 1e-8
+    for name in ("between", "cost"):
+        traj = capped[name].sample(5000.0)[0]
+        assert traj.q[:, 2].max() <= ZMAX + 1e-7, name
+        assert traj.q[:, 2].max() > ZMAX - 1e-4, name  # (active: it shapes the motion)
+        assert _exact(traj).distribution.all_feasible
+    # (without it, the least effort climbs above ZMAX)
+    assert effort.sample(1000.0)[0].q[:, 2].max() > ZMAX + 0.02
+
+
+def test_open_problem_cost_is_honoured(capped):
+    """The added cost trades effort for less tilt: recomputed from 5 kHz samples with the model's split (not the
+    NLP's sums), the tilt integral falls, the effort rises, and the sum of both is lower than without the cost."""
+    base, tilted = capped["between"], capped["cost"]
+    tr0, tr1 = base.sample(5000.0)[0], tilted.sample(5000.0)[0]
+    th0, th1 = (float(np.trapezoid(tr.q[:, 0] ** 2, tr.t)) for tr in (tr0, tr1))
+    e0, e1 = _effort(tr0, bounded=True), _effort(tr1, bounded=True)
+    assert th1 < 0.7 * th0
+    assert e1 >= e0 * (1 - 1e-3)
+    assert e1 + THETA_COST * th1 < e0 + THETA_COST * th0
+    # The result reports the objective and the added cost apart, each as the NLP sums it.
+    ph = tilted.phases[0]
+    h = ph.duration / ph.intervals
+    assert tilted.added_cost == pytest.approx(THETA_COST * h * np.sum(ph.q[:, 0] ** 2), rel=1e-9)
+    assert base.added_cost == 0.0
+    assert tilted.objective_value == pytest.approx(e1, rel=2e-2)
+
+
+@pytest.fixture(scope="module")
+def two_phases():
+    """A reconfiguration through the paper's switch, least effort, with a user's constraint tying the phases:
+    the 2R1T phase ends where the 1R2T phase's theta at its middle node is, mirrored (a constraint across phases)."""
+    prob = OptimalProblem(None, START, END2, objective="effort", duration=1.0, split=SPLIT, intervals=8,
+                          switch=(0.0, 0.23))
+    assert [ph.mode for ph in prob.phases] == ["1R2T", "2R1T"]
+    p1, p2 = prob.phases
+    assert float(ca.evalf(p2.t0)) == pytest.approx(1.0)  # (fixed durations: t0 is a number)
+    prob.subject_to(p2.q[2, 4] >= p1.q[2, 4] + 0.01)
+    with pytest.raises(InputError, match="scalar"):
+        prob.add_cost(p1.q)
+    return prob.solve()
+
+
+def test_open_problem_across_phases(two_phases):
+    p1, p2 = two_phases.phases
+    assert p2.q[4, 2] >= p1.q[4, 2] + 0.01 - 1e-8
+    assert p2.t0 == pytest.approx(p1.t_end) and p1.t_end == pytest.approx(1.0)
+    np.testing.assert_allclose(two_phases.switch_pose, [0, 0, 0, 0.23], atol=1e-12)
+
+
+def test_result_is_a_scenario_of_motions(two_phases, effort):
+    """The motion protocol: an OptimalMotion is a Scenario; each phase is a MotionLike; sample gives a list."""
+    reconfiguration = two_phases
+    for m in (reconfiguration, effort):
+        assert isinstance(m, Scenario) and len(m) == len(m.phases)
+        for ph in m:
+            assert isinstance(ph, MotionLike)
+            traj = ph.sample(200.0)
+            assert isinstance(traj, Trajectory) and traj.t[0] == pytest.approx(ph.t0)
+            assert traj.t[-1] == pytest.approx(ph.t_end)
+        trajs = m.sample(200.0)
+        assert isinstance(trajs, list) and [t.mode.name for t in trajs] == m.modes
+        assert m.duration == pytest.approx(sum(ph.duration for ph in m.phases))
+    # evaluate over the whole scenario: the phase that holds the times (the start of the 2R1T phase is its)
+    p1, p2 = reconfiguration.phases
+    q, qd, _ = reconfiguration.evaluate([p2.t0, p2.t_end])
+    np.testing.assert_allclose(q[1], END2, atol=1e-9)
+    np.testing.assert_allclose(q[0], p2.q[0], atol=1e-12)
+
+
+def test_progress_counts_ipopt_iterations(monkeypatch):
+    """progress=True advances a bar once per IPOPT iteration, over all solves; without it no bar is asked for."""
+    import rpm_casadi.optimal.solve as solve_module
+
+    counts: list[float] = []
+
+    class Bar:
+        def update(self, n: float = 1) -> None:
+            counts.append(n)
+
+        def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
+            pass
+
+    @contextlib.contextmanager
+    def fake_bar(total, *, desc, progress=False, unit="it"):
+        assert desc == "optimize"
+        yield Bar()
+
+    monkeypatch.setattr(solve_module, "progress_bar", fake_bar)
+    monkeypatch.setattr(solve_module, "shows_progress", lambda progress: progress)
+    m = optimize("1R2T", START, END, objective="effort", duration=1.0, split=SPLIT, intervals=10, progress=True)
+    assert sum(counts) == m.iterations > 0
+    counts.clear()
+    optimize("1R2T", START, END, objective="effort", duration=1.0, split=SPLIT, intervals=10)
+    assert counts == []
+
+
+def test_progress_is_silent_off_a_terminal(capsys):
+    optimize("1R2T", START, END, objective="effort", duration=1.0, split=SPLIT, intervals=10, progress=True)
+    out, err = capsys.readouterr()
+    assert out == "" and err == ""

@@ -9,13 +9,22 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..description import Mode, check_bounds
+from ..description import Mode
+from ..distribution import ForceSplit
 from ..errors import InfeasibleError, InputError
 from ..io.atomic import atomic_write_files, write_text
 from ..io.forces_csv import forces_csv_text
 from ..io.targets import check_output_paths, is_stdout
 from ..mechanism import ForceSolution, solve_trajectories
-from ..optimal import DEFAULT_INTERVALS, DEFAULT_MARGIN, OBJECTIVES, OptimalMotion, check_objective, optimize
+from ..optimal import (
+    DEFAULT_INTERVALS,
+    DEFAULT_MARGIN,
+    OBJECTIVES,
+    IpoptOptions,
+    OptimalMotion,
+    check_objective,
+    optimize,
+)
 from ..plotting.forces import render_forces
 from ..plotting.optimal import path_figure_name, render_optimal_path
 from ..trajectories import PAPER_POSES
@@ -134,27 +143,27 @@ def run(args: argparse.Namespace) -> int:
     if not 2 <= args.intervals <= 100_000:
         raise InputError(f"--intervals must be from 2 to 100000, got {args.intervals}")
     params = load_params(args)
-    weights = parse_floats(args.weights, 4, "--weights") if args.weights else None
-    lo, hi = check_bounds(
-        parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None,
-        parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None)
+    split = ForceSplit(
+        args.method, weights=parse_floats(args.weights, 4, "--weights") if args.weights else None,
+        fmin=parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None,
+        fmax=parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None)
     vmax = parse_floats(args.vmax, 4, "--vmax", allow_single=True, allow_inf=True) if args.vmax else None
     mode, start, end = _poses(args)
     switch = parse_switch(args.switch) if args.switch else None
-    if objective == "time" and not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+    if objective == "time" and not split.finite:
         raise InputError("--objective time needs finite --fmin and --fmax (else the motion could be arbitrarily fast)")
 
     t0 = time.perf_counter()
     try:
-        motion = optimize(start, end, mode=mode, objective=objective, duration=args.duration, fmin=lo, fmax=hi,
-                          vmax=vmax, margin=margin, weights=weights, params=params, intervals=args.intervals,
-                          switch=switch, jit=args.jit)
+        motion = optimize(mode, start, end, objective=objective, split=split, duration=args.duration, vmax=vmax,
+                          margin=margin, params=params, intervals=args.intervals, switch=switch,
+                          ipopt=IpoptOptions(jit=args.jit), progress=True)
     except InfeasibleError as exc:
         print(f"rpm-casadi optimize: infeasible: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_INFEASIBLE
     check_memory(sum(sample_count(p.duration, args.rate) for p in motion.phases), BYTES_PER_SAMPLE["solve"])
-    solutions = solve_trajectories(motion.sample(args.rate), params, method=args.method, weights=weights,
-                                   fmin=lo, fmax=hi)
+    solutions = solve_trajectories(motion.sample(args.rate), params, method=split.method, weights=split.weights,
+                                   fmin=split.lower, fmax=split.upper)
     wall = time.perf_counter() - t0
 
     items = [(args.out, lambda tmp: write_text(tmp, forces_csv_text(solutions)))]

@@ -45,10 +45,11 @@ from ..description.workspace import LIMIT_NAMES, limit_bounds
 from ..errors import InputError, SolverError
 from ..model.dynamics import symbolic_model
 from .objectives import REGULARISATION
+from .options import IpoptOptions
 from .switch import switch_poses
 
-__all__ = ["DEFAULT_LIMITS", "LIMIT_MARGIN", "MIN_PROJECTION", "MIN_RADICAND", "PhaseSpec", "Transcription",
-           "WarmStart", "limit_sides", "node_function"]
+__all__ = ["DEFAULT_LIMITS", "LIMIT_MARGIN", "MIN_PROJECTION", "MIN_RADICAND", "PhaseSpec", "PhaseVariables",
+           "Transcription", "WarmStart", "limit_sides", "node_function"]
 
 #: Smallest radicand of Eq. (6) allowed with margin 0 [m^2]: keeps each square root differentiable.
 MIN_RADICAND = 1e-8
@@ -122,6 +123,60 @@ class WarmStart:
     duration: float
 
 
+@dataclass(frozen=True)
+class PhaseVariables:
+    """The decision variables of one phase, as CasADi expressions of the NLP (one column a node).
+
+    Attributes
+    ----------
+    mode : str                  the phase's operation mode (its coordinates, n = 3)
+    intervals : int             N
+    q, qd : MX, shape (n, N + 1)   pose and velocity at the nodes [rad, m; rad/s, m/s]
+    qdd : MX, shape (n, N)      acceleration on each interval, constant there [rad/s^2, m/s^2]
+    F : MX, shape (4, 2N)       forces [N, N, N, N m]: columns 0..N-1 at the start of each interval,
+                                N..2N-1 at its end
+    T : MX, scalar              the phase's duration [s] (a variable for ``time``, else a constant)
+    t0 : MX, scalar             its start time [s] (the durations of the phases before it)
+
+    On a fixed straight segment ``q``, ``qd``, ``qdd`` are affine expressions of the path
+    variables; they are used the same way.
+    """
+
+    mode: str
+    intervals: int
+    q: ca.MX
+    qd: ca.MX
+    qdd: ca.MX
+    F: ca.MX
+    T: ca.MX
+    t0: ca.MX
+
+    @property
+    def h(self) -> ca.MX:
+        """The interval length T / N [s]."""
+        return self.T / self.intervals
+
+    def between(self, points: int) -> tuple[ca.MX, ca.MX, ca.MX]:
+        """Pose, velocity and acceleration at ``points + 1`` instants of every interval (both ends).
+
+        Returns three MX of shape (n, N (points + 1)), interval after interval: the motion is
+        exactly the piecewise quadratic that the result samples, so a constraint on these
+        columns holds at those instants of the output too.
+        """
+        m = int(points)
+        if m < 1:
+            raise InputError(f"points must be a positive integer, got {points!r}")
+        N = self.intervals
+        taus = (self.h * (j / m) for j in range(m + 1))
+        cols_q, cols_qd, cols_qdd = [], [], []
+        for tau in taus:
+            cols_q.append(self.q[:, :N] + tau * self.qd[:, :N] + (tau**2 / 2) * self.qdd)
+            cols_qd.append(self.qd[:, :N] + tau * self.qdd)
+            cols_qdd.append(self.qdd)
+        order = [j * N + k for k in range(N) for j in range(m + 1)]
+        return tuple(ca.horzcat(*c)[:, order] for c in (cols_q, cols_qd, cols_qdd))  # type: ignore[return-value]
+
+
 @dataclass
 class _Phase:
     spec: PhaseSpec
@@ -133,6 +188,7 @@ class _Phase:
     T: ca.MX
     A: NDArray
     b: NDArray
+    view: PhaseVariables
     pscale: float = 1.0
     slack: list[ca.MX] = field(default_factory=list)
 
@@ -201,10 +257,25 @@ class Transcription:
         reg = sum(regs[1:], regs[0])
         eps = REGULARISATION[objective]
         self.value_scale = scales["objective"]
-        total = self.cost / scales["objective"]
+        self._total = self.cost / scales["objective"]
         if eps:
-            total = total + eps * reg / scales["effort"]
-        opti.minimize(total)
+            self._total = self._total + eps * reg / scales["effort"]
+        self.added_cost: ca.MX = ca.MX(0.0)
+        self._has_added_cost = False
+        opti.minimize(self._total)
+
+    @property
+    def variables(self) -> list[PhaseVariables]:
+        """The decision variables of each phase."""
+        return [ph.view for ph in self.phases]
+
+    def add_cost(self, expr: ca.MX) -> None:
+        """Add a scalar ``expr`` to the objective, in the objective's own units (s, N^2 s or J)."""
+        if not isinstance(expr, (ca.MX, ca.SX, ca.DM, int, float)) or ca.MX(expr).numel() != 1:
+            raise InputError(f"add_cost needs a scalar CasADi expression of the problem's variables, got {expr!r}")
+        self.added_cost = self.added_cost + expr
+        self._has_added_cost = True
+        self.opti.minimize(self._total + self.added_cost / self.value_scale)
 
     def _switch(self, switch: tuple[float, float] | None, params: Parameters) -> SwitchPoses:
         """The switch configuration as (1R2T pose, 2R1T pose): constants, or of two new decision variables."""
@@ -252,7 +323,9 @@ class Transcription:
         opti.subject_to(ca.vec(proj) >= MIN_PROJECTION)
         self._range_limits(ca.horzcat(mlim[:, :N], mlim[:, 2 * N - 1]))
         self._bounds(Fh, v, fmin, fmax, vmax)
-        ph = _Phase(spec=spec, n=n, Z=Z, Zd=Zd, U=U, Fh=Fh, T=T, A=A, b=b)
+        t0 = sum((p.T for p in self.phases), ca.MX(0.0))
+        view = PhaseVariables(mode=spec.mode, intervals=N, q=Q, qd=Qd, qdd=Qdd, F=F, T=T, t0=t0)
+        ph = _Phase(spec=spec, n=n, Z=Z, Zd=Zd, U=U, Fh=Fh, T=T, A=A, b=b, view=view)
         self.phases.append(ph)
         effort_hat = (h / 2) * ca.sum1(ca.mtimes(ca.DM(w * self.fscale**2).T, Fh * Fh).T)
         if objective == "time":
@@ -357,18 +430,14 @@ class Transcription:
         opti.set_initial(opti.lam_g, values["lam_g"])
 
     # -- solving --------------------------------------------------------------------------------
-    def configure(self, *, jit: bool = False, max_iter: int = 3000, tol: float = 1e-8,
-                  ipopt_options: dict[str, Any] | None = None) -> None:
-        """Choose IPOPT (exact Hessian) with the CasADi options; ``jit`` compiles the NLP's derivatives to C."""
+    def configure(self, ipopt: IpoptOptions, extra: Mapping[str, Any] | None = None) -> None:
+        """Choose IPOPT (exact Hessian) with ``ipopt``'s options (and ``extra`` ones, e.g. a warm restart's);
+        its ``jit`` compiles the NLP's derivatives to C."""
         plugin: dict[str, Any] = {"expand": False, "print_time": False, "detect_simple_bounds": True,
                                   "show_eval_warnings": False}
-        if jit:
+        if ipopt.jit:
             plugin.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}})
-        opts: dict[str, Any] = {
-            "print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": tol, "hessian_approximation": "exact",
-            # The adaptive barrier update needs far fewer iterations on the integral objectives (not on time).
-            "mu_strategy": "monotone" if self.objective_name == "time" else "adaptive"}
-        opts.update(ipopt_options or {})
+        opts = {**(extra or {}), **ipopt.solver_options(self.objective_name)}
         self.opti.solver("ipopt", plugin, opts)
 
     def solve(self) -> tuple[bool, dict[str, Any], Value]:
@@ -407,5 +476,9 @@ class Transcription:
         return float(value(self.switch_vars[0])), float(value(self.switch_vars[1]))
 
     def objective_value(self, value: Value) -> float:
-        """The objective (without the regularisation) at the final iterate [s, N^2 s or J]."""
+        """The objective (without the regularisation and the added costs) at the final iterate [s, N^2 s or J]."""
         return float(value(self.cost))
+
+    def added_cost_value(self, value: Value) -> float:
+        """The costs added with :meth:`add_cost` at the final iterate (0 without any)."""
+        return float(value(self.added_cost)) if self._has_added_cost else 0.0

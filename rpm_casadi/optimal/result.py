@@ -7,12 +7,15 @@ k (``t_k <= t < t_{k+1}``, ``tau = t - t_k``) ``qdd = qdd_k``, ``qd = qd_k + tau
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..description.modes import Mode, get_mode
+from ..distribution import ForceSplit
+from ..trajectories.protocol import Scenario
 from ..trajectories.trajectory import Trajectory, sample_times
 
 __all__ = ["OptimalMotion", "OptimalPhase"]
@@ -20,7 +23,7 @@ __all__ = ["OptimalMotion", "OptimalPhase"]
 
 @dataclass(frozen=True)
 class OptimalPhase:
-    """One phase of an optimal motion, in one mode.
+    """One phase of an optimal motion, in one mode: a :class:`~rpm_casadi.trajectories.MotionLike`.
 
     Attributes
     ----------
@@ -93,56 +96,65 @@ class OptimalPhase:
         return k, Trajectory(mode=self.mode, t=t, q=q, qd=qd, qdd=qdd)
 
 
-@dataclass(frozen=True)
-class OptimalMotion:
-    """An optimal motion: one phase, or a 1R2T and a 2R1T phase meeting at rest at a switch configuration.
+class OptimalMotion(Scenario):
+    """An optimal motion: a :class:`~rpm_casadi.trajectories.Scenario` of :class:`OptimalPhase` with the solve's record.
+
+    One phase (one mode), or a 1R2T and a 2R1T phase meeting at rest at a switch configuration.
+    As a Scenario it is a sequence of its phases (``motion[0]``, ``len(motion)``), each a
+    :class:`~rpm_casadi.trajectories.MotionLike`; ``sample(rate)`` gives one Trajectory a phase,
+    t running on over the switch. A one-mode result is used as a single motion through its phase,
+    ``motion[0]``.
 
     Attributes
     ----------
-    phases : list of OptimalPhase
+    phases : tuple of OptimalPhase
     objective : str                   ``time``, ``effort`` or ``energy``
     objective_value : float           the duration [s], the effort integral of F^T W F [N^2 s]
-                                      or the energy [J], as the optimiser integrates it
+                                      or the energy [J], as the optimiser integrates it (W normalised
+                                      to a largest weight of 1), without the added costs
+    added_cost : float                the value of the costs added with ``OptimalProblem.add_cost``
+                                      (objective units; 0 without any)
     switch_pose : array (4,) or None  the switch configuration (theta, phi, x, z) [rad, rad, m, m]
     iterations : int                  IPOPT iterations, all solves together
     status : str                      IPOPT's return status of the last solve
-    solve_time : float [s]            wall time of all solves (the NLP set-up included)
+    solve_time : float [s]            wall time of all solves
     max_violation : float             largest force (or speed) excess over the bounds between the nodes,
                                       relative to each bound's range, with the exact split
     shrink : float                    fraction by which the bounds were tightened internally to get there
     solves : int                      number of IPOPT solves
-    fmin, fmax : array (4,)           the bounds asked for
-    vmax : array (4,) or None
+    split : ForceSplit                the split asked for: its bounds and weights are the problem's,
+                                      its method the one to split the output forces with
+    vmax : array (4,) or None         actuator speed bounds [m/s, m/s, m/s, rad/s]
     margin : float [m]
-    weights : array (4,)
+    timings : dict                    seconds of the warm start, the NLP set-up and the solves
     """
 
-    phases: list[OptimalPhase]
-    objective: str
-    objective_value: float
-    switch_pose: NDArray | None
-    iterations: int
-    status: str
-    solve_time: float
-    max_violation: float
-    shrink: float
-    solves: int
-    fmin: NDArray
-    fmax: NDArray
-    vmax: NDArray | None
-    margin: float
-    weights: NDArray
-    timings: dict[str, float] = field(default_factory=dict)
+    def __init__(self, phases: Sequence[OptimalPhase], *, objective: str, objective_value: float,
+                 switch_pose: NDArray | None, iterations: int, status: str, solve_time: float, max_violation: float,
+                 shrink: float, solves: int, split: ForceSplit, vmax: NDArray | None, margin: float,
+                 added_cost: float = 0.0, timings: Mapping[str, float] | None = None) -> None:
+        super().__init__(phases)
+        self._optimal_phases = tuple(phases)
+        self.objective = objective
+        self.objective_value = float(objective_value)
+        self.added_cost = float(added_cost)
+        self.switch_pose = switch_pose
+        self.iterations = int(iterations)
+        self.status = status
+        self.solve_time = float(solve_time)
+        self.max_violation = float(max_violation)
+        self.shrink = float(shrink)
+        self.solves = int(solves)
+        self.split = split
+        self.vmax = vmax
+        self.margin = float(margin)
+        self.timings = dict(timings or {})
+
+    def __repr__(self) -> str:
+        return (f"OptimalMotion({self.objective} {self.objective_value:.6g}, " + ", ".join(
+            f"{p.mode.name} {p.duration:.6g} s" for p in self._optimal_phases) + f", {self.status})")
 
     @property
-    def duration(self) -> float:
-        """Total duration [s]."""
-        return float(sum(p.duration for p in self.phases))
-
-    @property
-    def modes(self) -> list[str]:
-        return [p.mode.name for p in self.phases]
-
-    def sample(self, rate: float = 1000.0) -> list[Trajectory]:
-        """One Trajectory per phase at ``rate`` [Hz], both ends of each included; t runs on over the switch."""
-        return [p.sample(rate) for p in self.phases]
+    def phases(self) -> tuple[OptimalPhase, ...]:
+        """The phases, in time order."""
+        return self._optimal_phases

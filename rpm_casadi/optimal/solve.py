@@ -1,21 +1,25 @@
-"""Optimal motions between poses and through the mode switch: :func:`optimize`."""
+"""Optimal motions between poses and through the mode switch: :class:`OptimalProblem` and :func:`optimize`."""
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any, NoReturn
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..description.limits import check_bounds, check_weights
 from ..description.modes import Mode, get_mode
-from ..description.parameters import DEFAULT_PARAMETERS, Parameters
+from ..description.parameters import Parameters
 from ..description.workspace import LIMIT_NAMES
+from ..distribution import ForceSplit, SplitLike, as_split
 from ..errors import ConvergenceError, InfeasibleError, InputError, RpmError, WorkspaceError
-from ..mechanism import Mechanism, distribute_state
+from ..logs import progress_bar, shows_progress
+from ..mechanism import ForceDistribution, KinematicState, Mechanism, MechanismLike, as_mechanism, distribute_state
 from ..model.batch import evaluate
 from ..topp import time_optimal
 from ..trajectories.motion import Motion
@@ -23,26 +27,48 @@ from ..trajectories.paths import SegmentPath
 from ..trajectories.quintic import QuinticMotion
 from .compiled import optimiser_node_function
 from .objectives import check_objective
-from .problem import DEFAULT_LIMITS, LIMIT_MARGIN, PhaseSpec, Transcription, WarmStart, limit_sides
+from .options import VIOLATION_TOL, IpoptOptions, Refinement
+from .problem import (
+    DEFAULT_LIMITS,
+    LIMIT_MARGIN,
+    PhaseSpec,
+    PhaseVariables,
+    Transcription,
+    Value,
+    WarmStart,
+    limit_sides,
+)
 from .result import OptimalMotion, OptimalPhase
 from .switch import PAPER_SWITCH, check_switch, switch_poses, switch_q4
 
-__all__ = ["DEFAULT_INTERVALS", "DEFAULT_MARGIN", "VIOLATION_TOL", "optimize"]
+__all__ = ["DEFAULT_INTERVALS", "DEFAULT_MARGIN", "OptimalProblem", "VIOLATION_TOL", "optimize"]
+
+LOG = logging.getLogger(__name__)
 
 #: Default workspace margin [m]: each square root of Eq. (6) at least this long. Without one the effort and
 #: energy optima ride on the workspace boundary, where a link stands normal to its slider (a singularity).
 DEFAULT_MARGIN = 0.01
 #: Default number of intervals per phase.
 DEFAULT_INTERVALS = 100
-#: Largest accepted force (and speed) excess between the nodes, relative to each bound's range: the split's own
-#: feasibility tolerance, so that every output sample counts as feasible (the bounds are tightened until then).
-VIOLATION_TOL = 1e-9
 #: IPOPT options of a re-solve from the previous solution (primal and dual), after the bounds were tightened a little.
 WARM_RESTART = {"warm_start_init_point": "yes", "mu_init": 1e-7, "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
                 "warm_start_slack_bound_frac": 1e-9}
-#: Points per interval at which the motion is checked after a solve (both ends included: CHECK + 1).
-CHECK = 8
+#: A pose as the transcription takes it.
+PoseLike = ArrayLike
+#: A switch configuration: (theta, z), (theta, phi, x, z) or a mapping of them [rad, m].
+SwitchLike = Mapping[str, float] | Sequence[float]
+
+
+# -- the force splits the optimiser checks with (the exact one, within the problem's bounds) -------------------
+def _exact_split(mech: Mechanism, q: NDArray, qd: NDArray, qdd: NDArray, split: ForceSplit) -> ForceDistribution:
+    """The bounded ``exact`` split (min F^T W F within the bounds) of ``split``'s bounds and weights."""
+    return mech.distribute(q, qd, qdd, method="exact", weights=split.w, fmin=split.lower, fmax=split.upper)
+
+
+def _exact_split_state(mech: Mechanism, st: KinematicState, split: ForceSplit) -> ForceDistribution:
+    return distribute_state(st, method="exact", weights=split.w, fmin=split.lower, fmax=split.upper,
+                            compiled=mech.compiled)
 
 
 def _pose(mode: str | Mode, q: NDArray) -> str:
@@ -101,10 +127,10 @@ def _check_pose(mech: Mechanism, q: NDArray, what: str, margin: float) -> None:
                 limb=limb, shortfall=margin - root)
 
 
-def _check_static(mech: Mechanism, q: NDArray, what: str, lo: NDArray, hi: NDArray) -> None:
+def _check_static(mech: Mechanism, q: NDArray, what: str, split: ForceSplit) -> None:
     """The load of gravity at rest at ``q`` must have a split within the bounds (G in the feasible-force
     zonotope; the exact split decides it for infinite bounds too)."""
-    rest = mech.distribute(q, np.zeros_like(q), np.zeros_like(q), method="exact", fmin=lo, fmax=hi)
+    rest = _exact_split(mech, q, np.zeros_like(q), np.zeros_like(q), split)
     if not bool(rest.feasible):
         F = rest.F
         raise InfeasibleError(
@@ -114,20 +140,20 @@ def _check_static(mech: Mechanism, q: NDArray, what: str, lo: NDArray, hi: NDArr
             s=0.0 if what != "end" else 1.0, pose=q)
 
 
-def _warm_motion(mech: Mechanism, q0: NDArray, q1: NDArray, duration: float | None, lo: NDArray, hi: NDArray,
+def _warm_motion(mech: Mechanism, q0: NDArray, q1: NDArray, duration: float | None, split: ForceSplit,
                  vmax: NDArray | None) -> Motion | QuinticMotion:
     """A guess of one phase: the time-optimal law along the segment (free duration) or the quintic."""
-    if duration is None and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.any(q1 != q0):
+    if duration is None and split.finite and np.any(q1 != q0):
         try:
-            return time_optimal(SegmentPath(q0, q1, mode=mech.mode.name), mech, lo, hi, vmax, grid=200, verify=False)
+            return time_optimal(SegmentPath(q0, q1, mode=mech.mode.name), mech, split.lower, split.upper, vmax,
+                                grid=200, verify=False)
         except RpmError:
             pass
     T = duration if duration is not None else 1.0
     return QuinticMotion(mech.mode, tuple(q0), tuple(q1), T)
 
 
-def _warm_start(mech: Mechanism, motion: Motion | QuinticMotion, N: int, lo: NDArray, hi: NDArray,
-                weights: NDArray) -> WarmStart:
+def _warm_start(mech: Mechanism, motion: Motion | QuinticMotion, N: int, split: ForceSplit) -> WarmStart:
     T = motion.duration
     tn = np.linspace(0.0, T, N + 1) + motion.t0
     q, qd, _ = motion.evaluate(tn)
@@ -135,12 +161,14 @@ def _warm_start(mech: Mechanism, motion: Motion | QuinticMotion, N: int, lo: NDA
     qq = np.vstack([q[:-1], q[1:]])
     qqd = np.vstack([qd[:-1], qd[1:]])
     qqdd = np.vstack([qdd, qdd])
-    F = mech.distribute(qq, qqd, qqdd, method="exact", weights=weights, fmin=lo, fmax=hi).F
+    F = _exact_split(mech, qq, qqd, qqdd, split).F
     return WarmStart(q=q, qd=qd, qdd=qdd, F=F, duration=T)
 
 
-def _scales(mechs: Sequence[Mechanism], warm: list[WarmStart], objective: str, lo: NDArray, hi: NDArray,
-            weights: NDArray) -> tuple[NDArray, NDArray, dict[str, float]]:
+def _scales(mechs: Sequence[Mechanism], warm: list[WarmStart], objective: str,
+            split: ForceSplit) -> tuple[NDArray, NDArray, dict[str, float]]:
+    """Typical forces (4,) and actuator speeds (4,) of the guess, and its objective and effort values."""
+    lo, hi, weights = split.lower, split.upper, split.w
     Fw = np.vstack([w.F for w in warm])
     peak = np.maximum(np.abs(Fw).max(axis=0), 1e-3)
     finite = np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0), np.where(np.isfinite(hi), np.abs(hi), 0))
@@ -160,12 +188,12 @@ def _scales(mechs: Sequence[Mechanism], warm: list[WarmStart], objective: str, l
     return fscale, vscale, {"objective": max(obj, 1e-9), "effort": max(effort, 1e-9)}
 
 
-def _violation(phase: OptimalPhase, mech: Mechanism, lo: NDArray, hi: NDArray, vmax: NDArray | None,
-               weights: NDArray) -> float:
+def _violation(phase: OptimalPhase, mech: Mechanism, split: ForceSplit, vmax: NDArray | None, points: int) -> float:
     """Largest excess of the exact split's forces (and the speeds) over the bounds between the nodes, relative."""
-    _, tr = phase.fine(CHECK)
+    _, tr = phase.fine(points)
     st = mech.state(tr.q, tr.qd, tr.qdd, base=False)
-    F = distribute_state(st, method="exact", weights=weights, fmin=lo, fmax=hi, compiled=mech.compiled).F
+    F = _exact_split_state(mech, st, split).F
+    lo, hi = split.lower, split.upper
     scale = _range_scale(lo, hi)
     excess = np.maximum(np.maximum(F - hi, lo - F), 0.0) / scale
     worst = float(np.max(np.where(np.isfinite(excess), excess, 0.0)))
@@ -175,10 +203,10 @@ def _violation(phase: OptimalPhase, mech: Mechanism, lo: NDArray, hi: NDArray, v
     return max(worst, 0.0)
 
 
-def _limit_excess(phase: OptimalPhase, mech: Mechanism) -> tuple[NDArray, NDArray]:
+def _limit_excess(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[NDArray, NDArray]:
     """How far the motion between the nodes goes below each range limit's lower and above its upper bound (11,) each
     [m, rad] (0 where within; z must stay above z_min by LIMIT_MARGIN / 2)."""
-    _, tr = phase.fine(CHECK)
+    _, tr = phase.fine(points)
     values = evaluate(mech.functions["limits"], len(tr.q), tr.q)[0]
     lo, hi, has_lo, has_hi = limit_sides(mech.params)
     lo = lo.copy()
@@ -189,34 +217,48 @@ def _limit_excess(phase: OptimalPhase, mech: Mechanism) -> tuple[NDArray, NDArra
     return np.maximum(below, 0.0), np.maximum(above, 0.0)
 
 
-def _check_options(name: str, lo: NDArray, hi: NDArray, margin: object, intervals: object) -> None:
+def _check_options(name: str, split: ForceSplit, margin: object, intervals: object) -> None:
     if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
         raise InputError(f"margin must be a non-negative distance in metres, got {margin!r}")
     if not (isinstance(intervals, (int, np.integer)) and 2 <= intervals <= 100_000):
         raise InputError(f"intervals must be an integer from 2 to 100000, got {intervals!r}")
-    if name == "time" and not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise InputError("the time objective needs finite fmin and fmax for all four actuators "
-                         "(without them the motion could be arbitrarily fast)")
+    if name == "time" and not split.finite:
+        raise InputError("the time objective needs finite fmin and fmax for all four actuators in split= "
+                         "(without them the motion could be arbitrarily fast), e.g. "
+                         "split=ForceSplit('exact', fmin=-5, fmax=5)")
 
 
-def _phase_poses(start: ArrayLike, end: ArrayLike, mode: str | None,
-                 switch: Mapping[str, float] | Sequence[float] | None,
+def _phase_poses(start: PoseLike, end: PoseLike, mode: Mode | None, switch: SwitchLike | None,
                  segment: bool) -> tuple[list[str], list[tuple[NDArray, NDArray]], tuple[float, float] | None]:
-    """The phases' modes, their (start, end) poses (the switch guess where it is free) and the fixed switch."""
+    """The phases' modes, their (start, end) poses (the switch guess where it is free) and the fixed switch.
+
+    A phase whose two ends are given and equal is refused: there is no motion to optimise (the time objective
+    would report its smallest duration, 1 ms)."""
     if mode is not None:
-        m = get_mode(mode)
-        if m.name not in ("1R2T", "2R1T"):
-            raise InputError(f"mode must be 1R2T or 2R1T, got {m.name}")
+        if mode.name not in ("1R2T", "2R1T"):
+            raise InputError(f"the mechanism's mode must be 1R2T or 2R1T, got {mode.name}")
         if switch is not None:
-            raise InputError("a switch configuration is for a reconfiguration (no mode); drop the switch or the mode")
-        return [m.name], [(_vector(start, 3, f"start ({m.name} {','.join(m.coordinates)})"),
-                           _vector(end, 3, f"end ({m.name} {','.join(m.coordinates)})"))], None
+            raise InputError("a switch configuration is for a reconfiguration (mechanism None); drop the switch or "
+                             "give None for the mechanism")
+        coords = ",".join(mode.coordinates)
+        q0 = _vector(start, 3, f"start ({mode.name} {coords})")
+        q1 = _vector(end, 3, f"end ({mode.name} {coords})")
+        if np.array_equal(q0, q1):
+            raise InputError(f"start and end are the same pose ({_pose(mode, q0)}); an optimal motion needs two "
+                             "distinct poses")
+        return [mode.name], [(q0, q1)], None
     if segment:
-        raise InputError("segment keeps one mode's straight path; give a mode")
+        raise InputError("segment keeps one mode's straight path; give a mechanism or a mode, not None")
     sw = check_switch(switch) if switch is not None else None
     s1, s2 = switch_poses(*(sw if sw is not None else PAPER_SWITCH))
-    return ["1R2T", "2R1T"], [(_vector(start, 3, "start (1R2T theta,x,z)"), np.array(s1, float)),
-                              (np.array(s2, float), _vector(end, 3, "end (2R1T theta,phi,z)"))], sw
+    q0, q1 = _vector(start, 3, "start (1R2T theta,x,z)"), _vector(end, 3, "end (2R1T theta,phi,z)")
+    if sw is not None:
+        for q, pose, m, what in ((q0, s1, "1R2T", "start"), (q1, s2, "2R1T", "end")):
+            if np.allclose(q, pose, rtol=0.0, atol=1e-12):
+                other = "2R1T" if m == "1R2T" else "1R2T"
+                raise InputError(f"the {what} pose is the fixed switch configuration ({_pose(m, q)}): the {m} phase "
+                                 f"would not move; optimise the {other} motion alone (mechanism {other!r})")
+    return ["1R2T", "2R1T"], [(q0, np.array(s1, float)), (np.array(s2, float), q1)], sw
 
 
 def _check_limits(mech: Mechanism, q: NDArray, what: str, limits: Mapping[str, tuple[float, float]]) -> None:
@@ -228,7 +270,7 @@ def _check_limits(mech: Mechanism, q: NDArray, what: str, limits: Mapping[str, t
 
 
 def _check_ends(mechs: Sequence[Mechanism], poses: Sequence[tuple[NDArray, NDArray]], sw: tuple[float, float] | None,
-                lo: NDArray, hi: NDArray, margin: float, limits: Mapping[str, tuple[float, float]]) -> None:
+                split: ForceSplit, margin: float, limits: Mapping[str, tuple[float, float]]) -> None:
     """Pose limits, reach, margin and static load at the start, the end and a fixed switch configuration."""
     _check_pose(mechs[0], poses[0][0], "start", margin)
     _check_pose(mechs[-1], poses[-1][1], "end", margin)
@@ -237,168 +279,319 @@ def _check_ends(mechs: Sequence[Mechanism], poses: Sequence[tuple[NDArray, NDArr
     if len(mechs) == 2 and sw is not None:
         _check_limits(mechs[0], poses[0][1], "switch", limits)
         _check_limits(mechs[1], poses[1][0], "switch", limits)
-    _check_static(mechs[0], poses[0][0], "start", lo, hi)
-    _check_static(mechs[-1], poses[-1][1], "end", lo, hi)
+    _check_static(mechs[0], poses[0][0], "start", split)
+    _check_static(mechs[-1], poses[-1][1], "end", split)
     if len(mechs) == 2 and sw is not None:
         _check_pose(mechs[0], poses[0][1], "switch", margin)
-        _check_static(mechs[0], poses[0][1], "switch", lo, hi)
-        _check_static(mechs[1], poses[1][0], "switch", lo, hi)
+        _check_static(mechs[0], poses[0][1], "switch", split)
+        _check_static(mechs[1], poses[1][0], "switch", split)
 
 
-def optimize(start: ArrayLike, end: ArrayLike, mode: str | None = None, objective: str = "time",
-             duration: float | None = None, fmin: ArrayLike | None = None, fmax: ArrayLike | None = None,
-             vmax: ArrayLike | None = None, margin: float = DEFAULT_MARGIN, weights: ArrayLike | None = None,
-             params: Parameters | None = None, intervals: int = DEFAULT_INTERVALS,
-             switch: Mapping[str, float] | Sequence[float] | None = None, *, segment: bool = False,
-             limits: Mapping[str, tuple[float, float]] | None = None, jit: bool = False, max_solves: int = 6,
-             compiled: bool | None = None,
-             ipopt_options: dict[str, Any] | None = None) -> OptimalMotion:
-    """The optimal rest-to-rest motion between two poses, in one mode or through the mode switch.
+class OptimalProblem:
+    """An open optimal-control problem: the transcription of an optimal motion, built but not solved.
+
+    Add constraints and costs in the decision variables, then :meth:`solve`; :func:`optimize`
+    is ``OptimalProblem(...).solve()``.
 
     Parameters
     ----------
+    mech : Mechanism, mode name or None
+        The mechanism of a one-mode motion (``"1R2T"``/``"2R1T"`` builds one with ``params``), or
+        None for a reconfiguration: a 1R2T phase from ``start`` to a switch configuration (where
+        the mechanism stops and changes mode), then a 2R1T phase to ``end``.
     start, end : array, shape (3,)
-        Poses [rad, m] in the mode's coordinates; without ``mode`` ``start`` is a 1R2T pose
-        (theta, x, z) and ``end`` a 2R1T pose (theta, phi, z).
-    mode : str, optional
-        ``1R2T`` or ``2R1T``: one phase. None: a reconfiguration, 1R2T from ``start`` to a switch
-        configuration, at rest there, then 2R1T to ``end``.
+        The end poses in the coordinates of their phase's mode [rad, m]: 1R2T ``(theta, x, z)``,
+        2R1T ``(theta, phi, z)``. Both at rest. They must differ (a one-mode motion).
     objective : str
-        ``time`` (shortest; needs finite fmin and fmax), ``effort`` (integral of F^T W F over
+        ``time`` (shortest; ``split`` needs finite bounds), ``effort`` (integral of F^T W F over
         ``duration``) or ``energy`` (integral of sum |f_i d_i'| over ``duration``).
-    duration : float [s]
-        Duration of each phase, for effort and energy.
-    fmin, fmax : float or array of 4
-        Force bounds [N, N, N, N m]; default unbounded.
+    split : ForceSplit or str, optional
+        The force bounds (``fmin <= F <= fmax`` at every force variable: the constraint) and W
+        (normalised, :attr:`ForceSplit.w`; the effort objective and the regularisation); its
+        method is the one for splitting the output forces (:attr:`OptimalMotion.split`). Default
+        ``ForceSplit("exact")``, unbounded.
+    duration : float [s], optional
+        Duration of each phase, for effort and energy; left out for time.
     vmax : float or array of 4, optional
-        Actuator speed bounds |d_i'| <= vmax_i [m/s, m/s, m/s, rad/s].
+        Actuator speed bounds ``|d_i'| <= vmax_i`` [m/s, m/s, m/s, rad/s] at every node.
     margin : float [m]
-        Each square root of Eq. (6) (the slider-axis component of each link) stays at least
-        this long at every node (default 10 mm; 0 still keeps each radicand above (0.1 mm)^2).
-    weights : array of 4, optional
-        Diagonal of W (effort objective and the split); default ones.
-    params : Parameters, optional
-    intervals : int
-        Intervals per phase (default 100).
-    switch : (theta, z), (theta, phi, x, z) or a mapping, optional
-        Fix the switch configuration (reconfiguration only); default: the optimiser chooses it.
-    segment : bool
-        Keep the path on the straight segment from ``start`` to ``end`` (one mode only): the
-        optimiser chooses only the timing, as :func:`rpm_casadi.time_optimal` does.
+        Each square root of Eq. (6) (the slider-axis component of each link) stays at least this
+        long at every node (default 10 mm; 0 still keeps each radicand above (0.1 mm)^2).
     limits : mapping, optional
         Coordinate name (theta, phi, x, z) -> (lower, upper) [rad, m] at every node; default
-        :data:`~rpm_casadi.optimal.problem.DEFAULT_LIMITS` (|theta|, |phi| <= 30 deg, |x| <= 100 mm,
-        150 mm <= z <= 300 mm). Coordinates not named are not limited. The mechanism limits of
-        ``params`` (z > z_min, strokes d1-d4, joint angles) hold in addition, at every output sample.
-    jit : bool
-        Compile the whole NLP (functions and derivatives) to C before solving, on every call (CasADi's
-        jit, needs a C compiler); it then starts from the SX graphs rather than the cached compiled ones.
+        :data:`~rpm_casadi.optimal.problem.DEFAULT_LIMITS` (|theta|, |phi| <= 30 deg,
+        |x| <= 100 mm, 150 mm <= z <= 300 mm); coordinates not named are free. The mechanism
+        limits of the parameters (z > z_min, strokes d1-d4, joint angles) hold in addition, at
+        every output sample.
+    intervals : int
+        N, intervals per phase (default 100).
+    switch : (theta, z), (theta, phi, x, z) or a mapping, optional
+        Fix the switch configuration (reconfiguration only); default: a decision variable.
+    segment : bool
+        Keep the path on the straight segment from ``start`` to ``end`` (one mode only): only the
+        timing is free, as in :func:`rpm_casadi.time_optimal`.
+    params : Parameters, optional
+        With a mode name or None; a Mechanism brings its own.
     compiled : bool, optional
-        Evaluate the NLP's functions and exact derivatives with C compiled once per (parameters, mode)
-        into the cache (default: on unless ``RPM_CASADI_COMPILE=0``); else on CasADi's SX virtual machine.
-    max_solves : int
-        Solves allowed while tightening the bounds (and the mechanism limits) so that the motion between
-        the nodes stays within them.
+        The NLP's node function and its exact derivatives as C compiled once per (parameters,
+        mode) into the cache (default: on unless ``RPM_CASADI_COMPILE=0``), else CasADi's SX
+        virtual machine. With a mode name or None; a Mechanism brings its own.
+    ipopt : IpoptOptions, optional
+        Tolerance, iterations, print level, barrier strategy, jit, further IPOPT options.
+    refine : Refinement, optional
+        The check between the nodes after each solve and the re-solves with tightened bounds.
 
-    Returns
-    -------
-    OptimalMotion
+    Attributes
+    ----------
+    opti : casadi.Opti
+        The NLP: add your own variables, parameters, initial values there.
+    phases : list of PhaseVariables
+        Per phase the decision variables ``q``, ``qd`` (n, N + 1), ``qdd`` (n, N), ``F`` (4, 2N)
+        and ``T``, CasADi MX (one column a node; see :class:`~rpm_casadi.optimal.PhaseVariables`).
+    mechanisms : list of Mechanism
+        The mechanism of each phase.
+    split : ForceSplit
+    objective : str
 
     Raises
     ------
     InputError
-        Unknown objective, a missing or given-but-unused duration, bad bounds, poses or options.
+        Unknown objective, a missing or given-but-unused duration, bad bounds, poses or options,
+        equal end poses.
     WorkspaceError
         The start, end or fixed switch pose is out of reach (naming the limb), outside a mechanism
-        limit of ``params`` (``limit`` names it) or within the margin.
+        limit of the parameters (``limit`` names it) or within the margin.
     InfeasibleError
-        The static load alone breaks the bounds at an end pose, or IPOPT finds the problem infeasible.
-    ConvergenceError
-        IPOPT stops without converging (status and iteration count in the message), or the motion
-        between the nodes still breaks the force bounds or a mechanism limit after ``max_solves``.
+        The static load alone breaks the bounds at an end pose.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> import rpm_casadi as rc
+    >>> from rpm_casadi.trajectories import PAPER_POSES
+    >>> start, end = PAPER_POSES["1R2T"]
+    >>> prob = rc.OptimalProblem("1R2T", start, end, objective="effort", duration=1.0, intervals=10)
+    >>> ph = prob.phases[0]
+    >>> prob.subject_to(ph.q[2, :] <= 0.26)          # z at most 260 mm at every node
+    >>> prob.add_cost(1e-3 * ca.sumsqr(ph.qdd) * ph.h)  # smoother accelerations
+    >>> m = prob.solve()                              # doctest: +SKIP
     """
-    name = check_objective(objective, duration)
-    lo, hi = check_bounds(fmin, fmax)
-    w = check_weights(weights)
-    vm = _check_vmax(vmax)
-    _check_options(name, lo, hi, margin, intervals)
-    p = DEFAULT_PARAMETERS if params is None else params
-    modes, poses, sw = _phase_poses(start, end, mode, switch, segment)
-    mechs = [Mechanism(mn, p, compiled=compiled) for mn in modes]
-    _check_ends(mechs, poses, sw, lo, hi, margin, DEFAULT_LIMITS if limits is None else limits)
 
-    N = int(intervals)
-    T = None if name == "time" or duration is None else float(duration)  # (check_objective: a duration unless time)
-    specs = []
-    for j, (mn, (q0, q1)) in enumerate(zip(modes, poses, strict=True)):
-        first, last = j == 0, j == len(modes) - 1
-        specs.append(PhaseSpec(mode=mn, start=q0 if (first or sw is not None) else None,
-                               end=q1 if (last or sw is not None) else None, duration=T, segment=segment))
-    t_setup = time.perf_counter()
-    warm_motions = [_warm_motion(mc, q0, q1, T, lo, hi, vm) for mc, (q0, q1) in zip(mechs, poses, strict=True)]
-    warm = [_warm_start(mc, wm, N, lo, hi, w) for mc, wm in zip(mechs, warm_motions, strict=True)]
-    fscale, vscale, scales = _scales(mechs, warm, name, lo, hi, w)
-    t_warm = time.perf_counter() - t_setup
-
-    shrink, solves, iterations, solve_time = 0.0, 0, 0, 0.0
-    tight_lo, tight_hi = np.zeros(len(LIMIT_NAMES)), np.zeros(len(LIMIT_NAMES))
-    viol = math.inf
-    t1 = time.perf_counter()
-    tr = Transcription(specs, objective=name, params=p, intervals=N, fmin=lo, fmax=hi, vmax=vm, margin=margin,
-                       weights=w, switch=sw, fscale=fscale, vscale=vscale, scales=scales, limits=limits,
-                       node_functions={mn: optimiser_node_function(p, mn, False if jit else compiled)
-                                       for mn in modes})
-    tr.configure(jit=jit, ipopt_options=ipopt_options)
-    tr.set_initial(warm, sw if sw is not None else PAPER_SWITCH)
-    t_build = time.perf_counter() - t1
-    while True:
-        t1 = time.perf_counter()
-        ok, stats, value = tr.solve()
-        solve_time += time.perf_counter() - t1
-        solves += 1
-        iterations += int(stats.get("iter_count", 0))
-        status = str(stats.get("return_status", "unknown"))
-        if not ok:
-            _raise_failure(status, stats, iterations, poses)
-        phases = _phases(modes, tr.phase_values(value))
-        # The range limits between the nodes first (the split of a motion outside them is not defined).
-        excess = [_limit_excess(ph, mc) for ph, mc in zip(phases, mechs, strict=True)]
-        below, above = np.max([e[0] for e in excess], axis=0), np.max([e[1] for e in excess], axis=0)
-        outside = bool(np.any(below > 0) or np.any(above > 0))
-        if outside:  # (the nodes within, the motion between them not: keep the nodes further inside)
-            if solves >= max_solves:
-                break
-            tight_lo += np.where(below > 0, 2.5 * below + LIMIT_MARGIN, 0.0)
-            tight_hi += np.where(above > 0, 2.5 * above + LIMIT_MARGIN, 0.0)
-            tr.set_limit_tightening(tight_lo, tight_hi)
+    def __init__(self, mech: MechanismLike | None, start: PoseLike, end: PoseLike, *, objective: str = "time",
+                 split: SplitLike = None, duration: float | None = None, vmax: ArrayLike | None = None,
+                 margin: float = DEFAULT_MARGIN, limits: Mapping[str, tuple[float, float]] | None = None,
+                 intervals: int = DEFAULT_INTERVALS, switch: SwitchLike | None = None, segment: bool = False,
+                 params: Parameters | None = None, compiled: bool | None = None, ipopt: IpoptOptions | None = None,
+                 refine: Refinement | None = None) -> None:
+        name = check_objective(objective, duration)
+        fs = as_split("exact" if split is None else split)
+        vm = _check_vmax(vmax)
+        _check_options(name, fs, margin, intervals)
+        self.ipopt = IpoptOptions() if ipopt is None else ipopt
+        self.refine = Refinement() if refine is None else refine
+        if not isinstance(self.ipopt, IpoptOptions) or not isinstance(self.refine, Refinement):
+            raise InputError("ipopt= takes an IpoptOptions and refine= a Refinement")
+        if mech is None:
+            mechs_given: list[Mechanism] | None = None
+            mode = None
         else:
-            viol = max(_violation(ph, mc, lo, hi, vm, w) for ph, mc in zip(phases, mechs, strict=True))
-            if viol <= VIOLATION_TOL or solves >= max_solves:
-                break
-            shrink = min(shrink + 2.5 * viol + 1e-9, 0.5)
-            lo_s, hi_s = _shrunk(lo, hi, shrink)
-            tr.set_bounds(lo_s, hi_s, None if vm is None else (1 - shrink) * vm)
-        tr.set_initial_from(tr.values(value))
-        if not jit:  # (a new solver: with jit it would compile again)
-            tr.configure(ipopt_options={**WARM_RESTART, **(ipopt_options or {})})
-    swv = tr.switch_value(value) if sw is None else sw  # (None in one mode only)
-    if outside:
-        k = int(np.argmax(np.maximum(below, above)))
-        raise ConvergenceError(
-            f"the motion between the nodes still leaves the mechanism limit {LIMIT_NAMES[k]} by "
-            f"{max(below[k], above[k]):.3g} [m or rad] after {solves} solves; use more intervals",
-            residual=float(max(below[k], above[k])), iterations=iterations)
-    if viol > VIOLATION_TOL:
-        raise ConvergenceError(
-            f"the forces between the nodes still exceed the bounds by {viol:.3g} of their range after {solves} solves "
-            f"(bounds tightened by {shrink:.3g}); use more intervals", residual=viol, iterations=iterations)
-    return OptimalMotion(
-        phases=phases, objective=name, objective_value=tr.objective_value(value),
-        switch_pose=None if swv is None else switch_q4(*swv), iterations=iterations,
-        status=status, solve_time=solve_time, max_violation=viol, shrink=shrink, solves=solves,
-        fmin=lo, fmax=hi, vmax=vm, margin=float(margin), weights=w,
-        timings={"warm_start": t_warm, "build": t_build, "solve": solve_time})
+            m0 = as_mechanism(mech, params=params, compiled=compiled)
+            mechs_given, mode = [m0], m0.mode
+        modes, poses, sw = _phase_poses(start, end, mode, switch, segment)
+        mechs = mechs_given or [Mechanism(mn, params, compiled=compiled) for mn in modes]
+        p = mechs[0].params
+        _check_ends(mechs, poses, sw, fs, margin, DEFAULT_LIMITS if limits is None else limits)
 
+        N = int(intervals)
+        T = None if name == "time" or duration is None else float(duration)  # (check_objective: a duration unless time)
+        specs = []
+        for j, (mn, (q0, q1)) in enumerate(zip(modes, poses, strict=True)):
+            first, last = j == 0, j == len(modes) - 1
+            specs.append(PhaseSpec(mode=mn, start=q0 if (first or sw is not None) else None,
+                                   end=q1 if (last or sw is not None) else None, duration=T, segment=segment))
+        t_setup = time.perf_counter()
+        warm_motions = [_warm_motion(mc, q0, q1, T, fs, vm) for mc, (q0, q1) in zip(mechs, poses, strict=True)]
+        warm = [_warm_start(mc, wm, N, fs) for mc, wm in zip(mechs, warm_motions, strict=True)]
+        fscale, vscale, scales = _scales(mechs, warm, name, fs)
+        t_warm = time.perf_counter() - t_setup
+        t1 = time.perf_counter()
+        jit = self.ipopt.jit
+        nodes = {mn: optimiser_node_function(p, mn, False if jit else mc.compiled)
+                 for mn, mc in zip(modes, mechs, strict=True)}
+        tr = Transcription(specs, objective=name, params=p, intervals=N, fmin=fs.lower, fmax=fs.upper, vmax=vm,
+                           margin=margin, weights=fs.w, switch=sw, fscale=fscale, vscale=vscale, scales=scales,
+                           limits=limits, node_functions=nodes)
+        tr.set_initial(warm, sw if sw is not None else PAPER_SWITCH)
+        self._tr, self._sw, self._vm, self._poses, self._modes = tr, sw, vm, poses, modes
+        self._timings = {"warm_start": t_warm, "build": time.perf_counter() - t1}
+        self.mechanisms = mechs
+        self.split = fs
+        self.objective = name
+        self.margin = float(margin)
+
+    def __repr__(self) -> str:
+        return (f"OptimalProblem({' -> '.join(self._modes)}, objective {self.objective}, "
+                f"{self._tr.N} intervals per phase)")
+
+    @property
+    def opti(self) -> ca.Opti:
+        """The :class:`casadi.Opti` of the transcription."""
+        return self._tr.opti
+
+    @property
+    def phases(self) -> list[PhaseVariables]:
+        """The decision variables of each phase (see :class:`~rpm_casadi.optimal.PhaseVariables`)."""
+        return self._tr.variables
+
+    def subject_to(self, constraint: Any) -> None:
+        """Add a constraint of the decision variables, e.g. ``prob.subject_to(ph.q[2, :] >= 0.2)``.
+
+        It holds where it is written: a constraint on the node columns holds at the nodes; to hold it
+        between them too, constrain :meth:`PhaseVariables.between` as well.
+        """
+        self._tr.opti.subject_to(constraint)
+
+    def add_cost(self, expr: Any) -> None:
+        """Add a scalar expression of the decision variables to the objective, in its units (s, N^2 s or J).
+
+        The result reports the objective without it (:attr:`OptimalMotion.objective_value`) and its
+        value apart (:attr:`OptimalMotion.added_cost`).
+        """
+        self._tr.add_cost(expr)
+
+    def solve(self, *, progress: bool = False) -> OptimalMotion:
+        """Solve with IPOPT, check the motion between the nodes, re-solve with tightened bounds until it holds.
+
+        Parameters
+        ----------
+        progress : bool
+            Draw a progress bar of IPOPT's iterations on a terminal.
+
+        Returns
+        -------
+        OptimalMotion
+
+        Raises
+        ------
+        InfeasibleError
+            IPOPT finds the problem infeasible.
+        ConvergenceError
+            IPOPT stops without converging (status and iteration count in the message), or the motion
+            between the nodes still breaks the force bounds or a mechanism limit after
+            ``refine.max_solves`` solves.
+        SolverError
+            IPOPT could not be started (e.g. the jit compile failed).
+        """
+        tr = self._tr
+        with progress_bar(None, desc="optimize", progress=progress, unit="iter") as bar:
+            if shows_progress(progress):
+                tr.opti.callback(lambda i: bar.update(1) if i > 0 else None)  # (0: the starting point)
+            try:
+                run = self._refine()
+            finally:
+                if shows_progress(progress):
+                    tr.opti.callback()
+        value = run.value
+        assert value is not None  # (_refine returns after a successful solve only)
+        swv = tr.switch_value(value) if self._sw is None else self._sw  # (None in one mode only)
+        return OptimalMotion(
+            run.phases, objective=self.objective, objective_value=tr.objective_value(value),
+            added_cost=tr.added_cost_value(value), switch_pose=None if swv is None else switch_q4(*swv),
+            iterations=run.iterations, status=run.status, solve_time=run.solve_time, max_violation=run.violation,
+            shrink=run.shrink, solves=run.solves, split=self.split, vmax=self._vm, margin=self.margin,
+            timings={**self._timings, "solve": run.solve_time})
+
+    def _refine(self) -> _Run:
+        """Solve, check between the nodes, tighten and solve again (warm) until the motion holds; raise if not."""
+        tr, fs, vm, rf = self._tr, self.split, self._vm, self.refine
+        tr.set_bounds(fs.lower, fs.upper, vm)
+        tight_lo, tight_hi = np.zeros(len(LIMIT_NAMES)), np.zeros(len(LIMIT_NAMES))
+        tr.set_limit_tightening(tight_lo, tight_hi)
+        tr.configure(self.ipopt)
+        run = _Run()
+        while True:
+            t1 = time.perf_counter()
+            ok, stats, run.value = tr.solve()
+            run.solve_time += time.perf_counter() - t1
+            run.solves += 1
+            run.iterations += int(stats.get("iter_count", 0))
+            run.status = str(stats.get("return_status", "unknown"))
+            LOG.info("optimize: solve %d: %s after %d iterations in %.3f s", run.solves, run.status,
+                     int(stats.get("iter_count", 0)), time.perf_counter() - t1)
+            if not ok:
+                _raise_failure(run.status, stats, run.iterations, self._poses)
+            run.phases = _phases(self._modes, tr.phase_values(run.value))
+            # The range limits between the nodes first (the split of a motion outside them is not defined).
+            excess = [_limit_excess(ph, mc, rf.points) for ph, mc in zip(run.phases, self.mechanisms, strict=True)]
+            below, above = np.max([e[0] for e in excess], axis=0), np.max([e[1] for e in excess], axis=0)
+            if np.any(below > 0) or np.any(above > 0):  # (the nodes within, the motion between them not)
+                if run.solves >= rf.max_solves:
+                    k = int(np.argmax(np.maximum(below, above)))
+                    raise ConvergenceError(
+                        f"the motion between the nodes still leaves the mechanism limit {LIMIT_NAMES[k]} by "
+                        f"{max(below[k], above[k]):.3g} [m or rad] after {run.solves} solves; use more intervals",
+                        residual=float(max(below[k], above[k])), iterations=run.iterations)
+                tight_lo += np.where(below > 0, 2.5 * below + LIMIT_MARGIN, 0.0)
+                tight_hi += np.where(above > 0, 2.5 * above + LIMIT_MARGIN, 0.0)
+                LOG.info("optimize: the motion between the nodes leaves a mechanism limit; keeping the nodes "
+                         "further inside and solving again")
+                tr.set_limit_tightening(tight_lo, tight_hi)
+            else:
+                run.violation = max(_violation(ph, mc, fs, vm, rf.points)
+                                    for ph, mc in zip(run.phases, self.mechanisms, strict=True))
+                if run.violation <= rf.tolerance:
+                    return run
+                if run.solves >= rf.max_solves:
+                    raise ConvergenceError(
+                        f"the forces between the nodes still exceed the bounds by {run.violation:.3g} of their range "
+                        f"after {run.solves} solves (bounds tightened by {run.shrink:.3g}); use more intervals",
+                        residual=run.violation, iterations=run.iterations)
+                run.shrink = min(run.shrink + 2.5 * run.violation + 1e-9, 0.5)
+                LOG.info("optimize: forces between the nodes exceed the bounds by %.3g of their range; "
+                         "tightening the bounds by %.3g and solving again", run.violation, run.shrink)
+                lo_s, hi_s = _shrunk(fs.lower, fs.upper, run.shrink)
+                tr.set_bounds(lo_s, hi_s, None if vm is None else (1 - run.shrink) * vm)
+            tr.set_initial_from(tr.values(run.value))
+            if not self.ipopt.jit:  # (a new solver: with jit it would compile again)
+                tr.configure(self.ipopt, WARM_RESTART)
+
+
+@dataclass
+class _Run:
+    """The state of the solves of one :meth:`OptimalProblem.solve`."""
+
+    value: Value | None = None
+    phases: list[OptimalPhase] = field(default_factory=list)
+    status: str = "not solved"
+    solves: int = 0
+    iterations: int = 0
+    solve_time: float = 0.0
+    shrink: float = 0.0
+    violation: float = math.inf
+
+
+def optimize(mech: MechanismLike | None, start: PoseLike, end: PoseLike, *, objective: str = "time",
+             split: SplitLike = None, duration: float | None = None, vmax: ArrayLike | None = None,
+             margin: float = DEFAULT_MARGIN, limits: Mapping[str, tuple[float, float]] | None = None,
+             intervals: int = DEFAULT_INTERVALS, switch: SwitchLike | None = None, segment: bool = False,
+             params: Parameters | None = None, compiled: bool | None = None, ipopt: IpoptOptions | None = None,
+             refine: Refinement | None = None, progress: bool = False) -> OptimalMotion:
+    """The optimal rest-to-rest motion between two poses, or through the mode switch: build and solve.
+
+    ``optimize(mech, start, end, **options)`` is ``OptimalProblem(mech, start, end, **options).solve(progress=...)``;
+    see :class:`OptimalProblem` for the parameters and the errors, :class:`OptimalMotion` for the result.
+
+    Examples
+    --------
+    >>> import rpm_casadi as rc
+    >>> from rpm_casadi.trajectories import PAPER_POSES
+    >>> m = rc.optimize("1R2T", *PAPER_POSES["1R2T"], split=rc.ForceSplit("exact", fmin=-5, fmax=5),
+    ...                 intervals=10)  # doctest: +SKIP
+    """
+    problem = OptimalProblem(mech, start, end, objective=objective, split=split, duration=duration, vmax=vmax,
+                             margin=margin, limits=limits, intervals=intervals, switch=switch, segment=segment,
+                             params=params, compiled=compiled, ipopt=ipopt, refine=refine)
+    return problem.solve(progress=progress)
 
 def _phases(modes: list[str], raw: list[dict[str, Any]]) -> list[OptimalPhase]:
     """The phases of one solve, t running on over the switch."""
