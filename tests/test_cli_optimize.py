@@ -1,24 +1,34 @@
-"""rpm-casadi optimize end to end, in a temporary folder: outputs, the summary, bad input (exit codes, one line,
-no file)."""
+"""rpm-casadi optimize end to end, in-process in a temporary folder: outputs, the summary, bad input (exit codes, one
+line, no file)."""
 
 import dataclasses
 import math
-import subprocess
-import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from rpm_casadi import DEFAULT_PARAMETERS, Mechanism
+from rpm_casadi.cli.main import main
 from rpm_casadi.io import FORCES_HEADER, read_forces_csv
 
 
-def run(args, cwd):
-    return subprocess.run([sys.executable, "-m", "rpm_casadi", "optimize", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=180)
+@pytest.fixture
+def run(tmp_path, monkeypatch, capfd):
+    """Run ``rpm-casadi optimize ARGS`` in tmp_path: (returncode, stdout, stderr) as a namespace."""
+    monkeypatch.chdir(tmp_path)
+
+    def _run(args, cwd=None):
+        capfd.readouterr()
+        code = main(["optimize", *args])
+        out, err = capfd.readouterr()
+        return SimpleNamespace(returncode=code, stdout=out, stderr=err)
+
+    return _run
 
 
-def test_reconfiguration_through_a_fixed_switch(tmp_path):
+@pytest.mark.slow
+def test_reconfiguration_through_a_fixed_switch(tmp_path, run):
     r = run(["--objective", "effort", "--duration", "2", "--fmin=-5", "--fmax", "5", "--intervals", "20",
              "--switch", "theta=0,z=230mm", "--rate", "200"], tmp_path)
     assert r.returncode == 0, r.stderr
@@ -46,7 +56,7 @@ def test_reconfiguration_through_a_fixed_switch(tmp_path):
     assert "peak |f_i|" in out
 
 
-def test_one_mode_time_to_stdout(tmp_path):
+def test_one_mode_time_to_stdout(tmp_path, run):
     r = run(["--mode", "2R1T", "--fmin=-5", "--fmax", "5", "--intervals", "20", "--no-plot", "--out", "-"],
             tmp_path)
     assert r.returncode == 0, r.stderr
@@ -64,12 +74,17 @@ def test_one_mode_time_to_stdout(tmp_path):
     (["--fmin", "5", "--fmax=-5"], 2, "greater than fmax"),
     (["--mode", "1R2T", "--start", "theta=0,x=0,z=500mm", "--end", "theta=0,x=0,z=230mm"], 1, "limb"),
     (["--fmin=-0.5", "--fmax", "0.5"], 3, "static load"),
-    (["--mode", "1R2T", "--objective", "effort", "--duration", "0.02"], 3, "Infeasible_Problem_Detected"),
+    pytest.param(["--mode", "1R2T", "--objective", "effort", "--duration", "0.02"], 3, "Infeasible_Problem_Detected",
+                 marks=pytest.mark.slow),
     (["--mode", "1R2T", "--switch", "theta=0,z=230mm"], 2, "reconfiguration"),
     (["--switch", "theta=0,x=10mm,z=230mm"], 2, "not a switch configuration"),
     (["--margin", "-1mm"], 2, "margin"),
+    # issue 18 item 7: the same start and end is no motion (it gave a 1 ms one)
+    (["--mode", "1R2T", "--start", "theta=0,x=0,z=230mm", "--end", "theta=0,x=0,z=230mm"], 2, "same pose"),
+    (["--start", "theta=0,x=0,z=230mm", "--switch", "theta=0,z=230mm"], 2, "fixed switch configuration"),
+    (["--method", "zero-reaction", "--weights", "1,2,3,4"], 2, "does not use weights"),
 ])
-def test_bad_input(tmp_path, args, status, text):
+def test_bad_input(tmp_path, run, args, status, text):
     base = [] if any(a.startswith("--fmin") for a in args) else ["--fmin=-5", "--fmax", "5"]
     r = run([*base, *args, "--intervals", "10"], tmp_path)
     assert r.returncode == status, (r.stdout, r.stderr)
@@ -79,7 +94,7 @@ def test_bad_input(tmp_path, args, status, text):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_start_outside_a_mechanism_limit(tmp_path):
+def test_start_outside_a_mechanism_limit(tmp_path, run):
     dataclasses.replace(DEFAULT_PARAMETERS, d4_range=(-0.05, 0.05)).save(tmp_path / "p.toml")
     r = run(["--mode", "1R2T", "--fmin=-5", "--fmax", "5", "--intervals", "10", "--params", "p.toml"], tmp_path)
     assert r.returncode == 1
