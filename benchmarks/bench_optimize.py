@@ -32,7 +32,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 from common import machine  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
-from rpm_casadi.optimal import optimize  # noqa: E402
+from rpm_casadi.distribution import ForceSplit  # noqa: E402
+from rpm_casadi.optimal import IpoptOptions, optimize  # noqa: E402
 from rpm_casadi.trajectories import PAPER_DURATION, PAPER_POSES, QuinticMotion  # noqa: E402
 
 OBJECTIVES = (("time", None), ("effort", PAPER_DURATION), ("energy", PAPER_DURATION))
@@ -86,9 +87,10 @@ def main() -> None:
     cases = [(f"{m} Eq. {eq}", m, *PAPER_POSES[m]) for m, eq in (("1R2T", 37), ("2R1T", 38))]
     if args.reconfiguration:
         cases.append(("reconfiguration", None, PAPER_POSES["1R2T"][0], PAPER_POSES["2R1T"][1]))
+    split = ForceSplit("exact", fmin=-bound, fmax=bound)
     # Build (or load) the compiled derivatives once, outside the timings.
     for m in ("1R2T", "2R1T"):
-        optimize(*PAPER_POSES[m], mode=m, objective="time", fmin=-bound, fmax=bound, intervals=4)
+        optimize(m, *PAPER_POSES[m], objective="time", split=split, intervals=4)
     head = (f"{'case':<16} {'obj':<7} {'N':>5} {'backend':<8} {'iters':>6} {'sol':>3} {'wall':>8} {'cpu':>8} "
             f"{'objective':>11} {'T [s]':>9} {'|f|max':>7} {'int FtF':>10} {'E [J]':>8} {'viol':>8}")
     print(head)
@@ -98,11 +100,11 @@ def main() -> None:
         runs = [(n, "compiled", {"compiled": True}) for n in args.intervals]
         runs += [(n, "sx", {"compiled": False}) for n in args.sx_intervals]
         for obj, duration in objectives:
-            jit = [(args.intervals[0], "jit", {"compiled": False, "jit": True})] if args.jit and obj == "effort" else []
+            jit = [(args.intervals[0], "jit", {"compiled": False, "ipopt": IpoptOptions(jit=True)})] \
+                if args.jit and obj == "effort" else []
             for n, backend, kw in runs + jit:
                 t0, c0 = time.perf_counter(), time.process_time()
-                m = optimize(start, end, mode=mode, objective=obj, duration=duration, fmin=-bound, fmax=bound,
-                             intervals=n, **kw)
+                m = optimize(mode, start, end, objective=obj, duration=duration, split=split, intervals=n, **kw)
                 _row(label, obj, n, backend, m, time.perf_counter() - t0, time.process_time() - c0, bound)
         if mode is None:
             continue

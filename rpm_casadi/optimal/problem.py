@@ -269,11 +269,13 @@ class Transcription:
         """The decision variables of each phase."""
         return [ph.view for ph in self.phases]
 
-    def add_cost(self, expr: ca.MX) -> None:
+    def add_cost(self, expr: ca.MX | float) -> None:
         """Add a scalar ``expr`` to the objective, in the objective's own units (s, N^2 s or J)."""
-        if not isinstance(expr, (ca.MX, ca.SX, ca.DM, int, float)) or ca.MX(expr).numel() != 1:
-            raise InputError(f"add_cost needs a scalar CasADi expression of the problem's variables, got {expr!r}")
-        self.added_cost = self.added_cost + expr
+        scalar = isinstance(expr, (int, float)) or (isinstance(expr, (ca.MX, ca.DM)) and expr.numel() == 1)
+        if isinstance(expr, bool) or not scalar:
+            shape = f"shape {expr.shape}" if isinstance(expr, (ca.MX, ca.DM)) else type(expr).__name__
+            raise InputError(f"add_cost needs a scalar expression of the problem's variables (MX), got {shape}")
+        self.added_cost = self.added_cost + ca.MX(expr)
         self._has_added_cost = True
         self.opti.minimize(self._total + self.added_cost / self.value_scale)
 

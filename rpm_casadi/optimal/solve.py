@@ -449,7 +449,11 @@ class OptimalProblem:
         It holds where it is written: a constraint on the node columns holds at the nodes; to hold it
         between them too, constrain :meth:`PhaseVariables.between` as well.
         """
-        self._tr.opti.subject_to(constraint)
+        try:
+            self._tr.opti.subject_to(constraint)
+        except (RuntimeError, NotImplementedError, TypeError) as exc:
+            raise InputError(f"subject_to needs a constraint (==, <= or >=) of the problem's variables such as "
+                             f"ph.q[2, :] >= 0.2, got {type(constraint).__name__} {str(constraint)[:60]}") from exc
 
     def add_cost(self, expr: Any) -> None:
         """Add a scalar expression of the decision variables to the objective, in its units (s, N^2 s or J).
