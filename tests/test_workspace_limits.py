@@ -108,13 +108,13 @@ def test_each_limit_triggers_at_every_entry_point_naming_it(mode, k):
 def test_solve_trajectory_and_time_optimal_path_name_the_limit():
     mode, q0 = "1R2T", POSE["1R2T"]
     p = tightened(1, reference_quantities(Mechanism(mode).to_q4(q0))[1], "hi")  # d1 above its stroke
-    motion = rc.QuinticMotion(rc.get_mode(mode), tuple(q0), (0.0, 0.0, 0.23), 1.0)
+    motion = rc.QuinticMotion(rc.get_mode(mode), tuple(q0), (0.0, 0.0, 0.23), duration=1.0)
     with pytest.raises(WorkspaceError, match=r"motion at t = 0 s: .*limit d1") as exc:
         rc.solve_trajectory(motion.sample(50), p)
     assert exc.value.limit == "d1" and exc.value.index == 0
     path = rc.SegmentPath(q0, [0.0, 0.0, 0.23], mode=mode)
     with pytest.raises(WorkspaceError, match=r"path position s = 0: .*limit d1") as exc:
-        rc.time_optimal(path, Mechanism(mode, p), fmin=-50, fmax=50, grid=20)
+        rc.time_optimal(path, Mechanism(mode, p), split=rc.ForceSplit("exact", fmin=-50, fmax=50), grid=20)
     assert exc.value.limit == "d1"
 
 

@@ -21,7 +21,7 @@ from ..errors import ConvergenceError, InfeasibleError, InputError, RpmError, Wo
 from ..logs import progress_bar, shows_progress
 from ..mechanism import ForceDistribution, KinematicState, Mechanism, MechanismLike, as_mechanism, distribute_state
 from ..model.batch import evaluate
-from ..topp import time_optimal
+from ..topp import ActuatorSpeed, time_optimal
 from ..trajectories.motion import Motion
 from ..trajectories.paths import SegmentPath
 from ..trajectories.quintic import QuinticMotion
@@ -145,12 +145,13 @@ def _warm_motion(mech: Mechanism, q0: NDArray, q1: NDArray, duration: float | No
     """A guess of one phase: the time-optimal law along the segment (free duration) or the quintic."""
     if duration is None and split.finite and np.any(q1 != q0):
         try:
-            return time_optimal(SegmentPath(q0, q1, mode=mech.mode.name), mech, split.lower, split.upper, vmax,
-                                grid=200, verify=False)
+            speed = [ActuatorSpeed(vmax)] if vmax is not None else []
+            return time_optimal(SegmentPath(q0, q1, mode=mech.mode.name), mech,
+                                split=split.replace(method="exact"), constraints=speed, grid=200, verify=False)
         except RpmError:
             pass
     T = duration if duration is not None else 1.0
-    return QuinticMotion(mech.mode, tuple(q0), tuple(q1), T)
+    return QuinticMotion(mech.mode, tuple(q0), tuple(q1), duration=T)
 
 
 def _warm_start(mech: Mechanism, motion: Motion | QuinticMotion, N: int, split: ForceSplit) -> WarmStart:
