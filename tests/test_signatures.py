@@ -43,11 +43,6 @@ KNOWN_PENDING: set[str] = {
     "KinematicState.__init__: positional",
     # api-topp: time_optimal, the motion types
     # api-optimal: optimize, OptimalMotion, OptimalPhase
-    "optimize: positional",
-    "optimize: split",
-    "optimize: split keywords",
-    "optimize: mech first",
-    "OptimalMotion.__init__: positional",
     "OptimalPhase.__init__: positional",
     # hardening (description/): Parameters, a dataclass of 16 fields with defaults, built by keyword
     "Parameters.__init__: positional",
