@@ -33,7 +33,7 @@ def _positive_float(value: object, name: str) -> float:
     return float(value)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class IpoptOptions:
     """How IPOPT solves the transcription.
 
@@ -90,7 +90,7 @@ class IpoptOptions:
         return opts
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Refinement:
     """How the motion between the nodes is checked after a solve, and the bounds tightened until it holds.
 
