@@ -103,8 +103,9 @@ def test_stdout_output(in_tmp, capfd):
     (["--fmin", "-3", "--fmax", "3", "--length", "1e9"], 2, "--length: length must be from"),     # issue 18, item 5
     (["--fmin", "-3", "--fmax", "3", "--length", "1e-300"], 2, "--length: length must be from"),
     (["--fmin", "-1e300", "--fmax", "1e300"], 2, "must be finite on every actuator"),            # issue 18, item 8
-    (["--fmin", "-3", "--fmax", "3", "--theta-range", "-1e300,1e300"], 2, "--theta-range: theta range must lie"),
-    (["--fmin", "-3", "--fmax", "3", "--mode", "1R2T", "--x-range", "-1e300,1e300"], 2, "--x-range: x range"),
+    (["--fmin", "-3", "--fmax", "3", "--theta-range", "-1e300,1e300"], 2, "--theta-range: -1e+300,1e+300 rad is not"),
+    (["--fmin", "-3", "--fmax", "3", "--theta-range", "-100deg,10deg"], 2, "--theta-range: theta range must lie"),
+    (["--fmin", "-3", "--fmax", "3", "--mode", "1R2T", "--x-range", "-1e300,1e300"], 2, "--x-range: -1e+300,1e+300 m"),
     (["--fmin", "-3", "--fmax", "3", "--mode", "2R1T", "--x-range", "-1mm,1mm"], 2, "applies to the 1R2T"),
     (["--fmin", "-3", "--fmax", "3", "--grid", "1"], 2, "from 2 to"),
     (["--fmin", "-3", "--fmax", "3", "--z", "400mm"], 1, "limb 1"),

@@ -82,9 +82,10 @@ def test_both_flag_and_no_plot(in_tmp):
     (["--mode", "4DOF"], 2, "--mode must be one of"),
     (["--theta-range", "15deg,-15deg"], 2, "first value must be below"),
     (["--theta-range", "-15deg"], 2, "two values"),
-    (["--theta-range", "-1e300,1e300"], 2, "--theta-range: theta range must lie within (-90, 90) deg"),  # issue 18
+    (["--theta-range", "-1e300,1e300"], 2, "--theta-range: -1e+300,1e+300 rad is not a plausible range"),  # issue 18
+    (["--theta-range", "-100deg,10deg"], 2, "--theta-range: theta range must lie within (-90, 90) deg"),
     (["--mode", "2R1T", "--phi-range", "-100deg,0"], 2, "--phi-range: phi range must lie within (-90, 90) deg"),
-    (["--mode", "1R2T", "--x-range", "-20m,1m"], 2, "--x-range: x range must lie within [-10, 10] m"),
+    (["--mode", "1R2T", "--x-range", "-20m,1m"], 2, "--x-range: -20,1 m is not a plausible range"),
     (["--z", "1e300"], 2, "--z: z must be within"),
     (["--x-range", "-50kg,50mm"], 2, "not a unit of length"),
     (["--z", "-1mm"], 1, "limit z: z = -0.001 m must be above z_min"),

@@ -125,7 +125,7 @@ def test_sigint_while_solving(tmp_path):
 
 
 # -- 7. memory --------------------------------------------------------------------------------
-@pytest.mark.parametrize("args", [["solve", "--rate", "1e7"], ["solve", "--duration", "1e4"],
+@pytest.mark.parametrize("args", [["solve", "--rate", "1e6"], ["solve", "--duration", "1e4"],
                                   ["solve", "--mode", "2R1T", "--rate", "1e6", "--compare-methods"],
                                   ["verify", "--rate", "1e6"], ["dme", "--grid", "1001"]])
 def test_too_large_runs_refused_quickly(tmp_path, args):
