@@ -21,7 +21,7 @@ force bounds), ``optimal`` (optimal motions between poses and through the mode s
 region and accelerations from rest, over the same grids), ``sweep`` (parameter sweeps on the
 parametric core, locally or on a Dask cluster),
 ``control``, ``simulation`` (forward simulation under given forces), ``verification``,
-``plotting``, ``cli``.
+``plotting``, ``visualization`` (3-D pictures and animations of the mechanism), ``cli``.
 
 The names of the CasADi-based layers (``Mechanism``, ``distribute``, ``dme_map``, ...)
 are imported on first use, so ``import rpm_casadi.trajectories`` (or ``description``,
@@ -80,6 +80,7 @@ if TYPE_CHECKING:
     from .simulation import SimulatedMotion, simulate
     from .sweep import sweep
     from .topp import TimeOptimalMotion, time_optimal
+    from .visualization import animate, plot_pose, pose_points
 
 #: Public names of the CasADi-based layers -> the subpackage that defines them (imported on first use).
 _LAZY = {
@@ -94,6 +95,7 @@ _LAZY = {
     "TimeOptimalMotion": "topp", "time_optimal": "topp",
     "sweep": "sweep",
     "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal",
+    "animate": "visualization", "plot_pose": "visualization", "pose_points": "visualization",
 }
 
 
@@ -116,7 +118,7 @@ __all__ = [
     "Mechanism", "Mode", "Motion", "MotionLike", "OptimalMotion", "OptimalPhase", "ParameterError", "Parameters",
     "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "RpmError", "Scenario", "SegmentPath", "SimulatedMotion",
     "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory", "WorkspaceError",
-    "__version__", "capability", "capability_map", "distribute", "distribute_state", "dme_indices", "dme_map",
-    "get_mode", "load_parameters", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate",
-    "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
+    "__version__", "animate", "capability", "capability_map", "distribute", "distribute_state", "dme_indices",
+    "dme_map", "get_mode", "load_parameters", "optimize", "paper_motion", "paper_scenario", "plot_pose",
+    "pose_points", "quintic", "simulate", "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
 ]

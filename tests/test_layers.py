@@ -35,6 +35,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("optimal",),
     ("sweep",),
     ("plotting",),
+    ("visualization",),
     ("cli",),
     ("__main__",),
 ]
