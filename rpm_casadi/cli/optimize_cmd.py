@@ -19,6 +19,7 @@ from ..optimal import DEFAULT_INTERVALS, DEFAULT_MARGIN, OBJECTIVES, OptimalMoti
 from ..plotting.forces import render_forces
 from ..plotting.optimal import path_figure_name, render_optimal_path
 from ..trajectories import PAPER_POSES
+from .animate_cmd import add_animate_option, animate_output
 from .checks import check_rate, operation_mode
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, sample_count
@@ -61,6 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="distribution method of the output forces (default exact: min F^T W F within the bounds)")
     p.add_argument("--jit", action="store_true", help="compile the NLP's derivatives to C before solving")
     add_output_options(p, csv="optimal.csv", plot="optimal.png")
+    add_animate_option(p)
     p.set_defaults(func=run)
 
 
@@ -174,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
     what += f", {args.intervals} intervals per phase, {args.rate:g} Hz output, forces split by {args.method}"
     print(_summary(motion, solutions, what, wall))
     print("wrote " + ", ".join(names))
+    animate_output(args)
     spans = [(s.mode.name, a, b) for s in solutions for a, b in s.infeasible_spans()]
     if spans:
         print(f"INFEASIBLE with --method {args.method}: the output forces violate the bounds on " + "; ".join(

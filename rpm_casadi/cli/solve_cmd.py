@@ -28,6 +28,7 @@ from ..trajectories import (
     paper_motion,
     paper_scenario,
 )
+from .animate_cmd import add_animate_option, animate_output
 from .checks import check_duration, check_rate, operation_mode
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples, sample_count
@@ -97,6 +98,7 @@ def register(sub) -> None:
                    help="print one table comparing every method on the motion; with --out, also write "
                         "it there as CSV (columns: " + ", ".join(COMPARE_HEADER) + ")")
     add_output_options(p, csv="forces.csv", plot="forces.png")
+    add_animate_option(p)
     p.set_defaults(func=run)
 
 
@@ -404,6 +406,7 @@ def run(args) -> int:
                           lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
     print(prefix + summary(solutions, _headline(args, what, solutions, weights, lo, hi, elapsed)))
     print(wrote)
+    animate_output(args)
     return _infeasible_status(solutions)
 
 
@@ -445,6 +448,7 @@ def _run_time_optimal(args, params, weights, lo, hi, fmt) -> int:
     print(time_optimal_report(motions, seconds))
     print(summary(solutions, _headline(args, what, solutions, weights, lo, hi, elapsed)))
     print(wrote)
+    animate_output(args)
     return _infeasible_status(solutions)
 
 

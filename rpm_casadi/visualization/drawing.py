@@ -73,7 +73,7 @@ def set_view(ax: Axes3D, name: str) -> None:
         axis.set_ticks([])
         axis.set_label_text("")
         axis.line.set_visible(False)
-    ax.set_box_aspect(ax.get_box_aspect(), zoom=1.2 if not depth else 1.3)
+    ax.set_box_aspect(ax.get_box_aspect(), zoom=1.05 if not depth else 1.3)
 
 
 @dataclass(frozen=True)
