@@ -118,9 +118,9 @@ def _title(record: MotionRecord, t: float, q4: NDArray[np.float64], phase: int) 
     return f"t = {t:.3f} s · phase {phase + 1} of {record.n_phases}\n{pose_title(m, q)}{where}"
 
 
-def _figure(n_views: int, size: tuple[float, float] | None) -> tuple[Figure, list[Any], Axes]:
+def _figure(n_views: int, size: tuple[float, float] | None, dpi: int) -> tuple[Figure, list[Any], Axes]:
     plt = pyplot()
-    fig = plt.figure(figsize=size or ((7.5, 7.0) if n_views == 1 else (12.0, 7.0)), layout="constrained")
+    fig = plt.figure(figsize=size or ((7.5, 7.0) if n_views == 1 else (12.0, 7.0)), dpi=dpi, layout="constrained")
     grid = fig.add_gridspec(2, n_views, height_ratios=(3.2, 1.0))
     views = [fig.add_subplot(grid[0, k], projection="3d") for k in range(n_views)]
     line = fig.add_subplot(grid[1, :])
@@ -176,7 +176,7 @@ def animate(motion: Any, path: str | os.PathLike, *, params: Parameters | None =
     bounds = drawing_bounds(p, moving)
     scale = ForceScale.of(record.F, p) if record.F is not None else None
     plt = pyplot()
-    fig, axes, line_ax = _figure(len(names), size)
+    fig, axes, line_ax = _figure(len(names), size, dpi)
     try:
         drawings = []
         for name, ax in zip(names, axes, strict=True):

@@ -80,6 +80,7 @@ class GifWriter:
         assert self._fh is not None
         for chunk in GifImagePlugin.getdata(quant, duration=self._delay() * 10):
             self._fh.write(chunk)
+        self._fh.flush()     # the frame is in the file now; nothing waits for the end
         self.frames += 1
 
     def close(self) -> None:
