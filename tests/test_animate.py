@@ -91,7 +91,7 @@ def test_the_gif_is_streamed(tmp_path):
         w.write(frame)
         sizes.append(path.stat().st_size)
     w.close()
-    assert all(b > a for a, b in zip(sizes, sizes[1:]))
+    assert all(b > a for a, b in zip(sizes[:-1], sizes[1:], strict=True))
     assert gif_frames(path)[:2] == (4, (80, 60))
 
 

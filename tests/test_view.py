@@ -6,12 +6,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from PIL import Image  # noqa: E402
-from reference import bodies, q4_of, rotation  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
+from reference import bodies, q4_of, rotation  # noqa: E402
 from rpm_casadi.cli.main import main  # noqa: E402
 from rpm_casadi.visualization import POINT_NAMES, ForceScale, MechanismDrawing, plot_pose, pose_points  # noqa: E402
 
@@ -83,7 +84,7 @@ def test_a_pose_out_of_reach_names_the_limb():
 def render(fig) -> np.ndarray:
     fig.canvas.draw()
     img = np.asarray(fig.canvas.buffer_rgba()).copy()
-    matplotlib.pyplot.close(fig)
+    plt.close(fig)
     return img
 
 
@@ -101,7 +102,7 @@ def test_views(views, n):
     fig = plot_pose("2R1T", [5 * DEG, 5 * DEG, 0.24], views=views)
     assert sum(ax.name == "3d" for ax in fig.axes) == n
     assert "2R1T" in fig.get_suptitle() and "φ = 5°" in fig.get_suptitle()
-    matplotlib.pyplot.close(fig)
+    plt.close(fig)
 
 
 def test_bad_options():
@@ -116,7 +117,6 @@ def test_bad_options():
 
 
 def test_into_a_given_axes():
-    plt = matplotlib.pyplot
     fig = plt.figure()
     ax = fig.add_subplot(projection="3d")
     assert plot_pose("1R2T", [0.0, 0.0, 0.24], ax=ax, views="top") is fig
@@ -127,7 +127,6 @@ def test_into_a_given_axes():
 
 def test_force_arrows_point_along_increasing_d(params):
     """f_i > 0 pushes slider 1 towards -x, slider 2 towards +x, slider 3 towards +y (docs/model.md)."""
-    plt = matplotlib.pyplot
     fig = plt.figure()
     ax = fig.add_subplot(projection="3d")
     q = [0.05, 0.01, 0.24]
@@ -155,7 +154,7 @@ def test_forces_at_rest_are_the_mechanisms():
     texts = {t.get_text() for t in fig.axes[0].texts}
     assert f"f1 = {F[0]:.3g} N" in texts and f"f4 = {F[3]:.3g} N m" in texts
     assert "forces at rest" in fig.get_suptitle()
-    matplotlib.pyplot.close(fig)
+    plt.close(fig)
 
 
 # -- the command -----------------------------------------------------------------------------------
