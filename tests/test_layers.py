@@ -29,7 +29,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("codegen",),
     ("backend",),
     ("mechanism",),
-    ("simulation",),
+    ("simulation", "export"),
     ("analysis", "control", "topp", "verification"),
     ("force_capability",),
     ("optimal",),
