@@ -20,7 +20,8 @@ force bounds), ``optimal`` (optimal motions between poses and through the mode s
 ``analysis`` (dynamic manipulability), ``force_capability`` (wrench-feasible
 region and accelerations from rest, over the same grids), ``sweep`` (parameter sweeps on the
 parametric core, locally or on a Dask cluster),
-``control``, ``simulation`` (forward simulation under given forces), ``verification``,
+``control``, ``simulation`` (forward simulation under given forces), ``export`` (MJCF and URDF),
+``verification``,
 ``plotting``, ``cli``.
 
 The names of the CasADi-based layers (``Mechanism``, ``distribute``, ``dme_map``, ...)
@@ -65,6 +66,7 @@ from .trajectories import (
 if TYPE_CHECKING:
     from .analysis import DmeIndices, DmeMap, dme_indices, dme_map
     from .distribution import ForceSplit
+    from .export import MujocoSettings, mjcf_state, to_mjcf, to_urdf, urdf_loops
     from .force_capability import Capability, CapabilityMap, capability, capability_map
     from .mechanism import (
         ForceDistribution,
@@ -80,6 +82,7 @@ if TYPE_CHECKING:
     from .simulation import SimulatedMotion, simulate
     from .sweep import sweep
     from .topp import TimeOptimalMotion, time_optimal
+    from .verification.mujoco_check import verify_mujoco
 
 #: Public names of the CasADi-based layers -> the subpackage that defines them (imported on first use).
 _LAZY = {
@@ -94,6 +97,8 @@ _LAZY = {
     "TimeOptimalMotion": "topp", "time_optimal": "topp",
     "sweep": "sweep",
     "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal",
+    "MujocoSettings": "export", "mjcf_state": "export", "to_mjcf": "export", "to_urdf": "export",
+    "urdf_loops": "export", "verify_mujoco": "verification.mujoco_check",
 }
 
 
@@ -119,4 +124,6 @@ __all__ = [
     "__version__", "capability", "capability_map", "distribute", "distribute_state", "dme_indices", "dme_map",
     "get_mode", "load_parameters", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate",
     "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
+    # MJCF and URDF export, the MuJoCo check
+    "MujocoSettings", "mjcf_state", "to_mjcf", "to_urdf", "urdf_loops", "verify_mujoco",
 ]

@@ -15,6 +15,7 @@ from ..verification.independent.pinocchio_check import PINOCCHIO_MISSING, availa
 from .checks import check_duration, check_rate, operation_mode
 from .exit_codes import EXIT_ERROR, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples
+from .mujoco_verify import add_mujoco_option, run_mujoco
 from .outputs import add_motion_options, check_outputs, load_params
 from .units import parse_weights
 
@@ -35,6 +36,7 @@ def register(sub) -> None:
                    help="largest condition number of J^T W^-1 J accepted in the model's forces before a pose "
                         "counts as singular (default 1e8)")
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML)")
+    add_mujoco_option(p)
     g = p.add_mutually_exclusive_group()
     g.add_argument("--plot", default="verify.png", metavar="FILE", help="figure output (default verify.png)")
     g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
@@ -77,4 +79,5 @@ def run(args) -> int:
     if fmt is not None:
         atomic_write_files([(args.plot, lambda tmp: render_verification(reports, tmp, fmt=fmt))])
         print(f"wrote {args.plot}")
-    return EXIT_OK if all(r.passed for r in reports) else EXIT_ERROR
+    mujoco_ok = run_mujoco(args, params) if args.mujoco else True
+    return EXIT_OK if all(r.passed for r in reports) and mujoco_ok else EXIT_ERROR

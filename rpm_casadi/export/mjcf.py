@@ -45,11 +45,13 @@ class MujocoSettings:
         MuJoCo's time step (``<option timestep>``).
     integrator : str
         One of :data:`INTEGRATORS`.
-    solref : (float, float)
-        ``(timeconst [s], dampratio)`` of the loop closures (``connect``); MuJoCo's guidance is
-        ``timeconst >= 2 timestep``, which is checked.
+    solref : (float, float), optional
+        ``(timeconst [s], dampratio)`` of the equality constraints (loop closures and mode locks);
+        default ``(2 timestep, 1)``, the stiffest MuJoCo advises (``timeconst >= 2 timestep`` is
+        checked; ``(-stiffness, -damping)``, MuJoCo's direct form, is accepted as it is).
     solimp : (float, float, float, float, float)
-        ``(dmin, dmax, width [m], midpoint, power)`` of the loop closures; ``dmin, dmax`` in (0, 1).
+        ``(dmin, dmax, width [m], midpoint, power)`` of the equality constraints; ``dmin, dmax`` in
+        (0, 1); default 0.9999 (MuJoCo's largest) throughout.
 
     The defaults keep the closure error of the paper's motions below the tolerance that
     :func:`rpm_casadi.verify_mujoco` states (see docs/export.md).
@@ -57,7 +59,7 @@ class MujocoSettings:
 
     timestep: float = 5e-4
     integrator: str = "implicitfast"
-    solref: tuple[float, float] = (1e-3, 1.0)
+    solref: tuple[float, float] | None = None
     solimp: tuple[float, float, float, float, float] = (0.9999, 0.9999, 1e-3, 0.5, 2.0)
 
     def __post_init__(self) -> None:
@@ -65,7 +67,7 @@ class MujocoSettings:
             raise InputError(f"timestep must be a positive number of seconds, got {self.timestep!r}")
         if self.integrator not in INTEGRATORS:
             raise InputError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
-        solref = _floats("solref", self.solref, 2)
+        solref = (2.0 * self.timestep, 1.0) if self.solref is None else _floats("solref", self.solref, 2)
         solimp = _floats("solimp", self.solimp, 5)
         direct = solref[0] < 0 and solref[1] < 0     # (-stiffness, -damping), MuJoCo's direct form
         if not direct and (solref[0] < 2 * self.timestep or solref[1] <= 0):
@@ -268,6 +270,7 @@ def _head(m: Mechanism, s: MujocoSettings) -> list[str]:
 def _tail(m: Mechanism, s: MujocoSettings, ref: np.ndarray) -> list[str]:
     """Equality constraints, actuators, keyframes."""
     r = dict(zip(JOINTS, ref.tolist(), strict=True))
+    assert s.solref is not None  # filled in by MujocoSettings
     eq = f'solref="{_vec(s.solref)}" solimp="{_vec(s.solimp)}"'
     mode = m.mode.name
     keys = keyframe_poses(m)
@@ -302,7 +305,7 @@ def _tail(m: Mechanism, s: MujocoSettings, ref: np.ndarray) -> list[str]:
         '  <!-- Poses at rest; ctrl = the toolkit\'s static forces there (pinv split, W = I). -->',
         '  <keyframe>',
         *(line for k, (name, q) in enumerate(keys) for line in (
-            f'    <!-- {name}: {mode} ({coords}) = ({_vec(q)}) [rad, m] -->',
+            f'    <!-- {name}: {mode} ({coords}) = ({", ".join(_num(v) for v in q)}) [rad, m] -->',
             f'    <key name="{name}" qpos="{_vec(qpos[k])}" ctrl="{_vec(F[k])}"/>')),
         '  </keyframe>',
         '</mujoco>',
