@@ -73,18 +73,17 @@ CLOSURE_TOL = 1e-6
 
 def mujoco_available() -> bool:
     """True if ``import mujoco`` works."""
-    try:
-        import mujoco  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    return _mujoco(required=False) is not None
 
 
-def _mujoco() -> Any:
+def _mujoco(required: bool = True) -> Any:
+    """The ``mujoco`` module; if it is missing, an RpmError naming the extra (None if not ``required``)."""
     try:
         import mujoco
     except ImportError as exc:
-        raise RpmError(MUJOCO_MISSING) from exc
+        if required:
+            raise RpmError(MUJOCO_MISSING) from exc
+        return None
     return mujoco
 
 
