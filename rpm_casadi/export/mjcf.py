@@ -231,7 +231,7 @@ def to_mjcf(mech: MechanismLike, *, params: Parameters | None = None, settings: 
     Returns
     -------
     str
-        The XML document (MuJoCo 3.2 or later reads it: ``connect`` between sites).
+        The XML document (MuJoCo 3.3 or later reads it: ``connect`` between sites).
     """
     m = as_mechanism(mech, params=params)
     s = MujocoSettings() if settings is None else settings
