@@ -21,6 +21,7 @@ from . import (
     capability_cmd,
     codegen_cmd,
     dme_cmd,
+    export_cmd,
     optimize_cmd,
     params_cmd,
     solve_cmd,
@@ -44,7 +45,7 @@ __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_
 
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
 COMMANDS = [solve_cmd, optimize_cmd, dme_cmd, capability_cmd, verify_cmd, codegen_cmd, params_cmd, sweep_cmd,
-            view_cmd, animate_cmd]
+            view_cmd, animate_cmd, export_cmd]
 
 
 class _Parser(argparse.ArgumentParser):
