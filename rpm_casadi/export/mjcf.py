@@ -35,7 +35,7 @@ __all__ = ["INTEGRATORS", "MujocoSettings", "to_mjcf", "keyframe_poses"]
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class MujocoSettings:
     """The simulation settings written into the MJCF file.
 
