@@ -1,24 +1,26 @@
 """Where every batch runs: the compiled C core or CasADi's SX virtual machine, chosen here only.
 
-See :mod:`.select`.
+See :mod:`.select`; the one-sample fast path and the reach screen are in :mod:`.single`.
 """
 
 from .bound import BoundFunction
 from .select import (
-                     compile_enabled,
-                     compiled_loaded,
-                     cores_state,
-                     export_function,
-                     kinematics_function,
-                     load_cores,
-                     one_shot_compiled,
-                     set_compile,
-                     single_functions,
-                     single_functions_key,
-                     split_function,
-                     wants_compiled,
+    compile_enabled,
+    compiled_loaded,
+    cores_state,
+    export_function,
+    kinematics_function,
+    load_cores,
+    one_shot_compiled,
+    set_compile,
+    single_functions,
+    single_functions_key,
+    split_function,
+    wants_compiled,
 )
+from .single import MIN_PROJECTION, SingleSample, link3_projection, within_reach
 
-__all__ = ["BoundFunction", "compile_enabled", "compiled_loaded", "cores_state", "export_function",
-           "kinematics_function", "load_cores", "one_shot_compiled", "set_compile", "single_functions",
-           "single_functions_key", "split_function", "wants_compiled"]
+__all__ = ["BoundFunction", "MIN_PROJECTION", "SingleSample", "compile_enabled", "compiled_loaded", "cores_state",
+           "export_function", "kinematics_function", "link3_projection", "load_cores", "one_shot_compiled",
+           "set_compile", "single_functions", "single_functions_key", "split_function", "wants_compiled",
+           "within_reach"]

@@ -1,26 +1,29 @@
-"""The numpy entry points of every distribution method: :func:`distribute` and :func:`distribute_state`.
+"""The numpy entry points of every force split: :func:`distribute` and :func:`distribute_state`.
 
-``distribute(J, tau)`` splits given generalised forces with given Jacobians;
-``distribute_state(state)`` takes a :class:`~rpm_casadi.mechanism.KinematicState`
+``distribute(J, tau, split=...)`` splits given generalised forces with given Jacobians;
+``distribute_state(state, split=...)`` takes a :class:`~rpm_casadi.mechanism.KinematicState`
 (from :meth:`Mechanism.state`), which also carries the base-coordinate quantities that
 ``zero-reaction`` and the joint reaction need. Both run the graphs of
-:mod:`rpm_casadi.distribution` on the backend chosen by :mod:`rpm_casadi.backend`.
+:mod:`rpm_casadi.distribution` on the backend chosen by :mod:`rpm_casadi.backend`, with the
+normalised weights of the :class:`~rpm_casadi.ForceSplit` (:attr:`ForceSplit.w`) on every path.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
+import casadi as ca
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ..backend import split_function
-from ..description.limits import check_bounds, check_weights
-from ..distribution.closed_form import DEFAULT_COND_MAX, check_conditioning
+from ..distribution.closed_form import check_conditioning
+from ..distribution.force_split import ForceSplit, SplitLike, as_split
 from ..distribution.methods import SX_METHODS
 from ..distribution.qp import SOLVED, available_qp_solvers, solve_qp_batch
 from ..errors import InputError
-from ..model.batch import as_batch, evaluate
+from ..model.batch import as_batch, as_real_array, evaluate
 from .result import ForceDistribution
 from .state import KinematicState
 
@@ -35,8 +38,7 @@ def available_methods() -> list[str]:
     return list(SX_METHODS) + [f"qp:{s}" for s in available_qp_solvers()]
 
 
-def distribute(J: ArrayLike, tau: ArrayLike, *, method: str = "pinv", weights: ArrayLike | None = None,
-               fmin: ArrayLike | None = None, fmax: ArrayLike | None = None, cond_max: float = DEFAULT_COND_MAX,
+def distribute(J: ArrayLike, tau: ArrayLike, *, split: SplitLike = None,
                compiled: bool | None = None) -> ForceDistribution:
     """Split generalised forces over the four actuators, ``J^T F = tau``.
 
@@ -46,19 +48,10 @@ def distribute(J: ArrayLike, tau: ArrayLike, *, method: str = "pinv", weights: A
         Actuator Jacobian dd/dq (n = 3, or 4 in the base coordinates).
     tau : array, shape (n,) or (N, n) [N m for angles, N for lengths]
         Generalised forces.
-    method : str
-        ``pinv`` (Eq. 35, default), ``exact`` (min F^T W F within the bounds),
-        ``max-margin`` (largest smallest distance to the bounds, relative to each
-        range; needs finite bounds), ``min-max`` (min max_i w_i |f_i| within the
-        bounds), ``zero-reaction`` (F = J4^-T tau4, no load on the reconfigurable
-        joint; needs a state, see :func:`distribute_state`), or ``qp:<solver>`` (the ``exact``
-        problem through qpsolvers, see :func:`available_methods`).
-    weights : array, shape (4,), optional
-        Diagonal of W, positive; default identity.
-    fmin, fmax : float or array of 4, optional
-        Bounds [N, N, N, N m]; default unbounded.
-    cond_max : float
-        Largest accepted condition number of ``J^T W^-1 J``.
+    split : ForceSplit or str, optional
+        How to split (method, weights, bounds, cond_max); a method name is short for
+        ``ForceSplit(name)``; default ``pinv``. ``zero-reaction`` needs a state
+        (:func:`distribute_state`).
     compiled : bool, optional
         Use the compiled C core for the closed-form methods (default: on unless
         ``RPM_CASADI_COMPILE=0``; falls back to the SX virtual machine without a compiler).
@@ -67,27 +60,26 @@ def distribute(J: ArrayLike, tau: ArrayLike, *, method: str = "pinv", weights: A
     -------
     ForceDistribution
         ``F`` (N, 4) [N, N, N, N m], ``feasible``, ``s``, ``margin``, ``condition_number``
-        (N,), ``reaction`` None. A single J (4, n) gives F (4,) and scalars.
+        (N,), ``reaction`` None; a single J (4, n) drops the leading N of every field.
 
     Raises
     ------
     InputError
-        Unknown method, bad weights or bounds, missing solver, wrong shapes.
+        Bad split, missing solver, wrong shapes, non-finite J or tau.
     SingularityError
-        ``J^T W^-1 J`` is near singular at some sample.
+        ``J^T W^-1 J`` is near singular at some sample (condition number above ``cond_max``).
     """
     if isinstance(J, KinematicState):
         raise InputError("distribute(J, tau) takes arrays; for a KinematicState use distribute_state(state)")
-    J = np.asarray(J, dtype=float)
-    if J.ndim not in (2, 3):
-        raise InputError(f"J must have shape (4, n) or (N, 4, n) with n = 3 or 4, got {J.shape}")
-    return _distribute(J[None] if J.ndim == 2 else J, tau, J.ndim == 2, None, method=method, weights=weights,
-                       fmin=fmin, fmax=fmax, cond_max=cond_max, compiled=compiled)
+    sp = as_split(split)
+    Ja = as_real_array(J, "J")
+    if Ja.ndim not in (2, 3):
+        raise InputError(f"J must have shape (4, n) or (N, 4, n) with n = 3 or 4, got {Ja.shape}")
+    return _distribute(Ja[None] if Ja.ndim == 2 else Ja, tau, Ja.ndim == 2, None, sp, compiled)
 
 
-def distribute_state(state: KinematicState, *, method: str = "pinv", weights: ArrayLike | None = None,
-                     fmin: ArrayLike | None = None, fmax: ArrayLike | None = None,
-                     cond_max: float = DEFAULT_COND_MAX, compiled: bool | None = None) -> ForceDistribution:
+def distribute_state(state: KinematicState, *, split: SplitLike = None,
+                     compiled: bool | None = None) -> ForceDistribution:
     """Split the generalised forces of a kinematic state over the four actuators.
 
     Parameters
@@ -95,49 +87,40 @@ def distribute_state(state: KinematicState, *, method: str = "pinv", weights: Ar
     state : KinematicState
         From :meth:`Mechanism.state`: J (N, 4, n), tau (N, n) and, unless computed with
         ``base=False``, the base-coordinate quantities (needed by ``zero-reaction`` and
-        for the joint reaction).
-    method : str
-        ``pinv`` (Eq. 35, default), ``exact`` (min F^T W F within the bounds),
-        ``max-margin`` (largest smallest distance to the bounds, relative to each
-        range; needs finite bounds), ``min-max`` (min max_i w_i |f_i| within the
-        bounds), ``zero-reaction`` (F = J4^-T tau4, no load on the reconfigurable
-        joint; needs a state, see :func:`distribute_state`), or ``qp:<solver>`` (the ``exact``
-        problem through qpsolvers, see :func:`available_methods`).
-    weights : array, shape (4,), optional
-        Diagonal of W, positive; default identity.
-    fmin, fmax : float or array of 4, optional
-        Bounds [N, N, N, N m]; default unbounded.
-    cond_max : float
-        Largest accepted condition number of ``J^T W^-1 J``.
+        for the joint reaction); a one-sample state (J (4, n)) gives a one-sample result.
+    split : ForceSplit or str, optional
+        How to split; a method name is short for ``ForceSplit(name)``; default ``pinv``.
     compiled : bool, optional
-        Use the compiled C core for the closed-form methods (default: on unless
-        ``RPM_CASADI_COMPILE=0``; falls back to the SX virtual machine without a compiler).
+        As for :func:`distribute`.
 
     Returns
     -------
     ForceDistribution
-        Always batched: ``F`` (N, 4) [N, N, N, N m], ``feasible``, ``s``, ``margin``,
-        ``reaction`` (None without the base quantities), ``condition_number`` (N,)
-        (N = 1 for one sample; :meth:`Mechanism.distribute` drops it).
+        ``F`` (N, 4) [N, N, N, N m], ``feasible``, ``s``, ``margin``, ``reaction`` (None without
+        the base quantities), ``condition_number`` (N,); the leading N dropped for one sample.
 
     Raises
     ------
     InputError
-        Unknown method, bad weights or bounds, missing solver, wrong shapes.
+        Bad split, missing solver, wrong shapes, ``zero-reaction`` without the base quantities.
     SingularityError
         ``J^T W^-1 J`` is near singular at some sample.
     """
     if not isinstance(state, KinematicState):
         raise InputError(f"distribute_state takes a KinematicState (Mechanism.state(q, qd, qdd)), "
                          f"got {type(state).__name__}; for arrays use distribute(J, tau)")
+    sp = as_split(split)
     J = np.asarray(state.J, dtype=float)
-    if J.ndim != 3:
-        raise InputError(f"state.J must have shape (N, 4, n), got {J.shape}")
-    return _distribute(J, state.tau, False, state, method=method, weights=weights, fmin=fmin, fmax=fmax,
-                       cond_max=cond_max, compiled=compiled)
+    if J.ndim not in (2, 3):
+        raise InputError(f"state.J must have shape (4, n) or (N, 4, n), got {J.shape}")
+    single = J.ndim == 2
+    if single:
+        state = state.batched()
+        J = J[None]
+    return _distribute(J, state.tau, single, state, sp, compiled)
 
 
-def _check_inputs(Jb: np.ndarray, tau, single: bool) -> np.ndarray:
+def _check_inputs(Jb: NDArray[np.float64], tau: ArrayLike | None, single: bool) -> NDArray[np.float64]:
     """Check J (N, 4, n) and tau; return tau as (N, n)."""
     if Jb.shape[1] != 4 or Jb.shape[2] not in (3, 4):
         shape = Jb.shape[1:] if single else Jb.shape
@@ -152,44 +135,36 @@ def _check_inputs(Jb: np.ndarray, tau, single: bool) -> np.ndarray:
     return tau_b
 
 
-def _check_method(method: str, lo: np.ndarray, hi: np.ndarray, have_base: bool) -> None:
-    methods = available_methods()
-    if method not in methods and not method.startswith("qp:"):
-        raise InputError(f"unknown distribution method {method!r}; valid methods are {', '.join(methods)}")
-    if method == "max-margin" and not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise InputError("max-margin needs finite fmin and fmax for all four actuators")
-    if method == "zero-reaction" and not have_base:
-        raise InputError("zero-reaction needs the base-coordinate state: "
-                         "use distribute_state(Mechanism.state(q, qd, qdd))")
-
-
-def _distribute(Jb: np.ndarray, tau, single: bool, state: KinematicState | None, *, method: str, weights, fmin,
-                fmax, cond_max: float, compiled: bool | None) -> ForceDistribution:
+def _distribute(Jb: NDArray[np.float64], tau: ArrayLike | None, single: bool, state: KinematicState | None,
+                sp: ForceSplit, compiled: bool | None) -> ForceDistribution:
     """The shared body: Jb (N, 4, n), tau (n,) or (N, n); ``single`` drops the leading N of the result."""
     t0 = time.perf_counter()
     tau_b = _check_inputs(Jb, tau, single)
     n = Jb.shape[2]
-    w = check_weights(weights)
-    lo, hi = check_bounds(fmin, fmax)
+    w, lo, hi = sp.w, sp.lower, sp.upper
     have_base = state is not None and state.J4 is not None
-    _check_method(method, lo, hi, have_base)
-    cond = check_conditioning(Jb, w, cond_max)
+    if sp.method == "zero-reaction" and not have_base:
+        raise InputError("zero-reaction needs the base-coordinate state: "
+                         "use distribute_state(Mechanism.state(q, qd, qdd))")
+    cond = check_conditioning(Jb, w, sp.cond_max)
 
     N = len(Jb)
     shared: tuple[int, ...]
+    base: list[ArrayLike]
     if state is not None and state.J4 is not None:
-        base, shared = [state.J4, state.tau4, state.grad_g], (2, 3, 4)
+        base, shared = [state.J4, state.tau4, state.grad_g], (2, 3, 4)  # type: ignore[list-item]
     else:
         base, shared = [np.zeros((4, 4)), np.zeros(4), np.zeros(4)], (2, 3, 4, 5, 6, 7)
-    common = [Jb, tau_b, w, lo, hi]
+    common: list[ArrayLike] = [Jb, tau_b, w, lo, hi]
 
-    def run(fn, *extra):
+    def run(fn: ca.Function, *extra: ArrayLike) -> list[NDArray[np.float64]]:
         sh = tuple(i + len(extra) for i in shared)
         return evaluate(fn, N, *extra, *common, *base, shared=sh)
 
-    if method.startswith("qp:"):
+    solver_status: NDArray[np.str_] | None = None
+    if sp.is_qp:
         F0 = run(split_function("pinv", n, compiled))[0]
-        Fq, status = solve_qp_batch(method[3:], Jb, tau_b, w, lo, hi, warm=F0)
+        Fq, status = solve_qp_batch(sp.method[3:], Jb, tau_b, w, lo, hi, warm=F0)
         found = status == SOLVED
         Ffb = run(split_function("exact", n, compiled))[0]
         F = np.where(found[:, None], Fq, Ffb)
@@ -197,16 +172,13 @@ def _distribute(Jb: np.ndarray, tau, single: bool, state: KinematicState | None,
         feas = (feas > 0.5) & found
         solver_status = np.array(["solved", "infeasible", "failed"])[status]
     else:
-        F, s, feas, margin, reaction = run(split_function(method, n, compiled))
+        F, s, feas, margin, reaction = run(split_function(sp.method, n, compiled))
         feas = feas > 0.5
-        solver_status = None
 
-    def pick(a):
-        return a[0] if single else a
-
+    pick: Callable[[NDArray], NDArray] = (lambda a: a[0]) if single else (lambda a: a)
     return ForceDistribution(
         F=pick(F), feasible=pick(feas), s=pick(s), margin=pick(margin),
         reaction=pick(reaction) if have_base else None, condition_number=pick(cond),
-        method=method, weights=w, fmin=lo, fmax=hi, solve_time=time.perf_counter() - t0,
+        split=sp, solve_time=time.perf_counter() - t0,
         solver_status=pick(solver_status) if solver_status is not None else None,
     )

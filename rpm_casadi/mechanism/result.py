@@ -1,19 +1,28 @@
-"""The one result type of every distribution method."""
+"""The one result type of every force split: :class:`ForceDistribution`."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
+
+from ..distribution.force_split import ForceSplit
 
 __all__ = ["ForceDistribution"]
 
 
 @dataclass(frozen=True)
 class ForceDistribution:
-    """Result of :func:`~rpm_casadi.mechanism.distribute` and :func:`~rpm_casadi.mechanism.distribute_state`.
+    """Result of every force split: :meth:`Mechanism.distribute`, :func:`~rpm_casadi.distribute`,
+    :func:`~rpm_casadi.distribute_state`, :meth:`ForceController.batch` (and, with the motion's
+    data added, :class:`~rpm_casadi.ForceSolution`).
 
-    Shapes are for a batch of N samples; for a single sample the leading N is dropped.
+    **One rule for one sample:** the shapes below are for a batch of N samples; when the input
+    was one sample (q of shape (n,), J of shape (4, n), a one-sample :class:`KinematicState`) the
+    leading N is dropped from every per-sample field: ``F`` is (4,), ``feasible``, ``s``,
+    ``margin``, ``reaction``, ``condition_number`` and ``solver_status`` are scalars (0-d).
+    A batch of one sample (q of shape (1, n)) keeps N = 1.
 
     Attributes
     ----------
@@ -34,9 +43,9 @@ class ForceDistribution:
         Load mu on the reconfigurable joint [N m] (inf at the switch configuration
         unless zero); None when the call had no base-coordinate state.
     condition_number : array, shape (N,)
-        Condition number of ``J^T W^-1 J``.
-    method : str
-    weights, fmin, fmax : array, shape (4,)
+        Condition number of ``J^T W^-1 J`` (W normalised, see :attr:`ForceSplit.w`).
+    split : ForceSplit
+        The split that produced the forces (method, weights, bounds, cond_max).
     solve_time : float [s]
         Wall time of the whole call.
     solver_status : array of str, shape (N,), or None
@@ -51,15 +60,33 @@ class ForceDistribution:
     margin: np.ndarray
     reaction: np.ndarray | None
     condition_number: np.ndarray
-    method: str
-    weights: np.ndarray
-    fmin: np.ndarray
-    fmax: np.ndarray
+    split: ForceSplit
     solve_time: float
     solver_status: np.ndarray | None = None
 
     @property
+    def method(self) -> str:
+        """The split's method name."""
+        return self.split.method
+
+    @property
+    def weights(self) -> NDArray[np.float64]:
+        """The weights used, normalised to a largest weight of 1, shape (4,) (:attr:`ForceSplit.w`)."""
+        return self.split.w
+
+    @property
+    def fmin(self) -> NDArray[np.float64]:
+        """Lower bounds, shape (4,) [N, N, N, N m] (``-inf`` where unbounded)."""
+        return self.split.lower
+
+    @property
+    def fmax(self) -> NDArray[np.float64]:
+        """Upper bounds, shape (4,) [N, N, N, N m] (``+inf`` where unbounded)."""
+        return self.split.upper
+
+    @property
     def n_samples(self) -> int:
+        """N (1 for a single sample)."""
         return 1 if self.F.ndim == 1 else len(self.F)
 
     @property
@@ -69,4 +96,5 @@ class ForceDistribution:
 
     @property
     def all_feasible(self) -> bool:
+        """Whether every sample is feasible."""
         return bool(np.all(self.feasible))

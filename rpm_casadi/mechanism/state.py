@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +13,9 @@ __all__ = ["KinematicState"]
 @dataclass(frozen=True)
 class KinematicState:
     """Everything the force solve needs at N samples (see :meth:`Mechanism.state`).
+
+    For one sample (q of shape (n,)) the leading N is dropped from every field, as everywhere
+    in the package.
 
     Attributes
     ----------
@@ -34,5 +38,24 @@ class KinematicState:
     tau4: np.ndarray | None = None
     grad_g: np.ndarray | None = None
 
+    @property
+    def single(self) -> bool:
+        """Whether this is the state of one sample (no leading N)."""
+        return np.ndim(self.J) == 2
+
     def __len__(self) -> int:
-        return len(self.tau)
+        """N (1 for one sample)."""
+        return 1 if self.single else len(self.tau)
+
+    def batched(self) -> KinematicState:
+        """The same state with a leading N (N = 1 for one sample; a batch is returned as it is)."""
+        if not self.single:
+            return self
+        return dataclasses.replace(self, **{f.name: np.asarray(v)[None] for f in dataclasses.fields(self)
+                                            if (v := getattr(self, f.name)) is not None})
+
+    def sample(self, k: int) -> KinematicState:
+        """The one-sample state of sample k (fields without the leading N)."""
+        b = self.batched()
+        return dataclasses.replace(b, **{f.name: np.asarray(v)[k] for f in dataclasses.fields(b)
+                                         if (v := getattr(b, f.name)) is not None})
