@@ -64,6 +64,7 @@ from .trajectories import (
 
 if TYPE_CHECKING:
     from .analysis import DmeIndices, DmeMap, dme_indices, dme_map
+    from .control import ForceController
     from .distribution import ForceSplit
     from .force_capability import Capability, CapabilityMap, capability, capability_map
     from .mechanism import (
@@ -71,8 +72,12 @@ if TYPE_CHECKING:
         ForceSolution,
         KinematicState,
         Mechanism,
+        MethodComparison,
+        MinDuration,
+        compare_methods,
         distribute,
         distribute_state,
+        min_duration,
         solve_trajectories,
         solve_trajectory,
     )
@@ -89,7 +94,9 @@ _LAZY = {
     "ForceSplit": "distribution",
     "ForceDistribution": "mechanism", "ForceSolution": "mechanism", "KinematicState": "mechanism",
     "Mechanism": "mechanism", "distribute": "mechanism", "distribute_state": "mechanism",
-    "solve_trajectories": "mechanism", "solve_trajectory": "mechanism",
+    "solve_trajectories": "mechanism", "solve_trajectory": "mechanism", "min_duration": "mechanism",
+    "compare_methods": "mechanism", "MinDuration": "mechanism", "MethodComparison": "mechanism",
+    "ForceController": "control",
     "SimulatedMotion": "simulation", "simulate": "simulation",
     "TimeOptimalMotion": "topp", "time_optimal": "topp",
     "sweep": "sweep",
@@ -112,11 +119,12 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
-    "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError", "KinematicState", "MODES",
-    "Mechanism", "Mode", "Motion", "MotionLike", "OptimalMotion", "OptimalPhase", "ParameterError", "Parameters",
-    "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "RpmError", "Scenario", "SegmentPath", "SimulatedMotion",
-    "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory", "WorkspaceError",
-    "__version__", "capability", "capability_map", "distribute", "distribute_state", "dme_indices", "dme_map",
-    "get_mode", "load_parameters", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate",
-    "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
+    "ForceController", "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError",
+    "KinematicState", "MODES", "Mechanism", "MethodComparison", "MinDuration", "Mode", "Motion", "MotionLike",
+    "OptimalMotion", "OptimalPhase", "ParameterError", "Parameters", "PhasePlaneLaw", "QuinticLaw", "QuinticMotion",
+    "RpmError", "Scenario", "SegmentPath", "SimulatedMotion", "SingularityError", "SolverError", "SplinePath",
+    "TimeOptimalMotion", "Trajectory", "WorkspaceError", "__version__", "capability", "capability_map",
+    "compare_methods", "distribute", "distribute_state", "dme_indices", "dme_map", "get_mode", "load_parameters",
+    "min_duration", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate", "solve_trajectories",
+    "solve_trajectory", "sweep", "time_optimal",
 ]

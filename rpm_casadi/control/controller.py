@@ -1,4 +1,4 @@
-"""The API for controllers: one mode, one distribution method, preallocated buffers.
+"""The API for controllers: one mechanism, one force split, preallocated buffers.
 
 A :class:`ForceController` binds numpy buffers once to the compiled C function
 (CasADi's buffer interface, ``Function.buffer()``), so a per-sample call only
@@ -8,15 +8,19 @@ microseconds for an ordinary CasADi Function call.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ..backend import BoundFunction, export_function
-from ..description import DEFAULT_PARAMETERS, OPERATION_MODES, Parameters, check_bounds, check_weights, get_mode
+from ..description import OPERATION_MODES
 from ..distribution.closed_form import condition_numbers, weighted_gram
+from ..distribution.force_split import ForceSplit, SplitLike, as_split
 from ..distribution.methods import CLOSED_FORM_METHODS
 from ..errors import InputError, SingularityError
-from ..mechanism import Mechanism
-from ..model.batch import as_batch, evaluate
+from ..mechanism import ForceDistribution, Mechanism, MechanismLike, as_mechanism
+from ..model.batch import as_batch
 
 __all__ = ["ForceController", "CONTROLLER_METHODS"]
 
@@ -29,18 +33,17 @@ class ForceController:
 
     Parameters
     ----------
-    mode : str
-        ``"1R2T"`` (q = theta, x, z) or ``"2R1T"`` (q = theta, phi, z).
-    method : str
-        ``pinv`` (default), ``exact``, ``max-margin``, ``min-max`` or ``zero-reaction``.
-    params : Parameters, optional
-    weights : array, shape (4,), optional
-        Diagonal of W (positive), for ``pinv``, ``exact`` and ``min-max``.
-    fmin, fmax : float or array of 4, optional
-        Bounds [N, N, N, N m] for the bounded methods (``max-margin`` needs finite ones).
-    compiled : bool, optional
-        Use the compiled C core (default: on unless ``RPM_CASADI_COMPILE=0``; without a C
-        compiler it falls back to the SX virtual machine and warns once).
+    mech : Mechanism or str
+        The mechanism, or an operation mode (``"1R2T"``: q = theta, x, z; ``"2R1T"``:
+        q = theta, phi, z) for the paper's parameters (build a :class:`~rpm_casadi.Mechanism`
+        for others, and for the backend choice ``compiled=``).
+    split : ForceSplit or str, optional
+        A closed-form split: ``pinv`` (default), ``exact``, ``max-margin``, ``min-max`` or
+        ``zero-reaction``, with its weights (used normalised, :attr:`ForceSplit.w`) and bounds.
+    check_limits : bool
+        Also check the mechanism's range limits (strokes, ``d4_range``, joint ranges, ``z_min``,
+        angles in [-pi, pi]) in every one-sample call (some tens of microseconds more); off,
+        only reach and singularity are checked there. The batch call always checks them.
 
     Attributes
     ----------
@@ -56,27 +59,24 @@ class ForceController:
 
     Examples
     --------
-    >>> ctrl = ForceController("1R2T", "exact", fmin=-3, fmax=3)
+    >>> ctrl = ForceController("1R2T", ForceSplit("exact", fmin=-3, fmax=3))
     >>> F = ctrl([0.1, 0.0, 0.25], [0, 0, 0], [0, 0, 0])   # (4,) view of ctrl.f
     """
 
-    def __init__(self, mode: str = "1R2T", method: str = "pinv", *, params: Parameters | None = None,
-                 weights=None, fmin=None, fmax=None, compiled: bool | None = None):
-        m = get_mode(mode)
+    def __init__(self, mech: MechanismLike = "1R2T", split: SplitLike = None, *, check_limits: bool = False) -> None:
+        self._mech = as_mechanism(mech)
+        m = self._mech.mode
         if m.name not in OPERATION_MODES:
             raise InputError(f"the controller works in {', '.join(OPERATION_MODES)}, not {m.name}")
-        if method not in CONTROLLER_METHODS:
-            raise InputError(f"unknown controller method {method!r}; use one of {', '.join(CONTROLLER_METHODS)}")
-        self.mode, self.method = m, method
-        self.params = DEFAULT_PARAMETERS if params is None else params
-        self._mech = Mechanism(m, self.params, compiled=compiled)
-        self.w = np.array(check_weights(weights), dtype=float)
-        lo, hi = check_bounds(fmin, fmax)
-        if method == "max-margin" and not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-            raise InputError("max-margin needs finite fmin and fmax for all four actuators")
-        self.fmin, self.fmax = np.array(lo), np.array(hi)
-        name = f"{CONTROLLER_METHODS[method]}_{m.slug}"
-        self._fn, self.backend = export_function(self.params, name, compiled)
+        sp: ForceSplit = as_split(split)
+        if sp.method not in CONTROLLER_METHODS:
+            raise InputError(f"the controller has no method {sp.method!r}; use one of {', '.join(CONTROLLER_METHODS)}")
+        self.split, self.mode, self.params = sp, m, self._mech.params
+        self.check_limits = bool(check_limits)
+        self.w = np.array(sp.w, dtype=float)
+        self.fmin, self.fmax = np.array(sp.lower, dtype=float), np.array(sp.upper, dtype=float)
+        name = f"{CONTROLLER_METHODS[sp.method]}_{m.slug}"
+        self._fn, self.backend = export_function(self.params, name, self._mech.compiled)
         self.q, self.qd, self.qdd = np.zeros(3), np.zeros(3), np.zeros(3)
         self.f = np.zeros(4)
         self._aux = np.zeros(self._fn.size1_out(1))
@@ -85,38 +85,46 @@ class ForceController:
             args.append(self.w)
         if self._fn.n_in() == 6:
             args += [self.fmin, self.fmax]
-        self._args = args
         self._bound = BoundFunction(self._fn, args, [self.f, self._aux])
         self._run = self._bound.run
         self._fview = memoryview(self.f)
 
+    @property
+    def method(self) -> str:
+        """The split's method name."""
+        return self.split.method
+
+    @property
+    def mechanism(self) -> Mechanism:
+        """The :class:`~rpm_casadi.Mechanism` the controller serves."""
+        return self._mech
+
     def __repr__(self) -> str:
-        return f"ForceController(mode={self.mode.name!r}, method={self.method!r}, backend={self.backend!r})"
+        return f"ForceController(mode={self.mode.name!r}, split={str(self.split)!r}, backend={self.backend!r})"
 
     # -- one sample ---------------------------------------------------------------------
-    def __call__(self, q, qd, qdd) -> np.ndarray:
+    def __call__(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
         """Forces for one sample: q, qd, qdd (3,) -> F (4,) [N, N, N, N m] (a view of :attr:`f`).
 
-        Raises :class:`~rpm_casadi.errors.WorkspaceError` out of reach and
-        :class:`~rpm_casadi.errors.SingularityError` where the forces are not finite. The
-        mechanism limits (``z_min``, strokes, ``d4_range``, joint ranges) are not checked:
-        they are the caller's (:class:`~rpm_casadi.mechanism.Mechanism` checks them).
+        Raises :class:`~rpm_casadi.errors.WorkspaceError` out of reach (and, with
+        ``check_limits``, outside the mechanism's limits), :class:`~rpm_casadi.errors.SingularityError`
+        where the forces are not finite and :class:`~rpm_casadi.errors.InputError` for input that is
+        not 3 finite real numbers each.
         """
         try:
-            if len(q) != 3 or len(qd) != 3 or len(qdd) != 3:
+            if len(q) != 3 or len(qd) != 3 or len(qdd) != 3:  # type: ignore[arg-type]
+                raise ValueError
+            if isinstance(q, np.ma.MaskedArray) or isinstance(qd, np.ma.MaskedArray) \
+                    or isinstance(qdd, np.ma.MaskedArray):
                 raise ValueError
             self.q[...] = q
             self.qd[...] = qd
             self.qdd[...] = qdd
         except (TypeError, ValueError):
             _bad_input(q, qd, qdd)
-        self._run()
-        v = self._fview
-        if v[0] - v[0] != 0.0 or v[3] - v[3] != 0.0:  # NaN or inf: out of reach or singular
-            self._diagnose()
-        return self.f
+        return self.step()
 
-    def step(self) -> np.ndarray:
+    def step(self) -> NDArray[np.float64]:
         """Forces from the current contents of :attr:`q`, :attr:`qd`, :attr:`qdd` (no copies)."""
         self._run()
         v = self._fview
@@ -124,9 +132,11 @@ class ForceController:
         # determinant, which makes the forces inf/NaN: two entries checked cover both.
         if v[0] - v[0] != 0.0 or v[3] - v[3] != 0.0:
             self._diagnose()
+        if self.check_limits:
+            self._mech.check_reach(self.q)
         return self.f
 
-    def _diagnose(self):
+    def _diagnose(self) -> None:
         for name, a in (("q", self.q), ("qd", self.qd), ("qdd", self.qdd)):
             as_batch(a, 3, name)  # raises on NaN / inf input
         self._mech.check_reach(self.q)  # raises WorkspaceError naming the limb and the shortfall
@@ -141,36 +151,27 @@ class ForceController:
         return bool(self._aux[0] > 0.5) if self._fn.size1_out(1) == 1 else True
 
     @property
-    def tau(self) -> np.ndarray | None:
+    def tau(self) -> NDArray[np.float64] | None:
         """Generalised forces of the last call, (3,), for ``pinv`` and ``zero-reaction``."""
         return self._aux if self._fn.size1_out(1) == 3 else None
 
     # -- batches ------------------------------------------------------------------------
-    def batch(self, q, qd, qdd) -> tuple[np.ndarray, np.ndarray]:
-        """Forces for N samples: q, qd, qdd (N, 3) -> F (N, 4) and, per sample, tau (N, 3) or feasible (N,).
+    def batch(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> ForceDistribution:
+        """Forces for N samples: q, qd, qdd (N, 3) -> the :class:`ForceDistribution` of
+        :meth:`Mechanism.distribute` with this split (F (N, 4) [N, N, N, N m], feasible, s, margin,
+        reaction, condition_number (N,); a single sample (3,) drops the leading N).
 
-        Raises :class:`~rpm_casadi.errors.WorkspaceError` naming the first sample out of reach.
+        Raises :class:`~rpm_casadi.errors.WorkspaceError` naming the first sample out of reach or
+        limits and :class:`~rpm_casadi.errors.SingularityError` the first near-singular one.
         """
-        Q, _ = as_batch(q, 3, "q")
-        n = len(Q)
-        QD, _ = as_batch(qd, 3, "qd")
-        QDD, _ = as_batch(qdd, 3, "qdd")
-        if len(QD) != n or len(QDD) != n:
-            raise InputError(f"q, qd, qdd must have the same number of samples ({n}, {len(QD)}, {len(QDD)})")
-        extra = self._args[3:]
-        out = evaluate(self._fn, n, Q, QD, QDD, *extra, shared=tuple(range(3, 3 + len(extra))))
-        F, aux = out[0], out[1]
-        if not np.all(np.isfinite(F)):
-            self._mech.check_reach(Q)
-            k = int(np.argmax(~np.all(np.isfinite(F), axis=1)))
-            raise SingularityError(f"the forces at sample {k} are not finite (singular pose)",
-                                   condition_number=float("inf"), index=k)
-        return F, (aux > 0.5 if aux.ndim == 1 else aux)
+        return self._mech.distribute(q, qd, qdd, split=self.split)
 
 
-def _bad_input(q, qd, qdd) -> None:
+def _bad_input(q: Any, qd: Any, qdd: Any) -> None:
     """Raise :class:`InputError` naming the first of q, qd, qdd that is not 3 real numbers."""
     for name, a in (("q", q), ("qd", qd), ("qdd", qdd)):
+        if isinstance(a, np.ma.MaskedArray):
+            raise InputError(f"{name} is a masked array; pass plain values (fill or drop the masked entries)")
         try:
             arr = np.asarray(a)
         except Exception:  # noqa: BLE001 - anything numpy cannot read

@@ -3,7 +3,8 @@
 :class:`Mechanism` (kinematics, dynamics, forces of one operation mode, batched),
 its :class:`KinematicState`, the force distribution (:func:`distribute` for arrays
 J and tau, :func:`distribute_state` for a state) with its result
-:class:`ForceDistribution`, and forces along trajectories (:func:`solve_trajectory`).
+:class:`ForceDistribution`, forces along trajectories (:func:`solve_trajectory`) and the
+planning on top of them (:func:`min_duration`, :func:`compare_methods`).
 
 It sits above the model graphs (:mod:`rpm_casadi.model`), the distribution graphs
 (:mod:`rpm_casadi.distribution`) and the choice of backend (:mod:`rpm_casadi.backend`),
@@ -12,6 +13,7 @@ and joins them.
 
 from .distribute import METHODS, available_methods, distribute, distribute_state
 from .mechanism import Mechanism
+from .planning import MethodComparison, MinDuration, compare_methods, min_duration
 from .resolve import MechanismLike, as_mechanism
 from .result import ForceDistribution
 from .solution import ForceSolution, infeasible_spans, solve_trajectories, solve_trajectory
@@ -19,6 +21,6 @@ from .state import KinematicState
 
 __all__ = [
     "ForceDistribution", "ForceSolution", "KinematicState", "METHODS", "Mechanism", "MechanismLike",
-    "as_mechanism", "available_methods", "distribute", "distribute_state", "infeasible_spans",
-    "solve_trajectories", "solve_trajectory",
+    "MethodComparison", "MinDuration", "as_mechanism", "available_methods", "compare_methods", "distribute",
+    "distribute_state", "infeasible_spans", "min_duration", "solve_trajectories", "solve_trajectory",
 ]

@@ -40,11 +40,15 @@ def as_real_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
     """``value`` as a float array, refusing whatever is not a real number.
 
     numpy would turn ``"0.1"`` and ``True`` into numbers, drop the imaginary part of a
-    complex number and ``None`` into NaN; each of these is an :class:`InputError` here.
+    complex number and ``None`` into NaN, and ignore the mask of a masked array; each of these
+    is an :class:`InputError` here.
     Integers and real numpy scalars are accepted. Finiteness is not checked.
     """
     if value is None or isinstance(value, (str, bytes)):
         raise InputError(f"{name} must be real numbers, got {value!r}")
+    if isinstance(value, np.ma.MaskedArray):
+        raise InputError(f"{name} is a masked array, whose mask would be ignored; pass plain values "
+                         "(fill or drop the masked entries)")
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as exc:  # ragged nesting
