@@ -3,28 +3,32 @@ file, or the time-optimal motion along one of these paths."""
 
 from __future__ import annotations
 
-import dataclasses
+import argparse
 import math
 import sys
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
 from ..backend import cores_state, load_cores, one_shot_compiled
-from ..description import check_bounds
-from ..errors import InputError, SingularityError
+from ..description import Mode, Parameters
+from ..distribution.force_split import ForceSplit
+from ..errors import InfeasibleError, InputError, SingularityError
 from ..io.atomic import atomic_write_text
 from ..io.forces_csv import forces_csv_text
 from ..io.table import table_text
-from ..mechanism import available_methods, solve_trajectories
+from ..mechanism import ForceSolution, MinDuration, available_methods, compare_methods, min_duration, solve_trajectories
 from ..plotting.forces import render_forces
 from ..plotting.phase import phase_plot_path, render_phase
 from ..trajectories import (
     PAPER_DURATION,
     Motion,
+    MotionLike,
     QuinticLaw,
     QuinticMotion,
     SplinePath,
+    Trajectory,
     paper_motion,
     paper_scenario,
 )
@@ -49,7 +53,7 @@ COMPARE_HEADER = ("method", "peak_f1", "peak_f2", "peak_f3", "peak_f4", "peak_re
                   "infeasible", "us_per_sample")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "solve", help="solve the actuator forces along a motion",
         description="Solve the actuator forces along the paper's reconfiguration scenario "
@@ -100,7 +104,7 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _given(args, name: str) -> bool:
+def _given(args: argparse.Namespace, name: str) -> bool:
     return getattr(args, name) not in (None, False)
 
 
@@ -110,7 +114,7 @@ CONFLICTS = (("path", "start"), ("trajectory", "start"), ("trajectory", "path"),
              ("time_optimal", "compare_methods"), ("time_optimal", "duration"), ("min_duration", "compare_methods"))
 
 
-def _check_conflicts(args) -> None:
+def _check_conflicts(args: argparse.Namespace) -> None:
     why = {"trajectory": " (the file's times fix the motion)", "time_optimal": " (the bounds fix the timing)"}
     for a, b in CONFLICTS:
         if _given(args, a) and _given(args, b):
@@ -118,7 +122,7 @@ def _check_conflicts(args) -> None:
                              + (why.get(a, "") if b in ("duration", "min_duration") else ""))
 
 
-def check_options(args) -> None:
+def check_options(args: argparse.Namespace) -> None:
     """Refuse options that do not go together (exit 2); fill in the defaults that depend on others."""
     if (args.start is None) != (args.end is None):
         raise InputError("--start and --end go together")
@@ -142,7 +146,7 @@ def check_options(args) -> None:
         args.rate = DEFAULT_RATE
 
 
-def _infer_mode(args) -> None:
+def _infer_mode(args: argparse.Namespace) -> None:
     """--path/--trajectory without --mode: the mode the file's header names."""
     if args.mode is None and (args.path or args.trajectory):
         from ..io.motion_csv import read_motion_csv
@@ -153,7 +157,8 @@ def _infer_mode(args) -> None:
                                     option="--path" if args.path else "--trajectory").mode
 
 
-def motions_from_args(args, duration: float | None = None, params=None) -> tuple[list, str]:
+def motions_from_args(args: argparse.Namespace, duration: float | None = None,
+                      params: Parameters | None = None) -> tuple[list[MotionLike], str]:
     """The motions the options ask for (with td = ``duration`` if given), and a description."""
     td = args.duration if duration is None else duration
     check_duration(td)
@@ -173,14 +178,14 @@ def motions_from_args(args, duration: float | None = None, params=None) -> tuple
     return [QuinticMotion(mode, start, end, td)], f"{mode.name} quintic, td = {td:g} s"
 
 
-def _pose_text(mode, q) -> str:
+def _pose_text(mode: Mode, q: Sequence[float]) -> str:
     parts = []
-    for c, v in zip(mode.coordinates, q):
+    for c, v in zip(mode.coordinates, q, strict=True):
         parts.append(f"{c}={math.degrees(v):.3f}deg" if c in ("theta", "phi") else f"{c}={v * 1e3:.2f}mm")
     return ",".join(parts)
 
 
-def summary(solutions, header: str) -> str:
+def summary(solutions: Sequence[ForceSolution], header: str) -> str:
     """The printed summary: peak |f_i| per mode and where it occurs."""
     lines = [header, "peak |f_i| per mode (signed value at the peak):",
              f"  {'mode':<5} {'actuator':<9} {'peak':>12} {'t [s]':>9}  pose"]
@@ -192,14 +197,15 @@ def summary(solutions, header: str) -> str:
     return "\n".join(lines)
 
 
-def _sized(motions, rate: float, *, min_samples: bool = True) -> None:
+def _sized(motions: Sequence[MotionLike], rate: float, *, min_samples: bool = True) -> None:
     """Refuse a run with too few samples a motion or too many for the memory budget (before sampling)."""
     durations = [m.t_end - m.t0 for m in motions]
     counts = check_samples(durations, rate) if min_samples else [sample_count(td, rate) for td in durations]
     check_memory(sum(counts), BYTES_PER_SAMPLE["solve"])
 
 
-def trajectories_from_args(args, params, duration=None, *, min_samples=True):
+def trajectories_from_args(args: argparse.Namespace, params: Parameters, duration: float | None = None, *,
+                           min_samples: bool = True) -> tuple[list[Trajectory], str]:
     """The sampled motions the options ask for and a description (a --trajectory file as it is)."""
     if args.trajectory is not None:
         tr, rates = load_trajectory(args.trajectory, args.mode and operation_mode(args.mode).name, params)
@@ -210,25 +216,23 @@ def trajectories_from_args(args, params, duration=None, *, min_samples=True):
     return [m.sample(args.rate) for m in motions], what
 
 
-def _solve(args, params, weights, lo, hi, duration=None, *, static=False):
-    trajectories, what = trajectories_from_args(args, params, duration, min_samples=duration is None)
-    if static:  # the same poses at rest: the load of gravity alone
-        trajectories = [dataclasses.replace(t, qd=np.zeros_like(t.q), qdd=np.zeros_like(t.q)) for t in trajectories]
-    return _solve_samples(args, trajectories, params, method=args.method, weights=weights, fmin=lo, fmax=hi), what
+def _cond_max_named(exc: SingularityError, split: ForceSplit) -> SingularityError:
+    """The singularity error with the command line's way to change the limit."""
+    return SingularityError(f"{exc} (on the command line: --cond-max, now {split.cond_max:g})",
+                            condition_number=exc.condition_number, index=exc.index)
 
 
-def _solve_samples(args, trajectories, params, **kw):
-    """:func:`solve_trajectories` with --cond-max and --no-compile; a singularity names --cond-max."""
+def _solve_samples(args: argparse.Namespace, trajectories: list[Trajectory], params: Parameters,
+                   split: ForceSplit) -> list[ForceSolution]:
+    """:func:`solve_trajectories` with --no-compile; a singularity names --cond-max."""
     try:
         compiled = _compiled(args, params, sum(len(t.t) for t in trajectories))
-        return solve_trajectories(trajectories, params, cond_max=args.cond_max, compiled=compiled, **kw)
+        return solve_trajectories(trajectories, split=split, params=params, compiled=compiled)
     except SingularityError as exc:
-        limit = "1e+08" if args.cond_max is None else f"{args.cond_max:g}"
-        raise SingularityError(f"{exc} (on the command line: --cond-max, now {limit})",
-                               condition_number=exc.condition_number, index=exc.index) from None
+        raise _cond_max_named(exc, split) from None
 
 
-def _compiled(args, params, samples: int) -> bool:
+def _compiled(args: argparse.Namespace, params: Parameters, samples: int) -> bool:
     """False with --no-compile; else the compiled core if built (or worth the wait), see one_shot_compiled.
 
     When compiled, the cores are loaded (or compiled) here, and the time that took is added to
@@ -246,103 +250,67 @@ def _compiled(args, params, samples: int) -> bool:
     return True
 
 
-def _core_seconds(args) -> float:
+def _core_seconds(args: argparse.Namespace) -> float:
     """Seconds spent loading or compiling the compiled cores so far in this run."""
-    return getattr(args, "core_load", (0.0, ""))[0]
+    return float(getattr(args, "core_load", (0.0, ""))[0])
 
 
-def _feasible(sols) -> bool:
-    return all(s.distribution.all_feasible for s in sols)
+def _min_duration(args: argparse.Namespace, params: Parameters, split: ForceSplit) -> tuple[MinDuration, str]:
+    """:func:`rpm_casadi.min_duration` on the motion of the options (to 1 ms), and its description."""
+    described: list[str] = []
+
+    def build(td: float) -> list[MotionLike]:
+        motions, what = motions_from_args(args, td, params)
+        _sized(motions, args.rate, min_samples=not described)
+        described[:] = [what]
+        return motions
+
+    samples = sum(sample_count(m.t_end - m.t0, args.rate) for m in build(args.duration))
+    try:
+        found = min_duration(build, split=split, rate=args.rate, start=args.duration, resolution=1e-3,
+                             max_duration=MAX_DURATION, params=params, compiled=_compiled(args, params, samples))
+    except SingularityError as exc:
+        raise _cond_max_named(exc, split) from None
+    return found, described[0]
 
 
-def _min_duration(args, params, weights, lo, hi):
-    """Bisection on whole milliseconds; feasibility is monotone in td (see README).
-
-    The load at rest (gravity alone) at the samples of the given td is checked first:
-    where it breaks the bounds, no duration is feasible.
-    """
-    def ok(ms: int):
-        sols, what = _solve(args, params, weights, lo, hi, ms / 1000)
-        return _feasible(sols), sols, what
-
-    static, _ = _solve(args, params, weights, lo, hi, static=True)
-    spans = [(s.mode.name, a, b) for s in static for a, b in s.infeasible_spans()]
-    if spans:
-        m, a, b = spans[0]
-        raise _Infeasible(f"the static load alone (gravity, at rest) breaks the bounds along the path "
-                          f"({m} poses of t = {a:.4f}..{b:.4f} s at td = {args.duration:g} s), so no "
-                          "duration is feasible")
-    hi_ms = max(1, round(args.duration * 1000))
-    good, sols, what = ok(hi_ms)
-    while not good:
-        if hi_ms >= MAX_DURATION * 1000:
-            raise _Infeasible(f"the motion violates the bounds at every duration up to {MAX_DURATION:g} s: "
-                              "the static load alone exceeds them")
-        hi_ms *= 2
-        good, sols, what = ok(hi_ms)
-    lo_ms = hi_ms // 2
-    while lo_ms >= 1 and ok(lo_ms)[0]:
-        hi_ms, lo_ms = lo_ms, lo_ms // 2
-    if lo_ms < 1:
-        lo_ms = 0
-    best = None
-    while hi_ms - lo_ms > 1:
-        mid = (lo_ms + hi_ms) // 2
-        g, s, w = ok(mid)
-        if g:
-            hi_ms, best = mid, (s, w)
-        else:
-            lo_ms = mid
-    if best is None:
-        _, s, w = ok(hi_ms)
-        best = (s, w)
-    return hi_ms / 1000, best[0], best[1]
-
-
-class _Infeasible(Exception):
-    pass
-
-
-def _compare(args, params, weights, lo, hi) -> int:
+def _compare(args: argparse.Namespace, params: Parameters, split: ForceSplit) -> int:
     trajectories, what = trajectories_from_args(args, params)
     n = sum(len(t) for t in trajectories)
     rate = "" if args.trajectory else f"{args.rate:g} Hz, "
-    print(f"{what}, {rate}{n} samples; bounds fmin = {_fmt4(lo)}, fmax = {_fmt4(hi)}")
+    print(f"{what}, {rate}{n} samples; bounds fmin = {_fmt4(split.fmin)}, fmax = {_fmt4(split.fmax)}")
+    try:
+        rows = compare_methods(trajectories, split=split, params=params, compiled=_compiled(args, params, n))
+    except SingularityError as exc:
+        raise _cond_max_named(exc, split) from None
     head = (f"{'method':<14} {'|f1| [N]':>9} {'|f2| [N]':>9} {'|f3| [N]':>9} {'|f4| [N m]':>10} "
             f"{'|reaction| [N m]':>17} {'infeasible':>10} {'us/sample':>10}")
     print(head)
     print("-" * len(head))
-    rows: list[tuple] = []
+    by_method = {r.method: r for r in rows}
     for method in available_methods():
-        if method == "max-margin" and not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        r = by_method.get(method)
+        if r is None:
             print(f"{method:<14} (needs finite --fmin and --fmax)")
             continue
-        warm = [type(t)(mode=t.mode, t=t.t[:2], q=t.q[:2], qd=t.qd[:2], qdd=t.qdd[:2]) for t in trajectories]
-        kw = dict(method=method, weights=weights, fmin=lo, fmax=hi)
-        _solve_samples(args, warm, params, **kw)  # build graphs
-        t0 = time.perf_counter()
-        sols = _solve_samples(args, trajectories, params, **kw)
-        dt = time.perf_counter() - t0
-        F = np.vstack([s.F for s in sols])
-        mu = np.concatenate([s.distribution.reaction for s in sols])
-        fin = np.isfinite(mu)
-        react = f"{np.max(np.abs(mu[fin])):.3g}" + ("" if fin.all() else f" (+{(~fin).sum()} inf)")
-        bad = sum(int((~s.distribution.feasible).sum()) for s in sols)
-        peaks = np.max(np.abs(F), axis=0)
-        print(f"{method:<14} {peaks[0]:>9.4f} {peaks[1]:>9.4f} {peaks[2]:>9.4f} {peaks[3]:>10.4f} "
-              f"{react:>17} {bad:>10d} {dt / n * 1e6:>10.2f}")
-        rows.append((method, *peaks, float(np.max(np.abs(mu[fin]))) if fin.any() else math.nan,
-                     int((~fin).sum()), bad, dt / n * 1e6))
+        p = r.peaks
+        react = ("nan" if math.isnan(r.peak_reaction) else f"{r.peak_reaction:.3g}") + (
+            f" (+{r.reaction_inf} inf)" if r.reaction_inf else "")
+        print(f"{method:<14} {p[0]:>9.4f} {p[1]:>9.4f} {p[2]:>9.4f} {p[3]:>10.4f} "
+              f"{react:>17} {r.infeasible:>10d} {r.seconds_per_sample * 1e6:>10.2f}")
     print("reaction: load on the reconfigurable joint of limb 3; inf where the motion reaches the "
           "switch configuration with a split that loads it. Time per sample includes inverse dynamics.")
     if args.out is not None:
-        cols = [np.array(c) for c in zip(*rows, strict=True)] if rows else [np.array([])] * len(COMPARE_HEADER)
+        table = [(r.method, *r.peaks, r.peak_reaction, r.reaction_inf, r.infeasible, r.seconds_per_sample * 1e6)
+                 for r in rows]
+        cols = ([np.array(c) for c in zip(*table, strict=True)] if table
+                else [np.array([])] * len(COMPARE_HEADER))
         atomic_write_text(args.out, table_text(COMPARE_HEADER, cols))
         print(f"wrote {args.out}")
     return 0
 
 
-def _fmt4(v) -> str:
+def _fmt4(v: Sequence[float]) -> str:
     return ",".join(f"{x:g}" for x in v)
 
 
@@ -363,7 +331,27 @@ def _check_method(method: str) -> None:
     raise InputError(f"unknown --method {method!r}; available here: {', '.join(avail)}")
 
 
-def run(args) -> int:
+#: Methods whose forces do not depend on W: --weights with them is refused, not ignored.
+_UNWEIGHTED = ("zero-reaction", "max-margin")
+
+
+def split_from_args(args: argparse.Namespace, *, method: str | None = None) -> ForceSplit:
+    """The :class:`ForceSplit` of --method (or ``method``), --weights, --fmin, --fmax and --cond-max."""
+    method = args.method if method is None else method
+    _check_method(method)
+    if args.weights and method in _UNWEIGHTED:
+        raise InputError(f"--weights does not go with --method {method}: its forces do not depend on W "
+                         "(leave --weights out, or choose pinv, exact, min-max or qp:<solver>)")
+    weights = parse_weights(args.weights) if args.weights else None
+    if args.cond_max is not None and not args.cond_max > 1:
+        raise InputError(f"--cond-max must be a number above 1, got {args.cond_max:g}")
+    fmin = parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None
+    fmax = parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None
+    extra = {} if args.cond_max is None else {"cond_max": args.cond_max}
+    return ForceSplit(method, weights=weights, fmin=fmin, fmax=fmax, **extra)
+
+
+def run(args: argparse.Namespace) -> int:
     check_options(args)
     if args.compare_methods:
         if args.out is not None:
@@ -373,17 +361,12 @@ def run(args) -> int:
         _check_method(args.method)
         fmt = check_outputs(args, derived=(phase_plot_path,) if args.time_optimal else ())
     _infer_mode(args)
-    if args.cond_max is not None and not args.cond_max > 1:
-        raise InputError(f"--cond-max must be a number above 1, got {args.cond_max:g}")
+    split = split_from_args(args, method="pinv" if args.compare_methods and args.method in _UNWEIGHTED else None)
     params = load_params(args)
-    weights = parse_weights(args.weights) if args.weights else None
-    lo, hi = check_bounds(
-        parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None,
-        parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None)
     if args.compare_methods:
-        return _compare(args, params, weights, lo, hi)
+        return _compare(args, params, split)
     if args.time_optimal:
-        return _run_time_optimal(args, params, weights, lo, hi, fmt)
+        return _run_time_optimal(args, params, split, fmt)
 
     t0 = time.perf_counter()
     prefix = ""
@@ -391,45 +374,48 @@ def run(args) -> int:
         if args.fmin is None and args.fmax is None:
             raise InputError("--min-duration needs --fmin and/or --fmax")
         try:
-            td, solutions, what = _min_duration(args, params, weights, lo, hi)
-        except _Infeasible as exc:
+            found, what = _min_duration(args, params, split)
+        except InfeasibleError as exc:
             print(f"rpm-casadi solve: infeasible: {exc}", file=sys.stderr)
             return EXIT_INFEASIBLE
+        td, solutions = found.duration, found.solutions
         below = f"not at {td - 0.001:.3f} s" if td > 0.001 else "the shortest duration tried"
         prefix = f"minimum duration td = {td:.3f} s (to 1 ms; feasible there, {below})\n"
     else:
-        solutions, what = _solve(args, params, weights, lo, hi)
+        trajectories, what = trajectories_from_args(args, params)
+        solutions = _solve_samples(args, trajectories, params, split)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
     wrote = write_outputs(args, lambda: forces_csv_text(solutions),
                           lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
-    print(prefix + summary(solutions, _headline(args, what, solutions, weights, lo, hi, elapsed)))
+    print(prefix + summary(solutions, _headline(args, what, solutions, split, elapsed)))
     print(wrote)
     return _infeasible_status(solutions)
 
 
-def _headline(args, what, solutions, weights, lo, hi, elapsed) -> str:
+def _headline(args: argparse.Namespace, what: str, solutions: Sequence[ForceSolution], split: ForceSplit,
+              elapsed: float) -> str:
     n = sum(len(s.t) for s in solutions)
-    w = _fmt4(weights or (1, 1, 1, 1))
-    bounds = "" if (np.all(np.isinf(lo)) and np.all(np.isinf(hi))) else f", bounds [{_fmt4(lo)}] .. [{_fmt4(hi)}]"
+    w = _fmt4(split.weights or (1, 1, 1, 1))
+    bounds = f", bounds [{_fmt4(split.fmin)}] .. [{_fmt4(split.fmax)}]" if split.bounded else ""
     rate = "" if args.trajectory else f"{args.rate:g} Hz, "
     core = getattr(args, "core_load", None)
     took = "" if core is None else f" ({core[1]} the C core took {core[0] * 1e3:.1f} ms more)"
-    return (f"{what}, {rate}{n} samples, method {args.method}, weights {w}{bounds}; "
+    return (f"{what}, {rate}{n} samples, method {split.method}, weights {w}{bounds}; "
             f"solved in {elapsed * 1e3:.1f} ms{took}")
 
 
-def _run_time_optimal(args, params, weights, lo, hi, fmt) -> int:
+def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: ForceSplit, fmt: str | None) -> int:
     mode = None if args.mode is None else operation_mode(args.mode).name
     paths = time_optimal_paths(args, lambda: load_path(args.path, mode, params))
     grid = 1000 if args.grid is None else args.grid
-    done = solve_time_optimal(args, params, lo, hi, paths, _compiled(args, params, 3 * grid * len(paths)))
+    done = solve_time_optimal(args, params, split.lower, split.upper, paths,
+                              _compiled(args, params, 3 * grid * len(paths)))
     if isinstance(done, int):
         return done
     motions, seconds = done
     _sized(motions, args.rate)
     t0, core0 = time.perf_counter(), _core_seconds(args)
-    solutions = _solve_samples(args, [m.sample(args.rate) for m in motions], params, method=args.method,
-                               weights=weights, fmin=lo, fmax=hi)
+    solutions = _solve_samples(args, [m.sample(args.rate) for m in motions], params, split)
     elapsed = time.perf_counter() - t0 - (_core_seconds(args) - core0)
     saturated = [m.saturated_spans() for m in motions]
     wrote = write_outputs(args, lambda: forces_csv_text(solutions),
@@ -443,12 +429,12 @@ def _run_time_optimal(args, params, weights, lo, hi, fmt) -> int:
         eq = "37" if mode == "1R2T" else "38"
         what = f"{mode} {'segment' if args.start else f'paper motion (Eq. {eq})'}, time-optimal"
     print(time_optimal_report(motions, seconds))
-    print(summary(solutions, _headline(args, what, solutions, weights, lo, hi, elapsed)))
+    print(summary(solutions, _headline(args, what, solutions, split, elapsed)))
     print(wrote)
     return _infeasible_status(solutions)
 
 
-def _infeasible_status(solutions) -> int:
+def _infeasible_status(solutions: Sequence[ForceSolution]) -> int:
     spans = [(s.mode.name, a, b) for s in solutions for a, b in s.infeasible_spans()]
     if spans:
         print("INFEASIBLE: the forces violate the bounds on " + "; ".join(
