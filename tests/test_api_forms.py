@@ -5,10 +5,12 @@ import os
 import numpy as np
 import pytest
 
-from rpm_casadi import InputError, Mechanism, Parameters, distribute, distribute_state
+from rpm_casadi import ForceSplit, InputError, Mechanism, Parameters, distribute, distribute_state
 from rpm_casadi.backend import select
 from rpm_casadi.distribution import available_qp_solvers
-from rpm_casadi.mechanism.mechanism import _PER_SAMPLE
+
+#: The fields of a ForceDistribution with one entry per sample.
+PER_SAMPLE = ("F", "feasible", "s", "margin", "reaction", "condition_number", "solver_status")
 
 Q, QD, QDD = [0.1, 0.1, 0.24], [0.2, 0.1, 0.0], [1.0, 0.0, 0.0]
 
@@ -20,18 +22,19 @@ def test_each_form_refuses_the_other_input():
         distribute(st, None)
     with pytest.raises(InputError, match=r"distribute\(J, tau\)"):
         distribute_state(st.J)
-    a = distribute(st.J, st.tau, method="exact", fmin=-3, fmax=3, compiled=False)
-    b = distribute_state(st, method="exact", fmin=-3, fmax=3, compiled=False)
+    a = distribute(st.J, st.tau, split=ForceSplit("exact", fmin=-3, fmax=3), compiled=False)
+    b = distribute_state(st, split=ForceSplit("exact", fmin=-3, fmax=3), compiled=False)
     assert np.array_equal(a.F, b.F) and a.reaction is None and b.reaction is not None
 
 
 @pytest.mark.parametrize("method", ["exact"] + [f"qp:{s}" for s in available_qp_solvers()[:1]])
 def test_single_sample_drops_the_sample_axis_on_every_field(method):
     mech = Mechanism("1R2T", compiled=False)
-    one = mech.distribute(Q, QD, QDD, method=method, fmin=-3, fmax=3)
-    many = mech.distribute(np.array([Q, Q]), np.array([QD, QD]), np.array([QDD, QDD]), method=method, fmin=-3, fmax=3)
+    split = ForceSplit(method, fmin=-3, fmax=3)
+    one = mech.distribute(Q, QD, QDD, split=split)
+    many = mech.distribute(np.array([Q, Q]), np.array([QD, QD]), np.array([QDD, QDD]), split=split)
     assert one.F.shape == (4,)
-    for name in _PER_SAMPLE:
+    for name in PER_SAMPLE:
         a, b = getattr(one, name), getattr(many, name)
         if b is None:
             assert a is None, name

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rpm_casadi import InputError, distribute
+from rpm_casadi import ForceSplit, InputError, distribute
 from rpm_casadi.distribution import available_qp_solvers, check_bounds
 from rpm_casadi.distribution.qp import EXTRA_FOR, INFEASIBLE, QP_SETTINGS, SOLVED, solve_qp_batch
 
@@ -101,7 +101,7 @@ def problems():
 @pytest.fixture(scope="module")
 def exact(problems):
     J, tau, w, lo_all, hi_all, *_ = problems
-    return [distribute(J[k], tau[k], method="exact", weights=w, fmin=lo_all[k], fmax=hi_all[k])
+    return [distribute(J[k], tau[k], split=ForceSplit("exact", weights=w, fmin=lo_all[k], fmax=hi_all[k]))
             for k in range(len(J))]
 
 
@@ -139,7 +139,7 @@ def test_exact_against_brute_force(problems, exact):
 def test_max_margin_against_direct_search(problems):
     J, tau, w, fmin, fmax, F0, nul = problems
     for k in range(0, len(J), 3):
-        e = distribute(J[k], tau[k], method="max-margin", weights=w, fmin=fmin[k], fmax=fmax[k])
+        e = distribute(J[k], tau[k], split=ForceSplit("max-margin", fmin=fmin[k], fmax=fmax[k]))
         grid, Fg, phi, r = _line(F0[k], nul[k], fmin[k], fmax[k], w)
         i = int(np.argmax(phi))
         best = _ternary(_margin_on_line(F0[k], nul[k], fmin[k], fmax[k], r),
@@ -153,7 +153,7 @@ def test_max_margin_against_direct_search(problems):
 def test_min_max_against_direct_search(problems):
     J, tau, w, fmin, fmax, F0, nul = problems
     for k in range(0, len(J), 3):
-        e = distribute(J[k], tau[k], method="min-max", weights=w, fmin=fmin[k], fmax=fmax[k])
+        e = distribute(J[k], tau[k], split=ForceSplit("min-max", weights=w, fmin=fmin[k], fmax=fmax[k]))
         grid, Fg, phi, r = _line(F0[k], nul[k], fmin[k], fmax[k], w)
         if not (phi >= 0).any():
             assert not e.feasible
@@ -174,7 +174,7 @@ def test_min_max_unbounded_equalises_the_largest_forces():
     rng = np.random.default_rng(3)
     for _ in range(50):
         J, tau, w = rng.normal(size=(4, 3)), rng.normal(size=3), rng.uniform(0.5, 2.0, size=4)
-        F = distribute(J, tau, method="min-max", weights=w).F
+        F = distribute(J, tau, split=ForceSplit("min-max", weights=w)).F
         assert np.allclose(J.T @ F, tau, atol=1e-12)
         n = np.linalg.svd(J.T)[2][-1]
         assert np.min(np.abs(n)) > 1e-6  # generic: every actuator moves along the null line
@@ -188,9 +188,9 @@ def test_min_max_unbounded_equalises_the_largest_forces():
 def test_min_max_known_split():
     """f2 + f3 = 10 with f1, f4 fixed by tau: min-max takes w2 f2 = w3 f3."""
     J = np.array([[1.0, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 1]])
-    F = distribute(J, [1.0, 10.0, 0.0], method="min-max").F
+    F = distribute(J, [1.0, 10.0, 0.0], split="min-max").F
     assert F == pytest.approx([1, 5, 5, 0], abs=1e-12)
-    F = distribute(J, [1.0, 10.0, 0.0], method="min-max", weights=[1, 1, 4, 1]).F
+    F = distribute(J, [1.0, 10.0, 0.0], split=ForceSplit("min-max", weights=[1, 1, 4, 1])).F
     assert F == pytest.approx([1, 8, 2, 0], abs=1e-12)
 
 
@@ -199,7 +199,7 @@ def test_qp_backends_agree_with_exact(problems, exact, solver):
     J, tau, w, fmin, fmax, *_ = problems
     # One call per problem: each has its own bounds.
     for k in range(0, len(J), 2):
-        q = distribute(J[k], tau[k], method=f"qp:{solver}", weights=w, fmin=fmin[k], fmax=fmax[k])
+        q = distribute(J[k], tau[k], split=ForceSplit(f"qp:{solver}", weights=w, fmin=fmin[k], fmax=fmax[k]))
         e = exact[k]
         assert q.feasible == e.feasible, (k, solver)
         if e.feasible:
@@ -218,18 +218,18 @@ def test_infeasibility_agrees_with_solver_status(problems, exact, solver):
 
 def test_batch_equals_single_samples(problems):
     J, tau, w, fmin, fmax, *_ = problems
-    batch = distribute(J[:20], tau[:20], method="exact", weights=w, fmin=fmin[0], fmax=fmax[0])
+    batch = distribute(J[:20], tau[:20], split=ForceSplit("exact", weights=w, fmin=fmin[0], fmax=fmax[0]))
     for k in range(20):
-        one = distribute(J[k], tau[k], method="exact", weights=w, fmin=fmin[0], fmax=fmax[0])
+        one = distribute(J[k], tau[k], split=ForceSplit("exact", weights=w, fmin=fmin[0], fmax=fmax[0]))
         assert np.allclose(batch.F[k], one.F, atol=1e-14) and batch.feasible[k] == one.feasible
     assert batch.F.shape == (20, 4) and batch.s.shape == (20,) and batch.solve_time > 0
 
 
 def test_infinite_bounds_reduce_to_pinv(problems):
     J, tau, w, *_ = problems
-    p = distribute(J[:10], tau[:10], weights=w)
+    p = distribute(J[:10], tau[:10], split=ForceSplit(weights=w))
     for m in ("exact", "min-max"):
-        e = distribute(J[:10], tau[:10], method=m, weights=w, fmin=[-np.inf, -1e9, -np.inf, -np.inf])
+        e = distribute(J[:10], tau[:10], split=ForceSplit(m, weights=w, fmin=[-np.inf, -1e9, -np.inf, -np.inf]))
         assert e.all_feasible
         if m == "exact":
             assert np.allclose(e.F, p.F, atol=1e-12) and np.allclose(e.s, 0, atol=1e-12)
@@ -240,9 +240,10 @@ def test_one_sided_bound_infeasible_least_violation():
     """Only an upper bound on f1, far below what the load needs: infeasible, F is pushed as low as possible."""
     J = np.array([[1.0, 0, 0], [1.0, 0, 0], [0, 1, 0], [0, 0, 1]])
     tau = [10.0, 0, 0]  # f1 + f2 = 10, f3 = f4 = 0
-    e = distribute(J, tau, method="exact", fmax=[-1, np.inf, np.inf, np.inf], fmin=[-np.inf, -np.inf, -np.inf, -np.inf])
+    e = distribute(J, tau, split=ForceSplit("exact", fmax=[-1, np.inf, np.inf, np.inf],
+                                                fmin=[-np.inf, -np.inf, -np.inf, -np.inf]))
     assert e.feasible and e.F[0] == pytest.approx(-1) and e.F[1] == pytest.approx(11)
-    e = distribute(J, tau, method="exact", fmax=[-1, 5, np.inf, np.inf])
+    e = distribute(J, tau, split=ForceSplit("exact", fmax=[-1, 5, np.inf, np.inf]))
     assert not e.feasible
     # Least relative violation: ranges are infinite, so violations are absolute: f1 + 1 = f2 - 5 -> f1 = 2, f2 = 8.
     assert e.F[0] == pytest.approx(2) and e.F[1] == pytest.approx(8)
@@ -262,10 +263,10 @@ def test_bad_bounds(fmin, fmax, text):
 
 def test_max_margin_needs_finite_bounds():
     with pytest.raises(InputError, match="finite"):
-        distribute(np.eye(4, 3), [1, 1, 1], method="max-margin", fmin=-1)
+        distribute(np.eye(4, 3), [1, 1, 1], split=ForceSplit("max-margin", fmin=-1))
 
 
 def test_unknown_solver_lists_available_and_extra():
     with pytest.raises(InputError) as ei:
-        distribute(np.eye(4, 3), [1, 1, 1], method="qp:gurobi")
+        distribute(np.eye(4, 3), [1, 1, 1], split="qp:gurobi")
     assert "qp:osqp" in str(ei.value) and "not available" in str(ei.value)

@@ -75,7 +75,7 @@ def test_task_segments_with_units(tmp_path, monkeypatch, capsys):
     poses = [(0, 0, 0.23), (np.radians(5), 0.01, 0.25), (0, 0, 0.24)]
     trajs = [rc.QuinticMotion(rc.get_mode("1R2T"), a, b, 5.0, 5.0 * k).sample(20)
              for k, (a, b) in enumerate(zip(poses[:-1], poses[1:], strict=True))]
-    sols = rc.solve_trajectories(trajs, rc.Parameters(a=0.085))
+    sols = rc.solve_trajectories(trajs, params=rc.Parameters(a=0.085))
     peak = max(abs(s.peaks()[0][0]) for s in sols)
     assert rows[0][1] == pytest.approx(peak, rel=1e-12)  # columns: a, peak_f1, ...
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import reference as ref
-from rpm_casadi import Mechanism, Parameters, distribute_state, paper_motion
+from rpm_casadi import ForceSplit, Mechanism, Parameters, distribute_state, paper_motion
 from rpm_casadi.codegen import core
 from rpm_casadi.codegen.build import find_compiler
 from rpm_casadi.control import CONTROLLER_METHODS, ForceController
@@ -29,27 +29,27 @@ def _kw(method):
 @pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
 @pytest.mark.parametrize("method", list(CONTROLLER_METHODS))
 def test_controller_matches_distribute(mode, method, rng):
-    ctrl = ForceController(mode, method, weights=[1, 1.5, 1, 2] if method != "zero-reaction" else None,
-                           compiled=True, **_kw(method))
+    split = ForceSplit(method, weights=[1, 1.5, 1, 2] if method != "zero-reaction" else None, **_kw(method))
+    ctrl = ForceController(Mechanism(mode, compiled=True), split)
     assert ctrl.backend == "compiled C"
     Q = ref.random_poses(mode, rng, 40)
     QD, QDD = rng.normal(size=(40, 3)), rng.normal(size=(40, 3))
     mech = Mechanism(mode, compiled=False)
-    expected = distribute_state(mech.state(Q, QD, QDD), method=method, compiled=False,
-                          weights=ctrl.w if method != "zero-reaction" else None, **_kw(method))
+    expected = distribute_state(mech.state(Q, QD, QDD), split=split, compiled=False)
     for k in range(40):
         F = ctrl(Q[k], QD[k], QDD[k])
         assert np.allclose(F, expected.F[k], rtol=1e-12, atol=1e-12), (k, F, expected.F[k])
         if method in ("exact", "max-margin", "min-max"):
             assert ctrl.feasible == bool(expected.feasible[k])
-    Fb, aux = ctrl.batch(Q, QD, QDD)
-    assert np.allclose(Fb, expected.F, rtol=1e-12, atol=1e-12)
+    batch = ctrl.batch(Q, QD, QDD)
+    assert np.allclose(batch.F, expected.F, rtol=1e-12, atol=1e-12)
+    assert np.array_equal(batch.feasible, expected.feasible) and batch.F.shape == (40, 4) and batch.s.shape == (40,)
 
 
 @needs_cc
 @pytest.mark.slow
 def test_controller_step_reads_its_buffers_and_errors_are_clear():
-    ctrl = ForceController("1R2T", compiled=True)
+    ctrl = ForceController(Mechanism("1R2T", compiled=True))
     ctrl.q[:] = [0.1, -0.02, 0.25]
     F = ctrl.step().copy()
     assert np.allclose(ctrl.tau, Mechanism("1R2T", compiled=False).inverse_dynamics(ctrl.q, ctrl.qd, ctrl.qdd))
@@ -72,8 +72,8 @@ def test_compiled_mechanism_and_solve_equal_the_sx_path():
     for name in ("q4", "d", "J", "tau", "J4", "tau4", "grad_g"):
         assert np.allclose(getattr(sa, name), getattr(sb, name), rtol=1e-12, atol=1e-12), name
     for method in ("pinv", "exact", "max-margin", "min-max", "zero-reaction"):
-        ra = distribute_state(sa, method=method, compiled=True, **BOUNDS)
-        rb = distribute_state(sb, method=method, compiled=False, **BOUNDS)
+        ra = distribute_state(sa, split=ForceSplit(method, **BOUNDS), compiled=True)
+        rb = distribute_state(sb, split=ForceSplit(method, **BOUNDS), compiled=False)
         assert np.allclose(ra.F, rb.F, rtol=1e-12, atol=1e-12) and np.array_equal(ra.feasible, rb.feasible)
 
 
@@ -118,14 +118,15 @@ def test_without_a_compiler_falls_back_and_warns_once(monkeypatch, capfd):
     monkeypatch.setattr(core, "_warned", set())
     params = Parameters(m_platform=0.2541)  # a parameter set no other test compiled
     capfd.readouterr()
-    ctrl = ForceController("1R2T", params=params, compiled=True)
-    ForceController("2R1T", params=params, compiled=True)
+    ctrl = ForceController(Mechanism("1R2T", params, compiled=True))
+    ForceController(Mechanism("2R1T", params, compiled=True))
     core._model_core.cache_clear()
     assert ctrl.backend == "SX virtual machine"
     err = capfd.readouterr().err
     assert err.count("no C compiler") == 1 and len(err.strip().splitlines()) == 1, err
     F = ctrl([0.1, 0.0, 0.25], [0, 0, 0], [0, 0, 0])
-    assert np.allclose(F, Mechanism("1R2T", params, compiled=False).forces([0.1, 0.0, 0.25], np.zeros(3), np.zeros(3)))
+    want = Mechanism("1R2T", params, compiled=False).forces([0.1, 0.0, 0.25], np.zeros(3), np.zeros(3))
+    assert np.allclose(F, want)
 
 
 @needs_cc

@@ -119,7 +119,7 @@ def test_the_api_falls_back_on_an_unusable_cache(tmp_path):
     f.write_text("x")
     code = ("import numpy as np; from rpm_casadi import Mechanism; from rpm_casadi.control import ForceController; "
             "m = Mechanism('1R2T', compiled=True); q = [0.1, -0.02, 0.25]; z = np.zeros(3); "
-            "c = ForceController('1R2T', compiled=True); "
+            "c = ForceController(Mechanism('1R2T', compiled=True)); "
             "print(c.backend, np.allclose(m.forces(q, z, z), Mechanism('1R2T', compiled=False).forces(q, z, z)))")
     env = dict(os.environ, RPM_CASADI_CACHE=str(f), RPM_CASADI_COMPILE="1", PYTHONPATH=ROOT)
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)

@@ -45,12 +45,12 @@ def test_capability_one_legend_under_the_panels(modes):
 
 
 def test_forces_outside_the_bounds_shaded_only_for_the_violating_actuator():
-    from rpm_casadi import solve_trajectory
+    from rpm_casadi import ForceSplit, solve_trajectory
     from rpm_casadi.plotting.forces import _figure as forces_figure
     from rpm_casadi.trajectories import paper_motion
 
     lo, hi = [-2.5, -2.5, -10.0, -10.0], [2.5, 2.5, 10.0, 10.0]
-    sol = solve_trajectory(paper_motion("2R1T", 0.5).sample(200), method="exact", fmin=lo, fmax=hi)
+    sol = solve_trajectory("2R1T", paper_motion("2R1T", 0.5).sample(200), split=ForceSplit("exact", fmin=lo, fmax=hi))
     F = sol.F
     out = (F < np.array(lo) - 1e-6) | (F > np.array(hi) + 1e-6)
     assert out[:, 0].any() and not out[:, 2:].any()  # f1 (and f2) break their bounds, f3 and f4 not

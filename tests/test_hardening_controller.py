@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from rpm_casadi.control import ForceController
+from rpm_casadi import ForceController, Mechanism
 from rpm_casadi.errors import InputError
 
 
 @pytest.fixture(scope="module")
 def ctrl():
-    return ForceController("1R2T", "pinv", compiled=False)
+    return ForceController(Mechanism("1R2T", compiled=False), "pinv")
 
 
 @pytest.mark.parametrize("which", [0, 1, 2])

@@ -94,8 +94,8 @@ ENTRY_POINTS = {
     "state": lambda m, q, z: m.state(q, z, z),
     "state-nobase": lambda m, q, z: m.state(q, z, z, base=False),
     "forces": lambda m, q, z: m.forces(q, z, z),
-    "distribute": lambda m, q, z: m.distribute(q, z, z, method="exact"),
-    "zero-reaction": lambda m, q, z: m.forces(q, z, z, method="zero-reaction"),
+    "distribute": lambda m, q, z: m.distribute(q, z, z, split="exact"),
+    "zero-reaction": lambda m, q, z: m.forces(q, z, z, split="zero-reaction"),
 }
 
 
@@ -111,7 +111,7 @@ def test_every_entry_point_names_the_limb(entry, pose):
 def test_solve_trajectory_at_the_base_names_the_limb():
     motion = rc.QuinticMotion("1R2T", (0.0, 0.0, 0.0), (0.0, 0.0, 0.23), 1.0)
     with pytest.raises(WorkspaceError, match=r"t = 0 s.*limb 3"):
-        rc.solve_trajectory(motion.sample(50))
+        rc.solve_trajectory("1R2T", motion.sample(50))
 
 
 def test_cli_start_at_the_base_names_the_limb(tmp_path):

@@ -22,7 +22,7 @@ END2 = PAPER_POSES["2R1T"][1]
 
 def _effort(traj: Trajectory, **kw) -> float:
     """Integral of F^T F [N^2 s] with the exact split, trapezoidal on the samples (independent of the NLP's sum)."""
-    F = rc.solve_trajectory(traj, method="exact", **kw).F
+    F = rc.solve_trajectory(traj.mode, traj, split=rc.ForceSplit("exact", **kw)).F
     return float(np.trapezoid(np.sum(F**2, axis=1), traj.t))
 
 
@@ -60,7 +60,7 @@ def test_replayed_forces_are_the_optimisers_and_within_the_bounds(which, request
     assert np.max(np.abs(F_exact - F_opt)) < 1e-3 * FMAX
     # The sampled motion through solve_trajectory: feasible everywhere, between the nodes too.
     traj = m.sample(2000 / m.duration)[0]
-    sol = rc.solve_trajectory(traj, method="exact", fmin=FMIN, fmax=FMAX)
+    sol = rc.solve_trajectory(traj.mode, traj, split=rc.ForceSplit("exact", fmin=FMIN, fmax=FMAX))
     assert sol.distribution.all_feasible
     assert np.all(sol.F >= FMIN - 1e-9) and np.all(sol.F <= FMAX + 1e-9)
     assert m.max_violation <= 1e-9
@@ -146,7 +146,7 @@ def test_switch_configuration(reconfiguration):
     assert trajs[1].t[0] == pytest.approx(trajs[0].t[-1])  # t runs on over the switch
     assert m.duration == pytest.approx(p1.duration + p2.duration)
     for tr in trajs:
-        assert rc.solve_trajectory(tr, method="exact", fmin=FMIN, fmax=FMAX).distribution.all_feasible
+        assert rc.solve_trajectory(tr.mode, tr, split=rc.ForceSplit("exact", fmin=FMIN, fmax=FMAX)).all_feasible
 
 
 def test_free_switch_beats_the_papers(reconfiguration):
@@ -182,7 +182,8 @@ def test_stays_within_the_mechanism_limits(fastest):
         assert np.all(v >= lo) and np.all(v <= hi), LIMIT_NAMES[int(np.argmax(np.maximum(lo - v, v - hi).max(0)))]
         assert v[:, i4].max() > hi[i4] - 1e-3  # (the limit is what shapes the motion: it is reached)
         # And the motion is still one within the force bounds, through the API with the same parameters.
-        assert rc.solve_trajectory(traj, params=p, method="exact", fmin=FMIN, fmax=FMAX).distribution.all_feasible
+        split = rc.ForceSplit("exact", fmin=FMIN, fmax=FMAX)
+        assert rc.solve_trajectory(traj.mode, traj, params=p, split=split).all_feasible
     assert m.duration > fastest.duration  # a constraint more: no faster
     assert v[:, i1].min() >= lo[i1]
 

@@ -183,7 +183,7 @@ def test_peak_force_equals_solve_trajectory():
     t = sweep({"a": "0.085,0.095"}, ["peak-force"], rate=FAST["rate"])
     task = [m.sample(FAST["rate"]) for m in rc.paper_scenario()]
     for row in t:
-        sols = rc.solve_trajectories(task, rc.Parameters(a=float(row["a"])))
+        sols = rc.solve_trajectories(task, params=rc.Parameters(a=float(row["a"])))
         for i in range(4):
             peak = max(abs(p[i][0]) for p in (s.peaks() for s in sols))
             assert row[f"peak_f{i + 1}"] == pytest.approx(peak, rel=1e-12)
@@ -199,7 +199,7 @@ def test_waypoint_file_task_is_the_spline_of_solve_path(tmp_path):
     traj = rc.Motion(rc.SplinePath(W, mode="1R2T"), rc.QuinticLaw(rc.trajectories.PAPER_DURATION),
                      mode="1R2T").sample(FAST["rate"])
     for row in t:
-        sol = rc.solve_trajectory(traj, rc.Parameters(a=float(row["a"])))
+        sol = rc.solve_trajectory(traj.mode, traj, params=rc.Parameters(a=float(row["a"])))
         for i in range(4):
             assert row[f"peak_f{i + 1}"] == pytest.approx(np.abs(sol.F[:, i]).max(), rel=1e-12)
         assert row["status"] == "ok"

@@ -110,7 +110,7 @@ def test_solve_trajectory_and_time_optimal_path_name_the_limit():
     p = tightened(1, reference_quantities(Mechanism(mode).to_q4(q0))[1], "hi")  # d1 above its stroke
     motion = rc.QuinticMotion(rc.get_mode(mode), tuple(q0), (0.0, 0.0, 0.23), 1.0)
     with pytest.raises(WorkspaceError, match=r"motion at t = 0 s: .*limit d1") as exc:
-        rc.solve_trajectory(motion.sample(50), p)
+        rc.solve_trajectory(motion.mode, motion.sample(50), params=p)
     assert exc.value.limit == "d1" and exc.value.index == 0
     path = rc.SegmentPath(q0, [0.0, 0.0, 0.23], mode=mode)
     with pytest.raises(WorkspaceError, match=r"path position s = 0: .*limit d1") as exc:
@@ -131,7 +131,7 @@ def test_paper_motions_and_default_dme_grids_are_within_the_default_limits():
     for mode in ("1R2T", "2R1T"):
         traj = paper_motion(mode).sample(200)
         Mechanism(mode).check_reach(traj.q)
-        rc.solve_trajectory(traj)
+        rc.solve_trajectory(traj.mode, traj)
         c = dme_map(mode).counts()  # the default grid of rpm-casadi dme
         assert c["reachable"] == c["total"]
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import reference as ref
-from rpm_casadi import Mechanism, distribute_state, paper_motion, paper_scenario
+from rpm_casadi import ForceSplit, Mechanism, distribute_state, paper_motion, paper_scenario
 from rpm_casadi.distribution import null_vectors
 
 
@@ -33,7 +33,7 @@ def test_zero_reaction_is_the_direct_4dof_solve(mode, td):
     t = np.linspace(0, td, 200)
     q, qd, qdd = motion.evaluate(t)
     mech = Mechanism(mode)
-    res = distribute_state(mech.state(q, qd, qdd), method="zero-reaction")
+    res = distribute_state(mech.state(q, qd, qdd), split="zero-reaction")
     q4, qd4, qdd4 = _q4_motion(mode, q, qd, qdd)
     base = Mechanism("4DOF")
     J4, tau4 = base.jacobian(q4), base.inverse_dynamics(q4, qd4, qdd4)
@@ -55,7 +55,7 @@ def test_reaction_against_independent_residual(mode, params, rng):
     q = ref.random_poses(mode, rng, 20)
     qd, qdd = rng.normal(size=(20, 3)), rng.normal(size=(20, 3))
     mech = Mechanism(mode)
-    res = distribute_state(mech.state(q, qd, qdd), method="pinv", weights=[1, 2, 1, 3])
+    res = distribute_state(mech.state(q, qd, qdd), split=ForceSplit("pinv", weights=[1, 2, 1, 3]))
     q4, qd4, qdd4 = _q4_motion(mode, q, qd, qdd)
     base = Mechanism("4DOF")
     h = 1e-7
@@ -81,7 +81,7 @@ def test_reaction_grows_near_the_switch_and_is_infinite_there():
     assert np.ptp(prod) < 1e-3 * np.max(np.abs(prod))
     assert abs(p.reaction[2] / p.reaction[0]) > 1e5 and abs(p.reaction[2]) > 1e8
     assert np.isinf(p.reaction[3])
-    z = distribute_state(st, method="zero-reaction")
+    z = distribute_state(st, split="zero-reaction")
     assert np.all(z.reaction == 0)
 
 
@@ -91,7 +91,7 @@ def test_switch_continuity_zero_reaction_and_pinv_jump():
     qb, qdb, qddb = b.evaluate([5.0])
     sa = Mechanism("1R2T").state(qa, qda, qdda)
     sb = Mechanism("2R1T").state(qb, qdb, qddb)
-    za, zb = distribute_state(sa, method="zero-reaction").F[0], distribute_state(sb, method="zero-reaction").F[0]
+    za, zb = distribute_state(sa, split="zero-reaction").F[0], distribute_state(sb, split="zero-reaction").F[0]
     pa, pb = distribute_state(sa).F[0], distribute_state(sb).F[0]
     assert np.max(np.abs(za - zb)) < 1e-12
     jump = pb - pa
@@ -115,6 +115,7 @@ def test_cofactor_null_vector_keeps_its_sign_along_the_paper_trajectory():
 
 def test_mechanism_distribute_single_sample():
     mech = Mechanism("2R1T")
-    r = mech.distribute([0.1, 0.1, 0.24], [0.2, 0.1, 0], [1.0, 0, 0], method="exact", fmin=-3, fmax=3)
+    r = mech.distribute([0.1, 0.1, 0.24], [0.2, 0.1, 0], [1.0, 0, 0], split=ForceSplit("exact", fmin=-3, fmax=3))
     assert r.F.shape == (4,) and np.ndim(r.s) == 0 and r.feasible
-    assert np.allclose(mech.forces([0.1, 0.1, 0.24], [0.2, 0.1, 0], [1.0, 0, 0], method="exact", fmin=-3, fmax=3), r.F)
+    F = mech.forces([0.1, 0.1, 0.24], [0.2, 0.1, 0], [1.0, 0, 0], split=ForceSplit("exact", fmin=-3, fmax=3))
+    assert np.allclose(F, r.F)

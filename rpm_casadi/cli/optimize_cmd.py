@@ -10,6 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..description import Mode, check_bounds
+from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError
 from ..io.atomic import atomic_write_files, write_text
 from ..io.forces_csv import forces_csv_text
@@ -153,8 +154,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"rpm-casadi optimize: infeasible: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_INFEASIBLE
     check_memory(sum(sample_count(p.duration, args.rate) for p in motion.phases), BYTES_PER_SAMPLE["solve"])
-    solutions = solve_trajectories(motion.sample(args.rate), params, method=args.method, weights=weights,
-                                   fmin=lo, fmax=hi)
+    solutions = solve_trajectories(motion.sample(args.rate), params=params,
+                                   split=ForceSplit(args.method, weights=weights, fmin=lo, fmax=hi))
     wall = time.perf_counter() - t0
 
     items = [(args.out, lambda tmp: write_text(tmp, forces_csv_text(solutions)))]

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..backend import cores_state, load_cores, one_shot_compiled
-from ..description import Mode, Parameters
+from ..description import DEFAULT_PARAMETERS, Mode, Parameters
 from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError, SingularityError
 from ..io.atomic import atomic_write_text
@@ -158,7 +158,7 @@ def _infer_mode(args: argparse.Namespace) -> None:
 
 
 def motions_from_args(args: argparse.Namespace, duration: float | None = None,
-                      params: Parameters | None = None) -> tuple[list[MotionLike], str]:
+                      params: Parameters = DEFAULT_PARAMETERS) -> tuple[list[MotionLike], str]:
     """The motions the options ask for (with td = ``duration`` if given), and a description."""
     td = args.duration if duration is None else duration
     check_duration(td)
@@ -262,7 +262,7 @@ def _min_duration(args: argparse.Namespace, params: Parameters, split: ForceSpli
     def build(td: float) -> list[MotionLike]:
         motions, what = motions_from_args(args, td, params)
         _sized(motions, args.rate, min_samples=not described)
-        described[:] = [what]
+        described.append(what)
         return motions
 
     samples = sum(sample_count(m.t_end - m.t0, args.rate) for m in build(args.duration))
@@ -271,7 +271,7 @@ def _min_duration(args: argparse.Namespace, params: Parameters, split: ForceSpli
                              max_duration=MAX_DURATION, params=params, compiled=_compiled(args, params, samples))
     except SingularityError as exc:
         raise _cond_max_named(exc, split) from None
-    return found, described[0]
+    return found, motions_from_args(args, found.duration, params)[1]
 
 
 def _compare(args: argparse.Namespace, params: Parameters, split: ForceSplit) -> int:

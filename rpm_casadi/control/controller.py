@@ -8,6 +8,7 @@ microseconds for an ordinary CasADi Function call.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -87,7 +88,7 @@ class ForceController:
             args += [self.fmin, self.fmax]
         self._bound = BoundFunction(self._fn, args, [self.f, self._aux])
         self._run = self._bound.run
-        self._fview = memoryview(self.f)
+        self._fview = self.f.data  # a memoryview: indexing it is faster than indexing the array
 
     @property
     def method(self) -> str:
@@ -103,7 +104,8 @@ class ForceController:
         return f"ForceController(mode={self.mode.name!r}, split={str(self.split)!r}, backend={self.backend!r})"
 
     # -- one sample ---------------------------------------------------------------------
-    def __call__(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> NDArray[np.float64]:
+    def __call__(self, q: Sequence[float] | NDArray[np.float64], qd: Sequence[float] | NDArray[np.float64],
+                 qdd: Sequence[float] | NDArray[np.float64]) -> NDArray[np.float64]:
         """Forces for one sample: q, qd, qdd (3,) -> F (4,) [N, N, N, N m] (a view of :attr:`f`).
 
         Raises :class:`~rpm_casadi.errors.WorkspaceError` out of reach (and, with
@@ -112,7 +114,7 @@ class ForceController:
         not 3 finite real numbers each.
         """
         try:
-            if len(q) != 3 or len(qd) != 3 or len(qdd) != 3:  # type: ignore[arg-type]
+            if len(q) != 3 or len(qd) != 3 or len(qdd) != 3:
                 raise ValueError
             if isinstance(q, np.ma.MaskedArray) or isinstance(qd, np.ma.MaskedArray) \
                     or isinstance(qdd, np.ma.MaskedArray):

@@ -36,7 +36,7 @@ def forces_csv_text(solutions) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(FORCES_HEADER)
     for sol in solutions:
-        dist = sol.distribution
+        dist = sol
         block = np.column_stack([sol.t, sol.q4, sol.d, sol.tau, sol.F])
         name = sol.mode.name
         reaction = dist.reaction if dist.reaction is not None else np.full(len(block), np.nan)

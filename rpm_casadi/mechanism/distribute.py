@@ -168,16 +168,16 @@ def _distribute(Jb: NDArray[np.float64], tau: ArrayLike | None, single: bool, st
         found = status == SOLVED
         Ffb = run(split_function("exact", n, compiled))[0]
         F = np.where(found[:, None], Fq, Ffb)
-        s, feas, margin, reaction = run(split_function("assess", n, compiled), F)
-        feas = (feas > 0.5) & found
+        s, feas_value, margin, reaction = run(split_function("assess", n, compiled), F)
+        feasible = (feas_value > 0.5) & found
         solver_status = np.array(["solved", "infeasible", "failed"])[status]
     else:
-        F, s, feas, margin, reaction = run(split_function(sp.method, n, compiled))
-        feas = feas > 0.5
+        F, s, feas_value, margin, reaction = run(split_function(sp.method, n, compiled))
+        feasible = feas_value > 0.5
 
     pick: Callable[[NDArray], NDArray] = (lambda a: a[0]) if single else (lambda a: a)
     return ForceDistribution(
-        F=pick(F), feasible=pick(feas), s=pick(s), margin=pick(margin),
+        F=pick(F), feasible=pick(feasible), s=pick(s), margin=pick(margin),
         reaction=pick(reaction) if have_base else None, condition_number=pick(cond),
         split=sp, solve_time=time.perf_counter() - t0,
         solver_status=pick(solver_status) if solver_status is not None else None,

@@ -33,7 +33,7 @@ from ..description.parameters import DEFAULT_PARAMETERS, Parameters
 from ..description.workspace import check_limits
 from ..distribution.force_split import SplitLike, as_split
 from ..errors import InputError, WorkspaceError
-from ..model.batch import as_batch, evaluate
+from ..model.batch import FixedInputFunction, as_batch, evaluate
 from ..model.dynamics import Symbolic, model_functions, symbolic_model
 from ..model.forward_dynamics import forward_dynamics
 from ..model.forward_kinematics import forward_kinematics
@@ -97,13 +97,17 @@ class Mechanism:
             raise InputError(f"params must be a Parameters object, got {type(params).__name__}")
         self.params: Parameters = params
         self._fn = model_functions(params, self.mode.name)
-        self._angles = tuple(i for i, c in enumerate(self.mode.coordinates) if c in _ANGLES)
         #: The one-sample fast path (None: 4DOF, which has none).
         self._fast = (SingleSample(params, self.mode.name, compiled, self._angles)
                       if self.mode.name in OPERATION_MODES else None)
 
     def __repr__(self) -> str:
         return f"Mechanism(mode={self.mode.name!r})"
+
+    @property
+    def _angles(self) -> tuple[int, ...]:
+        """Indices of the angle coordinates of q."""
+        return tuple(i for i, c in enumerate(self.mode.coordinates) if c in _ANGLES)
 
     def uses_compiled(self) -> bool:
         """Whether batches run on the compiled C core now, without compiling or loading anything.
@@ -123,7 +127,7 @@ class Mechanism:
             kinematics_function(self.params, self.mode.name, True, self.compiled)
         return self.uses_compiled()
 
-    def _batch_function(self, base: bool) -> ca.Function:
+    def _batch_function(self, base: bool) -> ca.Function | FixedInputFunction:
         """The kinematics Function for batches (compiled or SX, see :mod:`rpm_casadi.backend`)."""
         return kinematics_function(self.params, self.mode.name, base, self.compiled)
 

@@ -98,13 +98,7 @@ def min_duration(build: Callable[[float], MotionLike | Sequence[MotionLike]], *,
     as 1/td^2 at the same poses, the static load does not change).
     """
     sp = as_split(split)
-    if not sp.bounded:
-        raise InputError("min_duration needs a split with force bounds (fmin and/or fmax)")
-    for name, v in (("start", start), ("resolution", resolution), ("max_duration", max_duration)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise InputError(f"min_duration: {name} must be a positive finite number of seconds, got {v!r}")
-    if resolution > max_duration:
-        raise InputError("min_duration: resolution must not exceed max_duration")
+    _check_search(sp, start, resolution, max_duration)
 
     def solve(k: int) -> list[ForceSolution]:
         trajs = [m.sample(rate) for m in _motions(build(k * resolution))]
@@ -134,6 +128,17 @@ def min_duration(build: Callable[[float], MotionLike | Sequence[MotionLike]], *,
         else:
             lo = mid
     return MinDuration(duration=hi * resolution, resolution=resolution, solutions=sols)
+
+
+def _check_search(sp: ForceSplit, start: float, resolution: float, max_duration: float) -> None:
+    """The arguments of :func:`min_duration`: a bounded split, positive finite times."""
+    if not sp.bounded:
+        raise InputError("min_duration needs a split with force bounds (fmin and/or fmax)")
+    for name, v in (("start", start), ("resolution", resolution), ("max_duration", max_duration)):
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise InputError(f"min_duration: {name} must be a positive finite number of seconds, got {v!r}")
+    if resolution > max_duration:
+        raise InputError("min_duration: resolution must not exceed max_duration")
 
 
 def _check_static(built: MotionLike | Sequence[MotionLike], rate: float, sp: ForceSplit,

@@ -14,6 +14,7 @@ from ..description.limits import check_bounds, check_weights
 from ..description.modes import Mode, get_mode
 from ..description.parameters import DEFAULT_PARAMETERS, Parameters
 from ..description.workspace import LIMIT_NAMES
+from ..distribution.force_split import ForceSplit
 from ..errors import ConvergenceError, InfeasibleError, InputError, RpmError, WorkspaceError
 from ..mechanism import Mechanism, distribute_state
 from ..model.batch import evaluate
@@ -104,7 +105,7 @@ def _check_pose(mech: Mechanism, q: NDArray, what: str, margin: float) -> None:
 def _check_static(mech: Mechanism, q: NDArray, what: str, lo: NDArray, hi: NDArray) -> None:
     """The load of gravity at rest at ``q`` must have a split within the bounds (G in the feasible-force
     zonotope; the exact split decides it for infinite bounds too)."""
-    rest = mech.distribute(q, np.zeros_like(q), np.zeros_like(q), method="exact", fmin=lo, fmax=hi)
+    rest = mech.distribute(q, np.zeros_like(q), np.zeros_like(q), split=ForceSplit("exact", fmin=lo, fmax=hi))
     if not bool(rest.feasible):
         F = rest.F
         raise InfeasibleError(
@@ -135,7 +136,7 @@ def _warm_start(mech: Mechanism, motion: Motion | QuinticMotion, N: int, lo: NDA
     qq = np.vstack([q[:-1], q[1:]])
     qqd = np.vstack([qd[:-1], qd[1:]])
     qqdd = np.vstack([qdd, qdd])
-    F = mech.distribute(qq, qqd, qqdd, method="exact", weights=weights, fmin=lo, fmax=hi).F
+    F = mech.distribute(qq, qqd, qqdd, split=ForceSplit("exact", weights=weights, fmin=lo, fmax=hi)).F
     return WarmStart(q=q, qd=qd, qdd=qdd, F=F, duration=T)
 
 
@@ -165,7 +166,7 @@ def _violation(phase: OptimalPhase, mech: Mechanism, lo: NDArray, hi: NDArray, v
     """Largest excess of the exact split's forces (and the speeds) over the bounds between the nodes, relative."""
     _, tr = phase.fine(CHECK)
     st = mech.state(tr.q, tr.qd, tr.qdd, base=False)
-    F = distribute_state(st, method="exact", weights=weights, fmin=lo, fmax=hi, compiled=mech.compiled).F
+    F = distribute_state(st, split=ForceSplit("exact", weights=weights, fmin=lo, fmax=hi), compiled=mech.compiled).F
     scale = _range_scale(lo, hi)
     excess = np.maximum(np.maximum(F - hi, lo - F), 0.0) / scale
     worst = float(np.max(np.where(np.isfinite(excess), excess, 0.0)))

@@ -40,7 +40,7 @@ def _shade_saturated(axes, saturated) -> None:
 
 def _outside(sol, i: int) -> list[tuple[float, float]]:
     """Time spans [s] where actuator i's force is outside its bounds (the tolerance of the feasibility check)."""
-    dist, f = sol.distribution, sol.F[:, i]
+    dist, f = sol, sol.F[:, i]
     tol = FEAS_TOL * (1 + np.abs(f))
     return infeasible_spans(sol.t, (f >= dist.fmin[i] - tol) & (f <= dist.fmax[i] + tol))
 
@@ -64,7 +64,7 @@ def _figure(solutions, title: str | None, saturated=None):
         axes[0].annotate(f"switch {a.mode.name} → {b.mode.name}", (ts, 1.0), xycoords=("data", "axes fraction"),
                          xytext=(4, -12), textcoords="offset points", fontsize=8)
     # Force bounds (dashed) and, per actuator, the spans where its force is outside them (shaded).
-    dist = solutions[0].distribution
+    dist = solutions[0]
     shaded = False
     for i, ax in enumerate(axes):
         for b in (dist.fmin[i], dist.fmax[i]):

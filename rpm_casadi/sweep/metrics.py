@@ -32,6 +32,7 @@ import numpy as np
 
 from ..analysis.maps import dme_map
 from ..description.modes import OPERATION_MODES
+from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError
 from ..force_capability.maps import capability_map
 from ..mechanism import distribute_state
@@ -137,8 +138,8 @@ def _peak_force(ctx: MetricContext) -> dict[str, float]:
     for traj in ctx.trajectories():
         mech = ctx.mechanism(traj.mode.name)
         st = mech.state(traj.q, traj.qd, traj.qdd)
-        dist = distribute_state(st, method=ctx.method, weights=ctx.weights, fmin=ctx.fmin, fmax=ctx.fmax,
-                                compiled=mech.compiled)
+        split = ForceSplit(ctx.method, weights=ctx.weights, fmin=ctx.fmin, fmax=ctx.fmax)
+        dist = distribute_state(st, split=split, compiled=mech.compiled)
         # A split that respects the bounds but finds none within them: the design fails (pinv and
         # zero-reaction ignore the bounds; their peaks are reported as they are).
         if ctx.bounded and ctx.method not in _UNBOUNDED and not np.all(dist.feasible):

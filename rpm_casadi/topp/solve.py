@@ -8,6 +8,7 @@ import time
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError, SolverError
 from ..mechanism import Mechanism, distribute_state
 from ..trajectories.laws import PhasePlaneLaw
@@ -247,7 +248,7 @@ def _verify(path: Path, mech: Mechanism, law: PhasePlaneLaw, lo: NDArray, hi: ND
     q, dq, ddq = path.derivatives(sf)
     sd = np.sqrt(x)
     st = mech.state(q, dq * sd[:, None], dq * u[:, None] + ddq * x[:, None], base=False)
-    F = distribute_state(st, method="exact", fmin=lo, fmax=hi, compiled=mech.compiled).F
+    F = distribute_state(st, split=ForceSplit("exact", fmin=lo, fmax=hi), compiled=mech.compiled).F
     rng = hi - lo
     excess = float(np.max(np.maximum(np.maximum(F - hi, lo - F), 0.0) / rng))
     if vmax is not None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...distribution.closed_form import DEFAULT_COND_MAX
+from ...distribution.force_split import ForceSplit
 from ...mechanism import Mechanism
 from ..independent.multibody import check_method
 
@@ -30,5 +31,5 @@ def model_forces(mode, q, qd, qdd, *, method: str = "pinv", weights=None, params
     """
     check_method(method)
     q = np.atleast_2d(np.asarray(q, dtype=float))
-    return Mechanism(mode, params).forces(q, np.atleast_2d(qd), np.atleast_2d(qdd), weights=weights, method=method,
-                                          cond_max=cond_max)
+    split = ForceSplit(method, weights=weights, cond_max=cond_max)
+    return Mechanism(mode, params).forces(q, np.atleast_2d(qd), np.atleast_2d(qdd), split=split)

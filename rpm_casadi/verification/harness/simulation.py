@@ -30,6 +30,7 @@ import numpy as np
 
 from ...description import check_weights
 from ...distribution.closed_form import DEFAULT_COND_MAX
+from ...distribution.force_split import ForceSplit
 from ...errors import InputError
 from ...mechanism import Mechanism, distribute
 from ..independent.multibody import FullCoordinateModel
@@ -109,7 +110,7 @@ def simulate(motion, *, params=None, method: str = "pinv", weights=None, steps: 
             return F_ff, np.zeros(4)
         qr, qdr, _ = motion.evaluate([motion.t0 + k2 * h / 2])
         tau = -M0 @ (wn**2 * (q - qr[0]) + 2 * zeta * wn * (qd - qdr[0]))
-        F_fb = distribute(mech.jacobian(q)[None], tau[None], weights=w, cond_max=cond_max).F
+        F_fb = distribute(mech.jacobian(q)[None], tau[None], split=ForceSplit(weights=w, cond_max=cond_max)).F
         return F_ff, F_fb[0]
 
     def rhs(k2, x):
