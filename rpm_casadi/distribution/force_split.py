@@ -15,6 +15,7 @@ planners, the maps, the sweeps) the keyword is ``split=``, and a bare method nam
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -138,13 +139,17 @@ class ForceSplit:
 
     # -- derived views -------------------------------------------------------------------------------
 
-    @property
+    @functools.cached_property
     def w(self) -> NDArray[np.float64]:
-        """The weights normalised to a largest weight of 1, shape (4,); all ones without weights."""
-        if self.weights is None:
-            return np.ones(4)
-        w = np.asarray(self.weights)
-        return w / w.max()
+        """The weights normalised to a largest weight of 1, shape (4,) (read-only); all ones without weights.
+
+        Every method is invariant to a common scale of W, and every path (graphs, compiled core, QP,
+        controller) uses these, so that weights of any common magnitude (1e-300 or 1e300) give the
+        forces of the same weights near 1.
+        """
+        w = np.ones(4) if self.weights is None else np.asarray(self.weights) / max(self.weights)
+        w.setflags(write=False)
+        return w
 
     @property
     def lower(self) -> NDArray[np.float64]:
@@ -211,4 +216,13 @@ def as_split(split: SplitLike = None, *, fmin: ArrayLike | None = None, fmax: Ar
         split = "pinv"
     if not isinstance(split, str):
         raise InputError(f"split must be a ForceSplit or a method name, got {type(split).__name__}")
+    if fmin is None and fmax is None:
+        return _by_name(split)
     return ForceSplit(split, fmin=fmin, fmax=fmax)
+
+
+@functools.lru_cache(maxsize=64)
+def _by_name(method: str) -> ForceSplit:
+    """``ForceSplit(method)``, built once per name (validating costs tens of microseconds; a split by name
+    is given on every one-sample call)."""
+    return ForceSplit(method)
