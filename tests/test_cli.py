@@ -1,6 +1,9 @@
 """rpm-casadi solve / params end to end, in a temporary folder."""
 
+import contextlib
 import dataclasses
+import io
+import os
 import subprocess
 import sys
 
@@ -9,6 +12,7 @@ import pytest
 
 import reference as ref
 from rpm_casadi import load_parameters
+from rpm_casadi.cli.main import main
 from rpm_casadi.io import FORCES_HEADER, read_forces_csv
 
 try:
@@ -21,8 +25,19 @@ HEADER = ("t,mode,theta,phi,x,z,d1,d2,d3,d4,tau1,tau2,tau3,f1,f2,f3,f4,feasible,
 
 
 def run(args, cwd):
-    return subprocess.run([sys.executable, "-m", "rpm_casadi", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=120)
+    """``rpm-casadi ARGS`` in-process (``main(argv)``) in the folder ``cwd``: exit status, stdout, stderr."""
+    out, err = io.StringIO(), io.StringIO()
+    old = os.getcwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(list(args))
+            except SystemExit as exc:  # argparse
+                code = exc.code if isinstance(exc.code, int) else 2
+    finally:
+        os.chdir(old)
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
 def test_header_constant():
@@ -285,6 +300,18 @@ def test_messages_name_the_input(tmp_path):
     assert "did you mean" not in e  # 0.9 is a plausible length in m
     e = _err(run([*base, "--weights", "1,1,1,-1"], tmp_path), 2)
     assert e.startswith("rpm-casadi solve: error: --weights: ") and "positive" in e
+    # Issue 18.16: weights with a method that ignores them were accepted and echoed.
+    for method in ("zero-reaction", "max-margin"):
+        e = _err(run([*base, "--method", method, "--fmin", "-3", "--fmax", "3", "--weights", "1,2,1,1"], tmp_path), 2)
+        assert "--weights does not go with --method " + method in e
+    # Issue 18.3: a common scale of the weights gives the unit-weight forces, not NaN rows.
+    assert run([*base, "--out", "unit.csv"], tmp_path).returncode == 0
+    assert run([*base, "--weights", "1e150,1e150,1e150,1e150", "--out", "big.csv"], tmp_path).returncode == 0
+    unit, big = read_forces_csv(tmp_path / "unit.csv"), read_forces_csv(tmp_path / "big.csv")
+    for k in ("f1", "f2", "f3", "f4"):
+        assert np.all(np.isfinite(big[k])) and np.allclose(big[k], unit[k], rtol=1e-12, atol=1e-12)
+    e = _err(run([*base, "--cond-max", "nan"], tmp_path), 2)
+    assert "--cond-max" in e
     assert list(tmp_path.glob("forces*")) == []
 
 
