@@ -92,7 +92,7 @@ def main() -> None:
     fast_c = Mechanism("1R2T", compiled=True)
     fast_c.load_compiled()
     fast_c.forces(np.array([q, q]), np.array([qd, qd]), np.array([qdd, qdd]))  # loads the split core too
-    assert fast_c._single("ik", q) is not None and fast_c._pair[0].fn.class_name() == "External"
+    assert fast_c.uses_compiled()
     calls = [("ik", "rpm_ik_1r2t", lambda m: m.ik(q)),
              ("jacobian", "rpm_jacobian_1r2t", lambda m: m.jacobian(q)),
              ("inverse_dynamics", "rpm_inverse_dynamics_1r2t", lambda m: m.inverse_dynamics(q, qd, qdd)),

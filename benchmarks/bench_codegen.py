@@ -25,12 +25,11 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from common import best_of, machine  # noqa: E402
 
-from rpm_casadi import DEFAULT_PARAMETERS, paper_scenario, solve_trajectories  # noqa: E402
+from rpm_casadi import DEFAULT_PARAMETERS, ForceController, ForceSplit, Mechanism, paper_scenario, solve_trajectories  # noqa: E402  # noqa: E402
 from rpm_casadi.codegen.build import CFLAGS, compiler_identity, find_compiler  # noqa: E402
 from rpm_casadi.codegen.core import model_core  # noqa: E402
 from rpm_casadi.codegen.functions import export_functions  # noqa: E402
 from rpm_casadi.codegen.source import generate_sources  # noqa: E402
-from rpm_casadi.control import ForceController  # noqa: E402
 
 C_LOOP = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -94,8 +93,8 @@ def main() -> None:
         buf.set_arg(i, memoryview(a))
     buf.set_res(0, memoryview(F))
     buf.set_res(1, memoryview(tau))
-    ctrl = ForceController("1R2T", compiled=True)
-    ctrl_x = ForceController("1R2T", "exact", fmin=-2.45, fmax=2.45, compiled=True)
+    ctrl = ForceController(Mechanism("1R2T", compiled=True))
+    ctrl_x = ForceController(Mechanism("1R2T", compiled=True), ForceSplit("exact", fmin=-2.45, fmax=2.45))
     rows = [("SX Function call (numpy in, DM out)", per_call(lambda: sx(q, qd, qdd, w), 2000)),
             ("compiled Function call (numpy in, DM out)", per_call(lambda: ext(q, qd, qdd, w), 5000)),
             ("compiled, buffer interface (evaluate only)", per_call(run, 200000)),
@@ -115,10 +114,11 @@ def main() -> None:
     res = {}
     for method, kw in (("pinv", {}), ("exact", dict(fmin=-2.45, fmax=2.45))):
         for compiled in (False, True):
-            solve_trajectories(trajs, compiled=compiled, method=method, **kw)
-            solve = partial(solve_trajectories, trajs, compiled=compiled, method=method, **kw)
+            split = ForceSplit(method, **kw)
+            solve_trajectories(trajs, compiled=compiled, split=split)
+            solve = partial(solve_trajectories, trajs, compiled=compiled, split=split)
             res[method, compiled] = best_of(solve, 3)
-        ctrl_b = ForceController("1R2T", method, compiled=True, **kw)
+        ctrl_b = ForceController(Mechanism("1R2T", compiled=True), ForceSplit(method, **kw))
         tb = best_of(partial(ctrl_b.batch, trajs[0].q, trajs[0].qd, trajs[0].qdd), 3)
         n1 = len(trajs[0])
         print(f"  {method:<6} SX {n / res[method, False]:10.0f}   compiled {n / res[method, True]:10.0f}   "

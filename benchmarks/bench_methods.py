@@ -22,7 +22,11 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from common import best_of, machine  # noqa: E402
 
-from rpm_casadi import Mechanism, paper_scenario  # noqa: E402
+from rpm_casadi import (  # noqa: E402
+    ForceSplit,  # noqa: E402
+    Mechanism,
+    paper_scenario,
+)
 from rpm_casadi.mechanism import KinematicState, available_methods, distribute_state  # noqa: E402
 
 
@@ -32,7 +36,7 @@ def _slice(st: KinematicState, k: int) -> KinematicState:
 
 
 def _distribute_all(states: list[KinematicState], method: str, compiled: bool, kw: dict) -> list:
-    return [distribute_state(s, method=method, compiled=compiled, **kw) for s in states]
+    return [distribute_state(s, split=ForceSplit(method, **kw), compiled=compiled) for s in states]
 
 
 def main() -> None:
@@ -48,18 +52,18 @@ def main() -> None:
     rows = {}
     for method in available_methods():
         for s in states:
-            distribute_state(_slice(s, 0), method=method, **kw)  # build and cache the graphs
+            distribute_state(_slice(s, 0), split=ForceSplit(method, **kw))  # build and cache the graphs
         qp = method.startswith("qp:")
         for s in states:
-            distribute_state(_slice(s, 0), method=method, compiled=True, **kw)
+            distribute_state(_slice(s, 0), split=ForceSplit(method, **kw), compiled=True)
         repeat = 1 if qp else 3
         t_vec = best_of(partial(_distribute_all, states, method, False, kw), repeat)
         t_c = best_of(partial(_distribute_all, states, method, True, kw), repeat)
-        infeasible = sum(int((~distribute_state(s, method=method, **kw).feasible).sum()) for s in states)
+        infeasible = sum(int((~distribute_state(s, split=ForceSplit(method, **kw)).feasible).sum()) for s in states)
         picks = [(s, k) for s in states for k in np.linspace(0, len(s) - 1, args.single // 2).astype(int)]
         t0 = time.perf_counter()
         for s, k in picks:
-            distribute_state(_slice(s, k), method=method, compiled=False, **kw)
+            distribute_state(_slice(s, k), split=ForceSplit(method, **kw), compiled=False)
         t_one = (time.perf_counter() - t0) / len(picks)
         rows[method] = (t_vec / n, t_one, infeasible, t_c / n)
 

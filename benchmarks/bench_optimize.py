@@ -40,13 +40,13 @@ OBJECTIVES = (("time", None), ("effort", PAPER_DURATION), ("energy", PAPER_DURAT
 
 def _forces(trajs, bound):
     """Peak |f_i|, integral of F^T F [N^2 s], integral of sum |f_i d_i'| [J] (exact split), all samples feasible."""
-    sols = rc.solve_trajectories(trajs, method="exact", fmin=-bound, fmax=bound)
+    sols = rc.solve_trajectories(trajs, split=rc.ForceSplit("exact", fmin=-bound, fmax=bound))
     effort = energy = 0.0
     for s in sols:
         effort += float(np.trapezoid(np.sum(s.F**2, axis=1), s.t))
         v = np.einsum("nij,nj->ni", rc.Mechanism(s.mode).jacobian(s.trajectory.q), s.trajectory.qd)
         energy += float(np.trapezoid(np.sum(np.abs(s.F * v), axis=1), s.t))
-    feasible = all(s.distribution.all_feasible for s in sols)
+    feasible = all(s.all_feasible for s in sols)
     return float(np.max(np.abs(np.vstack([s.F for s in sols])))), effort, energy, feasible
 
 

@@ -139,7 +139,7 @@ def designs_per_second(args) -> None:
     traj = [m.sample(args.rate) for m in rc.paper_scenario()]
     t0 = time.perf_counter()
     for a in (0.0851, 0.0852):  # each parameter set compiles its own baked model core
-        rc.solve_trajectories(traj, rc.Parameters(a=a), compiled=True)
+        rc.solve_trajectories(traj, params=rc.Parameters(a=a), compiled=True)
     results = [("serial, a compiled core per design", 2, time.perf_counter() - t0)]
 
     k = max(2, args.designs // 2)
