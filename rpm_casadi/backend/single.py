@@ -39,12 +39,14 @@ _PLAIN = (float, int, np.float64)
 _COND_SAFETY = 0.1
 
 
-def link3_projection(theta: Any, phi: Any, x: Any, z: Any, a: float, xp: ModuleType = np) -> Any:
+def link3_projection(q4: Any, *, a: float, xp: ModuleType = np) -> Any:
     """Length of link 3's projection on the x-z plane [m]: |(B3x, B3z)| with B3 = o' + R (0, a, 0).
 
-    ``theta, phi, x, z`` are the base coordinates (arrays with ``xp = numpy``, floats with
-    ``xp = math``); R = Ry(theta) Rx(phi) as in :mod:`rpm_casadi.model.kinematics`.
+    ``q4`` is (theta, phi, x, z) [rad, rad, m, m]: four arrays of N samples (e.g. ``q4.T`` of an
+    (N, 4) array) with ``xp = numpy``, or four floats with ``xp = math``; ``a`` [m] the platform's
+    attachment radius. R = Ry(theta) Rx(phi) as in :mod:`rpm_casadi.model.kinematics`.
     """
+    theta, phi, x, z = q4
     s = a * xp.sin(phi)
     return xp.hypot(x + s * xp.sin(theta), z + s * xp.cos(theta))
 
@@ -107,7 +109,7 @@ class SingleSample:
         Indices of the angle coordinates of q, which must lie in [-pi, pi] (no wrapping).
     """
 
-    def __init__(self, params: Parameters, mode: str, compiled: bool | None, angles: Sequence[int]) -> None:
+    def __init__(self, params: Parameters, mode: str, *, compiled: bool | None, angles: Sequence[int]) -> None:
         self.params, self.mode, self.compiled = params, mode, compiled
         self._angles = tuple(angles)
         lo, hi = limit_bounds(params)
@@ -126,8 +128,7 @@ class SingleSample:
                   tau: list[float] | None) -> bool:
         """Reach, range limits and angle range of one evaluated sample (and J, tau finite where given)."""
         rad, q4, lim = out[0].tolist(), out[1].tolist(), out[5].tolist()
-        theta, phi, x, z = q4
-        if not within_reach(min(rad), link3_projection(theta, phi, x, z, self.params.a, math)):
+        if not within_reach(min(rad), link3_projection(q4, a=self.params.a, xp=math)):
             return False
         if (J is not None and not _finite(J)) or (tau is not None and not _finite(tau)):
             return False
@@ -138,8 +139,8 @@ class SingleSample:
             return False
         return all(a <= v <= b for a, v, b in zip(lo[1:], lim[1:], hi[1:], strict=True))
 
-    def kinematics(self, what: str, q: Any, qd: Any = None,
-                   qdd: Any = None) -> tuple[list[float], list[float], list[float]] | None:
+    def kinematics(self, q: Any, qd: Any = None, qdd: Any = None, *,
+                   what: str) -> tuple[list[float], list[float], list[float]] | None:
         """(d (4,), J (12, column-major), tau (3,)) as lists for one sample, or None (generic path decides).
 
         ``what``: ``"ik"`` and ``"jacobian"`` (q only) or ``"dynamics"`` (q, qd, qdd).
@@ -158,7 +159,7 @@ class SingleSample:
                                 tau if what == "dynamics" else None)
         return (d, J, tau) if ok else None
 
-    def pinv_forces(self, q: Any, qd: Any, qdd: Any, w: NDArray[np.float64],
+    def pinv_forces(self, q: Any, qd: Any, qdd: Any, *, w: NDArray[np.float64],
                     cond_max: float) -> NDArray[np.float64] | None:
         """pinv forces (4,) of one sample with normalised weights ``w`` (4,), or None (generic path decides)."""
         vals = _plain(q, 3), _plain(qd, 3), _plain(qdd, 3)

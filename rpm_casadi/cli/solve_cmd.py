@@ -13,7 +13,7 @@ import numpy as np
 
 from ..backend import cores_state, load_cores, one_shot_compiled
 from ..description import DEFAULT_PARAMETERS, Mode, Parameters
-from ..distribution.force_split import ForceSplit
+from ..distribution.force_split import UNWEIGHTED_METHODS, ForceSplit
 from ..errors import InfeasibleError, InputError, SingularityError
 from ..io.atomic import atomic_write_text
 from ..io.forces_csv import forces_csv_text
@@ -331,15 +331,11 @@ def _check_method(method: str) -> None:
     raise InputError(f"unknown --method {method!r}; available here: {', '.join(avail)}")
 
 
-#: Methods whose forces do not depend on W: --weights with them is refused, not ignored.
-_UNWEIGHTED = ("zero-reaction", "max-margin")
-
-
 def split_from_args(args: argparse.Namespace, *, method: str | None = None) -> ForceSplit:
     """The :class:`ForceSplit` of --method (or ``method``), --weights, --fmin, --fmax and --cond-max."""
     method = args.method if method is None else method
     _check_method(method)
-    if args.weights and method in _UNWEIGHTED:
+    if args.weights and method in UNWEIGHTED_METHODS:
         raise InputError(f"--weights does not go with --method {method}: its forces do not depend on W "
                          "(leave --weights out, or choose pinv, exact, min-max or qp:<solver>)")
     weights = parse_weights(args.weights) if args.weights else None
@@ -361,7 +357,7 @@ def run(args: argparse.Namespace) -> int:
         _check_method(args.method)
         fmt = check_outputs(args, derived=(phase_plot_path,) if args.time_optimal else ())
     _infer_mode(args)
-    split = split_from_args(args, method="pinv" if args.compare_methods and args.method in _UNWEIGHTED else None)
+    split = split_from_args(args, method="pinv" if args.compare_methods and args.method in UNWEIGHTED_METHODS else None)
     params = load_params(args)
     if args.compare_methods:
         return _compare(args, params, split)

@@ -29,12 +29,13 @@ from .closed_form import DEFAULT_COND_MAX
 from .methods import SX_METHODS
 from .qp import available_qp_solvers, check_solver
 
-__all__ = ["ForceSplit", "SplitLike", "as_split", "known_method"]
+__all__ = ["UNWEIGHTED_METHODS", "ForceSplit", "SplitLike", "as_split", "known_method"]
 
 #: Methods that need finite bounds on every actuator.
 _NEEDS_FINITE = ("max-margin",)
-#: Methods whose result does not depend on the weights.
-_UNWEIGHTED = ("zero-reaction", "max-margin")
+#: Methods whose result does not depend on the weights (a ForceSplit refuses weights for them).
+UNWEIGHTED_METHODS = ("zero-reaction", "max-margin")
+_UNWEIGHTED = UNWEIGHTED_METHODS
 
 
 def known_method(method: object) -> str:

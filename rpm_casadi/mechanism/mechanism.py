@@ -98,7 +98,7 @@ class Mechanism:
         self.params: Parameters = params
         self._fn = model_functions(params, self.mode.name)
         #: The one-sample fast path (None: 4DOF, which has none).
-        self._fast = (SingleSample(params, self.mode.name, compiled, self._angles)
+        self._fast = (SingleSample(params, self.mode.name, compiled=compiled, angles=self._angles)
                       if self.mode.name in OPERATION_MODES else None)
 
     def __repr__(self) -> str:
@@ -236,7 +236,7 @@ class Mechanism:
 
     def ik(self, q: ArrayLike) -> NDArray[np.float64]:
         """Actuator values d = (d1, d2, d3, d4): shape (4,) or (N, 4) [m, m, m, rad]."""
-        r = self._fast.kinematics("ik", q) if self._fast is not None else None
+        r = self._fast.kinematics(q, what="ik") if self._fast is not None else None
         if r is not None:
             return np.array(r[0])
         arr, single = self._q(q)
@@ -248,7 +248,7 @@ class Mechanism:
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """Actuator Jacobian J = dd/dq: shape (4, n) or (N, 4, n)."""
-        r = self._fast.kinematics("jacobian", q) if self._fast is not None else None
+        r = self._fast.kinematics(q, what="jacobian") if self._fast is not None else None
         if r is not None:
             return np.array(r[1]).reshape(3, 4).T.copy()
         arr, single = self._q(q)
@@ -289,7 +289,7 @@ class Mechanism:
 
         q [rad, m], qd [rad/s, m/s], qdd [rad/s^2, m/s^2]; tau [N m for angles, N for lengths].
         """
-        r = self._fast.kinematics("dynamics", q, qd, qdd) if self._fast is not None else None
+        r = self._fast.kinematics(q, qd, qdd, what="dynamics") if self._fast is not None else None
         if r is not None:
             return np.array(r[2])
         arr, single = self._q(q)
@@ -330,7 +330,7 @@ class Mechanism:
         rad, q4, d, J, tau = out[:5]
         # The reach screen (J and tau carry any NaN of the graph: a radicand at 0 or link 3 along y);
         # where it fails, the full check names the limb.
-        proj = link3_projection(q4[:, 0], q4[:, 1], q4[:, 2], q4[:, 3], self.params.a)
+        proj = link3_projection(q4.T, a=self.params.a)
         if not (within_reach(float(rad.min()), float(proj.min()))
                 and np.isfinite(J).all() and np.isfinite(tau).all()):
             self._check_reach(arr, single)
@@ -381,7 +381,7 @@ class Mechanism:
         """
         sp = as_split(split)
         if sp.method == "pinv" and self._fast is not None:
-            F = self._fast.pinv_forces(q, qd, qdd, sp.w, sp.cond_max)
+            F = self._fast.pinv_forces(q, qd, qdd, w=sp.w, cond_max=sp.cond_max)
             if F is not None:
                 return F
         return self.distribute(q, qd, qdd, split=sp).F

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..description.parameters import Parameters
-from ..distribution.force_split import ForceSplit, SplitLike, as_split
+from ..distribution.force_split import UNWEIGHTED_METHODS, ForceSplit, SplitLike, as_split
 from ..errors import InfeasibleError, InputError
 from ..trajectories.protocol import MotionLike
 from ..trajectories.trajectory import Trajectory
@@ -26,9 +26,6 @@ from .distribute import available_methods
 from .solution import ForceSolution, solve_trajectories
 
 __all__ = ["MethodComparison", "MinDuration", "compare_methods", "min_duration"]
-
-#: Methods whose result does not depend on the weights (a split by name drops them).
-_UNWEIGHTED = ("zero-reaction", "max-margin")
 
 
 @dataclass(frozen=True)
@@ -215,7 +212,7 @@ def compare_methods(trajectories: Iterable[Trajectory], *, split: SplitLike = No
     for method in (available_methods() if methods is None else methods):
         if method == "max-margin" and not sp.finite:
             continue
-        msp = ForceSplit(method, weights=None if method in _UNWEIGHTED else sp.weights, fmin=sp.fmin,
+        msp = ForceSplit(method, weights=None if method in UNWEIGHTED_METHODS else sp.weights, fmin=sp.fmin,
                          fmax=sp.fmax, cond_max=sp.cond_max)
         warm = [dataclasses.replace(t, t=t.t[:2], q=t.q[:2], qd=t.qd[:2], qdd=t.qdd[:2]) for t in trajs]
         solve_trajectories(warm, split=msp, params=params, compiled=compiled)  # build the graphs outside the timing
