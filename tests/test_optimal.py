@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import rpm_casadi as rc
-from rpm_casadi import InfeasibleError, InputError, Mechanism, WorkspaceError
+from rpm_casadi import ForceSplit, InfeasibleError, InputError, Mechanism, WorkspaceError
 from rpm_casadi.description.workspace import LIMIT_NAMES, limit_bounds
 from rpm_casadi.model.batch import evaluate
 from rpm_casadi.optimal import check_switch, is_switch, optimize
@@ -56,12 +56,12 @@ def test_replayed_forces_are_the_optimisers_and_within_the_bounds(which, request
     assert np.max(np.abs(np.einsum("nij,ni->nj", J, F_opt) - tau)) < 1e-6 * np.max(np.abs(tau))
     # (with the bounds the optimiser had: those asked for, tightened by m.shrink of their range)
     lo, hi = FMIN + m.shrink * (FMAX - FMIN), FMAX - m.shrink * (FMAX - FMIN)
-    F_exact = mech.distribute(q, qd, qdd, method="exact", fmin=lo, fmax=hi).F
+    F_exact = mech.distribute(q, qd, qdd, split=ForceSplit("exact", fmin=lo, fmax=hi)).F
     assert np.max(np.abs(F_exact - F_opt)) < 1e-3 * FMAX
     # The sampled motion through solve_trajectory: feasible everywhere, between the nodes too.
     traj = m.sample(2000 / m.duration)[0]
     sol = rc.solve_trajectory(traj.mode, traj, split=rc.ForceSplit("exact", fmin=FMIN, fmax=FMAX))
-    assert sol.distribution.all_feasible
+    assert sol.all_feasible
     assert np.all(sol.F >= FMIN - 1e-9) and np.all(sol.F <= FMAX + 1e-9)
     assert m.max_violation <= 1e-9
     # It starts and ends at the poses, at rest.
@@ -256,6 +256,6 @@ def test_effort_without_force_bounds():
     traj = m.sample(200.0)[0]
     mech = Mechanism("1R2T")
     st = mech.state(traj.q, traj.qd, traj.qdd)
-    F = rc.distribute_state(st, method="pinv").F
+    F = rc.distribute_state(st, split="pinv").F
     assert np.allclose(np.einsum("nij,ni->nj", st.J, F), st.tau, atol=1e-9)
     assert m.duration == pytest.approx(1.0)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from rpm_casadi import InfeasibleError, InputError, Mechanism
+from rpm_casadi import ForceSplit, InfeasibleError, InputError, Mechanism
 from rpm_casadi.topp import path_dynamics, time_optimal
 from rpm_casadi.trajectories import PAPER_POSES, Motion, QuinticLaw, SegmentPath, SplinePath, TimeLaw
 
@@ -29,7 +29,7 @@ def topp(mech):
 
 
 def exact_feasible(mech, traj, lo, hi):
-    d = mech.distribute(traj.q, traj.qd, traj.qdd, method="exact", fmin=lo, fmax=hi)
+    d = mech.distribute(traj.q, traj.qd, traj.qdd, split=ForceSplit("exact", fmin=lo, fmax=hi))
     return d
 
 
@@ -103,7 +103,7 @@ def shortest_feasible(mech, path, make_law, lo, hi, samples=400):
         m = Motion(path, make_law(T))
         t = np.linspace(0, T, samples)
         q, qd, qdd = m.evaluate(t)
-        return mech.distribute(q, qd, qdd, method="exact", fmin=lo, fmax=hi).all_feasible
+        return mech.distribute(q, qd, qdd, split=ForceSplit("exact", fmin=lo, fmax=hi)).all_feasible
 
     a, b = 0.01, 1.0
     assert ok(b) and not ok(a)
@@ -238,7 +238,7 @@ def test_saturated_actuators_are_at_bounds(topp):
     for u in (np.append(m.u, m.u[-1]), np.insert(m.u, 0, m.u[0])):
         tau = dyn.a * u[:, None] + dyn.b * m.x[:, None] + dyn.c
         F = m.mechanism.distribute(dyn.q, dyn.dq * m.sdot_grid[:, None], dyn.dq * u[:, None] + dyn.ddq * m.x[:, None],
-                                   method="exact", fmin=FMIN, fmax=FMAX).F
+                                   split=ForceSplit("exact", fmin=FMIN, fmax=FMAX)).F
         assert np.allclose(np.einsum("nij,ni->nj", dyn.J, F), tau, atol=1e-9)
         at_bound |= np.minimum(np.abs(F - FMIN), np.abs(F - FMAX)) < 1e-4 * (FMAX - FMIN)
     assert m.saturated.any(axis=1).mean() > 0.9

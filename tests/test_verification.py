@@ -10,6 +10,7 @@ import pytest
 
 import reference as ref
 import rpm_casadi as rc
+from rpm_casadi import ForceSplit
 from rpm_casadi.verification import FullCoordinateModel
 from rpm_casadi.verification.harness.model_forces import zero_reaction_forces
 from rpm_casadi.verification.harness.protocol import adams_protocol
@@ -51,7 +52,8 @@ def test_weights_and_zero_reaction_method():
     tr = rc.paper_motion("2R1T", 0.5).sample(100.0)
     sl = slice(1, None)
     res = FC.solve("2R1T", tr.q[sl], tr.qd[sl], tr.qdd[sl], weights=w)
-    assert np.max(np.abs(res.F - rc.Mechanism("2R1T").forces(tr.q[sl], tr.qd[sl], tr.qdd[sl], weights=w))) < 3e-6
+    F = rc.Mechanism("2R1T").forces(tr.q[sl], tr.qd[sl], tr.qdd[sl], split=ForceSplit(weights=w))
+    assert np.max(np.abs(res.F - F)) < 3e-6
     zr = FC.solve("2R1T", tr.q, tr.qd, tr.qdd, method="zero-reaction")
     Fz = zero_reaction_forces("2R1T", tr.q, tr.qd, tr.qdd)
     assert np.max(np.abs(zr.F - Fz)) < 3e-6
