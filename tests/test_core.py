@@ -12,6 +12,7 @@ from rpm_casadi import ForceSplit, Mechanism, Parameters, distribute_state, pape
 from rpm_casadi.codegen import core
 from rpm_casadi.codegen.build import find_compiler
 from rpm_casadi.control import CONTROLLER_METHODS, ForceController
+from rpm_casadi.distribution.force_split import UNWEIGHTED_METHODS
 from rpm_casadi.errors import WorkspaceError
 from rpm_casadi.io import read_forces_csv
 
@@ -29,7 +30,7 @@ def _kw(method):
 @pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
 @pytest.mark.parametrize("method", list(CONTROLLER_METHODS))
 def test_controller_matches_distribute(mode, method, rng):
-    split = ForceSplit(method, weights=[1, 1.5, 1, 2] if method != "zero-reaction" else None, **_kw(method))
+    split = ForceSplit(method, weights=None if method in UNWEIGHTED_METHODS else [1, 1.5, 1, 2], **_kw(method))
     ctrl = ForceController(Mechanism(mode, compiled=True), split)
     assert ctrl.backend == "compiled C"
     Q = ref.random_poses(mode, rng, 40)
