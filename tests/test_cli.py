@@ -211,7 +211,6 @@ def test_infeasible_motion_exit_3_lists_spans_and_writes_csv(tmp_path):
     assert f"t = {first:.4f}.." in r.stdout
 
 
-@pytest.mark.slow
 def test_min_duration_is_the_shortest_feasible(tmp_path):
     args = ["solve", "--mode", "1R2T", "--method", "exact", "--fmin", "-3", "--fmax", "3", "--rate", "500"]
     r = run(args + ["--min-duration", "--duration", "1", "--no-plot"], tmp_path)
