@@ -25,6 +25,9 @@ from ..model.batch import as_batch
 
 __all__ = ["ForceController", "CONTROLLER_METHODS"]
 
+#: A masked array's mask would be ignored by the copy into the buffers: refused.
+_MASKED = np.ma.MaskedArray
+
 #: Method name -> exported C function (without the ``_<mode>`` suffix).
 CONTROLLER_METHODS = {m.name: m.export_name for m in CLOSED_FORM_METHODS}
 
@@ -114,17 +117,20 @@ class ForceController:
         not 3 finite real numbers each.
         """
         try:
-            if len(q) != 3 or len(qd) != 3 or len(qdd) != 3:
-                raise ValueError
-            if isinstance(q, np.ma.MaskedArray) or isinstance(qd, np.ma.MaskedArray) \
-                    or isinstance(qdd, np.ma.MaskedArray):
+            if len(q) != 3 or len(qd) != 3 or len(qdd) != 3 or _MASKED in (type(q), type(qd), type(qdd)):
                 raise ValueError
             self.q[...] = q
             self.qd[...] = qd
             self.qdd[...] = qdd
         except (TypeError, ValueError):
             _bad_input(q, qd, qdd)
-        return self.step()
+        self._run()
+        v = self._fview
+        if v[0] - v[0] != 0.0 or v[3] - v[3] != 0.0:  # NaN or inf: out of reach or singular (see step)
+            self._diagnose()
+        if self.check_limits:
+            self._mech.check_reach(self.q)
+        return self.f
 
     def step(self) -> NDArray[np.float64]:
         """Forces from the current contents of :attr:`q`, :attr:`qd`, :attr:`qdd` (no copies)."""
