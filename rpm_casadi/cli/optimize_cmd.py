@@ -164,8 +164,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"rpm-casadi optimize: infeasible: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_INFEASIBLE
     check_memory(sum(sample_count(p.duration, args.rate) for p in motion.phases), BYTES_PER_SAMPLE["solve"])
-    solutions = solve_trajectories(motion.sample(args.rate), params, method=split.method, weights=split.weights,
-                                   fmin=split.lower, fmax=split.upper)
+    solutions = solve_trajectories(motion.sample(args.rate), params=params, split=split)
     wall = time.perf_counter() - t0
 
     items = [(args.out, lambda tmp: write_text(tmp, forces_csv_text(solutions)))]

@@ -111,25 +111,22 @@ def check_grid_option(args: argparse.Namespace, phases: int) -> int:
     return int(grid)
 
 
-def _split(args: argparse.Namespace, lo: np.ndarray, hi: np.ndarray, weights: list[float] | None) -> ForceSplit:
-    huge = ForceSplit.INFINITE
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(np.abs(lo) > huge) or np.any(
-            np.abs(hi) > huge):
+def _finite_split(split: ForceSplit) -> ForceSplit:
+    """The split, if its bounds are finite on every actuator (the time-optimal law needs a bounded zonotope)."""
+    if not split.finite:
         raise InputError(f"--time-optimal needs finite --fmin and --fmax (one number or four each); bounds beyond "
-                         f"{huge:g} in magnitude are numerically infinite, got --fmin {','.join(f'{v:g}' for v in lo)} "
-                         f"--fmax {','.join(f'{v:g}' for v in hi)}")
-    kw = {} if getattr(args, "cond_max", None) is None else {"cond_max": args.cond_max}
-    return ForceSplit(args.method, weights=weights, fmin=lo, fmax=hi, **kw)
+                         f"{ForceSplit.INFINITE:g} in magnitude are numerically infinite, got --fmin "
+                         f"{','.join(f'{v:g}' for v in split.fmin)} --fmax {','.join(f'{v:g}' for v in split.fmax)}")
+    return split
 
 
-def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: Parameters, lo: np.ndarray,
-                       hi: np.ndarray, compiled: bool | None,
-                       weights: list[float] | None = None) -> tuple[Scenario[TimeOptimalMotion], float] | int:
+def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: Parameters, split: ForceSplit,
+                       compiled: bool | None) -> tuple[Scenario[TimeOptimalMotion], float] | int:
     """Retime each path; returns (the phases, seconds taken) or EXIT_INFEASIBLE (after printing one line).
 
     The phases follow each other (each starts at rest where the one before ends): a Scenario.
     """
-    split = _split(args, lo, hi, weights)
+    split = _finite_split(split)
     vmax = parse_vmax(args.vmax)
     constraints = [ActuatorSpeed(vmax)] if vmax is not None else []
     grid = check_grid_option(args, len(paths))

@@ -63,12 +63,18 @@ SwitchLike = Mapping[str, float] | Sequence[float]
 # -- the force splits the optimiser checks with (the exact one, within the problem's bounds) -------------------
 def _exact_split(mech: Mechanism, q: NDArray, qd: NDArray, qdd: NDArray, split: ForceSplit) -> ForceDistribution:
     """The bounded ``exact`` split (min F^T W F within the bounds) of ``split``'s bounds and weights."""
-    return mech.distribute(q, qd, qdd, method="exact", weights=split.w, fmin=split.lower, fmax=split.upper)
+    return mech.distribute(q, qd, qdd, split=_exact(split))
 
 
 def _exact_split_state(mech: Mechanism, st: KinematicState, split: ForceSplit) -> ForceDistribution:
-    return distribute_state(st, method="exact", weights=split.w, fmin=split.lower, fmax=split.upper,
-                            compiled=mech.compiled)
+    return distribute_state(st, split=_exact(split), compiled=mech.compiled)
+
+
+def _exact(split: ForceSplit) -> ForceSplit:
+    """``split`` with the method ``exact`` (its weights and bounds kept)."""
+    if split.method == "exact":
+        return split
+    return ForceSplit("exact", weights=split.weights, fmin=split.fmin, fmax=split.fmax, cond_max=split.cond_max)
 
 
 def _pose(mode: str | Mode, q: NDArray) -> str:
