@@ -68,7 +68,7 @@ def test_gif_frame_count_and_size(tmp_path, scenario_csv, fps, speed):
 
 
 def test_the_frames_show_the_motion(tmp_path):
-    sol = rc.solve_trajectory(rc.paper_motion("1R2T", duration=0.3).sample(100.0))
+    sol = rc.solve_trajectory("1R2T", rc.paper_motion("1R2T", duration=0.3).sample(100.0))
     out = tmp_path / "one.gif"
     assert animate(sol, out, fps=10, dpi=DPI, forces=True, views=2) == 4
     with Image.open(out) as img:

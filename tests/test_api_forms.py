@@ -137,7 +137,7 @@ def test_min_duration_touches_the_bound_and_one_percent_less_breaks_it():
     split = ForceSplit("pinv", fmin=-bound, fmax=bound)
 
     def build(td):
-        return rc.QuinticMotion("1R2T", start, end, td)
+        return rc.QuinticMotion("1R2T", start, end, duration=td)
 
     found = rc.min_duration(build, split=split, rate=rate, start=1.0)
     mech = Mechanism("1R2T", compiled=False)

@@ -180,4 +180,4 @@ def test_masked_arrays_are_refused():
 def test_unknown_mode_lists_the_operation_modes():
     with pytest.raises(InputError, match="1R2T and 2R1T") as exc:
         Mechanism(1)
-    assert "base coordinates" in str(exc.value)  # 4DOF is named for what it is
+    assert "4DOF" not in str(exc.value)  # accepted, documented in docs/model.md, not offered (issue 18)

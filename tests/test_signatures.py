@@ -25,22 +25,6 @@ import rpm_casadi as rc
 
 #: Checks that fail today on names other branches own ("name: rule"); the lead empties this after the merge.
 KNOWN_PENDING: set[str] = {
-    # api-split: Mechanism, distribute, distribute_state, solve_trajectory(ies), ForceDistribution, ...
-    "Mechanism.forces: split",
-    "Mechanism.forces: split keywords",
-    "Mechanism.forces: positional",
-    "Mechanism.distribute: split",
-    "Mechanism.distribute: split keywords",
-    "distribute: split",
-    "distribute: split keywords",
-    "distribute_state: split",
-    "distribute_state: split keywords",
-    "solve_trajectory: split",
-    "solve_trajectory: split keywords",
-    "solve_trajectories: split",
-    "ForceDistribution.__init__: positional",
-    "ForceSolution.__init__: positional",
-    "KinematicState.__init__: positional",
     # api-topp: time_optimal, the motion types
     # api-optimal: optimize, OptimalMotion, OptimalPhase
     "OptimalPhase.__init__: positional",

@@ -52,9 +52,7 @@ def _mode(mode: object) -> Mode:
     try:
         return get_mode(mode)  # type: ignore[arg-type]
     except InputError:
-        raise InputError(f"unknown mode {mode!r}; the operation modes are {' and '.join(OPERATION_MODES)} "
-                         "(and '4DOF', the base coordinates theta, phi, x, z of the switch configuration: "
-                         "kinematics and dynamics only)") from None
+        raise InputError(f"unknown mode {mode!r}; the operation modes are {' and '.join(OPERATION_MODES)}") from None
 
 
 class Mechanism:

@@ -28,7 +28,7 @@ from .solution import ForceSolution, solve_trajectories
 __all__ = ["MethodComparison", "MinDuration", "compare_methods", "min_duration"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class MinDuration:
     """Result of :func:`min_duration`.
 
@@ -154,7 +154,7 @@ def _check_static(built: MotionLike | Sequence[MotionLike], rate: float, sp: For
                 f"of t = {a:.4f}..{b:.4f} s at td = {td:g} s), so no duration is feasible", s=s, pose=tr.q[k])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class MethodComparison:
     """One method's row of :func:`compare_methods`.
 

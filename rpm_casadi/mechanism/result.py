@@ -12,7 +12,7 @@ from ..distribution.force_split import ForceSplit
 __all__ = ["ForceDistribution"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ForceDistribution:
     """Result of every force split: :meth:`Mechanism.distribute`, :func:`~rpm_casadi.distribute`,
     :func:`~rpm_casadi.distribute_state`, :meth:`ForceController.batch` (and, with the motion's

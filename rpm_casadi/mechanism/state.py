@@ -10,7 +10,7 @@ import numpy as np
 __all__ = ["KinematicState"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class KinematicState:
     """Everything the force solve needs at N samples (see :meth:`Mechanism.state`).
 
