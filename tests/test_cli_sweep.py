@@ -80,7 +80,7 @@ def test_task_segments_with_units(tmp_path, monkeypatch, capsys):
     assert rows[0][1] == pytest.approx(peak, rel=1e-12)  # columns: a, peak_f1, ...
 
 
-def test_without_dask_runs_in_one_process_and_says_how(tmp_path, monkeypatch, capsys):
+def test_without_dask_runs_in_one_process_and_says_how(tmp_path, monkeypatch, capsys, caplog):
     import rpm_casadi.sweep.run as run_mod
 
     monkeypatch.setattr(run_mod, "dask_available", lambda: False)
@@ -89,8 +89,9 @@ def test_without_dask_runs_in_one_process_and_says_how(tmp_path, monkeypatch, ca
     assert status == EXIT_OK
     err = capsys.readouterr().err
     assert err.count("pip install 'rpm-casadi[sweep]'") == 1
-    with pytest.warns(RuntimeWarning, match="rpm-casadi\\[sweep\\]"):  # the Python API warns
-        run_mod.run_sweep({"a": "0.085,0.09"}, rate=20.0, workers=2)
+    caplog.clear()
+    run_mod.run_sweep({"a": "0.085,0.09"}, rate=20.0, workers=2)  # the Python API logs it
+    assert [r.levelname for r in caplog.records if "rpm-casadi[sweep]" in r.getMessage()] == ["WARNING"]
     assert len(read_sweep_csv(tmp_path / "sweep.csv")[1]) == 2
 
 

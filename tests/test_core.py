@@ -113,7 +113,7 @@ def test_cache_concurrent_build_reuse_and_rebuild(tmp_path):
     assert p.returncode == 0 and out.split()[1] == "True" and out.split()[0] != path, err
 
 
-def test_without_a_compiler_falls_back_and_warns_once(monkeypatch, capfd):
+def test_without_a_compiler_falls_back_and_warns_once(monkeypatch, capfd, caplog):
     monkeypatch.setenv("CC", "/nonexistent/cc")
     monkeypatch.setattr(core, "_warned", set())
     params = Parameters(m_platform=0.2541)  # a parameter set no other test compiled
@@ -122,8 +122,9 @@ def test_without_a_compiler_falls_back_and_warns_once(monkeypatch, capfd):
     ForceController("2R1T", params=params, compiled=True)
     core._model_core.cache_clear()
     assert ctrl.backend == "SX virtual machine"
-    err = capfd.readouterr().err
-    assert err.count("no C compiler") == 1 and len(err.strip().splitlines()) == 1, err
+    assert capfd.readouterr().err == ""  # the library prints nothing: it logs
+    notes = [r for r in caplog.records if r.name.startswith("rpm_casadi")]
+    assert len(notes) == 1 and "no C compiler" in notes[0].getMessage() and notes[0].levelname == "WARNING", notes
     F = ctrl([0.1, 0.0, 0.25], [0, 0, 0], [0, 0, 0])
     assert np.allclose(F, Mechanism("1R2T", params, compiled=False).forces([0.1, 0.0, 0.25], np.zeros(3), np.zeros(3)))
 

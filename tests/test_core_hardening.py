@@ -21,7 +21,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # Build (or load) a library holding tf(x) = 2 x + 1.25 and evaluate it at 3.
 SCRIPT = r"""
-import os, sys, tempfile, casadi as ca
+import logging, os, sys, tempfile, casadi as ca
+logging.basicConfig(format="rpm-casadi: %(message)s", level=logging.INFO)  # the package logs; show it
 from rpm_casadi.codegen.core import compiled_library
 def source():
     x = ca.SX.sym("x")
@@ -117,7 +118,8 @@ def test_the_api_falls_back_on_an_unusable_cache(tmp_path):
     """Mechanism and ForceController with the compiled core wanted, the cache a file: SX, no OSError."""
     f = tmp_path / "a-file"
     f.write_text("x")
-    code = ("import numpy as np; from rpm_casadi import Mechanism; from rpm_casadi.control import ForceController; "
+    code = ("import logging; logging.basicConfig(format='%(message)s'); "
+            "import numpy as np; from rpm_casadi import Mechanism; from rpm_casadi.control import ForceController; "
             "m = Mechanism('1R2T', compiled=True); q = [0.1, -0.02, 0.25]; z = np.zeros(3); "
             "c = ForceController('1R2T', compiled=True); "
             "print(c.backend, np.allclose(m.forces(q, z, z), Mechanism('1R2T', compiled=False).forces(q, z, z)))")

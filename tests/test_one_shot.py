@@ -27,16 +27,16 @@ def fresh(monkeypatch, tmp_path):
     return started
 
 
-def test_without_a_built_core_a_small_run_goes_to_sx_and_starts_one_background_build(fresh, capfd):
+def test_without_a_built_core_a_small_run_goes_to_sx_and_starts_one_background_build(fresh, caplog):
     p = Parameters(m_platform=0.2542)  # built by no test
     assert select.one_shot_compiled(p, 10_000) is False
     assert select.one_shot_compiled(p, 10_000) is False
     assert fresh == [p]
-    err = capfd.readouterr().err.strip().splitlines()
+    err = [r.getMessage() for r in caplog.records if r.name.startswith("rpm_casadi")]
     assert len(err) == 1 and "background" in err[0] and "RPM_CASADI_BACKGROUND_BUILD" in err[0]
 
 
-def test_a_large_run_no_background_or_no_compile_decide_otherwise(fresh, monkeypatch, capfd):
+def test_a_large_run_no_background_or_no_compile_decide_otherwise(fresh, monkeypatch, capfd, caplog):
     p = Parameters(m_platform=0.2543)
     assert select.one_shot_compiled(p, select.FOREGROUND_SAMPLES) is True  # worth the wait: compiles now
     assert select.one_shot_compiled(p, 10, compiled=False) is False
@@ -45,6 +45,7 @@ def test_a_large_run_no_background_or_no_compile_decide_otherwise(fresh, monkeyp
     monkeypatch.setenv("RPM_CASADI_COMPILE", "0")
     assert select.one_shot_compiled(p, 10) is False
     assert fresh == [] and capfd.readouterr().err == ""
+    assert not [r for r in caplog.records if r.name.startswith("rpm_casadi") and "background" in r.getMessage()]
 
 
 def _solve(cache, out, **env):

@@ -21,8 +21,8 @@ compiled core compiles it in the foreground and waits, as a batch of the API doe
 from __future__ import annotations
 
 import functools
+import logging
 import os
-import sys
 
 import casadi as ca
 import numpy as np
@@ -54,6 +54,7 @@ __all__ = ["compile_enabled", "set_compile", "wants_compiled", "compiled_loaded"
 #: runs of a couple of million samples or more get back the wait.
 FOREGROUND_SAMPLES = 2_000_000
 _announced: list[bool] = []
+_LOG = logging.getLogger(__name__)
 
 _override: bool | None = None
 
@@ -218,5 +219,5 @@ def one_shot_compiled(params: Parameters, samples: int, compiled: bool | None = 
                    "for later runs (RPM_CASADI_BACKGROUND_BUILD=0: compile now and wait instead)")
         else:
             msg = f"{why}; using CasADi's SX virtual machine"
-        print(f"rpm-casadi: {msg}", file=sys.stderr, flush=True)
+        _LOG.warning("%s", msg)
     return False

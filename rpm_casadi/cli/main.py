@@ -7,15 +7,18 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import os
 import re
 import signal
 import sys
+from collections.abc import Iterator
 from types import FrameType
 from typing import NoReturn
 
 from .._version import __version__
 from ..errors import InputError, RpmError, WorkspaceError
+from ..logs import LOGGER
 from . import capability_cmd, codegen_cmd, dme_cmd, optimize_cmd, params_cmd, solve_cmd, sweep_cmd, verify_cmd
 from .exit_codes import (
     EXIT_BROKEN_PIPE,
@@ -46,6 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="rpm-casadi", description="Dynamics and actuator-force distribution "
                      "of the 2PRU-PUU reconfigurable parallel mechanism.")
     parser.add_argument("--version", action="version", version=f"rpm-casadi {__version__}")
+    talk = parser.add_mutually_exclusive_group()
+    talk.add_argument("-v", "--verbose", action="count", default=0,
+                      help="more messages on stderr (-v: also the debugging details)")
+    talk.add_argument("-q", "--quiet", action="store_true", help="errors only on stderr (no notes)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for cmd in COMMANDS:
@@ -61,6 +68,48 @@ def _parse(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespa
         args._subparsers[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     del args._subparsers
     return args
+
+
+class _StderrHandler(logging.StreamHandler):  # type: ignore[type-arg]
+    """Writes each record to the ``sys.stderr`` of the moment (a test's capture, a redirection)."""
+
+    def __init__(self) -> None:
+        super().__init__(sys.stderr)
+
+    @property  # type: ignore[override]
+    def stream(self) -> object:
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value: object) -> None:
+        pass
+
+
+def log_level(verbose: int, quiet: bool) -> int:
+    """The level of the package's messages shown on stderr: ``-q`` errors only, default notes, ``-v`` details."""
+    if quiet:
+        return logging.ERROR
+    return logging.DEBUG if verbose else logging.INFO
+
+
+@contextlib.contextmanager
+def stderr_messages(level: int) -> Iterator[None]:
+    """Show the package's log records of ``level`` and above on stderr as ``rpm-casadi: <message>`` lines.
+
+    The handler sits on the ``rpm_casadi`` logger for the duration only (``main`` may run many
+    times in one process, as the tests do), and the logger's own level is restored after.
+    """
+    handler = _StderrHandler()
+    handler.setFormatter(logging.Formatter("rpm-casadi: %(message)s"))
+    handler.setLevel(level)
+    previous = LOGGER.level
+    LOGGER.addHandler(handler)
+    LOGGER.setLevel(level)
+    try:
+        yield
+    finally:
+        LOGGER.removeHandler(handler)
+        LOGGER.setLevel(previous)
 
 
 class Terminated(BaseException):
@@ -107,7 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status.
 
     With ``--out -`` or ``--plot -`` (or ``/dev/stdout``) that output is written to file
-    descriptor 1 and everything the command prints goes to standard error.
+    descriptor 1 and everything the command prints goes to standard error. The package's log
+    messages go to standard error (notes by default, errors only with ``-q``, details with ``-v``).
     """
     from ..io.targets import is_stdout
 
@@ -120,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         command = f"rpm-casadi {args.command}"
         outputs = [getattr(args, "out", None)] + ([] if getattr(args, "no_plot", True) else [args.plot])
         report = sys.stderr if any(is_stdout(p) for p in outputs if p) else sys.stdout
-        with contextlib.redirect_stdout(report):
+        with stderr_messages(log_level(args.verbose, args.quiet)), contextlib.redirect_stdout(report):
             status = _run(args, command)
             sys.stdout.flush()
         return status

@@ -6,7 +6,6 @@ import argparse
 import os
 import sys
 import time
-import warnings
 from typing import Any, TextIO
 
 from ..description.modes import Mode
@@ -177,11 +176,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.serial and not args.scheduler:
         workers = args.workers or os.cpu_count() or 1
     progress = Progress()
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="dask is not installed")  # said below, once
-        run_ = _run(args, base, workers, progress)
-    for note in run_.notes:
-        print(f"rpm-casadi sweep: {note}", file=sys.stderr)
+    run_ = _run(args, base, workers, progress)  # its notes (e.g. no dask) are logged, shown on stderr
     varied = [ax.name for ax in run_.axes]
     columns = run_.header[len(varied):-1]
     wrote = [args.out]

@@ -43,11 +43,12 @@ import contextlib
 import ctypes
 import functools
 import hashlib
+import logging
 import os
 import sys
 import tempfile
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -64,11 +65,15 @@ from .build import CFLAGS, compile_shared, compiler_identity, find_compiler
 from .cache import BUILD_PREFIX, build_lock, cache_dir, digest_ok, lock_held, sweep, write_digest
 from .functions import export_function_names
 from .loop import LOOP_SOURCE, BatchLoop
-from .source import generate_sources
+from .source import c_source_of, generate_sources
 
-__all__ = ["CompiledLibrary", "cache_dir", "compiled_library", "library_ready", "library_building", "model_core",
-           "split_core", "loaded_model_core", "loaded_split_core", "core_kinematics_name", "warn_once",
-           "model_core_ready", "split_core_ready", "loaded_count",
+_LOG = logging.getLogger(__name__)
+#: About how long a build of a kind takes [s] (said when it starts); others about 5 s.
+_BUILD_SECONDS = {"model": 15, "optimal": 15}
+
+__all__ = ["CompiledLibrary", "cache_dir", "compiled_library", "functions_library", "library_ready",
+           "library_building", "model_core", "split_core", "loaded_model_core", "loaded_split_core",
+           "core_kinematics_name", "warn_once", "model_core_ready", "split_core_ready", "loaded_count",
            "failure_marker"]
 
 _LOCK = threading.Lock()
@@ -116,11 +121,11 @@ def _hash(*parts: str) -> str:
 
 
 def warn_once(key: str, message: str) -> None:
-    """Print ``rpm-casadi: <message>`` on stderr once per process and key (one line, no source)."""
+    """Log ``message`` (one line) as a warning of the package's logger once per process and key."""
     if key in _warned:
         return
     _warned.add(key)
-    print(f"rpm-casadi: {' '.join(message.split())}", file=sys.stderr, flush=True)
+    _LOG.warning("%s", " ".join(message.split()))
 
 
 def _indexed_library(index: str, folder: str, kind: str) -> str | None:
@@ -221,6 +226,20 @@ def compiled_library(kind: str, key_text: str, make_source: Callable[[], str],
     return lib
 
 
+def functions_library(kind: str, functions: Sequence[ca.Function]) -> CompiledLibrary | None:
+    """Compile ``functions`` into one library of the cache (once; later calls load it), None without one.
+
+    The cache path of :func:`compiled_library` (lock, digest, recovery, fallback): the library
+    is keyed by the serialized Functions, so any change of their graphs gives another library,
+    and holds them under their names (``lib[f.name()]``, with whatever derivative Functions the
+    list includes, which :func:`casadi.external` then finds by CasADi's naming).
+    """
+    h = hashlib.sha256()
+    for f in functions:
+        h.update(f.serialize().encode())
+    return compiled_library(kind, h.hexdigest(), lambda: c_source_of(functions)[0], [f.name() for f in functions])
+
+
 def _mark_failure(kind: str, key_text: str, cc: str, reason: str) -> None:
     """Record why a build failed (``<lock>.failed``, best effort), for :func:`failure_marker`."""
     with contextlib.suppress(OSError):
@@ -256,8 +275,7 @@ def _whole_library(index: str, folder: str, kind: str) -> str | None:
     ok, why = digest_ok(path)
     if ok:
         return path
-    print(f"rpm-casadi: the cached library {path} is damaged ({why}); removing it and building it again",
-          file=sys.stderr, flush=True)
+    _LOG.warning("the cached library %s is damaged (%s); removing it and building it again", path, why)
     for p in (path, path + ".sha256"):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(p)
@@ -304,8 +322,8 @@ def _register_loops(path: str, funcs: dict) -> None:
 
 def _compile(kind: str, c_text: str, path: str, folder: str, cc: str, lock: str) -> None:
     """Compile ``c_text`` into ``path``: in a temporary folder, digest first, then an atomic rename."""
-    print(f"rpm-casadi: compiling the {kind} core once into {folder} (about "
-          f"{15 if kind == 'model' else 5} s; later starts reuse it)", file=sys.stderr, flush=True)
+    _LOG.info("compiling the %s core once into %s (about %d s; later starts reuse it)", kind, folder,
+              _BUILD_SECONDS.get(kind, 5))
     with tempfile.TemporaryDirectory(dir=folder, prefix=f"{BUILD_PREFIX}{lock}-") as tmp:
         src = os.path.join(tmp, f"rpm_{kind}.c")
         with open(src, "w") as fh:
@@ -370,13 +388,8 @@ def _split_core() -> CompiledLibrary | None:
     names = [m.graph_name for m in CLOSED_FORM_METHODS] + ["assess"]
 
     def source() -> str:
-        cg = ca.CodeGenerator("rpm_split.c")
-        for f in [method_function(m.name, 3) for m in CLOSED_FORM_METHODS] + [assess_function(3)]:
-            cg.add(f)
-        with tempfile.TemporaryDirectory() as tmp:
-            cg.generate(tmp + os.sep)
-            with open(os.path.join(tmp, "rpm_split.c")) as fh:
-                return fh.read() + LOOP_SOURCE
+        fns = [method_function(m.name, 3) for m in CLOSED_FORM_METHODS] + [assess_function(3)]
+        return c_source_of(fns)[0] + LOOP_SOURCE
 
     return compiled_library("split", "", source, names)
 

@@ -7,8 +7,9 @@ library serves every parameter set:
 
 - :func:`parametric_kinematics_functions`: the batch kinematics of each operation mode,
   ``rpm_pcore_kinematics[4]_<m>`` (those of the model core, plus ``p``);
-- :func:`compile_functions`: compiles a list of such Functions once into the user
-  cache (like the model core, :mod:`rpm_casadi.codegen.core`) and loads them;
+- :func:`compile_functions` (:func:`~rpm_casadi.codegen.core.functions_library`): compiles a
+  list of such Functions once into the user cache (the one cache path of
+  :mod:`rpm_casadi.codegen.core`) and loads them;
 - :func:`generate_parametric_sources`: the exported functions of
   :mod:`rpm_casadi.codegen.functions`, each with ``p[np]`` appended, and a header that
   documents the vector (``rpm-casadi codegen --parametric``).
@@ -20,9 +21,7 @@ The baked-in variant (parameters folded in as constants) stays the default of
 from __future__ import annotations
 
 import functools
-import hashlib
 import os
-import tempfile
 from collections.abc import Sequence
 
 import casadi as ca
@@ -32,15 +31,18 @@ from ..errors import InputError
 from ..io.atomic import atomic_path, atomic_write_text
 from ..model.parametric import parameter_layout, parametric_functions, parametric_model
 from .build import compile_shared
-from .core import CompiledLibrary, compiled_library
+from .core import functions_library
 from .functions import EXPORT_SPECS, export_functions_of
 from .package import PackageResult
-from .source import BASENAME, silence_unused_parameters
+from .source import BASENAME, c_source_of
 
 __all__ = ["PARAMETRIC_FILES", "compile_functions", "generate_parametric_sources",
            "parameter_table",
            "parametric_export_functions", "parametric_header_comment", "parametric_kinematics_functions",
            "pcore_name", "write_parametric_package"]
+
+#: Compile a list of Functions once into the cache and load them (:func:`~.core.functions_library`).
+compile_functions = functions_library
 
 
 def pcore_name(what: str, mode: str) -> str:
@@ -59,33 +61,6 @@ def parametric_kinematics_functions() -> tuple[ca.Function, ...]:
             out.append(ca.Function(pcore_name(what, mode), f.sx_in(), f.call(f.sx_in()), f.name_in(),
                                    f.name_out()))
     return tuple(out)
-
-
-def _c_source(functions: Sequence[ca.Function], header: bool = False) -> tuple[str, str]:
-    with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(f"{BASENAME}.c", {"with_header": header})
-        for f in functions:
-            cg.add(f)
-        cg.generate(tmp + os.sep)
-        with open(os.path.join(tmp, f"{BASENAME}.c")) as fh:
-            c_text = fh.read()
-        h_text = ""
-        if header:
-            with open(os.path.join(tmp, f"{BASENAME}.h")) as fh:
-                h_text = fh.read()
-    return silence_unused_parameters(c_text), h_text
-
-
-def compile_functions(kind: str, functions: Sequence[ca.Function]) -> CompiledLibrary | None:
-    """Compile ``functions`` into one library of the cache (once; later calls load it), None without a compiler.
-
-    The library is keyed by the serialized Functions, so any change of their graphs
-    gives another library.
-    """
-    h = hashlib.sha256()
-    for f in functions:
-        h.update(f.serialize().encode())
-    return compiled_library(kind, h.hexdigest(), lambda: _c_source(functions)[0], [f.name() for f in functions])
 
 
 def parameter_table() -> list[str]:
@@ -134,7 +109,7 @@ def generate_parametric_sources(modes: tuple = OPERATION_MODES) -> tuple[str, st
     -------
     c_text, h_text : str
     """
-    c_text, h_text = _c_source(parametric_export_functions(tuple(modes)), header=True)
+    c_text, h_text = c_source_of(parametric_export_functions(tuple(modes)), header=True)
     guard = "RPM_CASADI_GEN_H"
     h_text = f"{parametric_header_comment(modes)}#ifndef {guard}\n#define {guard}\n{h_text}\n#endif /* {guard} */\n"
     return c_text, h_text

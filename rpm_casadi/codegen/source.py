@@ -19,7 +19,7 @@ import casadi as ca
 from ..description.parameters import Parameters
 from .functions import EXPORT_SPECS, export_functions
 
-__all__ = ["BASENAME", "generate_sources", "silence_unused_parameters", "header_comment"]
+__all__ = ["BASENAME", "c_source_of", "generate_sources", "silence_unused_parameters", "header_comment"]
 
 #: Base name of the generated files (``rpm_casadi_gen.c`` and ``rpm_casadi_gen.h``).
 BASENAME = "rpm_casadi_gen"
@@ -78,16 +78,26 @@ def generate_sources(params: Parameters, modes: Iterable[str] = ("1R2T", "2R1T")
     -------
     c_text, h_text : str
     """
-    funcs = list(export_functions(params, tuple(modes))) + list(extra)
+    c_text, h_text = c_source_of(list(export_functions(params, tuple(modes))) + list(extra), header=True)
+    guard = "RPM_CASADI_GEN_H"
+    h_text = f"{header_comment(params, modes)}#ifndef {guard}\n#define {guard}\n{h_text}\n#endif /* {guard} */\n"
+    return c_text, h_text
+
+
+def c_source_of(functions: Iterable[ca.Function], *, header: bool = False) -> tuple[str, str]:
+    """C source of ``functions`` (CasADi's CodeGenerator, unused parameters silenced) and the header text.
+
+    The header text is empty unless ``header``.
+    """
     with tempfile.TemporaryDirectory() as tmp:
-        cg = ca.CodeGenerator(f"{BASENAME}.c", {"with_header": True})
-        for f in funcs:
+        cg = ca.CodeGenerator(f"{BASENAME}.c", {"with_header": header})
+        for f in functions:
             cg.add(f)
         cg.generate(tmp + os.sep)
         with open(os.path.join(tmp, f"{BASENAME}.c")) as fh:
             c_text = fh.read()
-        with open(os.path.join(tmp, f"{BASENAME}.h")) as fh:
-            h_text = fh.read()
-    guard = "RPM_CASADI_GEN_H"
-    h_text = f"{header_comment(params, modes)}#ifndef {guard}\n#define {guard}\n{h_text}\n#endif /* {guard} */\n"
+        h_text = ""
+        if header:
+            with open(os.path.join(tmp, f"{BASENAME}.h")) as fh:
+                h_text = fh.read()
     return silence_unused_parameters(c_text), h_text

@@ -18,8 +18,8 @@ import casadi as ca
 import numpy as np
 
 from ..analysis.indices import dme_function_of
-from ..backend import wants_compiled
-from ..codegen.parametric import compile_functions, parametric_kinematics_functions, pcore_name
+from ..backend import compiled_functions, wants_compiled
+from ..codegen.parametric import parametric_kinematics_functions, pcore_name
 from ..description.modes import OPERATION_MODES, Mode, get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import limit_bounds
@@ -61,7 +61,7 @@ def sweep_core(compiled: bool) -> SweepCore:
     """The sweep core of this process (built, compiled or loaded once): compiled if asked and possible."""
     fns = sweep_functions()
     if compiled:
-        lib = compile_functions("sweep", fns)
+        lib = compiled_functions("sweep", fns, compiled=True)
         if lib is not None:
             return SweepCore(dict(lib.functions), True, lib.path)
     return SweepCore({f.name(): f for f in fns}, False)

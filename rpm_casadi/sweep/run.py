@@ -23,7 +23,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -46,6 +45,7 @@ if TYPE_CHECKING:
     import pandas as pd
     from distributed import Client, LocalCluster
 
+_LOG = logging.getLogger(__name__)
 __all__ = ["DASK_HINT", "SweepRun", "dask_available", "read_table", "run_sweep", "sweep"]
 
 #: A design to evaluate: its index in the grid and its values (one per axis, SI).
@@ -192,7 +192,7 @@ def _executor(client: Client | None, scheduler: str | None, workers: int | None,
         if client is not None or scheduler is not None:
             raise InputError(f"running on a Dask cluster needs dask.distributed: {DASK_HINT}")
         notes.append(f"dask is not installed: the sweep runs in this process; for the parallel sweep, {DASK_HINT}")
-        warnings.warn(notes[-1], RuntimeWarning, stacklevel=4)
+        _LOG.warning("%s", notes[-1])
         parallel = False
     if not parallel:
         yield None, "this process"
