@@ -1,7 +1,6 @@
 """Pinocchio (where installed), forward simulation and the verify command."""
 
 import re
-import subprocess
 import sys
 from pathlib import Path
 
@@ -11,8 +10,16 @@ import pytest
 import rpm_casadi as rc
 from rpm_casadi import RpmError
 from rpm_casadi.cli.main import main
+from rpm_casadi.errors import InputError
 from rpm_casadi.verification import FullCoordinateModel
-from rpm_casadi.verification.harness.report import SHARE_TOL, TRACK_TOL
+from rpm_casadi.verification.harness.report import (
+    MAX_SIM_BYTES,
+    SHARE_TOL,
+    SIM_STEP_BYTES,
+    TRACK_TOL,
+    check_sim_steps,
+    verify_motion,
+)
 from rpm_casadi.verification.harness.simulation import simulate
 from rpm_casadi.verification.independent.pinocchio_check import PINOCCHIO_MISSING, available
 
@@ -103,26 +110,76 @@ def test_open_loop_drift_is_the_integrators_fourth_order_error():
     assert np.all((3.6 < order) & (order < 4.4)), order
 
 
-def run(args, cwd):
-    return subprocess.run([sys.executable, "-m", "rpm_casadi", *args], cwd=cwd, capture_output=True,
-                          text=True, timeout=300)
-
-
-def test_verify_command(tmp_path):
-    r = run(["verify", "--mode", "2r1t", "--duration", "0.5", "--rate", "100", "--sim-steps", "40"], tmp_path)
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert "full-coordinate at switch vs zero-reaction" in r.stdout and "PASS" in r.stdout
+def test_verify_command(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = main(["verify", "--mode", "2r1t", "--duration", "0.5", "--rate", "100", "--sim-steps", "40"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "full-coordinate at switch vs zero-reaction" in out and "PASS" in out
     # The one ill-posed protocol sample (the switch pose at t = 0) is named as an instant.
-    row = next(line for line in r.stdout.splitlines() if "protocol (f1-f3" in line)
+    row = next(line for line in out.splitlines() if "protocol (f1-f3" in line)
     assert "ill-posed" in row and "at t = 0 s" in row and "for t in" not in row, row
     assert (tmp_path / "verify.png").stat().st_size > 10_000
 
 
-def test_verify_command_rejects_unknown_method(tmp_path):
+def test_verify_command_rejects_unknown_method(tmp_path, monkeypatch, capsys):
     """An unknown method is bad input (exit 2) and writes nothing."""
-    r = run(["verify", "--mode", "1R2T", "--method", "min-max", "--no-plot"], tmp_path)
-    assert r.returncode == 2 and "zero-reaction" in r.stderr
+    monkeypatch.chdir(tmp_path)
+    assert main(["verify", "--mode", "1R2T", "--method", "min-max", "--no-plot"]) == 2
+    assert "zero-reaction" in capsys.readouterr().err
     assert not (tmp_path / "verify.png").exists()
+
+
+def test_huge_sim_steps_are_refused_before_anything_is_allocated(tmp_path, monkeypatch, capsys):
+    """``--sim-steps 100000000`` took 3.2 GB before failing; now it is refused at once (exit 2), naming it."""
+    import time
+
+    monkeypatch.chdir(tmp_path)
+    t0 = time.perf_counter()
+    assert main(["verify", "--mode", "1R2T", "--sim-steps", "100000000", "--no-plot"]) == 2
+    assert time.perf_counter() - t0 < 5
+    err = capsys.readouterr().err
+    assert "--sim-steps" in err and "GB" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    # Just under the limit is accepted by the check; the Python API refuses the same sizes.
+    check_sim_steps(MAX_SIM_BYTES // SIM_STEP_BYTES)
+    with pytest.raises(InputError, match="sim_steps"):
+        verify_motion(rc.paper_motion("1R2T", 0.5), sim_steps=100_000_000)
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(InputError, match="positive integer"):
+            check_sim_steps(bad)
+
+
+def test_verify_motions_advances_one_bar_by_every_check(monkeypatch):
+    """The Python API's progress=: one bar over every check of every motion, drawn only when asked for."""
+    import contextlib
+
+    from rpm_casadi.verification.harness import report
+
+    seen = []
+
+    class Bar:
+        def __init__(self):
+            self.n = 0
+
+        def update(self, n=1):
+            self.n += n
+
+        def set_postfix_str(self, s="", refresh=True):
+            pass
+
+    @contextlib.contextmanager
+    def fake_bar(total, *, desc, progress=False, unit="it"):
+        bar = Bar()
+        seen.append((total, progress, bar))
+        yield bar
+
+    monkeypatch.setattr(report, "progress_bar", fake_bar)
+    motions = list(rc.paper_scenario(0.5))
+    reps = report.verify_motions(motions, rate=20.0, sim_steps=10, pinocchio=False, simulate_open_loop=False,
+                                 progress=True)
+    assert len(reps) == 2 and [r.mode for r in reps] == ["1R2T", "2R1T"]
+    assert [(total, progress) for total, progress, _ in seen] == [(2 * report.STAGES, True)]
+    assert seen[0][2].n == 2 * report.STAGES  # every stage of both motions, no more
 
 
 def test_verify_cond_max_reaches_the_model_forces(capsys):

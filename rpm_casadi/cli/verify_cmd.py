@@ -9,7 +9,7 @@ from ..errors import InputError, SingularityError
 from ..io.atomic import atomic_write_files
 from ..plotting.verify import render_verification
 from ..trajectories import paper_motion, paper_scenario
-from ..verification.harness.report import format_report, verify_motion
+from ..verification.harness.report import check_sim_steps, format_report, verify_motions
 from ..verification.independent.multibody import METHODS
 from ..verification.independent.pinocchio_check import PINOCCHIO_MISSING, available
 from .checks import check_duration, check_rate, operation_mode
@@ -46,8 +46,7 @@ def run(args) -> int:
         raise InputError(f"--method {args.method!r} is not available for verification; use one of {', '.join(METHODS)}")
     check_duration(args.duration)
     check_rate(args.rate)
-    if args.sim_steps < 1:
-        raise InputError(f"--sim-steps must be a positive integer, got {args.sim_steps}")
+    check_sim_steps(args.sim_steps, "--sim-steps")  # before anything is allocated
     fmt = check_outputs(args, csv=False)
     params = load_params(args)
     weights = parse_weights(args.weights) if args.weights else None
@@ -63,8 +62,8 @@ def run(args) -> int:
     check_memory(sum(counts), BYTES_PER_SAMPLE["verify"])
     t0 = time.perf_counter()
     try:
-        reports = [verify_motion(m, params=params, method=args.method, weights=weights, rate=args.rate,
-                                 sim_steps=args.sim_steps, cond_max=cond_max) for m in motions]
+        reports = verify_motions(motions, params=params, method=args.method, weights=weights, rate=args.rate,
+                                 sim_steps=args.sim_steps, cond_max=cond_max, progress=True)
     except SingularityError as exc:
         limit = f"{cond_max:g}"
         raise SingularityError(f"{exc} (on the command line: --cond-max, now {limit})",

@@ -10,10 +10,11 @@
 
 from .model_forces import model_forces, zero_reaction_forces
 from .protocol import ProtocolResult, actuator_motion, adams_protocol
-from .report import Check, MotionReport, format_report, verify_motion
+from .report import Check, MotionReport, check_sim_steps, format_report, verify_motion, verify_motions
 from .simulation import SimulationResult, simulate
 
 __all__ = [
     "Check", "MotionReport", "ProtocolResult", "SimulationResult", "actuator_motion", "adams_protocol",
-    "format_report", "model_forces", "simulate", "verify_motion", "zero_reaction_forces",
+    "check_sim_steps", "format_report", "model_forces", "simulate", "verify_motion", "verify_motions",
+    "zero_reaction_forces",
 ]

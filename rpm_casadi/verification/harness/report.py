@@ -28,12 +28,16 @@ last line names it.
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ...distribution.closed_form import DEFAULT_COND_MAX
-from ...errors import RpmError
+from ...errors import InputError, RpmError
+from ...logs import Progress, progress_bar
 from ...trajectories import QuinticMotion
 from ..independent.multibody import FullCoordinateModel, reconfigurable_reaction
 from ..independent.pinocchio_check import PinocchioModel, available
@@ -42,8 +46,16 @@ from .protocol import adams_protocol
 from .simulation import simulate
 
 __all__ = ["FORCE_TOL", "POWER_TOL", "TRACK_TOL", "SHARE_TOL", "PROTOCOL_COND_MAX", "PROTOCOL_STRIDE",
-           "PROTOCOL_MIN_SAMPLES",
-           "Check", "MotionReport", "verify_motion", "format_report"]
+           "PROTOCOL_MIN_SAMPLES", "SIM_STEP_BYTES", "check_sim_steps", "MAX_SIM_BYTES", "STAGES",
+           "Check", "MotionReport", "verify_motion", "verify_motions", "format_report"]
+
+_LOG = logging.getLogger(__name__)
+
+#: Memory a forward-simulation step holds [bytes]: the feedforward forces of its two RK4 stage times
+#: (a model-force sample each, as ``solve``'s 2 kB) and the states, forces and look-up kept per step.
+SIM_STEP_BYTES = 5_000
+#: Largest memory the forward simulation of :func:`verify_motion` may take [bytes] (1 GiB).
+MAX_SIM_BYTES = 1 << 30
 
 #: Force checks: max |F_model - F_check| / peak |F_model|.
 FORCE_TOL = 1e-6
@@ -101,13 +113,49 @@ class MotionReport:
         return all(c.passed for c in self.checks)
 
 
+#: Steps of the progress bar a motion advances (one a stage of :func:`verify_motion`).
+STAGES = 6
+
+
 def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000.0, sim_steps=200,
-                  pinocchio=True, simulate_open_loop=True, cond_max: float = DEFAULT_COND_MAX) -> MotionReport:
+                  pinocchio=True, simulate_open_loop=True, cond_max: float = DEFAULT_COND_MAX,
+                  progress: bool = False) -> MotionReport:
     """Run every check on one QuinticMotion (see the module docstring).
 
     ``cond_max`` is passed to the model's forces (the largest accepted condition number of
-    ``J^T W^-1 J``).
+    ``J^T W^-1 J``). ``progress`` draws a bar of the checks on a terminal (:mod:`rpm_casadi.logs`).
     """
+    with progress_bar(STAGES, desc=f"verify {motion.mode.name}", progress=progress, unit="check") as bar:
+        return _verify_motion(motion, bar, params=params, method=method, weights=weights, rate=rate,
+                              sim_steps=sim_steps, pinocchio=pinocchio, simulate_open_loop=simulate_open_loop,
+                              cond_max=cond_max)
+
+
+def verify_motions(motions: Sequence[Any], *, progress: bool = False, **options: Any) -> list[MotionReport]:
+    """:func:`verify_motion` of each motion (same keyword options), with one progress bar over all."""
+    with progress_bar(STAGES * len(motions), desc="verify", progress=progress, unit="check") as bar:
+        return [_verify_motion(m, bar, **options) for m in motions]
+
+
+def check_sim_steps(steps: object, option: str = "sim_steps") -> None:
+    """Raise :class:`InputError` unless ``steps`` is a whole number >= 1 whose simulation fits :data:`MAX_SIM_BYTES`."""
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise InputError(f"{option} must be a positive integer, got {steps!r}")
+    need = int(steps) * SIM_STEP_BYTES
+    if need > MAX_SIM_BYTES:
+        raise InputError(f"{option} = {steps} RK4 steps would need about {need / 1e9:.3g} GB "
+                         f"({SIM_STEP_BYTES} bytes a step); the limit is {MAX_SIM_BYTES / 2**30:g} GiB, "
+                         f"about {MAX_SIM_BYTES // SIM_STEP_BYTES} steps")
+
+
+def _stage(bar: Progress, what: str) -> None:
+    bar.update(1)
+    _LOG.debug("verify: %s done", what)
+
+
+def _verify_motion(motion, bar: Progress, *, params=None, method="pinv", weights=None, rate=1000.0, sim_steps=200,
+                   pinocchio=True, simulate_open_loop=True, cond_max: float = DEFAULT_COND_MAX) -> MotionReport:
+    check_sim_steps(sim_steps)
     traj = motion.sample(rate)
     mode, t, q, qd, qdd = motion.mode.name, traj.t, traj.q, traj.qd, traj.qdd
     Fm = model_forces(mode, q, qd, qdd, method=method, weights=weights, params=params, cond_max=cond_max)
@@ -130,6 +178,7 @@ def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000
     else:
         rep.switch = {"mu_model": _model_reaction(fc, mode, q, qd, qdd, Fm)}
     rep.switch["t_all"] = t
+    _stage(bar, "full-coordinate model")
     if pinocchio and available():
         pm = PinocchioModel(params, zero_reaction=(method == "zero-reaction"))
         pr = pm.solve(mode, q, qd, qdd, method=method, weights=weights)
@@ -142,6 +191,7 @@ def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000
                                 note=f"max |dF| {np.max(err) * peak:.2e} N; bound max(1e-6, eps/sigma4)"))
     elif pinocchio:
         rep.checks.append(Check("pinocchio", np.full(4, np.nan), 1.0, "", note="pin not installed", skipped=True))
+    _stage(bar, "pinocchio")
     stride = max(1, min(PROTOCOL_STRIDE, len(t) // PROTOCOL_MIN_SAMPLES))
     idx = np.unique(np.append(np.arange(0, len(t), stride), len(t) - 1))
     pr = adams_protocol(fc, mode, q[idx], qd[idx], qdd[idx], Fm[idx], params)
@@ -161,15 +211,18 @@ def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000
         rep.checks.append(Check("protocol (f1-f3 from d1-d3, f4)", np.full(3, np.nan), tol, "N", skipped=True,
                                 note=f"not applicable: none of the {len(idx)} samples is well posed "
                                      f"(cond <= {PROTOCOL_COND_MAX:.0e}, 3 DOF)"))
+    _stage(bar, "protocol")
     dd = np.einsum("nak,nk->na", fc.actuator_map(len(t)), res.kinematics.V)
     power = np.einsum("na,na->n", Fm, dd)
     scale = max(float(np.max(np.abs(power))), 1e-300)
     rep.checks.append(Check("power balance (F_model . dd vs dE/dt)",
                             np.array([np.max(np.abs(power - res.energy_rate)) / scale]), POWER_TOL, "rel"))
+    _stage(bar, "power balance")
     sim = simulate(motion, params=params, method=method, weights=weights, steps=sim_steps, cond_max=cond_max)
     rep.checks.append(Check("forward sim: tracking error", np.array([np.max(sim.tracking_error)]), TRACK_TOL,
                             "rad|m"))
     rep.checks.append(Check("forward sim: feedback share", np.array([sim.feedback_share]), SHARE_TOL, ""))
+    _stage(bar, "closed-loop simulation")
     if simulate_open_loop:  # the fast (td = 0.5 s) version of the motion, feedforward only
         fast = QuinticMotion(motion.mode, motion.start, motion.end, min(motion.duration, 0.5), motion.t0)
         try:
@@ -179,6 +232,7 @@ def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000
         except RpmError as exc:
             drift, note = np.inf, f"diverged: {exc}"
         rep.checks.append(Check("open loop: drift (reported)", np.array([drift]), np.inf, "rad|m", note=note))
+    _stage(bar, "open-loop simulation")
     return rep
 
 
