@@ -34,6 +34,8 @@ from .units import bare_length_hint
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_INFEASIBLE",
            "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE", "EXIT_TERMINATED"]
 
+_LOG = logging.getLogger(__name__)
+
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
 COMMANDS = [solve_cmd, optimize_cmd, dme_cmd, capability_cmd, verify_cmd, codegen_cmd, params_cmd, sweep_cmd]
 
@@ -171,6 +173,8 @@ def main(argv: list[str] | None = None) -> int:
         outputs = [getattr(args, "out", None)] + ([] if getattr(args, "no_plot", True) else [args.plot])
         report = sys.stderr if any(is_stdout(p) for p in outputs if p) else sys.stdout
         with stderr_messages(log_level(args.verbose, args.quiet)), contextlib.redirect_stdout(report):
+            _LOG.debug("%s: rpm-casadi %s, Python %s, cache folder %s", command, __version__,
+                       sys.version.split()[0], os.environ.get("RPM_CASADI_CACHE") or "the default")
             status = _run(args, command)
             sys.stdout.flush()
         return status
