@@ -8,7 +8,9 @@ report then goes to standard error (see :func:`rpm_casadi.cli.main.main`).
 
 from __future__ import annotations
 
+import argparse
 import functools
+from collections.abc import Callable, Sequence
 
 from ..description.parameters import DEFAULT_PARAMETERS, Parameters, load_parameters
 from ..errors import InputError
@@ -21,7 +23,7 @@ __all__ = ["add_motion_options", "add_output_options", "check_outputs", "load_pa
            "write_outputs"]
 
 
-def add_motion_options(p, *, rate_help: str = "samples per second (default 1000)") -> None:
+def add_motion_options(p: argparse.ArgumentParser, *, rate_help: str = "samples per second (default 1000)") -> None:
     """``--mode``, ``--duration S`` and ``--rate HZ``: which paper motion, how long, how finely sampled."""
     p.add_argument("--mode", help="1R2T or 2R1T (any case); omitted: the paper scenario")
     p.add_argument("--duration", type=float, default=PAPER_DURATION, metavar="S",
@@ -29,7 +31,7 @@ def add_motion_options(p, *, rate_help: str = "samples per second (default 1000)
     p.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help=rate_help)
 
 
-def add_output_options(p, *, csv: str, plot: str) -> None:
+def add_output_options(p: argparse.ArgumentParser, *, csv: str, plot: str) -> None:
     """``--params FILE``, ``--out FILE`` (default ``csv``), ``--plot FILE`` (default ``plot``) / ``--no-plot``."""
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
     p.add_argument("--out", metavar="FILE", help=f"CSV output (default {csv}; - for standard output)")
@@ -39,19 +41,20 @@ def add_output_options(p, *, csv: str, plot: str) -> None:
     g.add_argument("--no-plot", action="store_true", help="do not draw the figure")
 
 
-def load_params(args) -> Parameters:
+def load_params(args: argparse.Namespace) -> Parameters:
     """The parameters named by ``--params``, or the defaults."""
     return load_parameters(args.params) if args.params else DEFAULT_PARAMETERS
 
 
-def plot_format(args) -> str | None:
+def plot_format(args: argparse.Namespace) -> str | None:
     """The figure format of ``--plot`` (checked, so a bad one fails before any work), None with ``--no-plot``."""
     if args.no_plot:
         return None
     return checked_figure_format(args.plot)
 
 
-def check_outputs(args, *, csv: bool = True, plot: bool = True, derived=()) -> str | None:
+def check_outputs(args: argparse.Namespace, *, csv: bool = True, plot: bool = True,
+                  derived: Sequence[Callable[[str], str]] = ()) -> str | None:
     """Check ``--out`` (if ``csv``) and ``--plot`` (if ``plot`` and not ``--no-plot``) before any work.
 
     ``derived``: functions of the ``--plot`` path giving the further figures drawn with
@@ -79,19 +82,21 @@ def check_outputs(args, *, csv: bool = True, plot: bool = True, derived=()) -> s
     return fmt
 
 
-def _draw(render, tmp: str, fmt: str | None) -> None:
+def _draw(render: Callable[[str, str], object], tmp: str, fmt: str) -> None:
     render(tmp, fmt)
 
 
-def write_outputs(args, csv_text, render, fmt: str | None, more=()) -> str:
+def write_outputs(args: argparse.Namespace, csv_text: Callable[[], str], render: Callable[[str, str], object],
+                  fmt: str | None, more: Sequence[tuple[str, Callable[[str, str], object]]] = ()) -> str:
     """Write ``csv_text()`` to ``--out`` and ``render(path, fmt)`` to ``--plot``: all whole, or none.
 
     ``more``: further figures drawn with ``--plot``, pairs ``(path, render)``; each is
     called as ``render(tmp_path, fmt)``. Returns the ``wrote ...`` line for the summary.
     """
-    items = [(args.out, lambda tmp: write_text(tmp, csv_text()))]
+    items: list[tuple[str, Callable[[str], None]]] = [(args.out, lambda tmp: write_text(tmp, csv_text()))]
     figures = [] if fmt is None else [(args.plot, render), *more]
     for path, draw in figures:
+        assert fmt is not None
         items.append((path, functools.partial(_draw, draw, fmt=fmt)))
     atomic_write_files(items)
     names = ["standard output" if is_stdout(p) else p for p in [args.out] + [p for p, _ in figures]]

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
 import time
+from typing import cast
 
 from ..distribution.closed_form import DEFAULT_COND_MAX
 from ..errors import InputError, SingularityError
 from ..io.atomic import atomic_write_files
 from ..plotting.verify import render_verification
-from ..trajectories import paper_motion, paper_scenario
+from ..trajectories import QuinticMotion, paper_motion, paper_scenario
 from ..verification.harness.report import check_sim_steps, format_report, verify_motions
 from ..verification.independent.multibody import METHODS
 from ..verification.independent.pinocchio_check import PINOCCHIO_MISSING, available
@@ -19,7 +21,7 @@ from .outputs import add_motion_options, check_outputs, load_params
 from .units import parse_weights
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "verify", help="check the model's forces against independent multibody models",
         description="Run every verification check (full-coordinate multibody model, Pinocchio if "
@@ -41,7 +43,7 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     if args.method not in METHODS:
         raise InputError(f"--method {args.method!r} is not available for verification; use one of {', '.join(METHODS)}")
     check_duration(args.duration)
@@ -54,7 +56,8 @@ def run(args) -> int:
     if not cond_max > 1:
         raise InputError(f"--cond-max must be a number above 1, got {cond_max:g}")
     if args.mode is None:
-        motions, what = list(paper_scenario(args.duration)), "paper scenario (1R2T then 2R1T)"
+        motions = cast(list[QuinticMotion], list(paper_scenario(args.duration)))
+        what = "paper scenario (1R2T then 2R1T)"
     else:
         mode = operation_mode(args.mode)
         motions, what = [paper_motion(mode.name, args.duration)], f"{mode.name} paper motion"

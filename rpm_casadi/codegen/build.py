@@ -6,6 +6,7 @@ import functools
 import os
 import shutil
 import subprocess
+from collections.abc import Sequence
 
 from ..errors import BuildError
 
@@ -46,7 +47,7 @@ def _run(cmd: list[str]) -> None:
         raise BuildError(f"C compilation failed ({' '.join(cmd)}):\n{r.stderr.strip()[-2000:]}")
 
 
-def compile_shared(source: str, output: str, cc: str | None = None, flags=CFLAGS) -> None:
+def compile_shared(source: str, output: str, cc: str | None = None, flags: Sequence[str] = CFLAGS) -> None:
     """Compile one C file into a shared library ``output`` (with -fPIC, linked with libm)."""
     cc = cc or find_compiler()
     if cc is None:
@@ -54,7 +55,7 @@ def compile_shared(source: str, output: str, cc: str | None = None, flags=CFLAGS
     _run([cc, *flags, "-fPIC", "-shared", source, "-o", output, "-lm"])
 
 
-def compile_object(source: str, output: str, cc: str | None = None, flags=CFLAGS) -> None:
+def compile_object(source: str, output: str, cc: str | None = None, flags: Sequence[str] = CFLAGS) -> None:
     """Compile one C file into an object file ``output``."""
     cc = cc or find_compiler()
     if cc is None:

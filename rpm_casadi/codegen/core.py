@@ -70,6 +70,8 @@ from .source import c_source_of, generate_sources
 _LOG = logging.getLogger(__name__)
 #: About how long a build of a kind takes [s] (said when it starts); others about 5 s.
 _BUILD_SECONDS = {"model": 15, "optimal": 15}
+#: The text of ``casadi.__version__`` (which casadi's stub does not declare).
+_CASADI_VERSION: str = ca.CasadiMeta.version()
 
 __all__ = ["CompiledLibrary", "cache_dir", "compiled_library", "functions_library", "library_ready",
            "library_building", "model_core", "split_core", "loaded_model_core", "loaded_split_core",
@@ -106,7 +108,7 @@ def core_kinematics_name(mode: str, base: bool) -> str:
 def source_fingerprint() -> str:
     """Hash of the package sources the generated C is built from; names the index only, never a library."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    h = hashlib.sha256(ca.__version__.encode())
+    h = hashlib.sha256(_CASADI_VERSION.encode())
     for sub in ("description", "model", "distribution", "codegen"):
         folder = os.path.join(root, sub)
         for name in sorted(os.listdir(folder)):
@@ -150,7 +152,7 @@ def _folder() -> str:
 
 
 def _toolchain(cc: str) -> list[str]:
-    return [ca.__version__, compiler_identity(cc), " ".join(CFLAGS)]
+    return [_CASADI_VERSION, compiler_identity(cc), " ".join(CFLAGS)]
 
 
 def _index_name(kind: str, key_text: str, cc: str) -> str:

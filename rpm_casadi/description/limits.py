@@ -6,13 +6,14 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 
 __all__ = ["check_bounds", "check_weights"]
 
 
-def check_weights(weights, n_act: int = 4) -> np.ndarray:
+def check_weights(weights: ArrayLike | None, n_act: int = 4) -> np.ndarray:
     """Validate the diagonal of W: ``n_act`` positive finite numbers (default all ones).
 
     Returns
@@ -29,7 +30,7 @@ def check_weights(weights, n_act: int = 4) -> np.ndarray:
     return w
 
 
-def check_bounds(fmin=None, fmax=None) -> tuple[np.ndarray, np.ndarray]:
+def check_bounds(fmin: ArrayLike | None = None, fmax: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Bounds as two arrays of shape (4,) [N, N, N, N m].
 
     Each may be None (unbounded), one number (all four actuators) or four numbers.

@@ -72,17 +72,17 @@ class Mode:
         return self.name
 
 
-def _map_1r2t(q, tan):
+def _map_1r2t(q: Any, tan: Callable[[Any], Any]) -> tuple[Any, Any, Any, Any]:
     theta, x, z = q[0], q[1], q[2]
     return theta, 0.0, x, z
 
 
-def _map_2r1t(q, tan):
+def _map_2r1t(q: Any, tan: Callable[[Any], Any]) -> tuple[Any, Any, Any, Any]:
     theta, phi, z = q[0], q[1], q[2]
     return theta, phi, z * tan(theta), z
 
 
-def _map_4dof(q, tan):
+def _map_4dof(q: Any, tan: Callable[[Any], Any]) -> tuple[Any, Any, Any, Any]:
     return q[0], q[1], q[2], q[3]
 
 

@@ -29,10 +29,16 @@ All ranges are closed intervals ``[lo, hi]`` except ``z > z_min``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import WorkspaceError
+
+if TYPE_CHECKING:
+    from .parameters import Parameters
 
 __all__ = ["LIMIT_NAMES", "LIMIT_UNITS", "LIMIT_LIMBS", "limit_bounds", "within_limits", "check_limits"]
 
@@ -45,7 +51,7 @@ LIMIT_UNITS = ("m", "m", "m", "m", "rad", "rad", "rad", "rad", "rad", "rad", "ra
 LIMIT_LIMBS = (None, 1, 2, 3, 3, 1, 2, 3, 1, 2, 3)
 
 
-def limit_bounds(params) -> tuple[np.ndarray, np.ndarray]:
+def limit_bounds(params: Parameters) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds, arrays of shape (11,) in the order of :data:`LIMIT_NAMES` [m, rad].
 
     ``params`` is a :class:`~rpm_casadi.description.Parameters` (the fields ``z_min``,
@@ -58,7 +64,7 @@ def limit_bounds(params) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lo, dtype=float), np.array(hi, dtype=float)
 
 
-def _outside(params, values: np.ndarray) -> np.ndarray:
+def _outside(params: Parameters, values: np.ndarray) -> np.ndarray:
     """(N, 11) bool: which quantity of each pose breaks its limit (NaN counts as breaking)."""
     lo, hi = limit_bounds(params)
     with np.errstate(invalid="ignore"):
@@ -67,7 +73,7 @@ def _outside(params, values: np.ndarray) -> np.ndarray:
     return out
 
 
-def within_limits(params, values) -> np.ndarray:
+def within_limits(params: Parameters, values: ArrayLike) -> np.ndarray:
     """(N,) bool: every limited quantity of each pose within its range (values (N, 11), NaN = outside)."""
     v = np.atleast_2d(np.asarray(values, dtype=float))
     return np.asarray(~_outside(params, v).any(axis=1))
@@ -79,7 +85,8 @@ def _fmt(value: float, unit: str) -> str:
     return f"{value:.6g} m"
 
 
-def check_limits(params, values, poses, coordinates, *, single: bool = False) -> None:
+def check_limits(params: Parameters, values: ArrayLike, poses: ArrayLike, coordinates: Sequence[str], *,
+                 single: bool = False) -> None:
     """Raise :class:`WorkspaceError` at the first pose whose quantities break a limit.
 
     Parameters

@@ -17,6 +17,8 @@ from __future__ import annotations
 import csv
 import io
 import os
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +32,7 @@ FORCES_HEADER = ("t", "mode", "theta", "phi", "x", "z", "d1", "d2", "d3", "d4",
                  "dtheta", "dphi", "dx", "dz", "ddtheta", "ddphi", "ddx", "ddz")
 
 
-def forces_csv_text(solutions) -> str:
+def forces_csv_text(solutions: Iterable[Any]) -> str:
     """The CSV text for a list of :class:`~rpm_casadi.mechanism.ForceSolution` (each with ``qd4``, ``qdd4``)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -47,7 +49,7 @@ def forces_csv_text(solutions) -> str:
     return buf.getvalue()
 
 
-def write_forces_csv(path: str | os.PathLike, solutions) -> None:
+def write_forces_csv(path: str | os.PathLike, solutions: Iterable[Any]) -> None:
     """Write the CSV whole (temporary file, then rename)."""
     atomic_write_text(path, forces_csv_text(solutions))
 

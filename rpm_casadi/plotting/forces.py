@@ -8,6 +8,8 @@ in that actuator's panel (``saturated``).
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -15,7 +17,14 @@ from ..distribution.split import FEAS_TOL
 from ..mechanism.solution import infeasible_spans
 from .backend import figure_format, pyplot, save_figure, write_figure
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
 __all__ = ["figure_format", "plot_forces", "render_forces"]
+
+#: Per solution, the (actuator 0..3, t_start, t_end) [s] spans where that actuator is at a force bound.
+Saturated = Sequence[Sequence[tuple[int, float, float]]]
 
 _LABELS = ("$f_1$ [N]", "$f_2$ [N]", "$f_3$ [N]", "$f_4$ [N m]")
 
@@ -23,29 +32,60 @@ _LABELS = ("$f_1$ [N]", "$f_2$ [N]", "$f_3$ [N]", "$f_4$ [N m]")
 _SATURATED = "tab:purple"
 
 
-def _shade_saturated(axes, saturated) -> None:
+def _shade_saturated(axes: Sequence[Axes], saturated: Saturated) -> None:
     """Shade each actuator's spans at a force bound in its panel (a line where a span is one instant)."""
     labelled = False
     for spans in saturated:
         for i, a, b in spans:
-            ax = axes[i]
-            if b <= a:
-                ax.axvline(a, color=_SATURATED, alpha=0.35, lw=1.0)
-            else:
-                ax.axvspan(a, b, color=_SATURATED, alpha=0.15, lw=0)
+            _span(axes[i], a, b, _SATURATED, 0.15)
             if not labelled:
                 axes[0].fill_between([], [], color=_SATURATED, alpha=0.15, lw=0, label="actuator at a force bound")
                 labelled = True
 
 
-def _outside(sol, i: int) -> list[tuple[float, float]]:
+def _outside(sol: Any, i: int) -> list[tuple[float, float]]:
     """Time spans [s] where actuator i's force is outside its bounds (the tolerance of the feasibility check)."""
     dist, f = sol.distribution, sol.F[:, i]
     tol = FEAS_TOL * (1 + np.abs(f))
     return infeasible_spans(sol.t, (f >= dist.fmin[i] - tol) & (f <= dist.fmax[i] + tol))
 
 
-def _figure(solutions, title: str | None, saturated=None):
+def _span(ax: Axes, a: float, b: float, colour: str, alpha: float) -> None:
+    """Shade [a, b] [s] (a line where the span is one sample)."""
+    if b <= a:
+        ax.axvline(a, color=colour, alpha=0.35, lw=1.0)
+    else:
+        ax.axvspan(a, b, color=colour, alpha=alpha, lw=0)
+
+
+def _mark_switches(axes: Sequence[Axes], solutions: Sequence[Any]) -> None:
+    """A dashed line at every mode switch (the boundary between consecutive solutions), labelled in panel 1."""
+    for a, b in zip(solutions[:-1], solutions[1:], strict=True):
+        ts = b.t[0]
+        for ax in axes:
+            ax.axvline(ts, color="k", ls="--", lw=0.8)
+        axes[0].annotate(f"switch {a.mode.name} → {b.mode.name}", (ts, 1.0), xycoords=("data", "axes fraction"),
+                         xytext=(4, -12), textcoords="offset points", fontsize=8)
+
+
+def _mark_bounds(axes: Sequence[Axes], solutions: Sequence[Any]) -> None:
+    """Force bounds (dotted) and, per actuator, the spans where its force is outside them (shaded)."""
+    dist = solutions[0].distribution
+    shaded = False
+    for i, ax in enumerate(axes):
+        for b in (dist.fmin[i], dist.fmax[i]):
+            if abs(b) < float("inf"):
+                first = i == 0 and b == dist.fmin[0]
+                ax.axhline(b, color="tab:red", ls=":", lw=1.0, label="bound" if first else None)
+        for sol in solutions:
+            for a, b in _outside(sol, i):
+                _span(ax, a, b, "tab:red", 0.12)
+                if not shaded:
+                    axes[0].fill_between([], [], color="tab:red", alpha=0.12, lw=0, label="outside the bounds")
+                    shaded = True
+
+
+def _figure(solutions: Sequence[Any], title: str | None, saturated: Saturated | None = None) -> Figure:
     plt = pyplot()
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9), constrained_layout=True)
     colours = {"1R2T": "tab:blue", "2R1T": "tab:orange"}
@@ -56,31 +96,10 @@ def _figure(solutions, title: str | None, saturated=None):
             ax.plot(sol.t, sol.F[:, i], color=colours.get(name, "tab:green"),
                     label=name if (i == 0 and name not in seen) else None)
         seen.add(name)
-    # Mark every mode switch (the boundary between consecutive solutions).
-    for a, b in zip(solutions[:-1], solutions[1:]):
-        ts = b.t[0]
-        for ax in axes:
-            ax.axvline(ts, color="k", ls="--", lw=0.8)
-        axes[0].annotate(f"switch {a.mode.name} → {b.mode.name}", (ts, 1.0), xycoords=("data", "axes fraction"),
-                         xytext=(4, -12), textcoords="offset points", fontsize=8)
-    # Force bounds (dashed) and, per actuator, the spans where its force is outside them (shaded).
-    dist = solutions[0].distribution
-    shaded = False
-    for i, ax in enumerate(axes):
-        for b in (dist.fmin[i], dist.fmax[i]):
-            if abs(b) < float("inf"):
-                ax.axhline(b, color="tab:red", ls=":", lw=1.0, label="bound" if (i == 0 and b == dist.fmin[0]) else None)
-        for sol in solutions:
-            for a, b in _outside(sol, i):
-                if b <= a:  # one sample
-                    ax.axvline(a, color="tab:red", alpha=0.35, lw=1.0)
-                else:
-                    ax.axvspan(a, b, color="tab:red", alpha=0.12, lw=0)
-                if not shaded:
-                    axes[0].fill_between([], [], color="tab:red", alpha=0.12, lw=0, label="outside the bounds")
-                    shaded = True
+    _mark_switches(axes, solutions)
+    _mark_bounds(axes, solutions)
     _shade_saturated(axes, saturated or ())
-    for ax, lab in zip(axes, _LABELS):
+    for ax, lab in zip(axes, _LABELS, strict=True):
         ax.set_ylabel(lab)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time t [s]")
@@ -90,7 +109,8 @@ def _figure(solutions, title: str | None, saturated=None):
     return fig
 
 
-def render_forces(solutions, path: str, *, fmt: str = "png", title: str | None = None, saturated=None) -> None:
+def render_forces(solutions: Sequence[Any], path: str, *, fmt: str = "png", title: str | None = None,
+                  saturated: Saturated | None = None) -> None:
     """Draw the figure straight into ``path`` in format ``fmt`` (not atomic; see :func:`plot_forces`).
 
     ``saturated``: per solution, a list of (actuator 0..3, t_start, t_end) [s] spans where
@@ -99,7 +119,8 @@ def render_forces(solutions, path: str, *, fmt: str = "png", title: str | None =
     save_figure(_figure(solutions, title, saturated), path, fmt)
 
 
-def plot_forces(solutions, path: str | os.PathLike, *, title: str | None = None, saturated=None) -> None:
+def plot_forces(solutions: Sequence[Any], path: str | os.PathLike, *, title: str | None = None,
+                saturated: Saturated | None = None) -> None:
     """Draw f1-f3 [N] and f4 [N m] against time, one panel per actuator, to ``path``.
 
     The file format follows the extension (png, pdf, svg); it is written whole.

@@ -9,7 +9,10 @@ coordinates, :func:`rpm_casadi.mechanism.distribute_state`). The independent mod
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ...description.modes import Mode
+from ...description.parameters import Parameters
 from ...distribution.closed_form import DEFAULT_COND_MAX
 from ...mechanism import Mechanism
 from ..independent.multibody import check_method
@@ -17,12 +20,14 @@ from ..independent.multibody import check_method
 __all__ = ["model_forces", "zero_reaction_forces"]
 
 
-def zero_reaction_forces(mode, q, qd, qdd, *, params=None) -> np.ndarray:
+def zero_reaction_forces(mode: str | Mode, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
+                         params: Parameters | None = None) -> np.ndarray:
     """Model forces that leave the reconfigurable joint unloaded, (N, 4) [N, N, N, N m]."""
     return model_forces(mode, q, qd, qdd, method="zero-reaction", params=params)
 
 
-def model_forces(mode, q, qd, qdd, *, method: str = "pinv", weights=None, params=None,
+def model_forces(mode: str | Mode, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, method: str = "pinv",
+                 weights: ArrayLike | None = None, params: Parameters | None = None,
                  cond_max: float = DEFAULT_COND_MAX) -> np.ndarray:
     """The project model's forces by ``method`` ("pinv" or "zero-reaction"), (N, 4).
 

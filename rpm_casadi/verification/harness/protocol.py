@@ -22,7 +22,10 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ...description.modes import Mode
+from ...description.parameters import Parameters
 from ...errors import SolverError
 from ...mechanism import Mechanism
 from ..independent.motion import mode_motion
@@ -46,7 +49,8 @@ class ProtocolResult:
     condition_number: np.ndarray
 
 
-def actuator_motion(mode, q, qd, qdd, params=None):
+def actuator_motion(mode: str | Mode, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike,
+                    params: Parameters | None = None) -> tuple[np.ndarray, ...]:
     """The model's actuator motion d, dd/dt, d^2d/dt^2 (N, 4) each (CasADi, from rpm_casadi.model)."""
     mech = Mechanism(mode, params)
     s = mech.symbolic
@@ -57,7 +61,7 @@ def actuator_motion(mode, q, qd, qdd, params=None):
     return tuple(np.asarray(o).T for o in out)
 
 
-def _position_residual(fc, q4, d_star):
+def _position_residual(fc: FullCoordinateModel, q4: np.ndarray, d_star: np.ndarray) -> np.ndarray:
     P = fc.poses(q4)
     g = fc.constraints.residual(P)[:, fc.constraints.reconfigurable]
     return np.concatenate([P.d[:, :3] - d_star, g[:, None]], axis=1)
@@ -71,7 +75,8 @@ POSE_TOL = 1e-9
 _STEP_TARGET = 1e-15
 
 
-def adams_protocol(fc: FullCoordinateModel, mode, q, qd, qdd, F_model, params=None,
+def adams_protocol(fc: FullCoordinateModel, mode: str | Mode, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                   F_model: np.ndarray, params: Parameters | None = None,
                    iterations: int = 100) -> ProtocolResult:
     """Run the protocol on a sampled motion (N >= 2 samples); see the module docstring.
 

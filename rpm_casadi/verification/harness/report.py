@@ -34,7 +34,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ...description.parameters import Parameters
 from ...distribution.closed_form import DEFAULT_COND_MAX
 from ...errors import InputError, RpmError
 from ...logs import Progress, progress_bar
@@ -117,8 +119,9 @@ class MotionReport:
 STAGES = 6
 
 
-def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000.0, sim_steps=200,
-                  pinocchio=True, simulate_open_loop=True, cond_max: float = DEFAULT_COND_MAX,
+def verify_motion(motion: QuinticMotion, *, params: Parameters | None = None, method: str = "pinv",
+                  weights: ArrayLike | None = None, rate: float = 1000.0, sim_steps: int = 200,
+                  pinocchio: bool = True, simulate_open_loop: bool = True, cond_max: float = DEFAULT_COND_MAX,
                   progress: bool = False) -> MotionReport:
     """Run every check on one QuinticMotion (see the module docstring).
 
@@ -131,7 +134,7 @@ def verify_motion(motion, *, params=None, method="pinv", weights=None, rate=1000
                               cond_max=cond_max)
 
 
-def verify_motions(motions: Sequence[Any], *, progress: bool = False, **options: Any) -> list[MotionReport]:
+def verify_motions(motions: Sequence[QuinticMotion], *, progress: bool = False, **options: Any) -> list[MotionReport]:
     """:func:`verify_motion` of each motion (same keyword options), with one progress bar over all."""
     with progress_bar(STAGES * len(motions), desc="verify", progress=progress, unit="check") as bar:
         return [_verify_motion(m, bar, **options) for m in motions]
@@ -153,8 +156,10 @@ def _stage(bar: Progress, what: str) -> None:
     _LOG.debug("verify: %s done", what)
 
 
-def _verify_motion(motion, bar: Progress, *, params=None, method="pinv", weights=None, rate=1000.0, sim_steps=200,
-                   pinocchio=True, simulate_open_loop=True, cond_max: float = DEFAULT_COND_MAX) -> MotionReport:
+def _verify_motion(motion: QuinticMotion, bar: Progress, *, params: Parameters | None = None, method: str = "pinv",
+                   weights: ArrayLike | None = None, rate: float = 1000.0, sim_steps: int = 200,
+                   pinocchio: bool = True, simulate_open_loop: bool = True,
+                   cond_max: float = DEFAULT_COND_MAX) -> MotionReport:
     check_sim_steps(sim_steps)
     traj = motion.sample(rate)
     mode, t, q, qd, qdd = motion.mode.name, traj.t, traj.q, traj.qd, traj.qdd
@@ -194,9 +199,9 @@ def _verify_motion(motion, bar: Progress, *, params=None, method="pinv", weights
     _stage(bar, "pinocchio")
     stride = max(1, min(PROTOCOL_STRIDE, len(t) // PROTOCOL_MIN_SAMPLES))
     idx = np.unique(np.append(np.arange(0, len(t), stride), len(t) - 1))
-    pr = adams_protocol(fc, mode, q[idx], qd[idx], qdd[idx], Fm[idx], params)
-    ok = (pr.condition_number <= PROTOCOL_COND_MAX) & (res.dof[idx] == 3)
-    rep.protocol_t, rep.F_protocol = t[idx][ok], pr.F[ok]  # only the well-posed samples are shown
+    prot = adams_protocol(fc, mode, q[idx], qd[idx], qdd[idx], Fm[idx], params)
+    ok = (prot.condition_number <= PROTOCOL_COND_MAX) & (res.dof[idx] == 3)
+    rep.protocol_t, rep.F_protocol = t[idx][ok], prot.F[ok]  # only the well-posed samples are shown
     if ok.any():
         skipped = t[idx][~ok]
         if len(skipped) == 0:
@@ -205,7 +210,7 @@ def _verify_motion(motion, bar: Progress, *, params=None, method="pinv", weights
             lo, hi = skipped.min(), skipped.max()
             when = f"at t = {lo:.4g} s" if f"{lo:.4g}" == f"{hi:.4g}" else f"for t in [{lo:.4g}, {hi:.4g}] s"
             note = f"{int(ok.sum())}/{len(idx)} samples; ill-posed (cond > {PROTOCOL_COND_MAX:.0e}) {when}"
-        rep.checks.append(Check("protocol (f1-f3 from d1-d3, f4)", np.max(np.abs(pr.F - Fm[idx])[ok], axis=0)[:3],
+        rep.checks.append(Check("protocol (f1-f3 from d1-d3, f4)", np.max(np.abs(prot.F - Fm[idx])[ok], axis=0)[:3],
                                 tol, "N", note=note))
     else:  # e.g. a 1R2T motion sampled only near the switch: d1-d3 do not fix the pose there
         rep.checks.append(Check("protocol (f1-f3 from d1-d3, f4)", np.full(3, np.nan), tol, "N", skipped=True,
@@ -236,14 +241,15 @@ def _verify_motion(motion, bar: Progress, *, params=None, method="pinv", weights
     return rep
 
 
-def _model_reaction(fc, mode, q, qd, qdd, Fm) -> np.ndarray:
+def _model_reaction(fc: FullCoordinateModel, mode: str, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                    Fm: np.ndarray) -> np.ndarray:
     """mu [N m] the rigid mechanism's reconfigurable joint must carry under the model's forces."""
     km = fc.kinematics(mode, q, qd, qdd)
     _, tau4, J4, c = fc.generalised(km)
     return reconfigurable_reaction(J4, tau4, c, Fm)
 
 
-def format_report(reports, header: str) -> str:
+def format_report(reports: Sequence[MotionReport], header: str) -> str:
     """The printed table."""
     lines = [header, f"  {'mode':<5} {'check':<44} {'f1':>9} {'f2':>9} {'f3':>9} {'f4':>9}  {'tol':>9}  ok"]
     for rep in reports:
