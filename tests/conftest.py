@@ -22,19 +22,34 @@ def params():
     return DEFAULT_PARAMETERS
 
 
+#: Set by the controlling process for its xdist workers: the one cache folder of the whole run.
+_SHARED_ENV = "RPM_CASADI_TEST_SESSION_CACHE"
+
+
 def pytest_configure(config):
     """Tests use the SX virtual machine unless they ask for the compiled core explicitly
     (compiling a core per parameter variant costs many seconds each); compiled libraries
-    go to a per-session cache folder, not the user's, removed when the session ends."""
+    go to a per-run cache folder, not the user's, removed when the run ends.
+
+    Under pytest-xdist (``-n``) the controlling process makes the folder before its workers
+    start and they share it: a core is compiled once for the whole run, the cache's build
+    lock making concurrent first uses wait for one build, and only the controller removes it.
+    """
     os.environ.setdefault("RPM_CASADI_COMPILE", "0")
+    shared = os.environ.get(_SHARED_ENV) if os.environ.get("PYTEST_XDIST_WORKER") else None
+    if shared:
+        os.environ[_CACHE_ENV] = shared  # a worker: the controller's folder, not removed here
+        return
     _session_cache["previous"] = os.environ.get(_CACHE_ENV)
     _session_cache["folder"] = os.environ[_CACHE_ENV] = tempfile.mkdtemp(prefix="rpm-casadi-test-cache-")
+    os.environ[_SHARED_ENV] = _session_cache["folder"]
 
 
 def pytest_unconfigure(config):
     folder = _session_cache.pop("folder", None)
     if folder is None:
         return
+    os.environ.pop(_SHARED_ENV, None)
     previous = _session_cache.pop("previous", None)
     if previous is None:
         os.environ.pop(_CACHE_ENV, None)

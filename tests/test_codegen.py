@@ -404,14 +404,16 @@ def test_cli_codegen_build(builds):
     assert np.allclose(got, ref, rtol=TOL, atol=TOL * max(1, np.abs(ref).max()))
 
 
-def test_cli_bad_params_exit_2_and_writes_nothing(tmp_path):
+def test_cli_bad_params_exit_2_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    from rpm_casadi.cli.main import main
+
+    monkeypatch.chdir(tmp_path)
     (tmp_path / "bad.toml").write_text("L = -0.33\n")
     (tmp_path / "empty").mkdir()
     for out in ("new", "empty"):
-        r = subprocess.run([sys.executable, "-m", "rpm_casadi", "codegen", "--out", out, "--params", "bad.toml"],
-                           cwd=tmp_path, capture_output=True, text=True, timeout=120)
-        assert r.returncode == 2 and r.stdout == ""
-        assert len(r.stderr.strip().splitlines()) == 1 and "'L'" in r.stderr
+        assert main(["codegen", "--out", out, "--params", "bad.toml"]) == 2
+        cap = capsys.readouterr()
+        assert cap.out == "" and len(cap.err.strip().splitlines()) == 1 and "'L'" in cap.err
     assert not (tmp_path / "new").exists() and os.listdir(tmp_path / "empty") == []
 
 

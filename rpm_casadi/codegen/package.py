@@ -21,8 +21,10 @@ compiler and the example is run once.
 
 from __future__ import annotations
 
+import functools
 import os
 import re
+import secrets
 import shutil
 import string
 import subprocess
@@ -37,14 +39,14 @@ from .._version import __version__
 from ..description.modes import OPERATION_MODES, Mode, get_mode
 from ..description.parameters import DEFAULT_PARAMETERS, Parameters
 from ..errors import BuildError, InputError
-from ..io.atomic import atomic_path, atomic_write_text
+from ..io.atomic import atomic_path, atomic_write_files, write_text
 from ..trajectories.paper import PAPER_DURATION, PAPER_POSES
 from .build import CFLAGS, compile_object, compile_shared, find_compiler
 from .functions import EXPORT_SPECS, ExportSpec
 from .source import BASENAME, generate_sources
 
 __all__ = ["PACKAGE_FILES", "BUILD_PRODUCTS", "TEMPLATES", "PackageResult", "package_texts", "write_package",
-           "build_package", "template_text", "fill_template"]
+           "write_folder", "build_package", "template_text", "fill_template"]
 
 #: Files :func:`write_package` writes, in order.
 PACKAGE_FILES = (f"{BASENAME}.c", f"{BASENAME}.h", "CMakeLists.txt", "Makefile", "example.c", "README.md")
@@ -114,16 +116,37 @@ def write_package(out_dir: str | os.PathLike, params: Parameters | None = None, 
     if os.path.exists(out) and not os.path.isdir(out):
         raise InputError(f"{os.fspath(out_dir)!r} exists and is not a folder")
     texts = package_texts(params)
-    os.makedirs(out, exist_ok=True)
-    files = []
-    for name in PACKAGE_FILES:
-        path = os.path.join(out, name)
-        atomic_write_text(path, texts[name])
-        files.append(path)
+    files = write_folder(out, [(name, texts[name]) for name in PACKAGE_FILES])
     if not build:
         return PackageResult(out, tuple(files))
     built, output = build_package(out)
     return PackageResult(out, tuple(files), built, output)
+
+
+def write_folder(out: str, texts: Sequence[tuple[str, str]]) -> tuple[str, ...]:
+    """Write the files ``(name, text)`` into the folder ``out``: all of them whole, or none.
+
+    A new folder is filled under a temporary name next to it and renamed into place, so a
+    failure (a full file system, say) leaves no folder behind; in an existing folder every
+    file goes to a temporary first and all are renamed into place once all are complete
+    (:func:`~rpm_casadi.io.atomic.atomic_write_files`), so a failure leaves the old files as
+    they were. Returns the paths written, in the order given.
+    """
+    if os.path.isdir(out):
+        atomic_write_files([(os.path.join(out, name), functools.partial(write_text, text=text))
+                            for name, text in texts])
+        return tuple(os.path.join(out, name) for name, _ in texts)
+    parent, base = os.path.split(out)
+    tmp = os.path.join(parent, f".{base}.tmp-{secrets.token_hex(4)}")
+    os.mkdir(tmp)  # mode 0777 less the umask, as the folder would have had
+    try:
+        for name, text in texts:
+            write_text(os.path.join(tmp, name), text)
+        os.rename(tmp, out)  # fails (OSError) if a non-empty folder of that name appeared meanwhile
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return tuple(os.path.join(out, name) for name, _ in texts)
 
 
 def package_texts(params: Parameters) -> dict[str, str]:

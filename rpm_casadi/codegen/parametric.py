@@ -28,12 +28,12 @@ import casadi as ca
 
 from ..description.modes import OPERATION_MODES, Mode, get_mode
 from ..errors import InputError
-from ..io.atomic import atomic_path, atomic_write_text
+from ..io.atomic import atomic_path
 from ..model.parametric import parameter_layout, parametric_functions, parametric_model
 from .build import compile_shared
 from .core import functions_library
 from .functions import EXPORT_SPECS, export_functions_of
-from .package import PackageResult
+from .package import PackageResult, write_folder
 from .source import BASENAME, c_source_of
 
 __all__ = ["PARAMETRIC_FILES", "compile_functions", "generate_parametric_sources",
@@ -130,15 +130,10 @@ def write_parametric_package(out_dir: str | os.PathLike, *, build: bool = False)
     if os.path.exists(out) and not os.path.isdir(out):
         raise InputError(f"{os.fspath(out_dir)!r} exists and is not a folder")
     c_text, h_text = generate_parametric_sources()
-    os.makedirs(out, exist_ok=True)
-    files = []
-    for name, text in zip(PARAMETRIC_FILES, (c_text, h_text), strict=True):
-        path = os.path.join(out, name)
-        atomic_write_text(path, text)
-        files.append(path)
+    files = write_folder(out, list(zip(PARAMETRIC_FILES, (c_text, h_text), strict=True)))
     if not build:
-        return PackageResult(out, tuple(files))
+        return PackageResult(out, files)
     lib = os.path.join(out, f"lib{BASENAME}.so")
     with atomic_path(lib) as tmp:
         compile_shared(files[0], tmp)
-    return PackageResult(out, tuple(files), (lib,))
+    return PackageResult(out, files, (lib,))
