@@ -110,6 +110,7 @@ def test_open_loop_drift_is_the_integrators_fourth_order_error():
     assert np.all((3.6 < order) & (order < 4.4)), order
 
 
+@pytest.mark.slow  # the whole command at 100 Hz with its figure: several seconds
 def test_verify_command(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     code = main(["verify", "--mode", "2r1t", "--duration", "0.5", "--rate", "100", "--sim-steps", "40"])
