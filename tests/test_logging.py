@@ -4,6 +4,7 @@ import logging
 
 import pytest
 
+from rpm_casadi import Parameters
 from rpm_casadi.backend import select
 from rpm_casadi.cli.main import main
 from rpm_casadi.codegen import core
@@ -45,7 +46,10 @@ def _solve(tmp_path, monkeypatch, *opts):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setattr(select, "_announced", [])
     monkeypatch.setattr(select, "_NOT_READY", set())
-    return main([*opts, "solve", "--mode", "1R2T", "--rate", "50", "--no-plot", "--out", "f.csv"])
+    monkeypatch.setattr(core, "_warned", set())
+    Parameters(m_platform=0.2547).save(tmp_path / "p.toml")  # a parameter set no test loads a core of
+    return main([*opts, "solve", "--mode", "1R2T", "--rate", "50", "--no-plot", "--out", "f.csv",
+                 "--params", "p.toml"])
 
 
 @pytest.mark.parametrize("opts, shown", [((), {"note"}), (("-q",), set()), (("--quiet",), set()),
