@@ -83,7 +83,8 @@ def test_cli_verify_mujoco(capsys, monkeypatch):
     import rpm_casadi.cli.mujoco_verify as mv
     import rpm_casadi.cli.verify_cmd as vc
 
-    monkeypatch.setattr(vc, "verify_motion", lambda motion, **kw: SimpleNamespace(passed=True, mode=motion.mode))
+    monkeypatch.setattr(vc, "verify_motions", lambda motions, **kw: [SimpleNamespace(passed=True, mode=m.mode)
+                                                                     for m in motions])
     monkeypatch.setattr(vc, "format_report", lambda reports, header: header)
     argv = ["verify", "--mode", "2R1T", "--duration", str(TD), "--rate", "50", "--no-plot"]
     assert main(argv + ["--mujoco"]) == 0

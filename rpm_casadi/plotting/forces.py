@@ -70,7 +70,7 @@ def _mark_switches(axes: Sequence[Axes], solutions: Sequence[Any]) -> None:
 
 def _mark_bounds(axes: Sequence[Axes], solutions: Sequence[Any]) -> None:
     """Force bounds (dotted) and, per actuator, the spans where its force is outside them (shaded)."""
-    dist = solutions[0].distribution
+    dist = solutions[0]
     shaded = False
     for i, ax in enumerate(axes):
         for b in (dist.fmin[i], dist.fmax[i]):
