@@ -63,7 +63,7 @@ from .trajectories import (
 )
 
 if TYPE_CHECKING:
-    from .analysis import DmeIndices, DmeMap, dme_indices, dme_map
+    from .analysis import DmeIndices, DmeMap, Grid, dme_indices, dme_map
     from .control import ForceController
     from .distribution import ForceSplit
     from .export import MujocoSettings, mjcf_state, to_mjcf, to_urdf, urdf_loops
@@ -84,7 +84,7 @@ if TYPE_CHECKING:
     )
     from .optimal import IpoptOptions, OptimalMotion, OptimalPhase, OptimalProblem, Refinement, optimize
     from .simulation import SimulatedMotion, simulate
-    from .sweep import sweep
+    from .sweep import Execution, SweepOptions, sweep
     from .topp import TimeOptimalMotion, time_optimal
     from .verification.mujoco_check import verify_mujoco
     from .visualization import animate, plot_pose, pose_points
@@ -102,7 +102,7 @@ _LAZY = {
     "ForceController": "control",
     "SimulatedMotion": "simulation", "simulate": "simulation",
     "TimeOptimalMotion": "topp", "time_optimal": "topp",
-    "sweep": "sweep",
+    "sweep": "sweep", "SweepOptions": "sweep", "Execution": "sweep", "Grid": "analysis",
     "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal", "OptimalProblem": "optimal",
     "IpoptOptions": "optimal", "Refinement": "optimal",
     "animate": "visualization", "plot_pose": "visualization", "pose_points": "visualization",
@@ -126,15 +126,15 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
-    "ForceController", "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError",
-    "IpoptOptions", "KinematicState", "MODES", "Mechanism", "MethodComparison", "MinDuration", "Mode", "Motion",
-    "MotionLike", "OptimalMotion", "OptimalPhase", "OptimalProblem", "ParameterError", "Parameters",
+    "Execution", "ForceController", "ForceDistribution", "ForceSolution", "ForceSplit", "Grid", "InfeasibleError",
+    "InputError", "IpoptOptions", "KinematicState", "MODES", "Mechanism", "MethodComparison", "MinDuration", "Mode",
+    "Motion", "MotionLike", "OptimalMotion", "OptimalPhase", "OptimalProblem", "ParameterError", "Parameters",
     "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "Refinement", "RpmError", "Scenario", "SegmentPath",
-    "SimulatedMotion", "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory",
-    "WorkspaceError", "__version__", "animate", "capability", "capability_map", "compare_methods", "distribute",
-    "distribute_state", "dme_indices", "dme_map", "get_mode", "load_parameters", "min_duration", "optimize",
-    "paper_motion", "paper_scenario", "plot_pose", "pose_points", "quintic", "simulate", "solve_trajectories",
-    "solve_trajectory", "sweep", "time_optimal",
+    "SimulatedMotion", "SingularityError", "SolverError", "SplinePath", "SweepOptions", "TimeOptimalMotion",
+    "Trajectory", "WorkspaceError", "__version__", "animate", "capability", "capability_map", "compare_methods",
+    "distribute", "distribute_state", "dme_indices", "dme_map", "get_mode", "load_parameters", "min_duration",
+    "optimize", "paper_motion", "paper_scenario", "plot_pose", "pose_points", "quintic", "simulate",
+    "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
     # MJCF and URDF export, the MuJoCo check
     "MujocoSettings", "mjcf_state", "to_mjcf", "to_urdf", "urdf_loops", "verify_mujoco",
 ]

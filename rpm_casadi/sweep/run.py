@@ -155,7 +155,7 @@ def _local_client(workers: int) -> tuple[Client, LocalCluster]:
     return Client(cluster), cluster
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SweepOptions:
     """How finely and against what every design is evaluated (besides the metrics, task and split).
 
@@ -189,7 +189,7 @@ class SweepOptions:
     compiled: bool | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Execution:
     """Where a sweep runs: ``client`` (a ``distributed.Client``), ``scheduler`` (its address, e.g.
     ``tcp://host:8786``), ``workers`` (a local Dask cluster of that many processes, started and
