@@ -528,7 +528,7 @@ class OptimalProblem:
             run.iterations += int(stats.get("iter_count", 0))
             run.status = str(stats.get("return_status", "unknown"))
             LOG.debug("optimize: solve %d: %s after %d iterations in %.3f s", run.solves, run.status,
-                     int(stats.get("iter_count", 0)), time.perf_counter() - t1)
+                      int(stats.get("iter_count", 0)), time.perf_counter() - t1)
             if not ok:
                 _raise_failure(run.status, stats, run.iterations, self._poses)
             run.phases = _phases(self._modes, tr.phase_values(run.value))
