@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 from . import logs as _logs  # noqa: F401  (installs the NullHandler of the package's logger)
 from ._version import __version__
 from .description import DEFAULT_PARAMETERS, MODES, Mode, Parameters, get_mode, load_parameters
+from .drives import Drive, Drives, load_drives
 from .errors import (
     BuildError,
     ConvergenceError,
@@ -113,12 +114,13 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
+    "Drive", "Drives",
     "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError", "IpoptOptions",
     "KinematicState", "MODES", "Mechanism", "Mode", "Motion", "MotionLike", "OptimalMotion", "OptimalPhase",
     "OptimalProblem", "ParameterError", "Parameters", "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "Refinement",
     "RpmError", "Scenario", "SegmentPath", "SimulatedMotion",
     "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory", "WorkspaceError",
     "__version__", "capability", "capability_map", "distribute", "distribute_state", "dme_indices", "dme_map",
-    "get_mode", "load_parameters", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate",
+    "get_mode", "load_drives", "load_parameters", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate",
     "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
 ]

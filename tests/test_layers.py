@@ -23,7 +23,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("_version", "errors", "logs"),
     ("io",),
     ("description",),
-    ("trajectories",),
+    ("trajectories", "drives"),
     ("model",),
     ("distribution",),
     ("codegen",),
@@ -47,7 +47,7 @@ ONLY = {
 
 #: Modules that must import without CasADi.
 CASADI_FREE = ("rpm_casadi.errors", "rpm_casadi.logs", "rpm_casadi.io", "rpm_casadi.description",
-               "rpm_casadi.trajectories")
+               "rpm_casadi.trajectories", "rpm_casadi.drives")
 
 
 def package_sources(root: str = ROOT, pkg: str = PKG) -> dict[str, tuple[str, bool]]:

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..description.limits import check_bounds, check_weights
+from ..drives.model import Drives, drive_weights, force_box
 from ..errors import InputError
 from .closed_form import DEFAULT_COND_MAX
 from .methods import SX_METHODS
@@ -80,6 +81,12 @@ class ForceSplit:
         larger finite numbers overflows.
     cond_max : float
         Largest accepted condition number of ``J^T W^-1 J`` (finite, at least 1).
+    drives : Drives, optional
+        The actuators' drives (:class:`~rpm_casadi.drives.Drives`). With them ``weights="drives"``
+        derives W from ``1 / (r_i eta_i tm_rated_i)^2`` (the split minimises the load torques
+        relative to the rated torques), and :meth:`bounds_at` gives the per-sample force box of the
+        drive envelope (within fmin..fmax when given too), with which the bounded methods bound the
+        motor torques.
 
     Raises
     ------
@@ -100,23 +107,35 @@ class ForceSplit:
     fmin: tuple[float, ...]
     fmax: tuple[float, ...]
     cond_max: float
+    drives: Drives | None
 
     #: Bounds of larger magnitude than this [N, N m] count as infinite.
     INFINITE: ClassVar[float] = 1e12
 
     def __init__(self, method: str = "pinv", *, weights: ArrayLike | None = None, fmin: ArrayLike | None = None,
-                 fmax: ArrayLike | None = None, cond_max: float = DEFAULT_COND_MAX) -> None:
+                 fmax: ArrayLike | None = None, cond_max: float = DEFAULT_COND_MAX,
+                 drives: Drives | None = None) -> None:
         set_ = object.__setattr__
         set_(self, "method", method)
         set_(self, "weights", weights)
         set_(self, "fmin", fmin)
         set_(self, "fmax", fmax)
         set_(self, "cond_max", cond_max)
+        set_(self, "drives", drives)
         self._validate()
 
     def _validate(self) -> None:
         set_ = object.__setattr__
         set_(self, "method", known_method(self.method))
+        if self.drives is not None and not isinstance(self.drives, Drives):
+            raise InputError(f"drives must be a Drives object (rc.Drives, rc.load_drives), got "
+                             f"{type(self.drives).__name__}")
+        if isinstance(self.weights, str):
+            if self.weights != "drives":
+                raise InputError(f"weights must be 4 numbers or 'drives', got {self.weights!r}")
+            if self.drives is None:
+                raise InputError("weights='drives' needs drives= (the drives the weights derive from)")
+            set_(self, "weights", _as_tuple(drive_weights(self.drives)))
         if self.weights is not None:
             if self.method in _UNWEIGHTED:
                 raise InputError(f"method {self.method!r} does not use weights; leave them out")
@@ -171,6 +190,21 @@ class ForceSplit:
         """Whether the split runs through a general QP solver (``qp:<solver>``)."""
         return self.method.startswith("qp:")
 
+    def bounds_at(self, d_dot: ArrayLike, d_ddot: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The force bounds at N samples, lo and hi of shape (N, 4) [N, N, N, N m].
+
+        With :attr:`drives`: the force box of the drive envelope at each sample's actuator rates
+        ``d_dot`` and accelerations ``d_ddot`` (N, 4) (:func:`~rpm_casadi.drives.force_box`),
+        intersected with fmin..fmax; without: fmin..fmax repeated. An empty intersection (the
+        drives need more force than fmin..fmax allow, or less) comes back with ``lo > hi``.
+        """
+        n = len(np.atleast_2d(np.asarray(d_dot, dtype=float)))
+        lo, hi = np.tile(self.lower, (n, 1)), np.tile(self.upper, (n, 1))
+        if self.drives is None:
+            return lo, hi
+        dlo, dhi = force_box(self.drives, d_dot, d_ddot)
+        return np.maximum(lo, dlo), np.minimum(hi, dhi)
+
     def replace(self, **changes: Any) -> ForceSplit:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
@@ -182,6 +216,8 @@ class ForceSplit:
         if self.bounded:
             parts.append("fmin " + ",".join(f"{v:g}" for v in self.fmin))
             parts.append("fmax " + ",".join(f"{v:g}" for v in self.fmax))
+        if self.drives is not None:
+            parts.append("drive limits")
         return ", ".join(parts)
 
 
