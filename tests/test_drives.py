@@ -174,9 +174,9 @@ def _split(J: np.ndarray, tau: np.ndarray, fs: rc.ForceSplit, lo: np.ndarray | N
     if lo is not None:
         fs = rc.ForceSplit(fs.method, weights=fs.weights, fmin=lo, fmax=hi)
     try:
-        return np.asarray(rc.distribute(J, tau, split=fs).F)  # type: ignore[call-arg]
+        return np.atleast_2d(rc.distribute(J, tau, split=fs).F)  # type: ignore[call-arg]
     except TypeError:
-        return np.asarray(rc.distribute(J, tau, method=fs.method, weights=fs.w, fmin=fs.lower, fmax=fs.upper).F)
+        return np.atleast_2d(rc.distribute(J, tau, method=fs.method, weights=fs.w, fmin=fs.lower, fmax=fs.upper).F)
 
 
 def test_pinv_drive_weights_against_qp() -> None:

@@ -188,6 +188,18 @@ class Drives:
     """
 
     __slots__ = ("drives", "r", "eta", "Jm", "b", "c", "peak", "rated", "w_max", "w_corner", "kt", "R")
+    drives: tuple[Drive, ...]
+    r: Array
+    eta: Array
+    Jm: Array
+    b: Array
+    c: Array
+    peak: Array
+    rated: Array
+    w_max: Array
+    w_corner: Array
+    kt: Array | None
+    R: Array | None
 
     def __init__(self, drives: Sequence[Drive]) -> None:
         ds = tuple(drives) if not isinstance(drives, (str, bytes, Mapping)) else ()
