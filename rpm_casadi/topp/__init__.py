@@ -19,6 +19,7 @@ from .constraints import (
     Rows,
     actuator_accelerations,
 )
+from .drive_limits import DriveLimits, DriveTimeOptimal, drive_time_optimal
 from .dynamics import PathDynamics, path_dynamics, path_mechanism
 from .reachability import (
     StageRows,
@@ -31,8 +32,9 @@ from .reachability import (
 from .solve import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, TimeOptimalMotion, check_grid, time_optimal
 
 __all__ = [
-    "ActuatorAcceleration", "ActuatorSpeed", "BYTES_PER_GRIDPOINT", "Constraint", "DEFAULT_GRID", "ForceConstraint",
-    "ForceRows", "MAX_GRID", "MIN_GRID", "PathConstraint", "PathDynamics", "PathSamples", "PlatformSpeed", "Rows",
-    "StageRows", "TimeOptimalMotion", "actuator_accelerations", "backward_pass", "check_grid", "forward_pass",
-    "max_velocity_curve", "path_dynamics", "path_mechanism", "stage_rows", "static_bounds", "time_optimal",
+    "ActuatorAcceleration", "ActuatorSpeed", "BYTES_PER_GRIDPOINT", "Constraint", "DEFAULT_GRID", "DriveLimits",
+    "DriveTimeOptimal", "ForceConstraint", "ForceRows", "MAX_GRID", "MIN_GRID", "PathConstraint", "PathDynamics",
+    "PathSamples", "PlatformSpeed", "Rows", "StageRows", "TimeOptimalMotion", "actuator_accelerations",
+    "backward_pass", "check_grid", "drive_time_optimal", "forward_pass", "max_velocity_curve", "path_dynamics",
+    "path_mechanism", "stage_rows", "static_bounds", "time_optimal",
 ]
