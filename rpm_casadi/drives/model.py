@@ -324,10 +324,14 @@ def force_box(drives: Drives, d_dot: ArrayLike, d_ddot: ArrayLike) -> tuple[Arra
     v, acc = _rates(d_dot, "d_dot"), _rates(d_ddot, "d_ddot")
     if len(v) != len(acc):
         raise InputError(f"d_dot and d_ddot must have the same number of samples, got {len(v)}, {len(acc)}")
-    w = dr.r * v
-    m = dr.Jm * dr.r * acc + dr.b * w + dr.c * np.sign(w)
-    E = dr.envelope(w)
-    rho = dr.load_scale
+    return box_at(dr, dr.r * v, dr.r * acc, dr.envelope(dr.r * v))
+
+
+def box_at(drives: Drives, w: Array, a: Array, E: Array) -> tuple[Array, Array]:
+    """The force box ``r eta [-E - m, E - m]``, ``m = Jm a + b w + c sign(w)``, at motor speeds w [rad/s],
+    accelerations a [rad/s^2] and torque limits E [N m], all (N, 4); lo, hi (N, 4) [N, N, N, N m]."""
+    m = drives.Jm * a + drives.b * w + drives.c * np.sign(w)
+    rho = drives.load_scale
     return rho * (-E - m), rho * (E - m)
 
 

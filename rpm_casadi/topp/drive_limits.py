@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.force_split import ForceSplit, SplitLike, as_split
 from ..distribution.zonotope import facet_normals
-from ..drives.model import Drives, _check_drives, force_box
+from ..drives.model import Drives, _check_drives, box_at
 from ..errors import InputError
 from ..mechanism import Mechanism
 from ..trajectories.paths import Path
@@ -164,14 +164,17 @@ class DriveLimits(Constraint):
         J = np.asarray(st.J, dtype=float)
         v = np.einsum("nij,nj->ni", J, samples.qd)
         acc = actuator_accelerations(mech, samples.q, qd=samples.qd, qdd=samples.qdd)
-        lo, hi = force_box(dr, v, acc)
+        # The torque limit at the speed clipped to w_max: a speed beyond it is the speed limit's excess
+        # (measured below), not a torque excess of the whole envelope.
+        w = dr.r * v
+        lo, hi = box_at(dr, w, dr.r * acc, dr.envelope(np.clip(w, -dr.w_max, dr.w_max)))
         nrm, g = _normals(J)
         cz = np.einsum("nij,ni->nj", J, 0.5 * (lo + hi))
         h = 0.5 * np.einsum("nki,ni->nk", np.abs(g), hi - lo)
         gap = np.einsum("nkj,nj->nk", nrm, np.asarray(st.tau) - cz) - h
         size = np.maximum(h.max(axis=1, keepdims=True), 1e-300)
         force = float(np.max(gap / size)) if gap.size else 0.0
-        speed = float(np.max((np.abs(dr.r * v) - dr.w_max) / dr.w_max)) if v.size else 0.0
+        speed = float(np.max((np.abs(w) - dr.w_max) / dr.w_max)) if v.size else 0.0
         return max(force, speed)
 
 
