@@ -29,6 +29,7 @@ from ..trajectories import (
     paper_scenario,
 )
 from .checks import check_duration, check_rate, operation_mode
+from .drives_opts import add_drive_options, drive_csv_text, drive_sizing_text, load_drive_option, weights_option
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples, sample_count
 from .motion_files import load_path, load_trajectory
@@ -40,7 +41,7 @@ from .time_optimal_run import (
     time_optimal_paths,
     time_optimal_report,
 )
-from .units import parse_floats, parse_pose, parse_weights
+from .units import parse_floats, parse_pose
 
 #: Sample rate [Hz] when --rate is not given.
 DEFAULT_RATE = 1000.0
@@ -102,6 +103,7 @@ def register(sub) -> None:
     p.add_argument("--compare-methods", action="store_true",
                    help="print one table comparing every method on the motion; with --out, also write "
                         "it there as CSV (columns: " + ", ".join(COMPARE_HEADER) + ")")
+    add_drive_options(p)
     add_output_options(p, csv="forces.csv", plot="forces.png")
     p.set_defaults(func=run)
 
@@ -135,7 +137,7 @@ def check_options(args) -> None:
     for name in ("vmax", "grid"):
         if _given(args, name) and not args.time_optimal:
             raise InputError(f"--{name} needs --time-optimal")
-    if args.time_optimal and (args.fmin is None or args.fmax is None):
+    if args.time_optimal and (args.fmin is None or args.fmax is None) and args.drives is None:
         raise InputError("--time-optimal needs finite --fmin and --fmax (one number or four each)")
     if args.mode is None and args.start is not None:
         raise InputError("--start/--end need --mode (1R2T or 2R1T)")
@@ -382,7 +384,8 @@ def run(args) -> int:
     if args.cond_max is not None and not args.cond_max > 1:
         raise InputError(f"--cond-max must be a number above 1, got {args.cond_max:g}")
     params = load_params(args)
-    weights = parse_weights(args.weights) if args.weights else None
+    args.drive_set = load_drive_option(args)
+    weights = weights_option(args, args.drive_set)
     lo, hi = check_bounds(
         parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None,
         parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None)
@@ -406,9 +409,10 @@ def run(args) -> int:
     else:
         solutions, what = _solve(args, params, weights, lo, hi)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
-    wrote = write_outputs(args, lambda: forces_csv_text(solutions),
+    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),
                           lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
     print(prefix + summary(solutions, _headline(args, what, solutions, weights, lo, hi, elapsed)))
+    _print_sizing(args, solutions, params)
     print(wrote)
     return _infeasible_status(solutions)
 
@@ -439,7 +443,7 @@ def _run_time_optimal(args, params, weights, lo, hi, fmt) -> int:
                                weights=weights, fmin=lo, fmax=hi)
     elapsed = time.perf_counter() - t0 - (_core_seconds(args) - core0)
     saturated = [m.saturated_spans() for m in motions]
-    wrote = write_outputs(args, lambda: forces_csv_text(solutions),
+    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),
                           lambda tmp, f: render_forces(solutions, tmp, fmt=f, saturated=saturated), fmt,
                           more=[(phase_plot_path(args.plot), lambda tmp, f: render_phase(motions, tmp, fmt=f))])
     if args.mode is None:
@@ -451,8 +455,19 @@ def _run_time_optimal(args, params, weights, lo, hi, fmt) -> int:
         what = f"{mode} {'segment' if args.start else f'paper motion (Eq. {eq})'}, time-optimal"
     print(time_optimal_report(motions, seconds))
     print(summary(solutions, _headline(args, what, solutions, weights, lo, hi, elapsed)))
+    _print_sizing(args, solutions, params)
     print(wrote)
     return _infeasible_status(solutions)
+
+
+def _csv_text(args, solutions, params) -> str:
+    text = forces_csv_text(solutions)
+    return text if args.drive_set is None else drive_csv_text(text, solutions, args.drive_set, params)
+
+
+def _print_sizing(args, solutions, params) -> None:
+    if args.drive_set is not None:
+        print(drive_sizing_text(solutions, args.drive_set, params))
 
 
 def _infeasible_status(solutions) -> int:

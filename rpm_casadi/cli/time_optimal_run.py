@@ -19,7 +19,16 @@ import numpy as np
 from ..description.parameters import Parameters
 from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError
-from ..topp import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, ActuatorSpeed, TimeOptimalMotion, time_optimal
+from ..topp import (
+    BYTES_PER_GRIDPOINT,
+    DEFAULT_GRID,
+    MAX_GRID,
+    MIN_GRID,
+    ActuatorSpeed,
+    TimeOptimalMotion,
+    drive_time_optimal,
+    time_optimal,
+)
 from ..trajectories import PAPER_POSES, Path, Scenario, SegmentPath
 from .checks import operation_mode
 from .exit_codes import EXIT_INFEASIBLE
@@ -113,8 +122,10 @@ def check_grid_option(args: argparse.Namespace, phases: int) -> int:
 
 def _split(args: argparse.Namespace, lo: np.ndarray, hi: np.ndarray, weights: list[float] | None) -> ForceSplit:
     huge = ForceSplit.INFINITE
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(np.abs(lo) > huge) or np.any(
-            np.abs(hi) > huge):
+    both = np.concatenate([lo, hi])
+    finite = bool(np.all(np.isfinite(both)))
+    # with --drives the bounds may be infinite (the drives bound the motion; issue 20)
+    if (getattr(args, "drive_set", None) is None and not finite) or np.any(np.abs(both[np.isfinite(both)]) > huge):
         raise InputError(f"--time-optimal needs finite --fmin and --fmax (one number or four each); bounds beyond "
                          f"{huge:g} in magnitude are numerically infinite, got --fmin {','.join(f'{v:g}' for v in lo)} "
                          f"--fmax {','.join(f'{v:g}' for v in hi)}")
@@ -138,8 +149,12 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
     start = time.perf_counter()
     for path in paths:
         try:
-            m = time_optimal(path, path.mode or "", split=split, constraints=constraints, grid=grid, t0=t0,
-                             params=params, compiled=compiled, progress=True)
+            if getattr(args, "drive_set", None) is not None:  # the drives bound the motion (issue 20)
+                m = drive_time_optimal(path, path.mode or "", args.drive_set, split=split, constraints=constraints,
+                                       grid=grid, t0=t0, params=params, compiled=compiled, progress=True).motion
+            else:
+                m = time_optimal(path, path.mode or "", split=split, constraints=constraints, grid=grid, t0=t0,
+                                 params=params, compiled=compiled, progress=True)
         except InfeasibleError as exc:
             where = "" if len(paths) == 1 else f"{path.mode} phase: "
             print(f"rpm-casadi solve: infeasible: {where}{' '.join(str(exc).split())}", file=sys.stderr)

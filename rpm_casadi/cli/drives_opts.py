@@ -1,0 +1,101 @@
+"""``--drives FILE`` for ``rpm-casadi solve``: the motor side of the solved motion.
+
+With a drives file (see ``rpm-casadi params --drives`` and docs/drives.md) ``solve`` appends the
+motor speeds ``w1..w4`` [rad/s] and torques ``tm1..tm4`` [N m] to the CSV (and the currents
+``i1..i4`` [A] and the total electrical power ``pe`` [W] when every drive has ``torque_constant``
+and ``resistance``), prints the sizing table per mode, and accepts ``--weights drives``;
+``--time-optimal`` then bounds the motion by the drives (``--fmin/--fmax`` optional).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..description import Parameters
+from ..drives import DriveOutputs, Drives, drive_outputs, drive_weights, load_drives, sizing
+from ..mechanism import Mechanism
+from ..topp import actuator_accelerations
+from .units import parse_weights
+
+__all__ = ["add_drive_options", "drive_csv_text", "drive_sizing_text", "load_drive_option", "weights_option"]
+
+
+def add_drive_options(p: argparse.ArgumentParser) -> None:
+    """Add ``--drives FILE`` to a command's parser."""
+    p.add_argument("--drives", metavar="FILE",
+                   help="drives file (TOML, see 'rpm-casadi params --drives'): append motor speeds w1..w4 and torques "
+                        "tm1..tm4 (and i1..i4, pe) to the CSV, print the sizing table; allows --weights drives; "
+                        "with --time-optimal the drives bound the motion (--fmin/--fmax optional)")
+
+
+def load_drive_option(args: argparse.Namespace) -> Drives | None:
+    """The drives of ``--drives FILE``, or None without it."""
+    path = getattr(args, "drives", None)
+    return None if path is None else load_drives(path)
+
+
+def weights_option(args: argparse.Namespace, drives: Drives | None) -> list[float] | None:
+    """``--weights``: four numbers, or ``drives`` (W from ``1 / (r eta tm_rated)^2``, needs --drives)."""
+    if not args.weights:
+        return None
+    if args.weights.strip().lower() == "drives":
+        if drives is None:
+            from ..errors import InputError
+
+            raise InputError("--weights drives needs --drives FILE (the weights derive from the drives)")
+        return [float(v) for v in drive_weights(drives)]
+    return list(parse_weights(args.weights))
+
+
+def _outputs(solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> list[DriveOutputs]:
+    out = []
+    mechs: dict[str, Mechanism] = {}
+    for sol in solutions:
+        tr = sol.trajectory
+        name = sol.mode.name
+        mech = mechs.setdefault(name, Mechanism(name, params, compiled=False))
+        J = mech.state(tr.q, tr.qd, tr.qdd, base=False).J
+        v = np.einsum("nij,nj->ni", J, tr.qd)
+        acc = actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd)
+        out.append(drive_outputs(drives, v, acc, F=sol.F))
+    return out
+
+
+def drive_csv_text(text: str, solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> str:
+    """The force CSV ``text`` of ``solutions`` with the drive columns appended (one row a sample, in order)."""
+    outs = _outputs(solutions, drives, params)
+    cols = ["w1", "w2", "w3", "w4", "tm1", "tm2", "tm3", "tm4"]
+    full = all(o.i is not None and o.pe is not None for o in outs)
+    if full:
+        cols += ["i1", "i2", "i3", "i4", "pe"]
+    blocks = []
+    for o in outs:
+        parts = [o.w, o.tm]
+        if full:
+            assert o.i is not None and o.pe is not None
+            parts += [o.i, o.pe[:, None]]
+        blocks.append(np.hstack(parts))
+    extra = np.vstack(blocks)
+    rows = list(csv.reader(io.StringIO(text)))
+    if len(rows) != len(extra) + 1:
+        raise AssertionError("the force CSV and the drive outputs disagree in length")
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(rows[0] + cols)
+    for row, ex in zip(rows[1:], extra, strict=True):
+        w.writerow(row + [repr(float(v)) for v in ex])
+    return buf.getvalue()
+
+
+def drive_sizing_text(solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> str:
+    """The sizing table of each mode's motion."""
+    parts = []
+    for sol, o in zip(solutions, _outputs(solutions, drives, params), strict=True):
+        parts.append(f"{sol.mode.name}: {sizing(drives, sol.t, o)}")
+    return "\n".join(parts)
