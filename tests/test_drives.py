@@ -235,3 +235,28 @@ def test_force_box_with_fmin_fmax() -> None:
     np.testing.assert_allclose(hi[0], [60, 60, 60, 16])
     dlo, dhi = force_box(dr, np.zeros((1, 4)), np.zeros((1, 4)))
     np.testing.assert_allclose(dhi[0], [160, 80, 200, 16])
+
+
+def test_box_split_against_qp() -> None:
+    """The exact split within per-sample bounds: a QP per sample (quadprog, bounds as lb/ub)."""
+    qpsolvers = pytest.importorskip("qpsolvers")
+    from rpm_casadi.drives import box_split
+
+    rng = np.random.default_rng(11)
+    N = 60
+    J = rng.normal(size=(N, 4, 3))
+    tau = rng.normal(size=(N, 3)) * 20
+    mid = rng.normal(size=(N, 4)) * 5
+    half = rng.uniform(5, 40, size=(N, 4))
+    w = np.array([1.0, 2.0, 0.5, 3.0])
+    out = box_split(J, tau, mid - half, mid + half, weights=w)
+    n_ok = 0
+    for k in range(N):
+        ref = qpsolvers.solve_qp(np.diag(w), np.zeros(4), A=J[k].T, b=tau[k], lb=mid[k] - half[k],
+                                 ub=mid[k] + half[k], solver="quadprog")
+        assert (ref is not None) == bool(out.feasible[k]), k
+        if ref is not None:
+            n_ok += 1
+            np.testing.assert_allclose(out.F[k], ref, rtol=1e-7, atol=1e-8 * np.abs(ref).max())
+        np.testing.assert_allclose(J[k].T @ out.F[k], tau[k], atol=1e-9 * np.abs(tau[k]).max())
+    assert 10 < n_ok < N - 10

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 from collections.abc import Sequence
 from typing import Any
@@ -18,12 +19,16 @@ from typing import Any
 import numpy as np
 
 from ..description import Parameters
-from ..drives import DriveOutputs, Drives, drive_outputs, drive_weights, load_drives, sizing
+from ..drives import DriveOutputs, Drives, box_split, drive_outputs, drive_weights, force_box, load_drives, sizing
 from ..mechanism import Mechanism
 from ..topp import actuator_accelerations
 from .units import parse_weights
 
-__all__ = ["add_drive_options", "drive_csv_text", "drive_sizing_text", "load_drive_option", "weights_option"]
+__all__ = ["add_drive_options", "drive_csv_text", "drive_sizing_text", "drive_solutions", "load_drive_option",
+           "weights_option"]
+
+#: Methods that bound the forces: with --drives they bound the motor torques (the per-sample drive box).
+BOUNDED = ("exact", "min-max", "max-margin")
 
 
 def add_drive_options(p: argparse.ArgumentParser) -> None:
@@ -53,7 +58,8 @@ def weights_option(args: argparse.Namespace, drives: Drives | None) -> list[floa
     return list(parse_weights(args.weights))
 
 
-def _outputs(solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> list[DriveOutputs]:
+def _rates(solutions: Sequence[Any], params: Parameters | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """J (N, 4, 3), the actuator rates and accelerations (N, 4) of each solution."""
     out = []
     mechs: dict[str, Mechanism] = {}
     for sol in solutions:
@@ -61,9 +67,31 @@ def _outputs(solutions: Sequence[Any], drives: Drives, params: Parameters | None
         name = sol.mode.name
         mech = mechs.setdefault(name, Mechanism(name, params, compiled=False))
         J = mech.state(tr.q, tr.qd, tr.qdd, base=False).J
-        v = np.einsum("nij,nj->ni", J, tr.qd)
-        acc = actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd)
-        out.append(drive_outputs(drives, v, acc, F=sol.F))
+        out.append((J, np.einsum("nij,nj->ni", J, tr.qd), actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd)))
+    return out
+
+
+def _outputs(solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> list[DriveOutputs]:
+    return [drive_outputs(drives, v, acc, F=sol.F)
+            for sol, (_, v, acc) in zip(solutions, _rates(solutions, params), strict=True)]
+
+
+def drive_solutions(args: argparse.Namespace, solutions: list[Any], params: Parameters | None,
+                    weights: Sequence[float] | None, lo: np.ndarray, hi: np.ndarray) -> list[Any]:
+    """With --drives and a bounded method: the solutions re-split so that every motor torque is within its
+    envelope (the ``exact`` split within the per-sample drive box and fmin..fmax; ``min-max`` and
+    ``max-margin`` also get the ``exact`` split here). ``reaction`` is then not recomputed (nan in the CSV).
+    Without: the solutions as they are."""
+    drives = getattr(args, "drive_set", None)
+    if drives is None or args.method not in BOUNDED:
+        return solutions
+    out = []
+    for sol, (J, v, acc) in zip(solutions, _rates(solutions, params), strict=True):
+        dlo, dhi = force_box(drives, v, acc)
+        b = box_split(J, sol.tau, np.maximum(dlo, lo), np.minimum(dhi, hi), weights=weights)
+        dist = dataclasses.replace(sol.distribution, F=b.F, feasible=b.feasible, s=b.s, margin=b.margin,
+                                   reaction=None)
+        out.append(dataclasses.replace(sol, distribution=dist))
     return out
 
 

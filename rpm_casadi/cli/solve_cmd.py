@@ -29,7 +29,14 @@ from ..trajectories import (
     paper_scenario,
 )
 from .checks import check_duration, check_rate, operation_mode
-from .drives_opts import add_drive_options, drive_csv_text, drive_sizing_text, load_drive_option, weights_option
+from .drives_opts import (
+    add_drive_options,
+    drive_csv_text,
+    drive_sizing_text,
+    drive_solutions,
+    load_drive_option,
+    weights_option,
+)
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples, sample_count
 from .motion_files import load_path, load_trajectory
@@ -408,6 +415,7 @@ def run(args) -> int:
         prefix = f"minimum duration td = {td:.3f} s (to 1 ms; feasible there, {below})\n"
     else:
         solutions, what = _solve(args, params, weights, lo, hi)
+    solutions = drive_solutions(args, solutions, params, weights, lo, hi)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
     wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),
                           lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
@@ -441,6 +449,7 @@ def _run_time_optimal(args, params, weights, lo, hi, fmt) -> int:
     t0, core0 = time.perf_counter(), _core_seconds(args)
     solutions = _solve_samples(args, [m.sample(args.rate) for m in motions], params, method=args.method,
                                weights=weights, fmin=lo, fmax=hi)
+    solutions = drive_solutions(args, solutions, params, weights, lo, hi)
     elapsed = time.perf_counter() - t0 - (_core_seconds(args) - core0)
     saturated = [m.saturated_spans() for m in motions]
     wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),

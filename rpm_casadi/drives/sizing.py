@@ -35,7 +35,8 @@ class DriveSizing:
 
     @property
     def passes(self) -> bool:
-        return self.envelope_ratio <= 1.0 and self.rms_ratio <= 1.0 and self.speed_ratio <= 1.0
+        tol = 1.0 + 1e-9  # rounding: a time-optimal motion rides on the limits
+        return self.envelope_ratio <= tol and self.rms_ratio <= tol and self.speed_ratio <= tol
 
 
 @dataclass(frozen=True)
