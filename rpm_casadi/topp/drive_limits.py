@@ -14,7 +14,8 @@ and ``d''`` the actuators' second path derivative, ``a_i = r_i (d'_i u + d''_i x
 - the viscous term ``b_i r_i d'_i sdot`` and the falling envelope ``E_i = min(P_i, lambda_i - mu_i
   sdot)`` (``lambda = P w_max / (w_max - w_corner)``, ``mu = P r |d'| / (w_max - w_corner)``) depend
   on ``sdot = sqrt(x)``. The min is taken apart into one row per choice of pieces (a sum of minima
-  is the minimum of the sums: up to 16 rows per facet); in each, the terms in sdot have one
+  is the minimum of the sums: one row per choice for the actuators off the facet's plane, up to 4
+  per facet); in each, the terms in sdot have one
   coefficient kappa. Where kappa > 0 (sdot costs torque) sdot is bounded by the tangent of
   ``sqrt`` at a reference ``x0``, ``sdot <= (sqrt(x0) + x / sqrt(x0)) / 2``, valid for every x and
   exact at x0; where kappa <= 0 (the viscous friction helps) the term is dropped (``sdot >= 0``).
@@ -131,16 +132,21 @@ class DriveLimits(Constraint):
         mu = dr.peak * dr.r * np.abs(d1) / span  # (N, 4)
         sig0 = np.sqrt(self._x0(dyn.s, d1))[:, None]
         A, B, C = [], [], []
-        for n_lin in range(len(falling) + 1):
-            for S in itertools.combinations(falling, n_lin):
-                on = np.zeros(4, dtype=bool)
-                on[list(S)] = True
-                kappa = kv + np.einsum("nki,ni->nk", ag[:, :, on], mu[:, on])
-                rhs = -tc - coul + ag[:, :, ~on] @ dr.peak[~on] + ag[:, :, on] @ lam[on]
-                kp = np.maximum(kappa, 0.0)
-                A.append(cu)
-                B.append(cx + kp / (2 * sig0))
-                C.append(rhs - kp * sig0 / 2)
+        # An actuator whose generator lies in facet k's plane at every gridpoint (|n_k . J_i| = 0: the pair
+        # spanning the facet) adds nothing to its rows: choices that differ only in it repeat a row.
+        scale = np.abs(g).max(axis=(0, 2))
+        for k in range(g.shape[1]):
+            live = [i for i in falling if np.abs(g[:, k, i]).max() > 1e-12 * scale[k]]
+            for n_lin in range(len(live) + 1):
+                for S in itertools.combinations(live, n_lin):
+                    on = np.zeros(4, dtype=bool)
+                    on[list(S)] = True
+                    kappa = kv[:, k] + np.einsum("ni,ni->n", ag[:, k, on], mu[:, on])
+                    rhs = -tc[:, k] - coul[:, k] + ag[:, k, ~on] @ dr.peak[~on] + ag[:, k, on] @ lam[on]
+                    kp = np.maximum(kappa, 0.0)
+                    A.append(cu[:, k:k + 1])
+                    B.append((cx[:, k] + kp / (2 * sig0[:, 0]))[:, None])
+                    C.append((rhs - kp * sig0[:, 0] / 2)[:, None])
         # At rest (the ends) the Coulomb friction is off: sign(0) = 0; elsewhere these rows are void.
         rest = np.zeros(len(dyn.s), dtype=bool)
         rest[[0, -1]] = True
