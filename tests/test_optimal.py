@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import rpm_casadi as rc
-from rpm_casadi import InfeasibleError, InputError, Mechanism, WorkspaceError
+from rpm_casadi import ForceSplit, InfeasibleError, InputError, Mechanism, WorkspaceError
 from rpm_casadi.description.workspace import LIMIT_NAMES, limit_bounds
 from rpm_casadi.model.batch import evaluate
 from rpm_casadi.optimal import IpoptOptions, OptimalProblem, Refinement, check_switch, is_switch, optimize
@@ -36,7 +36,7 @@ END2 = PAPER_POSES["2R1T"][1]
 def _exact(traj: Trajectory, bounded: bool = True, params=None):
     """The model's bounded exact split of a sampled motion (independent of the NLP)."""
     kw = {"fmin": FMIN, "fmax": FMAX} if bounded else {}
-    return rc.solve_trajectory(traj, params=params, method="exact", **kw)
+    return rc.solve_trajectory(traj.mode, traj, params=params, split=rc.ForceSplit("exact", **kw))
 
 
 def _effort(traj: Trajectory, bounded: bool = False) -> float:
@@ -74,12 +74,12 @@ def test_replayed_forces_are_the_optimisers_and_within_the_bounds(which, request
     assert np.max(np.abs(np.einsum("nij,ni->nj", J, F_opt) - tau)) < 1e-6 * np.max(np.abs(tau))
     # (with the bounds the optimiser had: those asked for, tightened by m.shrink of their range)
     lo, hi = FMIN + m.shrink * (FMAX - FMIN), FMAX - m.shrink * (FMAX - FMIN)
-    F_exact = mech.distribute(q, qd, qdd, method="exact", fmin=lo, fmax=hi).F
+    F_exact = mech.distribute(q, qd, qdd, split=ForceSplit("exact", fmin=lo, fmax=hi)).F
     assert np.max(np.abs(F_exact - F_opt)) < 1e-3 * FMAX
     # The sampled motion through solve_trajectory: feasible everywhere, between the nodes too.
     traj = m.sample(2000 / m.duration)[0]
     sol = _exact(traj)
-    assert sol.distribution.all_feasible
+    assert sol.all_feasible
     assert np.all(sol.F >= FMIN - 1e-9) and np.all(sol.F <= FMAX + 1e-9)
     assert m.max_violation <= 1e-9
     # It starts and ends at the poses, at rest.
@@ -166,7 +166,7 @@ def test_switch_configuration(reconfiguration):
     assert trajs[1].t[0] == pytest.approx(trajs[0].t[-1])  # t runs on over the switch
     assert m.duration == pytest.approx(p1.duration + p2.duration)
     for tr in trajs:
-        assert _exact(tr).distribution.all_feasible
+        assert _exact(tr).all_feasible
 
 
 @pytest.mark.slow
@@ -204,7 +204,7 @@ def test_stays_within_the_mechanism_limits(fastest):
         assert np.all(v >= lo) and np.all(v <= hi), LIMIT_NAMES[int(np.argmax(np.maximum(lo - v, v - hi).max(0)))]
         assert v[:, i4].max() > hi[i4] - 1e-3  # (the limit is what shapes the motion: it is reached)
         # And the motion is still one within the force bounds, through the API with the same parameters.
-        assert _exact(traj, params=p).distribution.all_feasible
+        assert _exact(traj, params=p).all_feasible
     assert m.duration > fastest.duration  # a constraint more: no faster
     assert v[:, i1].min() >= lo[i1]
 
@@ -330,7 +330,7 @@ def test_effort_without_force_bounds():
     traj = m.sample(200.0)[0]
     mech = Mechanism("1R2T")
     st = mech.state(traj.q, traj.qd, traj.qdd)
-    F = rc.distribute_state(st, method="pinv").F  # (any split: the bounds are infinite)
+    F = rc.distribute_state(st, split="pinv").F
     assert np.allclose(np.einsum("nij,ni->nj", st.J, F), st.tau, atol=1e-9)
     assert m.duration == pytest.approx(1.0)
 
@@ -368,7 +368,7 @@ def test_open_problem_constraint_holds_between_the_nodes(capped, effort):
         traj = capped[name].sample(5000.0)[0]
         assert traj.q[:, 2].max() <= ZMAX + 1e-7, name
         assert traj.q[:, 2].max() > ZMAX - 1e-4, name  # (active: it shapes the motion)
-        assert _exact(traj).distribution.all_feasible
+        assert _exact(traj).all_feasible
     # (without it, the least effort climbs above ZMAX)
     assert effort.sample(1000.0)[0].q[:, 2].max() > ZMAX + 0.02
 

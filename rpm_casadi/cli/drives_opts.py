@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..description import Parameters
+from ..distribution.force_split import ForceSplit
 from ..drives import DriveOutputs, Drives, box_split, drive_outputs, drive_weights, force_box, load_drives, sizing
 from ..mechanism import Mechanism
 from ..topp import actuator_accelerations
@@ -76,22 +77,20 @@ def _outputs(solutions: Sequence[Any], drives: Drives, params: Parameters | None
             for sol, (_, v, acc) in zip(solutions, _rates(solutions, params), strict=True)]
 
 
-def drive_solutions(args: argparse.Namespace, solutions: list[Any], params: Parameters | None,
-                    weights: Sequence[float] | None, lo: np.ndarray, hi: np.ndarray) -> list[Any]:
+def drive_solutions(args: argparse.Namespace, solutions: Sequence[Any], params: Parameters | None,
+                    split: ForceSplit) -> list[Any]:
     """With --drives and a bounded method: the solutions re-split so that every motor torque is within its
     envelope (the ``exact`` split within the per-sample drive box and fmin..fmax; ``min-max`` and
     ``max-margin`` also get the ``exact`` split here). ``reaction`` is then not recomputed (nan in the CSV).
     Without: the solutions as they are."""
     drives = getattr(args, "drive_set", None)
     if drives is None or args.method not in BOUNDED:
-        return solutions
+        return list(solutions)
     out = []
     for sol, (J, v, acc) in zip(solutions, _rates(solutions, params), strict=True):
         dlo, dhi = force_box(drives, v, acc)
-        b = box_split(J, sol.tau, np.maximum(dlo, lo), np.minimum(dhi, hi), weights=weights)
-        dist = dataclasses.replace(sol.distribution, F=b.F, feasible=b.feasible, s=b.s, margin=b.margin,
-                                   reaction=None)
-        out.append(dataclasses.replace(sol, distribution=dist))
+        b = box_split(J, sol.tau, np.maximum(dlo, split.lower), np.minimum(dhi, split.upper), weights=split.w)
+        out.append(dataclasses.replace(sol, F=b.F, feasible=b.feasible, s=b.s, margin=b.margin, reaction=None))
     return out
 
 

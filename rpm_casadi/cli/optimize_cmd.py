@@ -28,6 +28,7 @@ from ..optimal import (
 from ..plotting.forces import render_forces
 from ..plotting.optimal import path_figure_name, render_optimal_path
 from ..trajectories import PAPER_POSES
+from .animate_cmd import add_animate_option, animate_output
 from .checks import check_rate, operation_mode
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, sample_count
@@ -70,6 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="distribution method of the output forces (default exact: min F^T W F within the bounds)")
     p.add_argument("--jit", action="store_true", help="compile the NLP's derivatives to C before solving")
     add_output_options(p, csv="optimal.csv", plot="optimal.png")
+    add_animate_option(p)
     p.set_defaults(func=run)
 
 
@@ -162,8 +164,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"rpm-casadi optimize: infeasible: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_INFEASIBLE
     check_memory(sum(sample_count(p.duration, args.rate) for p in motion.phases), BYTES_PER_SAMPLE["solve"])
-    solutions = solve_trajectories(motion.sample(args.rate), params, method=split.method, weights=split.weights,
-                                   fmin=split.lower, fmax=split.upper)
+    solutions = solve_trajectories(motion.sample(args.rate), params=params, split=split)
     wall = time.perf_counter() - t0
 
     items = [(args.out, lambda tmp: write_text(tmp, forces_csv_text(solutions)))]
@@ -183,6 +184,7 @@ def run(args: argparse.Namespace) -> int:
     what += f", {args.intervals} intervals per phase, {args.rate:g} Hz output, forces split by {args.method}"
     print(_summary(motion, solutions, what, wall))
     print("wrote " + ", ".join(names))
+    animate_output(args)
     spans = [(s.mode.name, a, b) for s in solutions for a, b in s.infeasible_spans()]
     if spans:
         print(f"INFEASIBLE with --method {args.method}: the output forces violate the bounds on " + "; ".join(

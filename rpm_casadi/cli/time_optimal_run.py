@@ -120,27 +120,24 @@ def check_grid_option(args: argparse.Namespace, phases: int) -> int:
     return int(grid)
 
 
-def _split(args: argparse.Namespace, lo: np.ndarray, hi: np.ndarray, weights: list[float] | None) -> ForceSplit:
-    huge = ForceSplit.INFINITE
-    both = np.concatenate([lo, hi])
-    finite = bool(np.all(np.isfinite(both)))
-    # with --drives the bounds may be infinite (the drives bound the motion; issue 20)
-    if (getattr(args, "drive_set", None) is None and not finite) or np.any(np.abs(both[np.isfinite(both)]) > huge):
+def _finite_split(split: ForceSplit) -> ForceSplit:
+    """The split, if its bounds are finite on every actuator (the time-optimal law needs a bounded zonotope)."""
+    if not split.finite:
         raise InputError(f"--time-optimal needs finite --fmin and --fmax (one number or four each); bounds beyond "
-                         f"{huge:g} in magnitude are numerically infinite, got --fmin {','.join(f'{v:g}' for v in lo)} "
-                         f"--fmax {','.join(f'{v:g}' for v in hi)}")
-    kw = {} if getattr(args, "cond_max", None) is None else {"cond_max": args.cond_max}
-    return ForceSplit(args.method, weights=weights, fmin=lo, fmax=hi, **kw)
+                         f"{ForceSplit.INFINITE:g} in magnitude are numerically infinite, got --fmin "
+                         f"{','.join(f'{v:g}' for v in split.fmin)} --fmax {','.join(f'{v:g}' for v in split.fmax)}")
+    return split
 
 
-def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: Parameters, lo: np.ndarray,
-                       hi: np.ndarray, compiled: bool | None,
-                       weights: list[float] | None = None) -> tuple[Scenario[TimeOptimalMotion], float] | int:
+def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: Parameters, split: ForceSplit,
+                       compiled: bool | None) -> tuple[Scenario[TimeOptimalMotion], float] | int:
     """Retime each path; returns (the phases, seconds taken) or EXIT_INFEASIBLE (after printing one line).
 
     The phases follow each other (each starts at rest where the one before ends): a Scenario.
     """
-    split = _split(args, lo, hi, weights)
+    drives = getattr(args, "drive_set", None)
+    if drives is None:  # with --drives the bounds may be infinite: the drives bound the motion (issue 20)
+        split = _finite_split(split)
     vmax = parse_vmax(args.vmax)
     constraints = [ActuatorSpeed(vmax)] if vmax is not None else []
     grid = check_grid_option(args, len(paths))
@@ -149,8 +146,8 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
     start = time.perf_counter()
     for path in paths:
         try:
-            if getattr(args, "drive_set", None) is not None:  # the drives bound the motion (issue 20)
-                m = drive_time_optimal(path, path.mode or "", args.drive_set, split=split, constraints=constraints,
+            if drives is not None:
+                m = drive_time_optimal(path, path.mode or "", drives, split=split, constraints=constraints,
                                        grid=grid, t0=t0, params=params, compiled=compiled, progress=True).motion
             else:
                 m = time_optimal(path, path.mode or "", split=split, constraints=constraints, grid=grid, t0=t0,
