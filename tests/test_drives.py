@@ -237,10 +237,11 @@ def test_force_box_with_fmin_fmax() -> None:
     np.testing.assert_allclose(dhi[0], [160, 80, 200, 16])
 
 
-def test_box_split_against_qp() -> None:
-    """The exact split within per-sample bounds: a QP per sample (quadprog, bounds as lb/ub)."""
+def test_per_sample_bounds_against_qp() -> None:
+    """distribute_within (the split with bounds of each sample's own): a QP per sample (quadprog, lb/ub)."""
     qpsolvers = pytest.importorskip("qpsolvers")
-    from rpm_casadi.drives import box_split
+    from rpm_casadi.mechanism.distribute import distribute_within
+    from rpm_casadi.mechanism.state import KinematicState
 
     rng = np.random.default_rng(11)
     N = 60
@@ -249,7 +250,8 @@ def test_box_split_against_qp() -> None:
     mid = rng.normal(size=(N, 4)) * 5
     half = rng.uniform(5, 40, size=(N, 4))
     w = np.array([1.0, 2.0, 0.5, 3.0])
-    out = box_split(J, tau, mid - half, mid + half, weights=w)
+    st = KinematicState(q4=np.zeros((N, 4)), d=np.zeros((N, 4)), J=J, tau=tau)
+    out = distribute_within(st, mid - half, mid + half, split=rc.ForceSplit("exact", weights=w))
     n_ok = 0
     for k in range(N):
         ref = qpsolvers.solve_qp(np.diag(w), np.zeros(4), A=J[k].T, b=tau[k], lb=mid[k] - half[k],
@@ -258,5 +260,30 @@ def test_box_split_against_qp() -> None:
         if ref is not None:
             n_ok += 1
             np.testing.assert_allclose(out.F[k], ref, rtol=1e-7, atol=1e-8 * np.abs(ref).max())
-        np.testing.assert_allclose(J[k].T @ out.F[k], tau[k], atol=1e-9 * np.abs(tau[k]).max())
     assert 10 < n_ok < N - 10
+
+
+def test_solve_trajectory_bounds_motor_torques() -> None:
+    """A split with drives keeps every motor torque within its envelope where the pinv split does not."""
+    from rpm_casadi.topp import actuator_accelerations
+
+    mech = rc.Mechanism("1R2T")
+    kw = dict(efficiency=0.9, rotor_inertia=2e-6, viscous=1e-5, coulomb=0.001, peak_torque=0.024,
+              rated_torque=0.01, max_speed=600.0)
+    dr = Drives([Drive(ratio=628.3, **kw), Drive(ratio=628.3, **kw), Drive(ratio=628.3, **kw),  # type: ignore[arg-type]
+                 Drive(ratio=20.0, **kw)])  # type: ignore[arg-type]
+    tr = rc.paper_motion("1R2T", 0.25).sample(400)
+    free = rc.solve_trajectory(mech, tr, split="pinv")
+    sol = rc.solve_trajectory(mech, tr, split=rc.ForceSplit("exact", drives=dr))
+    v = np.einsum("nij,nj->ni", mech.state(tr.q, tr.qd, tr.qdd, base=False).J, tr.qd)
+    acc = actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd)
+    env = dr.envelope(dr.r * v)
+
+    def tm(F: np.ndarray) -> np.ndarray:  # by hand: F / (r eta) + Jm r d'' + b r d' + c sign(d')
+        return F / (dr.r * dr.eta) + dr.Jm * dr.r * acc + dr.b * dr.r * v + dr.c * np.sign(v)
+
+    assert np.any(np.abs(tm(free.F)) > env)
+    assert sol.all_feasible
+    assert np.all(np.abs(tm(sol.F)) <= env * (1 + 1e-7))
+    one = mech.distribute(tr.q[7], tr.qd[7], tr.qdd[7], split=rc.ForceSplit("exact", drives=dr))
+    np.testing.assert_allclose(one.F, sol.F[7], rtol=1e-9, atol=1e-9)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import io
 from collections.abc import Sequence
 from typing import Any
@@ -19,17 +18,12 @@ from typing import Any
 import numpy as np
 
 from ..description import Parameters
-from ..distribution.force_split import ForceSplit
-from ..drives import DriveOutputs, Drives, box_split, drive_outputs, drive_weights, force_box, load_drives, sizing
+from ..drives import DriveOutputs, Drives, drive_outputs, drive_weights, load_drives, sizing
 from ..mechanism import Mechanism
 from ..topp import actuator_accelerations
 from .units import parse_weights
 
-__all__ = ["add_drive_options", "drive_csv_text", "drive_sizing_text", "drive_solutions", "load_drive_option",
-           "weights_option"]
-
-#: Methods that bound the forces: with --drives they bound the motor torques (the per-sample drive box).
-BOUNDED = ("exact", "min-max", "max-margin")
+__all__ = ["add_drive_options", "drive_csv_text", "drive_sizing_text", "load_drive_option", "weights_option"]
 
 
 def add_drive_options(p: argparse.ArgumentParser) -> None:
@@ -75,23 +69,6 @@ def _rates(solutions: Sequence[Any], params: Parameters | None) -> list[tuple[np
 def _outputs(solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> list[DriveOutputs]:
     return [drive_outputs(drives, v, acc, F=sol.F)
             for sol, (_, v, acc) in zip(solutions, _rates(solutions, params), strict=True)]
-
-
-def drive_solutions(args: argparse.Namespace, solutions: Sequence[Any], params: Parameters | None,
-                    split: ForceSplit) -> list[Any]:
-    """With --drives and a bounded method: the solutions re-split so that every motor torque is within its
-    envelope (the ``exact`` split within the per-sample drive box and fmin..fmax; ``min-max`` and
-    ``max-margin`` also get the ``exact`` split here). ``reaction`` is then not recomputed (nan in the CSV).
-    Without: the solutions as they are."""
-    drives = getattr(args, "drive_set", None)
-    if drives is None or args.method not in BOUNDED:
-        return list(solutions)
-    out = []
-    for sol, (J, v, acc) in zip(solutions, _rates(solutions, params), strict=True):
-        dlo, dhi = force_box(drives, v, acc)
-        b = box_split(J, sol.tau, np.maximum(dlo, split.lower), np.minimum(dhi, split.upper), weights=split.w)
-        out.append(dataclasses.replace(sol, F=b.F, feasible=b.feasible, s=b.s, margin=b.margin, reaction=None))
-    return out
 
 
 def drive_csv_text(text: str, solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> str:

@@ -38,7 +38,6 @@ from .drives_opts import (
     add_drive_options,
     drive_csv_text,
     drive_sizing_text,
-    drive_solutions,
     load_drive_option,
     weights_option,
 )
@@ -398,7 +397,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         trajectories, what = trajectories_from_args(args, params)
         solutions = _solve_samples(args, trajectories, params, split)
-    solutions = drive_solutions(args, solutions, params, split)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
     wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),
                           lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
@@ -433,7 +431,6 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     size_time_optimal(motions, args.rate)
     t0, core0 = time.perf_counter(), _core_seconds(args)
     solutions = _solve_samples(args, [m.sample(args.rate) for m in motions], params, split)
-    solutions = drive_solutions(args, solutions, params, split)
     elapsed = time.perf_counter() - t0 - (_core_seconds(args) - core0)
     saturated = [m.saturated_spans() for m in motions]
     wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),

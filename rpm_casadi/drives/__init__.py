@@ -9,8 +9,7 @@ a drive envelope admits per sample (:func:`force_box`) and the drive-derived pin
 from .files import EXAMPLE_DRIVES_TOML, example_drives, load_drives
 from .model import DRIVE_KEYS, Drive, DriveOutputs, Drives, drive_outputs, drive_weights, force_box
 from .sizing import DriveSizing, SizingTable, sizing
-from .split import BoxSplit, box_split
 
-__all__ = ["BoxSplit", "DRIVE_KEYS", "Drive", "DriveOutputs", "DriveSizing", "Drives", "EXAMPLE_DRIVES_TOML",
-           "SizingTable", "box_split", "drive_outputs", "drive_weights", "example_drives", "force_box", "load_drives",
+__all__ = ["DRIVE_KEYS", "Drive", "DriveOutputs", "DriveSizing", "Drives", "EXAMPLE_DRIVES_TOML",
+           "SizingTable", "drive_outputs", "drive_weights", "example_drives", "force_box", "load_drives",
            "sizing"]

@@ -120,6 +120,24 @@ def distribute_state(state: KinematicState, *, split: SplitLike = None,
     return _distribute(J, state.tau, single, state, sp, compiled)
 
 
+def distribute_within(state: KinematicState, lo: ArrayLike, hi: ArrayLike, *, split: SplitLike = None,
+                      compiled: bool | None = None) -> ForceDistribution:
+    """:func:`distribute_state` with force bounds of each sample's own, lo and hi of shape (N, 4) [N, N, N, N m].
+
+    They replace the split's fmin/fmax (e.g. :meth:`ForceSplit.bounds_at`, the drive envelope's box
+    within them). ``qp:<solver>`` methods take the closed-form ``exact`` split here (the same problem).
+    """
+    sp = as_split(split)
+    if sp.is_qp:
+        sp = sp.replace(method="exact")
+    st = state.batched()
+    J = np.asarray(st.J, dtype=float)
+    L, H = (np.asarray(v, dtype=float) for v in (lo, hi))
+    if L.shape != (len(J), 4) or H.shape != L.shape:
+        raise InputError(f"per-sample bounds must have shape ({len(J)}, 4), got {L.shape} and {H.shape}")
+    return _distribute(J, st.tau, False, st, sp, compiled, bounds=(L, H))
+
+
 def _check_inputs(Jb: NDArray[np.float64], tau: ArrayLike | None, single: bool) -> NDArray[np.float64]:
     """Check J (N, 4, n) and tau; return tau as (N, n)."""
     if Jb.shape[1] != 4 or Jb.shape[2] not in (3, 4):
@@ -136,8 +154,10 @@ def _check_inputs(Jb: NDArray[np.float64], tau: ArrayLike | None, single: bool) 
 
 
 def _distribute(Jb: NDArray[np.float64], tau: ArrayLike | None, single: bool, state: KinematicState | None,
-                sp: ForceSplit, compiled: bool | None) -> ForceDistribution:
-    """The shared body: Jb (N, 4, n), tau (n,) or (N, n); ``single`` drops the leading N of the result."""
+                sp: ForceSplit, compiled: bool | None,
+                bounds: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> ForceDistribution:
+    """The shared body: Jb (N, 4, n), tau (n,) or (N, n); ``single`` drops the leading N of the result;
+    ``bounds``: per-sample lo, hi (N, 4) instead of the split's fmin, fmax."""
     t0 = time.perf_counter()
     tau_b = _check_inputs(Jb, tau, single)
     n = Jb.shape[2]
@@ -156,6 +176,9 @@ def _distribute(Jb: NDArray[np.float64], tau: ArrayLike | None, single: bool, st
     else:
         base, shared = [np.zeros((4, 4)), np.zeros(4), np.zeros(4)], (2, 3, 4, 5, 6, 7)
     common: list[ArrayLike] = [Jb, tau_b, w, lo, hi]
+    if bounds is not None:  # per-sample bounds: mapped over the samples, not shared
+        common[3:5] = bounds
+        shared = tuple(i for i in shared if i not in (3, 4))
 
     def run(fn: ca.Function, *extra: ArrayLike) -> list[NDArray[np.float64]]:
         sh = tuple(i + len(extra) for i in shared)

@@ -37,7 +37,8 @@ from ..model.batch import FixedInputFunction, as_batch, evaluate
 from ..model.dynamics import Symbolic, model_functions, symbolic_model
 from ..model.forward_dynamics import forward_dynamics
 from ..model.forward_kinematics import forward_kinematics
-from .distribute import distribute_state
+from .distribute import distribute_state, distribute_within
+from .drive_bounds import drive_bounds
 from .result import ForceDistribution
 from .state import KinematicState
 
@@ -359,7 +360,16 @@ class Mechanism:
             F (N, 4) [N, N, N, N m] and the per-sample fields; for a single sample (q of
             shape (n,)) the leading N is dropped from every per-sample field.
         """
-        return distribute_state(self.state(q, qd, qdd), split=split, compiled=self.compiled)
+        sp = as_split(split)
+        st = self.state(q, qd, qdd)
+        if sp.drives is None:
+            return distribute_state(st, split=sp, compiled=self.compiled)
+        # With drives the bounded methods bound the motor torques: the force box of each sample (issue 20).
+        single = np.ndim(st.J) == 2
+        Q, V, A = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
+        lo, hi = drive_bounds(self, sp, st.batched().J, q=Q, qd=V, qdd=A)
+        dist = distribute_within(st, lo, hi, split=sp, compiled=self.compiled)
+        return dist.first() if single else dist
 
     def forces(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, split: SplitLike = None) -> NDArray[np.float64]:
         """Actuator forces, by default by the closed-form split (Eq. 35): ``distribute(...).F``.

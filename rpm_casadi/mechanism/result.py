@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -83,6 +85,12 @@ class ForceDistribution:
     def fmax(self) -> NDArray[np.float64]:
         """Upper bounds, shape (4,) [N, N, N, N m] (``+inf`` where unbounded)."""
         return self.split.upper
+
+    def first(self) -> ForceDistribution:
+        """The first sample alone (every per-sample field without its leading N)."""
+        pick: dict[str, Any] = {k: (None if getattr(self, k) is None else getattr(self, k)[0])
+                for k in ("F", "feasible", "s", "margin", "reaction", "condition_number", "solver_status")}
+        return dataclasses.replace(self, **pick)
 
     @property
     def n_samples(self) -> int:

@@ -25,17 +25,16 @@ reachability analysis starts and ends at rest.
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.zonotope import PAIRS, facet_normals, finite_bounds
 from ..errors import InputError
 from ..mechanism import Mechanism
+from ..mechanism.drive_bounds import actuator_accelerations
 from .dynamics import PathDynamics
 
 __all__ = ["ActuatorAcceleration", "ActuatorSpeed", "Constraint", "ForceConstraint", "ForceRows", "PathConstraint",
@@ -186,27 +185,6 @@ class PlatformSpeed(_RateBound):
 
     def rates(self, samples: PathSamples) -> Array:
         return samples.qd
-
-
-_ACC_CACHE: weakref.WeakKeyDictionary[Mechanism, ca.Function] = weakref.WeakKeyDictionary()
-
-
-def actuator_accelerations(mechanism: Mechanism, q: ArrayLike, *, qd: ArrayLike, qdd: ArrayLike) -> Array:
-    """Actuator accelerations ``d_ddot = J qdd + (dJ/dt) qd`` [m/s^2, rad/s^2 for d4], shape (N, 4).
-
-    q, qd, qdd : arrays, shape (N, n). Exact (CasADi's directional derivative of ``J qd``).
-    With ``qd = q'(s)``, ``qdd = q''(s)`` it is ``d^2 d / ds^2``, the actuators' second path derivative.
-    """
-    f = _ACC_CACHE.get(mechanism)
-    if f is None:
-        sym = mechanism.symbolic
-        jv = ca.mtimes(sym.J, sym.qd)
-        acc = ca.mtimes(sym.J, sym.qdd) + ca.jtimes(jv, sym.q, sym.qd)
-        f = ca.Function("actuator_acc", [sym.q, sym.qd, sym.qdd], [acc])
-        _ACC_CACHE[mechanism] = f
-    Q, V, A = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
-    out = f.map(len(Q))(Q.T, V.T, A.T)
-    return np.asarray(out, dtype=float).T.reshape(len(Q), 4)
 
 
 class ActuatorAcceleration(Constraint):

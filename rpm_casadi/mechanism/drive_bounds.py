@@ -1,0 +1,58 @@
+"""Actuator accelerations and the per-sample force bounds of a split with drives.
+
+With :attr:`ForceSplit.drives <rpm_casadi.ForceSplit>` the bounded methods bound the motor
+torques: at each sample the drive envelope at that sample's actuator speeds ``d_dot = J qd`` and
+accelerations ``d_ddot = J qdd + (dJ/dt) qd`` gives a force box
+(:meth:`ForceSplit.bounds_at <rpm_casadi.ForceSplit.bounds_at>`), within fmin..fmax.
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..distribution.force_split import ForceSplit
+
+if TYPE_CHECKING:
+    from .mechanism import Mechanism
+
+__all__ = ["actuator_accelerations", "drive_bounds"]
+
+Array = NDArray[np.float64]
+
+_ACC_CACHE: weakref.WeakKeyDictionary[Mechanism, ca.Function] = weakref.WeakKeyDictionary()
+
+
+def actuator_accelerations(mechanism: Mechanism, q: ArrayLike, *, qd: ArrayLike, qdd: ArrayLike) -> Array:
+    """Actuator accelerations ``d_ddot = J qdd + (dJ/dt) qd`` [m/s^2, rad/s^2 for d4], shape (N, 4).
+
+    q, qd, qdd : arrays, shape (N, n). Exact (CasADi's directional derivative of ``J qd``).
+    With ``qd = q'(s)``, ``qdd = q''(s)`` it is ``d^2 d / ds^2``, the actuators' second path derivative.
+    """
+    f = _ACC_CACHE.get(mechanism)
+    if f is None:
+        sym = mechanism.symbolic
+        jv = ca.mtimes(sym.J, sym.qd)
+        acc = ca.mtimes(sym.J, sym.qdd) + ca.jtimes(jv, sym.q, sym.qd)
+        f = ca.Function("actuator_acc", [sym.q, sym.qd, sym.qdd], [acc])
+        _ACC_CACHE[mechanism] = f
+    Q, V, A = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
+    out = f.map(len(Q))(Q.T, V.T, A.T)
+    return np.asarray(out, dtype=float).T.reshape(len(Q), 4)
+
+
+def drive_bounds(mechanism: Mechanism, split: ForceSplit, J: ArrayLike, *, qd: ArrayLike, qdd: ArrayLike,
+                 q: ArrayLike) -> tuple[Array, Array]:
+    """The per-sample force bounds lo, hi (N, 4) [N, N, N, N m] of ``split`` (which has drives) at N samples.
+
+    J : array, shape (N, 4, n); q, qd, qdd : arrays, shape (N, n) [rad, m; /s; /s^2].
+    """
+    Jb = np.asarray(J, dtype=float)
+    V = np.atleast_2d(np.asarray(qd, dtype=float))
+    d_dot = np.einsum("nij,nj->ni", Jb, V)
+    d_ddot = actuator_accelerations(mechanism, q, qd=qd, qdd=qdd)
+    return split.bounds_at(d_dot, d_ddot)
