@@ -9,16 +9,22 @@ accelerations ``d_ddot = J qdd + (dJ/dt) qd`` gives a force box
 from __future__ import annotations
 
 import weakref
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.force_split import ForceSplit
+from ..model.dynamics import Symbolic
 
-if TYPE_CHECKING:
-    from .mechanism import Mechanism
+
+class Mechanism(Protocol):
+    """What these functions need of a :class:`~rpm_casadi.Mechanism` (typed without importing it: no cycle)."""
+
+    @property
+    def symbolic(self) -> Symbolic: ...
+
 
 __all__ = ["actuator_accelerations", "drive_bounds"]
 
