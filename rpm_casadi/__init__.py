@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 from . import logs as _logs  # noqa: F401  (installs the NullHandler of the package's logger)
 from ._version import __version__
 from .description import DEFAULT_PARAMETERS, MODES, Mode, Parameters, get_mode, load_parameters
+from .drives import Drive, Drives, load_drives
 from .errors import (
     BuildError,
     ConvergenceError,
@@ -126,6 +127,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
+    "Drive", "Drives", "load_drives",
     "Execution", "ForceController", "ForceDistribution", "ForceSolution", "ForceSplit", "Grid", "InfeasibleError",
     "InputError", "IpoptOptions", "KinematicState", "MODES", "Mechanism", "MethodComparison", "MinDuration", "Mode",
     "Motion", "MotionLike", "OptimalMotion", "OptimalPhase", "OptimalProblem", "ParameterError", "Parameters",

@@ -34,6 +34,13 @@ from ..trajectories import (
 )
 from .animate_cmd import add_animate_option, animate_output
 from .checks import check_duration, check_rate, operation_mode
+from .drives_opts import (
+    add_drive_options,
+    drive_csv_text,
+    drive_sizing_text,
+    load_drive_option,
+    weights_option,
+)
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples, sample_count
 from .motion_files import load_path, load_trajectory
@@ -45,7 +52,7 @@ from .time_optimal_run import (
     time_optimal_paths,
     time_optimal_report,
 )
-from .units import parse_floats, parse_pose, parse_weights
+from .units import parse_floats, parse_pose
 
 #: Sample rate [Hz] when --rate is not given.
 DEFAULT_RATE = 1000.0
@@ -107,6 +114,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--compare-methods", action="store_true",
                    help="print one table comparing every method on the motion; with --out, also write "
                         "it there as CSV (columns: " + ", ".join(COMPARE_HEADER) + ")")
+    add_drive_options(p)
     add_output_options(p, csv="forces.csv", plot="forces.png")
     add_animate_option(p)
     p.set_defaults(func=run)
@@ -141,7 +149,7 @@ def check_options(args: argparse.Namespace) -> None:
     for name in ("vmax", "grid"):
         if _given(args, name) and not args.time_optimal:
             raise InputError(f"--{name} needs --time-optimal")
-    if args.time_optimal and (args.fmin is None or args.fmax is None):
+    if args.time_optimal and (args.fmin is None or args.fmax is None) and args.drives is None:
         raise InputError("--time-optimal needs finite --fmin and --fmax (one number or four each)")
     if args.mode is None and args.start is not None:
         raise InputError("--start/--end need --mode (1R2T or 2R1T)")
@@ -346,13 +354,13 @@ def split_from_args(args: argparse.Namespace, *, method: str | None = None) -> F
     if args.weights and method in UNWEIGHTED_METHODS:
         raise InputError(f"--weights does not go with --method {method}: its forces do not depend on W "
                          "(leave --weights out, or choose pinv, exact, min-max or qp:<solver>)")
-    weights = parse_weights(args.weights) if args.weights else None
+    weights = weights_option(args, getattr(args, "drive_set", None))
     if args.cond_max is not None and not args.cond_max > 1:
         raise InputError(f"--cond-max must be a number above 1, got {args.cond_max:g}")
     fmin = parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None
     fmax = parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None
     extra = {} if args.cond_max is None else {"cond_max": args.cond_max}
-    return ForceSplit(method, weights=weights, fmin=fmin, fmax=fmax, **extra)
+    return ForceSplit(method, weights=weights, fmin=fmin, fmax=fmax, drives=getattr(args, "drive_set", None), **extra)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -365,6 +373,7 @@ def run(args: argparse.Namespace) -> int:
         _check_method(args.method)
         fmt = check_outputs(args, derived=(phase_plot_path,) if args.time_optimal else ())
     _infer_mode(args)
+    args.drive_set = load_drive_option(args)
     split = split_from_args(args, method="pinv" if args.compare_methods and args.method in UNWEIGHTED_METHODS else None)
     params = load_params(args)
     if args.compare_methods:
@@ -389,9 +398,10 @@ def run(args: argparse.Namespace) -> int:
         trajectories, what = trajectories_from_args(args, params)
         solutions = _solve_samples(args, trajectories, params, split)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
-    wrote = write_outputs(args, lambda: forces_csv_text(solutions),
+    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),
                           lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
     print(prefix + summary(solutions, _headline(args, what, solutions, split, elapsed)))
+    _print_sizing(args, solutions, params)
     print(wrote)
     animate_output(args)
     return _infeasible_status(solutions)
@@ -423,7 +433,7 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     solutions = _solve_samples(args, [m.sample(args.rate) for m in motions], params, split)
     elapsed = time.perf_counter() - t0 - (_core_seconds(args) - core0)
     saturated = [m.saturated_spans() for m in motions]
-    wrote = write_outputs(args, lambda: forces_csv_text(solutions),
+    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),
                           lambda tmp, f: render_forces(solutions, tmp, fmt=f, saturated=saturated), fmt,
                           more=[(phase_plot_path(args.plot), lambda tmp, f: render_phase(motions, tmp, fmt=f))])
     if args.mode is None:
@@ -435,9 +445,20 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
         what = f"{mode} {'segment' if args.start else f'paper motion (Eq. {eq})'}, time-optimal"
     print(time_optimal_report(motions, seconds))
     print(summary(solutions, _headline(args, what, solutions, split, elapsed)))
+    _print_sizing(args, solutions, params)
     print(wrote)
     animate_output(args)
     return _infeasible_status(solutions)
+
+
+def _csv_text(args: argparse.Namespace, solutions: Sequence[ForceSolution], params: Parameters) -> str:
+    text = forces_csv_text(solutions)
+    return text if args.drive_set is None else drive_csv_text(text, solutions, args.drive_set, params)
+
+
+def _print_sizing(args: argparse.Namespace, solutions: Sequence[ForceSolution], params: Parameters) -> None:
+    if args.drive_set is not None:
+        print(drive_sizing_text(solutions, args.drive_set, params))
 
 
 def _infeasible_status(solutions: Sequence[ForceSolution]) -> int:
