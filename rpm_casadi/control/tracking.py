@@ -1,0 +1,216 @@
+"""A computed-torque tracking controller on the compiled core, one sample a call.
+
+The law, at the measured state (q, qd) and the reference (q_ref, qd_ref, qdd_ref)::
+
+    e = q_ref - q,   ed = qd_ref - qd
+    qdd_cmd = qdd_ref + a (Kd ed + Kp e + Ki int e dt)
+    tau = M(q) qdd_cmd + C(q, qd) qd + G(q)
+    F = split(tau)                                   (the controller's ForceSplit)
+
+with the diagonal gains Kp [1/s^2], Kd [1/s], Ki [1/s^3] per coordinate and the feedback scale
+a in [0, 1]. ``tau`` is the model's inverse dynamics at (q, qd, qdd_cmd), so one call of the
+compiled split (:class:`~rpm_casadi.control.ForceController` with ``qdd = qdd_cmd``) gives F.
+
+Saturation (a bounded split whose bounds cannot be met with a = 1): the feedforward keeps
+priority. The feedback scale a is bisected on [0, 1] (:data:`BISECTIONS` halvings) for the
+largest value whose split is feasible; the set of feasible a is an interval containing 0 when
+a = 0 is feasible (tau is affine in a and the feasible forces form a convex set), so bisection
+finds its end. If even a = 0 is infeasible, a = 0 and the split's least-violation forces are
+taken. The applied forces are clipped to the bounds in both cases (what a saturated drive
+delivers), the sample is flagged :attr:`TrackingController.saturated`, and the integral of the
+error is not advanced (conditional integration: no wind-up).
+
+Gains: ``kp``, ``kd`` per coordinate, or natural frequency ``wn`` [rad/s] and damping ratio
+``zeta`` per coordinate (``kp = wn^2``, ``kd = 2 zeta wn``: the error dynamics of an exact model
+are ``ed' + kd ed + kp e = 0``). Defaults :data:`DEFAULT_WN` and :data:`DEFAULT_ZETA`
+(critically damped); ``ki`` defaults to 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..distribution.force_split import SplitLike
+from ..errors import InputError
+from ..mechanism import Mechanism, MechanismLike
+from .controller import ForceController
+
+__all__ = ["BISECTIONS", "DEFAULT_WN", "DEFAULT_ZETA", "TrackingController"]
+
+#: Default natural frequency [rad/s] (2 pi x 8 Hz) and damping ratio of the error dynamics.
+DEFAULT_WN = 2 * math.pi * 8.0
+DEFAULT_ZETA = 1.0
+#: Halvings of the feedback scale on a saturated sample (resolution 2^-BISECTIONS).
+BISECTIONS = 12
+
+
+def _gains(value: ArrayLike | None, name: str, n: int) -> list[float] | None:
+    if value is None:
+        return None
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,))
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be one number or {n}, got {value!r}") from None
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise InputError(f"{name} must be finite and non-negative, got {np.asarray(value).tolist()}")
+    return [float(v) for v in arr]
+
+
+class TrackingController:
+    """Computed-torque tracking with the split of a :class:`~rpm_casadi.ForceSplit`.
+
+    Parameters
+    ----------
+    mech : Mechanism or str
+        The controller's model (a mode name: the paper's parameters).
+    split : ForceSplit or str, optional
+        A closed-form split (``pinv`` default; ``exact`` with ``fmin``/``fmax`` for bounds).
+    kp : float or array, shape (3,) [1/s^2]; kd : [1/s]
+        Proportional and derivative gains per coordinate (given: ``wn``/``zeta`` are not used).
+    ki : float or array, shape (3,) [1/s^3]
+        Integral gain (default 0).
+    wn : float or array, shape (3,) [rad/s]; zeta : float or array, shape (3,)
+        Natural frequency and damping ratio per coordinate (defaults :data:`DEFAULT_WN`,
+        :data:`DEFAULT_ZETA`), for the gains not given.
+    dt : float [s]
+        Sample period: the step of the error integral (only used with ``ki``).
+
+    Attributes
+    ----------
+    q, qd : array, shape (3,)            measured state buffers [rad, m; rad/s, m/s]
+    q_ref, qd_ref, qdd_ref : array, (3,) reference buffers (write into them, then :meth:`step`)
+    f : array, shape (4,) [N, N, N, N m] the forces of the last step (overwritten)
+    qdd_cmd : array, shape (3,)          the commanded acceleration of the last step
+    integral : array, shape (3,)         int e dt [rad s, m s]
+    saturated : bool                     the last step scaled the feedback down or clipped
+    scale : float                        the feedback scale a of the last step
+
+    Examples
+    --------
+    >>> ctrl = TrackingController("1R2T", ForceSplit("exact", fmin=-3000, fmax=3000))
+    >>> F = ctrl(([0.1, 0.0, 0.25], [0, 0, 0]), ([0.1, 0.001, 0.25], [0, 0, 0], [0, 0, 0]))
+    """
+
+    def __init__(self, mech: MechanismLike = "1R2T", split: SplitLike = None, *,
+                 kp: ArrayLike | None = None, kd: ArrayLike | None = None, ki: ArrayLike = 0.0,
+                 wn: ArrayLike | None = None, zeta: ArrayLike | None = None, dt: float = 1e-3) -> None:
+        self._ctrl = ForceController(mech, split)
+        self.split = self._ctrl.split
+        n = 3
+        wn_ = _gains(DEFAULT_WN if wn is None else wn, "wn", n)
+        zeta_ = _gains(DEFAULT_ZETA if zeta is None else zeta, "zeta", n)
+        assert wn_ is not None and zeta_ is not None
+        kp_, kd_ = _gains(kp, "kp", n), _gains(kd, "kd", n)
+        self.kp = kp_ if kp_ is not None else [w * w for w in wn_]
+        self.kd = kd_ if kd_ is not None else [2 * z * w for z, w in zip(zeta_, wn_, strict=True)]
+        ki_ = _gains(ki, "ki", n)
+        assert ki_ is not None
+        self.ki = ki_
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
+        self.dt = float(dt)
+        c = self._ctrl
+        self.q, self.qd, self.qdd_cmd, self.f = c.q, c.qd, c.qdd, c.f
+        self.q_ref, self.qd_ref, self.qdd_ref = np.zeros(3), np.zeros(3), np.zeros(3)
+        self.integral = np.zeros(3)
+        self._fb = np.zeros(3)
+        self._bounded = self.split.bounded
+        self._flag = c._fn.size1_out(1) == 1  # the bounded methods report feasibility; else compare
+        self._lo, self._hi = self.split.lower, self.split.upper
+        self._lov, self._hiv = self._lo.tolist(), self._hi.tolist()
+        self.saturated = False
+        self.scale = 1.0
+        self._views = tuple(a.data for a in (self.q, self.qd, self.q_ref, self.qd_ref, self.qdd_ref,
+                                              self.qdd_cmd, self.integral, self._fb))
+        self._run = c._run
+        self._aux = c._aux.data
+        self._fview = self.f.data
+
+    @property
+    def mechanism(self) -> Mechanism:
+        """The controller's model."""
+        return self._ctrl.mechanism
+
+    @property
+    def backend(self) -> str:
+        """``"compiled C"`` or ``"SX virtual machine"``."""
+        return self._ctrl.backend
+
+    def __repr__(self) -> str:
+        return (f"TrackingController(mode={self._ctrl.mode.name!r}, split={str(self.split)!r}, "
+                f"kp={self.kp}, kd={self.kd}, ki={self.ki})")
+
+    def reset(self) -> None:
+        """Clear the error integral and the saturation flag."""
+        self.integral[:] = 0.0
+        self.saturated, self.scale = False, 1.0
+
+    def __call__(self, state: tuple[ArrayLike, ArrayLike],
+                 reference: tuple[ArrayLike, ArrayLike, ArrayLike]) -> NDArray[np.float64]:
+        """Forces (4,) [N, N, N, N m] for ``state = (q, qd)`` and ``reference = (q_ref, qd_ref, qdd_ref)``.
+
+        Each of the five is 3 finite numbers in the mode's coordinates; returns a view of :attr:`f`.
+        """
+        items: Sequence[Any] = (*state, *reference)
+        if len(items) != 5:
+            raise InputError("state must be (q, qd) and reference (q_ref, qd_ref, qdd_ref)")
+        for name, buf, v in zip(("q", "qd", "q_ref", "qd_ref", "qdd_ref"),
+                                (self.q, self.qd, self.q_ref, self.qd_ref, self.qdd_ref), items, strict=True):
+            arr = np.asarray(v, dtype=float)
+            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+                raise InputError(f"{name} must be 3 finite numbers, got {v!r}")
+            buf[...] = arr
+        return self.step()
+
+    def step(self) -> NDArray[np.float64]:
+        """Forces from the current contents of the state and reference buffers (no copies)."""
+        q, qd, qr, qdr, qddr, cmd, integ, fb = self._views
+        kp, kd, ki = self.kp, self.kd, self.ki
+        for i in (0, 1, 2):
+            e = qr[i] - q[i]
+            f = kp[i] * e + kd[i] * (qdr[i] - qd[i]) + ki[i] * integ[i]
+            fb[i] = f
+            cmd[i] = qddr[i] + f
+        self._ctrl.step()
+        if self._bounded and not self._feasible():
+            self._saturate()
+            return self.f
+        self.saturated, self.scale = False, 1.0
+        dt = self.dt
+        for i in (0, 1, 2):
+            integ[i] += (qr[i] - q[i]) * dt
+        return self.f
+
+    def _with_scale(self, a: float) -> bool:
+        """Split with feedback scale ``a``; whether it met the bounds."""
+        np.add(self.qdd_ref, a * self._fb, out=self.qdd_cmd)
+        self._ctrl.step()
+        return self._feasible()
+
+    def _feasible(self) -> bool:
+        if self._flag:
+            return bool(self._aux[0] > 0.5)
+        f, lo, hi = self._fview, self._lov, self._hiv
+        return all(lo[i] <= f[i] <= hi[i] for i in (0, 1, 2, 3))
+
+    def _saturate(self) -> None:
+        """The feedback scaled down by bisection (feedforward first), forces clipped, no integration."""
+        self.saturated = True
+        if not self._with_scale(0.0):
+            self.scale = 0.0
+        else:
+            lo, hi = 0.0, 1.0
+            for _ in range(BISECTIONS):
+                mid = 0.5 * (lo + hi)
+                if self._with_scale(mid):
+                    lo = mid
+                else:
+                    hi = mid
+            self.scale = lo
+            self._with_scale(lo)
+        np.clip(self.f, self._lo, self._hi, out=self.f)
