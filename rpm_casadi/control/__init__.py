@@ -5,7 +5,9 @@
 - :func:`track`: closed-loop simulation of a :class:`TrackingController` on a mismatched plant.
 """
 
+from .closed_loop import PlantSetup, TrackFigures, TrackResult, track
 from .controller import CONTROLLER_METHODS, ForceController
 from .tracking import BISECTIONS, DEFAULT_WN, DEFAULT_ZETA, TrackingController
 
-__all__ = ["BISECTIONS", "CONTROLLER_METHODS", "DEFAULT_WN", "DEFAULT_ZETA", "ForceController", "TrackingController"]
+__all__ = ["BISECTIONS", "CONTROLLER_METHODS", "DEFAULT_WN", "DEFAULT_ZETA", "ForceController", "PlantSetup",
+           "TrackFigures", "TrackResult", "TrackingController", "track"]
