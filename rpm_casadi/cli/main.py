@@ -29,6 +29,7 @@ from . import (
     params_cmd,
     solve_cmd,
     sweep_cmd,
+    track_cmd,
     verify_cmd,
     view_cmd,
 )
@@ -50,7 +51,7 @@ _LOG = logging.getLogger(__name__)
 
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
 COMMANDS = [solve_cmd, optimize_cmd, dme_cmd, capability_cmd, verify_cmd, codegen_cmd, params_cmd, sweep_cmd,
-            view_cmd, animate_cmd, export_cmd]
+            view_cmd, animate_cmd, export_cmd, track_cmd]
 
 
 class _Parser(argparse.ArgumentParser):

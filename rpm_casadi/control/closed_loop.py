@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.interpolate import CubicHermiteSpline
 
 from ..description.modes import Mode
 from ..description.parameters import Parameters
@@ -28,7 +29,8 @@ from ..logs import progress_bar
 from ..mechanism import Mechanism, MechanismLike, as_mechanism
 from ..model.forward_dynamics import forward_dynamics_function
 from ..simulation import check_step_count, rk4
-from ..trajectories.protocol import MotionLike
+from ..trajectories.protocol import MotionLike, Scenario
+from ..trajectories.trajectory import Trajectory
 from .tracking import TrackingController
 
 __all__ = ["PlantSetup", "TrackFigures", "TrackResult", "track"]
@@ -173,6 +175,30 @@ def _loop(ctrl: TrackingController | None, F_ff: NDArray, plant: Mechanism, ref:
     return X, F, sat, diverged
 
 
+def _reference(motion: MotionLike | Trajectory, rate: float,
+               substeps: int) -> tuple[NDArray, tuple[NDArray, NDArray, NDArray]]:
+    """The controller's sample times (K,) and the reference q, qd, qdd (K, n) there.
+
+    A :class:`~rpm_casadi.Trajectory` (samples) is interpolated by cubic Hermite pieces: q from
+    (q, qd), qd from (qd, qdd), qdd linearly.
+    """
+    if isinstance(motion, Trajectory):
+        t0, duration = float(motion.t[0]), float(motion.t[-1] - motion.t[0])
+    else:
+        t0, duration = motion.t0, motion.duration
+    K = int(math.floor(duration * rate + 1e-9)) + 1
+    if K < 2:
+        raise InputError(f"rate {rate:g} Hz gives fewer than 2 samples over {duration:g} s")
+    check_step_count(K * substeps, "rate")
+    t = t0 + np.arange(K) / rate
+    if not isinstance(motion, Trajectory):
+        return t, motion.evaluate(t)
+    q = CubicHermiteSpline(motion.t, motion.q, motion.qd, axis=0)(t)
+    qd = CubicHermiteSpline(motion.t, motion.qd, motion.qdd, axis=0)(t)
+    qdd = np.stack([np.interp(t, motion.t, motion.qdd[:, j]) for j in range(motion.qdd.shape[1])], axis=1)
+    return t, (q, qd, qdd)
+
+
 def _figures(q: NDArray, q_ref: NDArray, F: NDArray, F_ff: NDArray, sat: NDArray,
              diverged: float | None) -> TrackFigures:
     ok = np.all(np.isfinite(q), axis=1)
@@ -182,7 +208,7 @@ def _figures(q: NDArray, q_ref: NDArray, F: NDArray, F_ff: NDArray, sat: NDArray
                         saturated=int(np.count_nonzero(sat)), diverged_at=diverged)
 
 
-def track(mech: MechanismLike, motion: MotionLike, *, split: SplitLike = None,
+def track(mech: MechanismLike, motion: MotionLike | Trajectory, *, split: SplitLike = None,
           controller: TrackingController | None = None, plant: PlantSetup | None = None, rate: float = 1000.0,
           closed_loop: bool = True, compare: bool = True, params: Parameters | None = None,
           progress: bool = False) -> TrackResult:
@@ -192,8 +218,9 @@ def track(mech: MechanismLike, motion: MotionLike, *, split: SplitLike = None,
     ----------
     mech : Mechanism or str
         The controller's model (a mode name: built with ``params``).
-    motion : MotionLike
+    motion : MotionLike or Trajectory
         The reference, one mode (the mechanism's); a :class:`~rpm_casadi.Scenario` is refused.
+        Samples (a Trajectory, e.g. a CSV) are interpolated (:func:`_reference`).
     split : ForceSplit or str, optional
         The controller's split (used when ``controller`` is None).
     controller : TrackingController, optional
@@ -217,19 +244,14 @@ def track(mech: MechanismLike, motion: MotionLike, *, split: SplitLike = None,
         The closed loop left the workspace.
     """
     m = as_mechanism(mech, params=params)
-    if getattr(motion, "mode", None) is None or not hasattr(motion, "evaluate") or hasattr(motion, "phases"):
+    if isinstance(motion, Scenario) or getattr(motion, "mode", None) is None:
         raise InputError("track follows one motion of one mode; a scenario across the switch is not supported yet")
     if motion.mode.name != m.mode.name:
         raise InputError(f"the motion is in mode {motion.mode.name}, the mechanism in {m.mode.name}")
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise InputError(f"rate must be a positive number [Hz], got {rate!r}")
     setup = plant if plant is not None else PlantSetup()
-    K = int(math.floor(motion.duration * rate + 1e-9)) + 1
-    if K < 2:
-        raise InputError(f"rate {rate:g} Hz gives fewer than 2 samples over {motion.duration:g} s")
-    check_step_count(K * setup.substeps, "rate")
-    t = motion.t0 + np.arange(K) / rate
-    ref = motion.evaluate(t)
+    t, ref = _reference(motion, rate, setup.substeps)
     ctrl = controller if controller is not None else TrackingController(m, split, dt=1.0 / rate)
     F_ff = ctrl.mechanism.distribute(ref[0], ref[1], ref[2], split=ctrl.split).F
     pm = Mechanism(m.mode, setup.plant_params(m.params), compiled=False)
