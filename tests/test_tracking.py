@@ -1,0 +1,196 @@
+"""The tracking controller and the closed-loop simulation (issue 21, items 1 and 3).
+
+References are computed here with numpy from M, C, G, J of the Mechanism (own weighted pinv,
+own feasibility LP with scipy), never from the controller's own output.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+import rpm_casadi as rc
+from rpm_casadi.cli.main import main
+from rpm_casadi.control import PlantSetup, TrackingController, track
+from rpm_casadi.errors import InputError
+
+POSES = {"1R2T": np.array([0.1, 0.0, 0.25]), "2R1T": np.array([0.05, 0.05, 0.25])}
+
+
+def _computed_torque(mech: rc.Mechanism, q, qd, qdd_cmd):
+    return mech.mass_matrix(q) @ qdd_cmd + mech.coriolis(q, qd) + mech.gravity(q)
+
+
+def _pinv(J, tau, w):
+    Winv = np.diag(1.0 / np.asarray(w))
+    return Winv @ J @ np.linalg.solve(J.T @ Winv @ J, tau)
+
+
+def _feasible_lp(J, tau, lo, hi) -> bool:
+    r = linprog(np.zeros(4), A_eq=J.T, b_eq=tau, bounds=list(zip(lo, hi, strict=True)), method="highs")
+    return bool(r.status == 0)
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_computed_torque_against_numpy(mode):
+    rng = np.random.default_rng(21)
+    mech = rc.Mechanism(mode)
+    w = (1.0, 2.0, 0.5, 3.0)
+    for _ in range(5):
+        kp, kd, ki = rng.uniform(10, 500, 3), rng.uniform(1, 50, 3), rng.uniform(0, 100, 3)
+        ctrl = TrackingController(mech, rc.ForceSplit("pinv", weights=w), kp=kp, kd=kd, ki=ki, dt=1e-3)
+        q = POSES[mode] + rng.uniform(-0.01, 0.01, 3)
+        qd, qr = rng.uniform(-0.2, 0.2, 3), q + rng.uniform(-0.005, 0.005, 3)
+        qdr, qddr = rng.uniform(-0.2, 0.2, 3), rng.uniform(-2, 2, 3)
+        integ = np.zeros(3)
+        for _ in range(3):  # the integral enters from the second step on
+            F = ctrl((q, qd), (qr, qdr, qddr)).copy()
+            cmd = qddr + kp * (qr - q) + kd * (qdr - qd) + ki * integ
+            tau = _computed_torque(mech, q, qd, cmd)
+            F_ref = _pinv(mech.jacobian(q), tau, np.asarray(w) / max(w))
+            np.testing.assert_allclose(F, F_ref, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(mech.jacobian(q).T @ F, tau, rtol=1e-9, atol=1e-9)
+            integ = integ + (qr - q) * 1e-3
+            assert not ctrl.saturated
+
+
+def test_natural_gains_and_bad_gains():
+    ctrl = TrackingController("1R2T", wn=[10.0, 20.0, 30.0], zeta=0.5)
+    np.testing.assert_allclose(ctrl.kp, [100.0, 400.0, 900.0])
+    np.testing.assert_allclose(ctrl.kd, [10.0, 20.0, 30.0])
+    d = TrackingController("1R2T")
+    np.testing.assert_allclose(d.kp, (2 * math.pi * 16) ** 2)
+    with pytest.raises(InputError, match="kp"):
+        TrackingController("1R2T", kp=[1.0, -1.0, 1.0])
+    with pytest.raises(InputError, match="q_ref"):
+        d(([0.1, 0, 0.25], [0, 0, 0]), ([0.1, np.nan, 0.25], [0, 0, 0], [0, 0, 0]))
+
+
+def test_saturation_keeps_the_feedforward_and_the_bounds():
+    mech = rc.Mechanism("1R2T")
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(20):
+        q = POSES["1R2T"] + rng.uniform(-0.01, 0.01, 3)
+        qd, qddr = rng.uniform(-0.1, 0.1, 3), rng.uniform(-1, 1, 3)
+        qr = q + rng.uniform(-0.02, 0.02, 3)  # a large error: the feedback needs a lot of force
+        J = mech.jacobian(q)
+        ff = _pinv(J, _computed_torque(mech, q, qd, qddr), np.ones(4))
+        lim = 1.3 * np.max(np.abs(ff))
+        kp, kd = np.full(3, 2500.0), np.full(3, 100.0)
+        ctrl = TrackingController(mech, rc.ForceSplit("exact", fmin=-lim, fmax=lim), kp=kp, kd=kd, ki=10.0)
+        fb = kp * (qr - q) + kd * (0 - qd)
+        if _feasible_lp(J, _computed_torque(mech, q, qd, qddr + fb), [-lim] * 4, [lim] * 4):
+            continue
+        F = ctrl((q, qd), (qr, np.zeros(3), qddr)).copy()
+        assert ctrl.saturated and 0.0 <= ctrl.scale < 1.0
+        assert np.all(np.abs(F) <= lim + 1e-9)
+        a = ctrl.scale
+        # the applied forces realise the feedforward plus the scaled feedback ...
+        np.testing.assert_allclose(J.T @ F, _computed_torque(mech, q, qd, qddr + a * fb), rtol=1e-8, atol=1e-8)
+        # ... and a is (nearly) the largest feasible scale, found by an independent LP
+        assert _feasible_lp(J, _computed_torque(mech, q, qd, qddr + a * fb), [-lim] * 4, [lim] * 4)
+        assert not _feasible_lp(J, _computed_torque(mech, q, qd, qddr + min(a + 2e-3, 1.0) * fb),
+                                [-lim] * 4, [lim] * 4)
+        np.testing.assert_array_equal(ctrl.integral, 0.0)  # no wind-up
+        checked += 1
+    assert checked >= 5
+
+
+def test_saturation_without_a_feasible_feedforward_clips():
+    mech = rc.Mechanism("1R2T")
+    q = POSES["1R2T"]
+    ff = _pinv(mech.jacobian(q), mech.gravity(q), np.ones(4))
+    lim = 0.5 * np.max(np.abs(ff))
+    ctrl = TrackingController(mech, rc.ForceSplit("exact", fmin=-lim, fmax=lim))
+    F = ctrl((q, np.zeros(3)), (q, np.zeros(3), np.zeros(3)))
+    assert ctrl.saturated and ctrl.scale == 0.0
+    assert np.all(np.abs(F) <= lim + 1e-12)
+
+
+def _motion(mode):
+    return rc.paper_motion(mode, 0.5)
+
+
+def test_exact_plant_error_at_the_sample_and_hold_level():
+    mo = _motion("1R2T")
+    errs = [track("1R2T", mo, rate=r, compare=False).figures.error_max for r in (500.0, 2000.0)]
+    assert np.all(errs[1] < 1e-5)
+    assert np.all(errs[1] < errs[0] / 3)  # shrinks with the sample period (zero-order hold)
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_mass_error_closed_loop_beats_open_loop(mode):
+    p = rc.DEFAULT_PARAMETERS
+    r = track(mode, _motion(mode), plant=PlantSetup(payload=0.5 * p.m_platform, noise=1e-5, delay=1))
+    assert r.comparison is not None
+    cl, ol = r.figures.error_max, r.comparison.error_max
+    assert np.all(cl * 20 < ol), (cl, ol)  # the closed loop at least 20 times better, every coordinate
+    assert r.figures.diverged_at is None and r.figures.saturated == 0
+
+
+def test_logged_motion_satisfies_the_plant_dynamics():
+    p = rc.DEFAULT_PARAMETERS
+    setup = PlantSetup(payload=0.5 * p.m_platform, params=p.replace(m_links=tuple(1.2 * m for m in p.m_links)))
+    rate = 1000.0
+    r = track("1R2T", _motion("1R2T"), plant=setup, rate=rate, compare=False)
+    plant = rc.Mechanism("1R2T", setup.plant_params(p))
+    T = 1 / rate
+
+    def qdd(q, qd, F):
+        return np.linalg.solve(plant.mass_matrix(q),
+                               plant.jacobian(q).T @ F - plant.coriolis(q, qd) - plant.gravity(q))
+
+    worst = 0.0
+    for k in range(0, len(r.t) - 1, 7):
+        a0, a1 = qdd(r.q[k], r.qd[k], r.F[k]), qdd(r.q[k + 1], r.qd[k + 1], r.F[k])  # F held over the step
+        fd = (r.qd[k + 1] - r.qd[k]) / T
+        worst = max(worst, float(np.max(np.abs(fd - 0.5 * (a0 + a1))) / (1.0 + np.max(np.abs(a0)))))
+        # Hermite quadrature of q: exact to O(T^5)
+        np.testing.assert_allclose(r.q[k + 1] - r.q[k], T / 2 * (r.qd[k] + r.qd[k + 1]) + T**2 / 12 * (a0 - a1),
+                                   atol=1e-9)
+    assert worst < 1e-3
+    # the model's dynamics (no payload) would not fit: the check can fail
+    model = rc.Mechanism("1R2T")
+    k = 100
+    a_model = np.linalg.solve(model.mass_matrix(r.q[k]), model.jacobian(r.q[k]).T @ r.F[k]
+                              - model.coriolis(r.q[k], r.qd[k]) - model.gravity(r.q[k]))
+    assert np.max(np.abs((r.qd[k + 1] - r.qd[k]) / T - a_model)) > 10 * worst
+
+
+def test_track_refuses_a_scenario_and_a_bad_setup():
+    with pytest.raises(InputError, match="scenario"):
+        track("1R2T", rc.paper_scenario(0.5))
+    with pytest.raises(InputError, match="payload"):
+        PlantSetup(payload=-1.0)
+    with pytest.raises(InputError, match="mode"):
+        track("1R2T", _motion("2R1T"))
+
+
+def test_cli_track(tmp_path, capsys):
+    ref = tmp_path / "ref.csv"
+    assert main(["solve", "--mode", "1R2T", "--duration", "0.5", "--no-plot", "--out", str(ref)]) == 0
+    out = tmp_path / "track.csv"
+    capsys.readouterr()
+    assert main(["track", str(ref), "--payload", "0.127", "--noise", "1e-5", "--delay", "1", "--fmin", "-3",
+                 "--fmax", "3", "--no-plot", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "closed loop:" in text and "open loop: left the workspace" in text
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 501 and rows[0]["mode"] == "1R2T"
+    assert {"theta_ref", "dz_ref", "theta", "dz", "f4", "saturated"} <= set(rows[0])
+    err = max(abs(float(r["z"]) - float(r["z_ref"])) for r in rows)
+    assert err < 1e-3
+    assert all(abs(float(r[f"f{i}"])) <= 3 for r in rows for i in (1, 2, 3, 4))
+
+
+def test_cli_track_refuses_two_modes(tmp_path, capsys):
+    ref = tmp_path / "both.csv"
+    assert main(["solve", "--duration", "0.5", "--no-plot", "--out", str(ref)]) == 0
+    capsys.readouterr()
+    assert main(["track", str(ref), "--no-plot", "--out", str(tmp_path / "t.csv")]) == 2
+    assert "two modes" in capsys.readouterr().err
