@@ -65,7 +65,7 @@ from .trajectories import (
 
 if TYPE_CHECKING:
     from .analysis import DmeIndices, DmeMap, Grid, dme_indices, dme_map
-    from .control import ForceController
+    from .control import ForceController, PlantSetup, TrackingController, TrackResult, track
     from .distribution import ForceSplit
     from .export import MujocoSettings, mjcf_state, to_mjcf, to_urdf, urdf_loops
     from .force_capability import Capability, CapabilityMap, capability, capability_map
@@ -100,7 +100,8 @@ _LAZY = {
     "Mechanism": "mechanism", "distribute": "mechanism", "distribute_state": "mechanism",
     "solve_trajectories": "mechanism", "solve_trajectory": "mechanism", "min_duration": "mechanism",
     "compare_methods": "mechanism", "MinDuration": "mechanism", "MethodComparison": "mechanism",
-    "ForceController": "control",
+    "ForceController": "control", "TrackingController": "control", "track": "control", "PlantSetup": "control",
+    "TrackResult": "control",
     "SimulatedMotion": "simulation", "simulate": "simulation",
     "TimeOptimalMotion": "topp", "time_optimal": "topp",
     "sweep": "sweep", "SweepOptions": "sweep", "Execution": "sweep", "Grid": "analysis",
@@ -137,6 +138,8 @@ __all__ = [
     "distribute", "distribute_state", "dme_indices", "dme_map", "get_mode", "load_parameters", "min_duration",
     "optimize", "paper_motion", "paper_scenario", "plot_pose", "pose_points", "quintic", "simulate",
     "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
+    # closed-loop tracking
+    "PlantSetup", "TrackResult", "TrackingController", "track",
     # MJCF and URDF export, the MuJoCo check
     "MujocoSettings", "mjcf_state", "to_mjcf", "to_urdf", "urdf_loops", "verify_mujoco",
 ]

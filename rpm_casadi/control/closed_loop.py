@@ -124,8 +124,8 @@ class TrackResult:
     comparison: TrackFigures | None
 
 
-def _loop(ctrl: TrackingController | None, F_ff: NDArray, plant: Mechanism, ref: tuple[NDArray, NDArray, NDArray], t: NDArray,
-          setup: PlantSetup, progress: bool) -> tuple[NDArray, NDArray, NDArray, float | None]:
+def _loop(ctrl: TrackingController | None, F_ff: NDArray, plant: Mechanism, ref: tuple[NDArray, NDArray, NDArray],
+          t: NDArray, setup: PlantSetup, progress: bool) -> tuple[NDArray, NDArray, NDArray, float | None]:
     """Simulate; the plant's states (K, 2n), the forces (K, 4), saturated (K,), divergence time."""
     n = plant.mode.dof
     fd = forward_dynamics_function(plant.params, plant.mode.name)
@@ -139,8 +139,10 @@ def _loop(ctrl: TrackingController | None, F_ff: NDArray, plant: Mechanism, ref:
     if ctrl is not None:
         ctrl.reset()
 
-    def rhs(_t: float, x: NDArray, Fk: NDArray) -> NDArray:
-        qdd = np.asarray(fd(x[:n], x[n:], Fk)).reshape(-1)
+    held = np.zeros(4)  # the forces of the current sample (zero-order hold)
+
+    def rhs(_t: float, x: NDArray) -> NDArray:
+        qdd = np.asarray(fd(x[:n], x[n:], held)).reshape(-1)
         return np.concatenate([x[n:], qdd])
 
     diverged = None
@@ -160,8 +162,8 @@ def _loop(ctrl: TrackingController | None, F_ff: NDArray, plant: Mechanism, ref:
                 sat[k] = ctrl.saturated
             if k == K - 1:
                 break
-            Fk = F[k].copy()
-            x = rk4(lambda tt, xx: rhs(tt, xx, Fk), X[k], t[k:k + 2], setup.substeps)[-1]
+            held[:] = F[k]
+            x = rk4(rhs, X[k], t[k:k + 2], setup.substeps)[-1]
             if not np.all(np.isfinite(x)):
                 diverged = float(t[k + 1])
                 break
@@ -246,8 +248,9 @@ def track(mech: MechanismLike, motion: MotionLike | Trajectory, *, split: SplitL
     m = as_mechanism(mech, params=params)
     if isinstance(motion, Scenario) or getattr(motion, "mode", None) is None:
         raise InputError("track follows one motion of one mode; a scenario across the switch is not supported yet")
-    if motion.mode.name != m.mode.name:
-        raise InputError(f"the motion is in mode {motion.mode.name}, the mechanism in {m.mode.name}")
+    mode = motion.mode
+    if mode is None or mode.name != m.mode.name:
+        raise InputError(f"the motion is in mode {getattr(mode, 'name', None)}, the mechanism in {m.mode.name}")
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise InputError(f"rate must be a positive number [Hz], got {rate!r}")
     setup = plant if plant is not None else PlantSetup()

@@ -22,7 +22,7 @@ error is not advanced (conditional integration: no wind-up).
 
 Gains: ``kp``, ``kd`` per coordinate, or natural frequency ``wn`` [rad/s] and damping ratio
 ``zeta`` per coordinate (``kp = wn^2``, ``kd = 2 zeta wn``: the error dynamics of an exact model
-are ``ed' + kd ed + kp e = 0``). Defaults :data:`DEFAULT_WN` and :data:`DEFAULT_ZETA`
+are ``e'' + kd e' + kp e = 0``). Defaults :data:`DEFAULT_WN` and :data:`DEFAULT_ZETA`
 (critically damped); ``ki`` defaults to 0.
 """
 
@@ -114,6 +114,7 @@ class TrackingController:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InputError(f"dt must be a positive number of seconds, got {dt!r}")
         self.dt = float(dt)
+        self._integrating = any(k != 0.0 for k in self.ki)
         c = self._ctrl
         self.q, self.qd, self.qdd_cmd, self.f = c.q, c.qd, c.qdd, c.f
         self.q_ref, self.qd_ref, self.qdd_ref = np.zeros(3), np.zeros(3), np.zeros(3)
@@ -125,7 +126,7 @@ class TrackingController:
         self._lov, self._hiv = self._lo.tolist(), self._hi.tolist()
         self.saturated = False
         self.scale = 1.0
-        self._views = tuple(a.data for a in (self.q, self.qd, self.q_ref, self.qd_ref, self.qdd_ref,
+        self._views: tuple[Any, ...] = tuple(a.data for a in (self.q, self.qd, self.q_ref, self.qd_ref, self.qdd_ref,
                                               self.qdd_cmd, self.integral, self._fb))
         self._run = c._run
         self._aux = c._aux.data
@@ -170,26 +171,34 @@ class TrackingController:
     def step(self) -> NDArray[np.float64]:
         """Forces from the current contents of the state and reference buffers (no copies)."""
         q, qd, qr, qdr, qddr, cmd, integ, fb = self._views
-        kp, kd, ki = self.kp, self.kd, self.ki
-        for i in (0, 1, 2):
-            e = qr[i] - q[i]
-            f = kp[i] * e + kd[i] * (qdr[i] - qd[i]) + ki[i] * integ[i]
-            fb[i] = f
-            cmd[i] = qddr[i] + f
-        self._ctrl.step()
+        e0, e1, e2 = qr[0] - q[0], qr[1] - q[1], qr[2] - q[2]
+        kp, kd = self.kp, self.kd
+        f0 = kp[0] * e0 + kd[0] * (qdr[0] - qd[0])
+        f1 = kp[1] * e1 + kd[1] * (qdr[1] - qd[1])
+        f2 = kp[2] * e2 + kd[2] * (qdr[2] - qd[2])
+        if self._integrating:
+            ki = self.ki
+            f0, f1, f2 = f0 + ki[0] * integ[0], f1 + ki[1] * integ[1], f2 + ki[2] * integ[2]
+        fb[0], fb[1], fb[2] = f0, f1, f2
+        cmd[0], cmd[1], cmd[2] = qddr[0] + f0, qddr[1] + f1, qddr[2] + f2
+        self._run()
+        v = self._fview
+        if v[0] - v[0] != 0.0 or v[3] - v[3] != 0.0:  # NaN or inf: out of reach or singular
+            self._ctrl._diagnose()
         if self._bounded and not self._feasible():
             self._saturate()
             return self.f
         self.saturated, self.scale = False, 1.0
-        dt = self.dt
-        for i in (0, 1, 2):
-            integ[i] += (qr[i] - q[i]) * dt
+        if self._integrating:
+            dt = self.dt
+            integ[0], integ[1], integ[2] = integ[0] + e0 * dt, integ[1] + e1 * dt, integ[2] + e2 * dt
         return self.f
 
     def _with_scale(self, a: float) -> bool:
         """Split with feedback scale ``a``; whether it met the bounds."""
-        np.add(self.qdd_ref, a * self._fb, out=self.qdd_cmd)
-        self._ctrl.step()
+        _, _, _, _, qddr, cmd, _, fb = self._views
+        cmd[0], cmd[1], cmd[2] = qddr[0] + a * fb[0], qddr[1] + a * fb[1], qddr[2] + a * fb[2]
+        self._run()
         return self._feasible()
 
     def _feasible(self) -> bool:
