@@ -63,7 +63,7 @@ def test_natural_gains_and_bad_gains():
     np.testing.assert_allclose(ctrl.kp, [100.0, 400.0, 900.0])
     np.testing.assert_allclose(ctrl.kd, [10.0, 20.0, 30.0])
     d = TrackingController("1R2T")
-    np.testing.assert_allclose(d.kp, (2 * math.pi * 16) ** 2)
+    np.testing.assert_allclose(d.kp, (2 * math.pi * 20) ** 2)
     with pytest.raises(InputError, match="kp"):
         TrackingController("1R2T", kp=[1.0, -1.0, 1.0])
     with pytest.raises(InputError, match="q_ref"):
@@ -130,6 +130,9 @@ def test_mass_error_closed_loop_beats_open_loop(mode):
     assert r.comparison is not None
     cl, ol = r.figures.error_max, r.comparison.error_max
     assert np.all(cl * 20 < ol), (cl, ol)  # the closed loop at least 20 times better, every coordinate
+    # the aim for the default gains: within 1 mm and 0.1 deg
+    for c, err in zip(r.mode.coordinates, cl, strict=True):
+        assert err < (math.radians(0.1) if c in ("theta", "phi") else 1e-3), (c, err)
     assert r.figures.diverged_at is None and r.figures.saturated == 0
 
 

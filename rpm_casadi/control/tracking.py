@@ -42,8 +42,8 @@ from .controller import ForceController
 
 __all__ = ["BISECTIONS", "DEFAULT_WN", "DEFAULT_ZETA", "TrackingController"]
 
-#: Default natural frequency [rad/s] (2 pi x 16 Hz) and damping ratio of the error dynamics.
-DEFAULT_WN = 2 * math.pi * 16.0
+#: Default natural frequency [rad/s] (2 pi x 20 Hz) and damping ratio of the error dynamics.
+DEFAULT_WN = 2 * math.pi * 20.0
 DEFAULT_ZETA = 1.0
 #: Halvings of the feedback scale on a saturated sample (resolution 2^-BISECTIONS).
 BISECTIONS = 12
