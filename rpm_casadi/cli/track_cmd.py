@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
     if motion.mode is None:
         raise InputError(f"{args.trajectory}: the trajectory has no mode")
     mech = Mechanism(motion.mode, params)
-    r = track(mech, motion, split=split, plant=setup, rate=args.rate, closed_loop=not args.open_loop)
+    r = track(mech, motion, split=split, plant=setup, rate=args.rate, closed_loop=not args.open_loop, progress=True)
     wrote = write_outputs(args, lambda: track_csv_text(r), lambda p, f: _render(r, p, f), fmt)
     loops = ("closed loop", "open loop") if r.closed_loop else ("open loop", "closed loop")
     lines = [f"{r.mode.name}, {len(r.t)} samples at {args.rate:g} Hz, payload {args.payload:g} kg, "
