@@ -226,7 +226,8 @@ def track(mech: MechanismLike, motion: MotionLike | Trajectory, *, split: SplitL
     split : ForceSplit or str, optional
         The controller's split (used when ``controller`` is None).
     controller : TrackingController, optional
-        The controller (default: ``TrackingController(mech, split, dt=1/rate)``, the default gains).
+        The controller (default: ``TrackingController(mech, split, dt=1/rate)``, the default gains);
+        its model is the feedforward's, its ``dt`` should be ``1/rate``.
     plant : PlantSetup, optional
         Plant parameters, payload, noise, delay, RK4 substeps, seed (default: the exact model).
     rate : float [Hz]
@@ -256,6 +257,8 @@ def track(mech: MechanismLike, motion: MotionLike | Trajectory, *, split: SplitL
     setup = plant if plant is not None else PlantSetup()
     t, ref = _reference(motion, rate, setup.substeps)
     ctrl = controller if controller is not None else TrackingController(m, split, dt=1.0 / rate)
+    if ctrl.mechanism.mode.name != m.mode.name:
+        raise InputError(f"the controller works in {ctrl.mechanism.mode.name}, the mechanism in {m.mode.name}")
     F_ff = ctrl.mechanism.distribute(ref[0], ref[1], ref[2], split=ctrl.split).F
     pm = Mechanism(m.mode, setup.plant_params(m.params), compiled=False)
     main, other = (ctrl, None) if closed_loop else (None, ctrl)
