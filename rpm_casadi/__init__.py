@@ -66,6 +66,7 @@ if TYPE_CHECKING:
     from .analysis import DmeIndices, DmeMap, dme_indices, dme_map
     from .distribution import ForceSplit
     from .force_capability import Capability, CapabilityMap, capability, capability_map
+    from .identification import Excitation, Identification, Measurement, excitation, identify, measurement
     from .mechanism import (
         ForceDistribution,
         ForceSolution,
@@ -95,6 +96,8 @@ _LAZY = {
     "sweep": "sweep",
     "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal", "OptimalProblem": "optimal",
     "IpoptOptions": "optimal", "Refinement": "optimal",
+    "Excitation": "identification", "Identification": "identification", "Measurement": "identification",
+    "excitation": "identification", "identify": "identification", "measurement": "identification",
 }
 
 
@@ -112,7 +115,8 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
-    "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
+    "BuildError", "Capability", "Excitation", "Identification", "Measurement", "excitation", "identify",
+    "measurement", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
     "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError", "IpoptOptions",
     "KinematicState", "MODES", "Mechanism", "Mode", "Motion", "MotionLike", "OptimalMotion", "OptimalPhase",
     "OptimalProblem", "ParameterError", "Parameters", "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "Refinement",

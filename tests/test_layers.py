@@ -30,7 +30,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("backend",),
     ("mechanism",),
     ("simulation",),
-    ("analysis", "control", "topp", "verification"),
+    ("analysis", "control", "identification", "topp", "verification"),
     ("force_capability",),
     ("optimal",),
     ("sweep",),

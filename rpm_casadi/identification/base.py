@@ -1,0 +1,117 @@
+"""Identifiable (base) combinations of the inertial parameters, from the stacked regressor.
+
+Some columns of the regressor vanish along every motion of a mode (the platform of 1R2T turns
+about y only) or move together (a link's mass and its transverse inertia). QR with column pivoting
+of the column-normalised stacked regressor ``A`` (m, 17) finds its rank ``nb``, a set of
+independent columns (the *base* columns, ``pi_b``) and the dependent rest ``pi_d``:
+
+    A pi = A_b beta,    beta = pi_b + K pi_d    (K shape (nb, 17 - nb))
+
+``beta`` (nb,) are the base parameters: what the data determine. The directions ``pi`` can move
+without changing any prediction (``A dpi = 0``), the unidentifiable combinations, are the
+columns of ``[-K; I]`` (in the order of ``pi``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from ..errors import InputError
+from .regressor import INERTIAL_NAMES
+
+__all__ = ["BaseParameters", "base_parameters", "RANK_TOLERANCE"]
+
+#: A pivot of the column-normalised QR below this share of the largest counts as zero.
+RANK_TOLERANCE = 1e-8
+
+
+@dataclass(frozen=True)
+class BaseParameters:
+    """The base parameters of a stacked regressor.
+
+    Attributes
+    ----------
+    independent : tuple of int     indices in ``pi`` of the base columns (nb,)
+    dependent : tuple of int       indices of the other columns (17 - nb,)
+    K : array, shape (nb, 17 - nb) ``beta = pi[independent] + K @ pi[dependent]``
+    """
+
+    independent: tuple[int, ...]
+    dependent: tuple[int, ...]
+    K: NDArray[np.float64]
+
+    @property
+    def count(self) -> int:
+        """nb, the number of identifiable combinations."""
+        return len(self.independent)
+
+    @property
+    def map(self) -> NDArray[np.float64]:
+        """B, shape (nb, 17): ``beta = B @ pi``."""
+        B = np.zeros((self.count, len(INERTIAL_NAMES)))
+        B[:, list(self.independent)] = np.eye(self.count)
+        if self.dependent:
+            B[:, list(self.dependent)] = self.K
+        return B
+
+    @property
+    def nullspace(self) -> NDArray[np.float64]:
+        """N, shape (17, 17 - nb): the unidentifiable directions (``A @ N = 0``), one a column."""
+        N = np.zeros((len(INERTIAL_NAMES), len(self.dependent)))
+        N[list(self.independent), :] = -self.K
+        N[list(self.dependent), :] = np.eye(len(self.dependent))
+        return N
+
+    def beta(self, pi: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The base parameters of a full parameter vector ``pi`` (17,)."""
+        return self.map @ np.asarray(pi, dtype=float)
+
+    def names(self) -> list[str]:
+        """Each base parameter written out, e.g. ``m_links[1] + 0.25*m_sliders[1]``."""
+        return [_combination(row) for row in self.map]
+
+    def unidentifiable(self) -> list[str]:
+        """Each unidentifiable direction written out (its entries scaled to a largest of 1)."""
+        return [_combination(col / np.max(np.abs(col))) for col in self.nullspace.T]
+
+
+def _combination(coef: NDArray[np.float64]) -> str:
+    parts: list[str] = []
+    for c, name in zip(coef, INERTIAL_NAMES, strict=True):
+        if abs(c) < 1e-12:
+            continue
+        sign = "-" if c < 0 else "+"
+        mag = "" if abs(abs(c) - 1) < 1e-12 else f"{abs(c):.6g}*"
+        parts.append(f"{sign} {mag}{name}")
+    text = " ".join(parts)
+    return text[2:] if text.startswith("+ ") else text
+
+
+def base_parameters(A: NDArray[np.float64], *, tol: float = RANK_TOLERANCE) -> BaseParameters:
+    """The base parameters of the stacked regressor ``A``, shape (m, 17) (rows: equations).
+
+    The columns are normalised to unit length first, so that the rank decision does not depend
+    on the units (a mass column is larger than an inertia column by about 1/L^2).
+    """
+    A = np.asarray(A, dtype=float)
+    if A.ndim != 2 or A.shape[1] != len(INERTIAL_NAMES):
+        raise InputError(f"the stacked regressor must have shape (m, {len(INERTIAL_NAMES)}), got {A.shape}")
+    norms = np.linalg.norm(A, axis=0)
+    if not np.any(norms > 0):
+        raise InputError("the regressor is zero: the data excite no inertial parameter")
+    scale = np.where(norms > 0, norms, 1.0)
+    _, R, perm = scipy.linalg.qr(A / scale, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(R))
+    nb = int(np.sum(diag > tol * diag[0]))
+    ind, dep = perm[:nb], perm[nb:]
+    # A_s[:, dep] = A_s[:, ind] @ Ks with Ks = R11^-1 R12 (scaled columns); back to SI columns.
+    Ks = scipy.linalg.solve_triangular(R[:nb, :nb], R[:nb, nb:])
+    K = Ks * scale[dep][None, :] / scale[ind][:, None]
+    order = np.argsort(ind)  # base columns in the order of pi
+    dep_order = np.argsort(dep)
+    K = K[order][:, dep_order]
+    return BaseParameters(tuple(int(i) for i in np.sort(ind)), tuple(int(i) for i in np.sort(dep)), K)

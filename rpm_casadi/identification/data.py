@@ -1,0 +1,110 @@
+"""Measured motions for identification: poses, rates and the actuator forces at each sample.
+
+A :class:`Measurement` comes from arrays (:func:`measurement`) or from a CSV in the format of
+``rpm-casadi solve`` (:func:`read_measurement`): ``t``, the mode's pose columns (a ``mode``
+column optional), the rate columns ``d<name>``, ``dd<name>`` optional, and the measured
+``f1..f4`` [N, N, N, N m]. Missing rates are the derivatives of a smoothing spline of each pose
+coordinate (:func:`scipy.interpolate.make_smoothing_spline`, its smoothing chosen by generalised
+cross-validation), so that noisy poses do not give noisy accelerations.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import make_smoothing_spline
+
+from ..description.modes import OPERATION_MODES, Mode, get_mode
+from ..errors import InputError
+from ..io.motion_csv import read_motion_csv
+from ..io.table import read_table
+
+__all__ = ["FORCE_COLUMNS", "Measurement", "measurement", "read_measurement", "spline_rates"]
+
+#: The measured force columns of a data file.
+FORCE_COLUMNS = ("f1", "f2", "f3", "f4")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One measured motion in one mode.
+
+    mode : Mode
+    t : array, shape (N,) [s]           strictly increasing
+    q, qd, qdd : array, shape (N, n)    [rad, m], [rad/s, m/s], [rad/s^2, m/s^2]
+    F : array, shape (N, 4)             measured actuator forces [N, N, N, N m]
+    source : str                        where it came from (a file name), for messages
+    """
+
+    mode: Mode
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    F: NDArray[np.float64]
+    source: str = "<arrays>"
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def spline_rates(t: NDArray[np.float64], q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Velocities and accelerations, each shape (N, n), from a smoothing spline of each column of ``q``."""
+    if len(t) < 5:
+        raise InputError("rates from a smoothing spline need at least 5 samples")
+    splines = [make_smoothing_spline(t, q[:, j]) for j in range(q.shape[1])]
+    qd = np.column_stack([s.derivative(1)(t) for s in splines])
+    qdd = np.column_stack([s.derivative(2)(t) for s in splines])
+    return qd, qdd
+
+
+def measurement(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, F: ArrayLike, qd: ArrayLike | None = None,
+                qdd: ArrayLike | None = None, source: str = "<arrays>") -> Measurement:
+    """A :class:`Measurement` from arrays (shapes as there); rates left out come from a smoothing spline.
+
+    ``qdd`` without ``qd`` takes both from the spline. Raises InputError for wrong shapes,
+    values that are not finite, or times not strictly increasing.
+    """
+    m = get_mode(mode)
+    tt = np.asarray(t, dtype=float).reshape(-1)
+    Q = np.asarray(q, dtype=float)
+    FF = np.asarray(F, dtype=float)
+    if Q.shape != (len(tt), m.dof):
+        raise InputError(f"{source}: q must have shape ({len(tt)}, {m.dof}), got {Q.shape}")
+    if FF.shape != (len(tt), 4):
+        raise InputError(f"{source}: F must have shape ({len(tt)}, 4), got {FF.shape}")
+    if not (np.isfinite(tt).all() and np.isfinite(Q).all() and np.isfinite(FF).all()):
+        raise InputError(f"{source}: times, poses and forces must be finite")
+    if len(tt) < 2 or np.any(np.diff(tt) <= 0):
+        raise InputError(f"{source}: the times must be strictly increasing (at least 2 samples)")
+    if qd is None or qdd is None:
+        Qd, Qdd = spline_rates(tt, Q)
+        if qd is not None:
+            Qd = np.asarray(qd, dtype=float)
+    else:
+        Qd, Qdd = np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float)
+    for name, v in (("qd", Qd), ("qdd", Qdd)):
+        if v.shape != Q.shape or not np.isfinite(v).all():
+            raise InputError(f"{source}: {name} must be finite with shape {Q.shape}, got {v.shape}")
+    return Measurement(m, tt, Q, Qd, Qdd, FF, source)
+
+
+def read_measurement(path: str | os.PathLike, *, mode: str | None = None) -> Measurement:
+    """A measured motion from a CSV in the format of ``rpm-casadi solve`` (see the module text).
+
+    Raises InputError naming the file for a missing force column or a bad value.
+    """
+    name = os.fspath(path)
+    modes = {k: get_mode(k).coordinates for k in OPERATION_MODES}
+    table = read_motion_csv(path, modes, mode=mode, timed=True, option="identify")
+    cols = read_table(path)
+    missing = [c for c in FORCE_COLUMNS if c not in cols]
+    if missing:
+        raise InputError(f"{name}: no measured force column {', '.join(missing)} (expected {', '.join(FORCE_COLUMNS)})")
+    rows = np.asarray(table.lines, dtype=int) - 2  # line 1 is the header
+    F = np.column_stack([cols[c][rows] for c in FORCE_COLUMNS])
+    assert table.t is not None
+    return measurement(table.mode, table.t, table.q, F=F, qd=table.qd, qdd=table.qdd, source=name)

@@ -1,0 +1,276 @@
+"""Excitation motions: finite Fourier series inside the limits that make the base regressor well conditioned.
+
+Each coordinate of the mode follows, over one period ``T`` (``w = 2 pi / T``),
+
+    q_j(t) = q0_j + sum_{k=1..H} a_jk sin(k w t) + b_jk (1 - cos(k w t))
+
+with ``a_j1 = -sum_{k>=2} k a_jk`` and ``b_j1 = -sum_{k>=2} k^2 b_jk``, so that the motion starts and
+ends at rest at ``q0`` with zero acceleration (and can be repeated). The free coefficients minimise
+the logarithm of the condition number of the column-normalised base regressor stacked over
+``samples`` instants (the base columns of the mode: :func:`~.base.base_parameters` at random states),
+subject to every limit of the mechanism (:mod:`rpm_casadi.description.workspace`), the reach, and
+the force bounds if given, at those instants (SLSQP, :func:`scipy.optimize.minimize`). The result
+is checked at 1 kHz.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+from numpy.typing import ArrayLike, NDArray
+
+from ..description.modes import Mode
+from ..description.parameters import Parameters
+from ..description.workspace import limit_bounds
+from ..errors import InputError, RpmError, SolverError
+from ..io.atomic import atomic_write_text
+from ..io.table import table_text
+from ..mechanism.mechanism import Mechanism
+from ..mechanism.resolve import MechanismLike, as_mechanism
+from ..model.dynamics import model_functions
+from ..trajectories import Trajectory
+from .base import BaseParameters, base_parameters
+from .regressor import regressor
+
+__all__ = ["DEFAULT_CENTRES", "Excitation", "FourierMotion", "excitation", "trajectory_csv_text",
+           "write_trajectory_csv"]
+
+LOGGER = logging.getLogger(__name__)
+
+_DEG = math.pi / 180
+#: The default centre pose ``q0`` of each mode: the middle of the paper's motion [rad, m].
+DEFAULT_CENTRES = {"1R2T": (5 * _DEG, -0.015, 0.24), "2R1T": (5 * _DEG, 5 * _DEG, 0.24)}
+
+
+@dataclass(frozen=True)
+class FourierMotion:
+    """A finite-Fourier-series motion (see the module text); a :class:`~rpm_casadi.MotionLike`.
+
+    mode : Mode
+    q0 : array, shape (n,)            the centre, start and end pose [rad, m]
+    a, b : array, shape (n, H)        sine and (1 - cosine) amplitudes [rad, m], harmonic k in column k-1
+    duration : float                  the period T [s]
+    """
+
+    mode: Mode
+    q0: NDArray[np.float64]
+    a: NDArray[np.float64]
+    b: NDArray[np.float64]
+    duration: float
+
+    @property
+    def t0(self) -> float:
+        return 0.0
+
+    @property
+    def t_end(self) -> float:
+        return self.duration
+
+    def evaluate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """q, qd, qdd, each shape (N, n), at times t (N,) [s]."""
+        tt = np.asarray(t, dtype=float).reshape(-1)
+        w = 2 * math.pi / self.duration
+        k = np.arange(1, self.a.shape[1] + 1) * w  # (H,)
+        ph = np.outer(tt, k)  # (N, H)
+        s, c = np.sin(ph), np.cos(ph)
+        q = self.q0 + s @ self.a.T + (1 - c) @ self.b.T
+        qd = (c * k) @ self.a.T + (s * k) @ self.b.T
+        qdd = (-s * k**2) @ self.a.T + (c * k**2) @ self.b.T
+        return q, qd, qdd
+
+    def sample(self, rate: float = 1000.0) -> Trajectory:
+        """Samples at ``rate`` [Hz], both ends included."""
+        if not (math.isfinite(rate) and rate > 0):
+            raise InputError(f"rate must be a positive number of Hz, got {rate!r}")
+        t = np.linspace(0.0, self.duration, max(int(round(self.duration * rate)), 1) + 1)
+        q, qd, qdd = self.evaluate(t)
+        return Trajectory(self.mode, t, q, qd=qd, qdd=qdd)
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """The result of :func:`excitation`.
+
+    motion : FourierMotion
+    cond : float                  condition number of the column-normalised base regressor at 1 kHz
+    base : BaseParameters         the mode's base parameters (structural)
+    """
+
+    motion: FourierMotion
+    cond: float
+    base: BaseParameters
+
+
+def _coefficients(x: NDArray[np.float64], n: int, H: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Free coefficients (n, 2, H-1) -> a, b (n, H) with the rest conditions."""
+    free = x.reshape(n, 2, H - 1)
+    k = np.arange(2, H + 1)
+    a = np.column_stack([-(free[:, 0] @ k), free[:, 0]])
+    b = np.column_stack([-(free[:, 1] @ k**2), free[:, 1]])
+    return a, b
+
+
+def _structural_base(mode: str, q0: NDArray[np.float64], params: Parameters,
+                     rng: np.random.Generator) -> BaseParameters:
+    """The base parameters of random states near q0: what any rich enough motion of the mode identifies."""
+    n = len(q0)
+    q = q0 + 0.01 * rng.standard_normal((200, n))
+    qd = 0.1 * rng.standard_normal((200, n))
+    qdd = rng.standard_normal((200, n))
+    return base_parameters(regressor(mode, q, qd, qdd, params=params).reshape(-1, 17))
+
+
+def _log_cond(Y: NDArray[np.float64], cols: list[int]) -> float:
+    A = Y[:, :, cols].reshape(-1, len(cols))
+    if not np.isfinite(A).all():  # out of reach (a line search step): worse than any motion inside
+        return 1e3
+    A = A / np.maximum(np.linalg.norm(A, axis=0), 1e-300)
+    s = np.linalg.svd(A, compute_uv=False)
+    return float(np.log(s[0] / max(s[-1], 1e-300)))
+
+
+def _bounds(v: ArrayLike | None, what: str) -> NDArray[np.float64] | None:
+    if v is None:
+        return None
+    out = np.broadcast_to(np.asarray(v, dtype=float), (4,)).copy()
+    if np.isnan(out).any():
+        raise InputError(f"{what} must be numbers, got {v!r}")
+    return out
+
+
+def _check_options(mode: str, duration: float, harmonics: int, samples: int) -> None:
+    if mode not in DEFAULT_CENTRES:
+        raise InputError(f"excitation needs an operation mode (1R2T or 2R1T), got {mode}")
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise InputError(f"duration must be a positive number of seconds, got {duration!r}")
+    if not (isinstance(harmonics, int) and 2 <= harmonics <= 20):
+        raise InputError(f"harmonics must be an integer from 2 to 20, got {harmonics!r}")
+    if not (isinstance(samples, int) and samples >= 10):
+        raise InputError(f"samples must be an integer >= 10, got {samples!r}")
+
+
+class _Problem:
+    """The optimisation of :func:`excitation`: coefficients x -> motion, objective, constraints."""
+
+    def __init__(self, m: Mechanism, centre: NDArray[np.float64], *, duration: float, harmonics: int,
+                 samples: int, margin: float, fmin: NDArray[np.float64] | None,
+                 fmax: NDArray[np.float64] | None, cols: list[int]) -> None:
+        self.m, self.centre, self.duration, self.H, self.samples = m, centre, duration, harmonics, samples
+        self.fmin, self.fmax, self.cols = fmin, fmax, cols
+        self.fn = model_functions(m.params, m.mode.name)
+        lo, hi = limit_bounds(m.params)
+        self.span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+        self.lo = np.where(np.isfinite(lo), lo + margin * self.span, -np.inf)
+        self.hi = np.where(np.isfinite(hi), hi - margin * self.span, np.inf)
+        self.t = np.linspace(0.0, duration, samples, endpoint=False)
+        self.unit = np.array([0.05 if c in ("theta", "phi") else 0.01 for c in m.mode.coordinates])
+
+    def motion(self, x: NDArray[np.float64]) -> FourierMotion:
+        n = len(self.centre)
+        a, b = _coefficients(x * np.repeat(self.unit, 2 * (self.H - 1)), n, self.H)
+        return FourierMotion(self.m.mode, self.centre, a, b, float(self.duration))
+
+    def objective(self, x: NDArray[np.float64]) -> float:
+        q, qd, qdd = self.motion(x).evaluate(self.t)
+        return _log_cond(regressor(self.m.mode.name, q, qd, qdd, params=self.m.params), self.cols)
+
+    def constraints(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Every entry >= 0 inside the limits (scaled by each limit's range)."""
+        q, qd, qdd = self.motion(x).evaluate(self.t)
+        N = self.samples
+        v = np.nan_to_num(np.asarray(self.fn["limits"].map(N)(q.T)).T, nan=-1e6)
+        rad = np.nan_to_num(np.asarray(self.fn["reach"].map(N)(q.T)[0]).T, nan=-1e6)
+        lo_ok, hi_ok = np.isfinite(self.lo), np.isfinite(self.hi)
+        out = [((v - self.lo) / self.span)[:, lo_ok].ravel(), ((self.hi - v) / self.span)[:, hi_ok].ravel(),
+               (rad / self.m.params.L**2 - 1e-3).ravel()]
+        if self.fmin is not None or self.fmax is not None:
+            try:
+                F = np.nan_to_num(np.asarray(self.m.forces(q, qd, qdd)), nan=1e6)
+            except RpmError:  # out of reach: the other constraints push back
+                F = np.full((N, 4), 1e6)
+            if self.fmin is not None:
+                out.append(((F - self.fmin) / (np.abs(self.fmin) + 1.0)).ravel())
+            if self.fmax is not None:
+                out.append(((self.fmax - F) / (np.abs(self.fmax) + 1.0)).ravel())
+        return np.concatenate(out)
+
+
+def excitation(mech: MechanismLike, *, duration: float, harmonics: int = 5, q0: ArrayLike | None = None,
+               fmin: ArrayLike | None = None, fmax: ArrayLike | None = None, samples: int = 80,
+               seed: int = 0, maxiter: int = 60, margin: float = 0.02) -> Excitation:
+    """A finite-Fourier-series excitation motion that minimises the condition number of the base regressor.
+
+    Parameters
+    ----------
+    mech : Mechanism or str
+        The mode (``1R2T`` or ``2R1T``) and the parameters whose limits bound the motion.
+    duration : float [s]
+        The period, start and end at rest at ``q0``.
+    harmonics : int
+        H, the number of harmonics (at least 2).
+    q0 : array, shape (n,), optional
+        The centre pose [rad, m]; default :data:`DEFAULT_CENTRES`.
+    fmin, fmax : array, shape (4,), optional
+        Force bounds [N, N, N, N m] on the forces of the default (pinv) split.
+    samples : int
+        Instants per period at which the condition number and the limits are evaluated.
+    seed : int
+        Seed of the start coefficients.
+    maxiter : int
+        SLSQP iterations.
+    margin : float
+        Share of each limit's range kept free at the sampled instants.
+
+    Raises
+    ------
+    InputError for bad options, WorkspaceError for a centre outside the limits or a result that
+    leaves them between the sampled instants, SolverError if no start motion inside the limits is found.
+    """
+    m = as_mechanism(mech)
+    mode = m.mode.name
+    _check_options(mode, duration, harmonics, samples)
+    n = m.mode.dof
+    centre = np.asarray(DEFAULT_CENTRES[mode] if q0 is None else q0, dtype=float).reshape(-1)
+    if centre.shape != (n,) or not np.isfinite(centre).all():
+        raise InputError(f"q0 must be {n} finite values, got {q0!r}")
+    m.state(centre[None, :], np.zeros((1, n)), np.zeros((1, n)), base=False)  # WorkspaceError if outside
+    rng = np.random.default_rng(seed)
+    base = _structural_base(mode, centre, m.params, rng)
+    pb = _Problem(m, centre, duration=float(duration), harmonics=harmonics, samples=samples, margin=margin,
+                  fmin=_bounds(fmin, "fmin"), fmax=_bounds(fmax, "fmax"), cols=list(base.independent))
+    x0 = 0.1 * rng.standard_normal(n * 2 * (harmonics - 1))
+    for _ in range(30):  # shrink the start into the limits
+        if np.all(pb.constraints(x0) >= 0):
+            break
+        x0 *= 0.5
+    else:
+        raise SolverError("no start motion inside the limits: move q0 away from the limits or the force bounds")
+    sol = scipy.optimize.minimize(pb.objective, x0, method="SLSQP",
+                                  constraints=[{"type": "ineq", "fun": pb.constraints}],
+                                  options={"maxiter": maxiter, "ftol": 1e-6})
+    x = sol.x if np.all(pb.constraints(sol.x) >= -1e-9) else x0
+    best = pb.motion(x)
+    # The limits at 1 kHz (between the sampled instants the margin covers small excursions).
+    tr = best.sample(max(1000.0, 4 * samples / duration))
+    m.state(tr.q, tr.qd, tr.qdd, base=False)
+    cond = float(np.exp(_log_cond(regressor(mode, tr.q, tr.qd, tr.qdd, params=m.params), pb.cols)))
+    LOGGER.info("excitation: condition number %.4g after %d SLSQP iterations (%s)", cond, sol.nit, sol.message)
+    return Excitation(best, cond, base)
+
+
+def trajectory_csv_text(trajectory: Trajectory) -> str:
+    """``t``, the mode's coordinates, ``d<name>`` and ``dd<name>``: the format ``solve --trajectory`` reads."""
+    names = trajectory.mode.coordinates
+    header = ["t", *names, *(f"d{c}" for c in names), *(f"dd{c}" for c in names)]
+    cols = [trajectory.t, *trajectory.q.T, *trajectory.qd.T, *trajectory.qdd.T]
+    return table_text(header, cols)
+
+
+def write_trajectory_csv(path: str | os.PathLike, trajectory: Trajectory) -> None:
+    """Write :func:`trajectory_csv_text` atomically."""
+    atomic_write_text(path, trajectory_csv_text(trajectory))

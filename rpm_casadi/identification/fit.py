@@ -1,0 +1,316 @@
+"""Weighted least squares of the base parameters, standard deviations, a physically consistent fit.
+
+Equations: at every sample ``J^T F = Y pi`` (n per sample; the left side is the measured forces
+mapped to the mode's coordinates, which does not depend on how the machine split them). Each
+sample is whitened by the Cholesky factor of ``J^T diag(sigma^2) J``, the covariance of
+``J^T F`` for independent force noise of standard deviation ``sigma_i`` per actuator, estimated
+from the data (:func:`noise_estimate`). Then
+
+1. the base parameters ``beta`` (:mod:`.base`) by least squares, with covariance
+   ``s^2 (A_b^T A_b)^-1`` (``s^2`` the whitened residual variance, about 1 when the noise
+   estimate is right);
+2. a full parameter set: the one nearest the prior (relative change, the unidentifiable
+   directions kept at the prior) with exactly those base parameters; if that breaks
+   physical consistency (a mass not positive, ``I_platform`` not positive definite, a negative
+   link or rotor inertia), a constrained least squares (:func:`scipy.optimize.least_squares`,
+   ``I_platform = C C^T`` by its Cholesky factor, bounds on the rest) instead.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+from numpy.typing import NDArray
+
+from ..description.parameters import Parameters
+from ..errors import InputError, ParameterError
+from ..mechanism.mechanism import Mechanism
+from ..mechanism.resolve import MechanismLike, as_mechanism
+from ..model.dynamics import model_functions
+from .base import RANK_TOLERANCE, BaseParameters, base_parameters
+from .data import Measurement, read_measurement
+from .regressor import INERTIAL_NAMES, inertial_vector, regressor, with_inertial
+
+__all__ = ["DataLike", "Check", "Identification", "identify", "noise_estimate"]
+
+LOGGER = logging.getLogger(__name__)
+
+#: What ``identify`` takes as data: a Measurement, a file name, or a sequence of either.
+DataLike = Measurement | str | Sequence[Measurement | str]
+
+#: The smallest mass the constrained fit allows [kg] (the plausibility bound of Parameters).
+_MIN_MASS = 1e-6
+
+
+def noise_estimate(F: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Model-free standard deviation of the noise of each column of ``F`` (N, k), shape (k,).
+
+    From the second differences, ``var(x[i+1] - 2 x[i] + x[i-1]) = 6 sigma^2`` for white noise,
+    taken robustly (1.4826 times the median absolute deviation). It assumes samples dense
+    against the motion, so that the signal's own second difference is small.
+    """
+    F = np.asarray(F, dtype=float)
+    if len(F) < 3:
+        raise InputError("a noise estimate needs at least 3 samples")
+    d2 = F[2:] - 2 * F[1:-1] + F[:-2]
+    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0)
+    return np.asarray(1.4826 * mad / np.sqrt(6.0), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Check:
+    """How well a parameter set predicts measured forces.
+
+    residual_rms : array, shape (4,)   RMS of measured minus predicted F (default pinv split) [N, N, N, N m]
+    tau_rms : array, shape (n,)        RMS of ``J^T F - tau`` (independent of the split) [N m, N]
+    noise : array, shape (4,)          the data's own noise estimate (:func:`noise_estimate`)
+    samples : int
+    """
+
+    residual_rms: NDArray[np.float64]
+    tau_rms: NDArray[np.float64]
+    noise: NDArray[np.float64]
+    samples: int
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The result of :func:`identify`.
+
+    Attributes
+    ----------
+    params : Parameters
+        The fitted parameters (geometry, g and limits of the prior), physically consistent.
+    prior : Parameters
+        The parameters the fit started from (its unidentifiable directions keep their values).
+    base : BaseParameters
+        Which combinations the data identify (``base.names()``, ``base.unidentifiable()``).
+    beta, beta_std : array, shape (nb,)
+        The base parameters by weighted least squares and their standard deviations [kg, kg m^2].
+    pi : array, shape (17,)
+        The fitted inertial parameters (:data:`~.regressor.INERTIAL_NAMES`).
+    sigma : array, shape (4,)
+        The per-actuator noise the weights assume [N, N, N, N m].
+    fit : Check
+        Residuals on the data fitted.
+    validation : Check or None
+        Residuals on held-out data (``validate=``).
+    constrained : bool
+        The plain least-squares parameters broke physical consistency, the constrained fit replaced them.
+    scale : float
+        ``s``, the whitened residual RMS (near 1 when the noise estimate explains the residuals).
+    """
+
+    params: Parameters
+    prior: Parameters
+    base: BaseParameters
+    beta: NDArray[np.float64]
+    beta_std: NDArray[np.float64]
+    pi: NDArray[np.float64]
+    sigma: NDArray[np.float64]
+    fit: Check
+    validation: Check | None = None
+    constrained: bool = False
+    scale: float = 1.0
+    mode: str = field(default="1R2T")
+
+    def summary(self) -> str:
+        """A plain-text report: the base parameters with their std, what is not identifiable, residuals."""
+        lines = [f"identification, mode {self.mode}, {self.fit.samples} samples, "
+                 f"{self.base.count} of {len(INERTIAL_NAMES)} combinations identifiable"
+                 + (" (constrained fit: the plain one was not physically consistent)" if self.constrained else "")]
+        lines.append("base parameters [kg, kg m^2]  estimate  std")
+        for name, b, s in zip(self.base.names(), self.beta, self.beta_std, strict=True):
+            lines.append(f"  {name} = {b:.6g} +- {s:.2g}")
+        if self.base.unidentifiable():
+            lines.append("not identifiable from these data (kept at the prior):")
+            lines += [f"  {u}" for u in self.base.unidentifiable()]
+        lines += _check_lines("fit", self.fit)
+        if self.validation is not None:
+            lines += _check_lines("held-out", self.validation)
+        return "\n".join(lines)
+
+    def check(self, data: DataLike) -> Check:
+        """Residuals of the fitted parameters on other measurements (of the same mode)."""
+        return _check(self.params, _measurements(data, self.mode), False)
+
+
+def _check_lines(what: str, c: Check) -> list[str]:
+    out = [f"{what}: residual RMS per actuator against the noise estimate ({c.samples} samples)"]
+    for i in range(4):
+        unit = "N m" if i == 3 else "N"
+        out.append(f"  f{i + 1}: {c.residual_rms[i]:.4g} {unit}  (noise {c.noise[i]:.4g} {unit})")
+    return out
+
+
+def _measurements(data: DataLike, mode: str) -> list[Measurement]:
+    items = [data] if isinstance(data, (Measurement, str)) else list(data)
+    if not items:
+        raise InputError("identify needs at least one measurement")
+    out = [d if isinstance(d, Measurement) else read_measurement(d, mode=mode) for d in items]
+    for d in out:
+        if not isinstance(d, Measurement):
+            raise InputError(f"expected a Measurement or a file name, got {type(d).__name__}")
+        if d.mode.name != mode:
+            raise InputError(f"{d.source}: a {d.mode.name} motion, expected {mode}")
+    return out
+
+
+def _stack(params: Parameters, data: list[Measurement]) -> tuple[NDArray[np.float64], ...]:
+    """Y (N, n, 17), J (N, 4, n), y = J^T F (N, n), F (N, 4), q, qd, qdd over all measurements."""
+    mode = data[0].mode.name
+    q = np.concatenate([d.q for d in data])
+    qd = np.concatenate([d.qd for d in data])
+    qdd = np.concatenate([d.qdd for d in data])
+    F = np.concatenate([d.F for d in data])
+    Y = regressor(mode, q, qd, qdd, params=params)
+    jac = model_functions(params, mode)["jacobian"]
+    J = np.asarray(jac.map(len(q))(q.T)).reshape(4, len(q), -1).transpose(1, 0, 2)
+    y = np.einsum("kin,ki->kn", J, F)
+    return Y, J, y, F, q, qd, qdd
+
+
+def _whiten(J: NDArray[np.float64], sigma: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per sample the inverse Cholesky factor of J^T diag(sigma^2) J, shape (N, n, n)."""
+    S = np.einsum("kin,i,kim->knm", J, sigma**2, J)
+    C = np.linalg.cholesky(S)
+    eye = np.broadcast_to(np.eye(J.shape[2]), S.shape)
+    return np.linalg.solve(C, eye)
+
+
+def _check(params: Parameters, data: list[Measurement], compiled: bool | None = None) -> Check:
+    mode = data[0].mode.name
+    mech = Mechanism(mode, params=params, compiled=compiled)
+    _, J, y, F, q, qd, qdd = _stack(params, data)
+    pred = np.asarray(mech.forces(q, qd, qdd))
+    tau = np.einsum("kin,ki->kn", J, pred)
+    noise = np.sqrt(np.mean([noise_estimate(d.F) ** 2 * len(d) for d in data], axis=0)
+                    * len(data) / len(F))
+    return Check(np.sqrt(np.mean((F - pred) ** 2, axis=0)), np.sqrt(np.mean((y - tau) ** 2, axis=0)),
+                 noise, len(F))
+
+
+def _consistent(params: Parameters, pi: NDArray[np.float64]) -> Parameters | None:
+    if np.any(pi[:7] < _MIN_MASS) or np.any(pi[13:] < 0):
+        return None
+    try:
+        return with_inertial(params, pi)
+    except ParameterError:
+        return None
+
+
+def _pi_of(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Constrained-fit variables -> pi: x holds the Cholesky factor of I_platform in place of its entries."""
+    c11, c21, c31, c22, c32, c33 = x[7:13]
+    C = np.array([[c11, 0, 0], [c21, c22, 0], [c31, c32, c33]])
+    T = C @ C.T
+    return np.concatenate([x[:7], [T[0, 0], T[0, 1], T[0, 2], T[1, 1], T[1, 2], T[2, 2]], x[13:]])
+
+
+def _constrained(R: NDArray[np.float64], c: NDArray[np.float64], prior: NDArray[np.float64],
+                 start: NDArray[np.float64], scale: NDArray[np.float64]) -> NDArray[np.float64]:
+    """min |R pi - c|^2 + small pull to the prior, pi physically consistent (see the module text)."""
+    reg = 1e-6 * np.linalg.norm(R) / np.sqrt(len(prior))
+
+    def residual(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        p = _pi_of(x)
+        return np.concatenate([R @ p - c, reg * (p - prior) / scale])
+
+    def to_x(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        T = np.array([[p[7], p[8], p[9]], [p[8], p[10], p[11]], [p[9], p[11], p[12]]])
+        w, V = np.linalg.eigh(T)
+        C = np.linalg.cholesky(V @ np.diag(np.maximum(w, 1e-3 * max(w.max(), 1e-12))) @ V.T)
+        x = p.copy()
+        x[7:13] = [C[0, 0], C[1, 0], C[2, 0], C[1, 1], C[2, 1], C[2, 2]]
+        x[:7] = np.maximum(x[:7], 2 * _MIN_MASS)
+        x[13:] = np.maximum(x[13:], 0.0)
+        return x
+
+    floor = np.sqrt(1e-9 * max(float(np.max(prior[7:13])), 1e-12))
+    lo = np.full(len(prior), -np.inf)
+    lo[:7] = _MIN_MASS
+    lo[[7, 10, 12]] = floor
+    lo[13:] = 0.0
+    x0 = np.maximum(to_x(start), lo + 1e-15)
+    sol = scipy.optimize.least_squares(residual, x0, bounds=(lo, np.inf), x_scale=np.sqrt(np.abs(x0)) + 1e-6,
+                                       xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000)
+    return _pi_of(sol.x)
+
+
+def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None = None,
+             validate: DataLike | None = None, sigma: NDArray[np.float64] | None = None,
+             tol: float = RANK_TOLERANCE, compiled: bool | None = None) -> Identification:
+    """Fit the masses and inertias to measured motions.
+
+    Parameters
+    ----------
+    mech : Mechanism or str
+        The mode the data were measured in, and the prior parameters (geometry, g and the values
+        of what the data cannot identify); a mode name builds one with ``params=``.
+    data : Measurement, file name, or a sequence of them
+        Measured motions (:func:`~.data.measurement`, :func:`~.data.read_measurement`), all in
+        the mechanism's mode.
+    validate : the same, optional
+        Held-out motions: :attr:`Identification.validation` gives the fitted model's residuals on them.
+    sigma : array, shape (4,), optional
+        The force noise per actuator [N, N, N, N m]; default estimated from the data
+        (:func:`noise_estimate`).
+    tol : float
+        Rank tolerance of the base-parameter QR (:func:`~.base.base_parameters`).
+    compiled : bool, optional
+        The backend of the force predictions (see :class:`~rpm_casadi.Mechanism`).
+
+    Returns
+    -------
+    Identification
+    """
+    m = as_mechanism(mech, params=params, compiled=compiled)
+    mode = m.mode.name
+    prior = m.params
+    meas = _measurements(data, mode)
+    Y, J, y, F, *_ = _stack(prior, meas)
+    N, n = y.shape
+    if N * n < len(INERTIAL_NAMES):
+        raise InputError(f"{N} samples give {N * n} equations, fewer than the {len(INERTIAL_NAMES)} parameters")
+    if sigma is None:
+        sig = np.sqrt(np.sum([noise_estimate(d.F) ** 2 * len(d) for d in meas], axis=0) / N)
+    else:
+        sig = np.asarray(sigma, dtype=float).reshape(-1)
+        if sig.shape != (4,) or not np.all(np.isfinite(sig)) or np.any(sig < 0):
+            raise InputError(f"sigma must be 4 finite values >= 0, got {sigma!r}")
+    # A noise-free column would make J^T diag(sigma^2) J singular: floor at a share of the largest.
+    floor = max(float(sig.max()), 1e-12 * max(float(np.abs(F).max()), 1.0)) * 1e-3
+    sig_w = np.maximum(sig, floor)
+    Wh = _whiten(J, sig_w)
+    A = np.einsum("knm,kmp->knp", Wh, Y).reshape(N * n, -1)
+    b = np.einsum("knm,km->kn", Wh, y).reshape(-1)
+    base = base_parameters(A, tol=tol)
+    Ab = A[:, list(base.independent)]
+    Q, R = np.linalg.qr(Ab)
+    beta = scipy.linalg.solve_triangular(R, Q.T @ b)
+    dof = max(N * n - base.count, 1)
+    s2 = float(np.sum((b - Ab @ beta) ** 2) / dof)
+    Rinv = scipy.linalg.solve_triangular(R, np.eye(base.count))
+    std = np.sqrt(s2 * np.sum(Rinv**2, axis=1))
+    # The full set nearest the prior (relative change) with these base parameters.
+    pi0 = inertial_vector(prior)
+    scale = np.abs(pi0) + 1e-9
+    B = base.map
+    pi = pi0 + scale * (np.linalg.pinv(B * scale) @ (beta - B @ pi0))
+    fitted = _consistent(prior, pi)
+    constrained = fitted is None
+    if fitted is None:
+        LOGGER.info("the least-squares parameters are not physically consistent: constrained fit")
+        Qf, Rf = np.linalg.qr(A)
+        cf = Qf.T @ b
+        pi = _constrained(Rf, cf, pi0, pi, scale)
+        fitted = with_inertial(prior, pi)
+    fit = _check(fitted, meas, m.compiled)
+    val = _check(fitted, _measurements(validate, mode), m.compiled) if validate is not None else None
+    return Identification(params=fitted, prior=prior, base=base, beta=beta, beta_std=std, pi=pi, sigma=sig,
+                          fit=fit, validation=val, constrained=constrained, scale=float(np.sqrt(s2)), mode=mode)
