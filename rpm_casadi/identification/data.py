@@ -5,7 +5,9 @@ A :class:`Measurement` comes from arrays (:func:`measurement`) or from a CSV in 
 column optional), the rate columns ``d<name>``, ``dd<name>`` optional, and the measured
 ``f1..f4`` [N, N, N, N m]. Missing rates are the derivatives of a smoothing spline of each pose
 coordinate (:func:`scipy.interpolate.make_smoothing_spline`, its smoothing chosen by generalised
-cross-validation), so that noisy poses do not give noisy accelerations.
+cross-validation), so that noisy poses do not give noisy accelerations. That spline is natural (its
+second derivative vanishes at both ends), so its accelerations are wrong near the ends: the
+samples within :data:`SPLINE_EDGE` of the samples of each end are then dropped.
 """
 
 from __future__ import annotations
@@ -22,10 +24,12 @@ from ..errors import InputError
 from ..io.motion_csv import read_motion_csv
 from ..io.table import read_table
 
-__all__ = ["FORCE_COLUMNS", "Measurement", "measurement", "read_measurement", "spline_rates"]
+__all__ = ["FORCE_COLUMNS", "SPLINE_EDGE", "Measurement", "measurement", "read_measurement", "spline_rates"]
 
 #: The measured force columns of a data file.
 FORCE_COLUMNS = ("f1", "f2", "f3", "f4")
+#: Share of the samples dropped at each end when the rates come from the smoothing spline (at least 3).
+SPLINE_EDGE = 0.03
 
 
 @dataclass(frozen=True)
@@ -65,7 +69,8 @@ def measurement(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, F: ArrayLike, q
                 qdd: ArrayLike | None = None, source: str = "<arrays>") -> Measurement:
     """A :class:`Measurement` from arrays (shapes as there); rates left out come from a smoothing spline.
 
-    ``qdd`` without ``qd`` takes both from the spline. Raises InputError for wrong shapes,
+    ``qdd`` without ``qd`` takes both from the spline; the samples near the ends are then dropped
+    (:data:`SPLINE_EDGE`). Raises InputError for wrong shapes,
     values that are not finite, or times not strictly increasing.
     """
     m = get_mode(mode)
@@ -89,6 +94,12 @@ def measurement(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, F: ArrayLike, q
     for name, v in (("qd", Qd), ("qdd", Qdd)):
         if v.shape != Q.shape or not np.isfinite(v).all():
             raise InputError(f"{source}: {name} must be finite with shape {Q.shape}, got {v.shape}")
+    if qdd is None:
+        e = max(3, int(np.ceil(SPLINE_EDGE * len(tt))))
+        if len(tt) <= 2 * e + 5:
+            raise InputError(f"{source}: {len(tt)} samples are too few for rates from a spline")
+        keep = slice(e, len(tt) - e)
+        return Measurement(m, tt[keep], Q[keep], Qd[keep], Qdd[keep], FF[keep], source)
     return Measurement(m, tt, Q, Qd, Qdd, FF, source)
 
 

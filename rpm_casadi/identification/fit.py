@@ -180,7 +180,7 @@ def _whiten(J: NDArray[np.float64], sigma: NDArray[np.float64]) -> NDArray[np.fl
     S = np.einsum("kin,i,kim->knm", J, sigma**2, J)
     C = np.linalg.cholesky(S)
     eye = np.broadcast_to(np.eye(J.shape[2]), S.shape)
-    return np.linalg.solve(C, eye)
+    return np.asarray(np.linalg.solve(C, eye), dtype=np.float64)
 
 
 def _check(params: Parameters, data: list[Measurement], compiled: bool | None = None) -> Check:

@@ -1,0 +1,167 @@
+"""Identification: the regressor, the base parameters, the weighted and constrained fits (issue 20)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rpm_casadi as rc
+from rpm_casadi.identification import (
+    INERTIAL_NAMES,
+    base_parameters,
+    identify,
+    inertial_vector,
+    measurement,
+    noise_estimate,
+    regressor,
+    with_inertial,
+)
+from rpm_casadi.model.parametric import parameter_vector, parametric_functions
+
+from reference import grad_potential, mass_matrix, random_poses
+
+P = rc.DEFAULT_PARAMETERS
+#: A parameter set unlike the defaults: every mass off by 30-60 %.
+TRUE = P.replace(m_platform=P.m_platform * 1.5, m_links=tuple(np.multiply(P.m_links, (0.6, 1.4, 1.45))),
+                 m_sliders=tuple(np.multiply(P.m_sliders, (1.6, 0.65, 1.3))), I_rotor=1.6e-4)
+SIGMA = np.array([0.02, 0.02, 0.02, 0.002])
+CENTRES = {"1R2T": (0.05, -0.01, 0.24), "2R1T": (0.05, 0.05, 0.24)}
+
+
+def _motion(mode: str, amp, w, *, T: float = 4.0, N: int = 1500, centre=None):
+    t = np.linspace(0.0, T, N)
+    amp, w = np.asarray(amp), np.asarray(w)
+    ph = np.outer(t, w)
+    q = np.asarray(centre if centre is not None else CENTRES[mode]) + amp * np.sin(ph)
+    return t, q, amp * w * np.cos(ph), -amp * w**2 * np.sin(ph)
+
+
+def _data(mode: str, amp, w, rng, *, params=TRUE, noise=SIGMA, **kw):
+    t, q, qd, qdd = _motion(mode, amp, w, **kw)
+    F = rc.solve_trajectory(rc.Trajectory(mode, t, q, qd=qd, qdd=qdd), params, compiled=False).F
+    return measurement(mode, t, q, F=F + noise * rng.standard_normal(F.shape), qd=qd, qdd=qdd)
+
+
+A1 = ((0.1, 0.03, 0.02), (3.1, 4.3, 5.7))
+A2 = ((0.08, 0.04, 0.015), (2.3, 5.1, 3.7))
+A2R = ((0.1, 0.1, 0.02), (3.1, 4.3, 5.7))
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_regressor_linear_against_reference(mode, rng):
+    """Y(q, 0, qdd) pi = M qdd + G of the independent numpy model, at random pi; and tau(p) = Y pi exactly."""
+    f = parametric_functions(mode)["inverse_dynamics"]
+    for q in random_poses(mode, rng, 3):
+        pi = inertial_vector(P) * rng.uniform(0.4, 1.6, len(INERTIAL_NAMES))
+        pi[7:13] = inertial_vector(P)[7:13] * rng.uniform(0.5, 1.5)  # a positive-definite platform tensor
+        p = with_inertial(P, pi)
+        qdd, qd = rng.standard_normal(3), rng.standard_normal(3)
+        Y0 = regressor(mode, q[None], np.zeros((1, 3)), qdd[None], params=P)[0]
+        expected = mass_matrix(mode, q, p) @ qdd + grad_potential(mode, q, p)
+        np.testing.assert_allclose(Y0 @ pi, expected, rtol=1e-6, atol=1e-8)
+        Y = regressor(mode, q[None], qd[None], qdd[None], params=P)[0]
+        tau = np.asarray(f(q, qd, qdd, parameter_vector(p))).ravel()
+        np.testing.assert_allclose(Y @ pi, tau, rtol=1e-12, atol=1e-12)
+
+
+def test_with_inertial_round_trip():
+    pi = inertial_vector(TRUE)
+    assert np.array_equal(inertial_vector(with_inertial(P, pi)), pi)
+    assert with_inertial(P, pi).m_links == TRUE.m_links
+
+
+@pytest.mark.parametrize(("mode", "amp"), [("1R2T", A1), ("2R1T", A2R)])
+def test_base_parameters_match_svd(mode, amp):
+    t, q, qd, qdd = _motion(mode, *amp, N=400)
+    A = regressor(mode, q, qd, qdd, params=P).reshape(-1, len(INERTIAL_NAMES))
+    base = base_parameters(A)
+    norms = np.linalg.norm(A, axis=0)
+    As = A / np.where(norms > 0, norms, 1.0)
+    U, s, Vt = np.linalg.svd(As)
+    rank = int(np.sum(s > 1e-8 * s[0]))
+    assert base.count == rank
+    assert base.count == {"1R2T": 10, "2R1T": 15}[mode]
+    # The unidentifiable directions span the SVD's null space (in scaled coordinates).
+    N = base.nullspace * np.where(norms > 0, norms, 1.0)[:, None]
+    V0 = Vt[rank:].T
+    assert np.linalg.matrix_rank(np.column_stack([N, V0]), tol=1e-8) == len(INERTIAL_NAMES) - rank
+    assert np.abs(A @ base.nullspace).max() < 1e-10 * np.abs(A).max()
+    # beta predicts what pi predicts.
+    pi = inertial_vector(TRUE)
+    np.testing.assert_allclose(A[:, list(base.independent)] @ base.beta(pi), A @ pi, atol=1e-12)
+    if mode == "1R2T":  # the platform turns about y only: its other inertias cannot be seen
+        assert {"I_platform[xx]", "I_platform[zz]"} <= set(base.unidentifiable())
+
+
+@pytest.mark.parametrize(("mode", "amp"), [("1R2T", A1), ("2R1T", A2R)])
+def test_exact_data_recover_base_parameters(mode, amp, rng):
+    data = _data(mode, *amp, rng, noise=0.0, N=600)
+    res = identify(mode, data, compiled=False)
+    truth = res.base.beta(inertial_vector(TRUE))
+    np.testing.assert_allclose(res.beta, truth, rtol=1e-8, atol=1e-8 * np.abs(truth).max())
+    assert res.fit.residual_rms.max() < 1e-8
+
+
+def test_noisy_data_predict_held_out_motion_within_noise(rng):
+    mode = "1R2T"
+    res = identify(mode, _data(mode, *A1, rng), validate=_data(mode, *A2, rng), compiled=False)
+    assert res.validation is not None
+    # Within the noise: the residual RMS of the held-out motion is the noise itself (to 10 %).
+    assert np.all(res.validation.residual_rms < 1.1 * SIGMA)
+    assert np.all(res.fit.noise == pytest.approx(SIGMA, rel=0.15))
+    assert 0.8 < res.scale < 1.2
+    # The prior (the paper's masses) does not predict it: the check can fail.
+    prior = identify(mode, _data(mode, *A1, rng, params=P), compiled=False).check(_data(mode, *A2, rng))
+    assert np.any(prior.residual_rms > 3 * SIGMA)
+    # Each base estimate within 4 standard deviations of the truth.
+    truth = res.base.beta(inertial_vector(TRUE))
+    assert np.all(np.abs(res.beta - truth) < 4 * res.beta_std)
+    assert res.params.m_links != P.m_links
+
+
+def test_constrained_fit_keeps_parameters_physical(rng):
+    """A rotor inertia near 0 and noisy f4: the plain estimate goes negative, the constrained one does not."""
+    mode = "1R2T"
+    true = TRUE.replace(I_rotor=1e-7)
+    noise = np.array([0.02, 0.02, 0.02, 0.05])
+    for seed in range(20):
+        r = np.random.default_rng(seed)
+        data = _data(mode, *A1, r, params=true, noise=noise, N=400)
+        res = identify(mode, data, compiled=False)
+        k = res.base.names().index("I_rotor")
+        if res.beta[k] < 0:
+            break
+    else:
+        pytest.fail("no seed gave a negative plain estimate")
+    assert res.constrained
+    assert res.params.I_rotor >= 0 and min(res.params.m_sliders) > 0
+    assert np.linalg.eigvalsh(np.array(res.params.I_platform)).min() > 0
+    assert np.all(res.fit.residual_rms < 1.1 * noise)
+
+
+def test_noise_estimate(rng):
+    t = np.linspace(0, 2, 4000)
+    F = np.column_stack([np.sin(3 * t), t**2]) + [0.01, 0.3] * rng.standard_normal((4000, 2))
+    np.testing.assert_allclose(noise_estimate(F), [0.01, 0.3], rtol=0.1)
+
+
+def test_rates_from_spline(rng):
+    """Without rates, a smoothing spline of the poses: the fit stays within the noise."""
+    mode = "1R2T"
+    d = _data(mode, *A1, rng)
+    res = identify(mode, measurement(mode, d.t, d.q, F=d.F), compiled=False)
+    assert np.all(res.fit.residual_rms < 1.2 * SIGMA)
+
+
+def test_bad_inputs(rng):
+    d = _data("1R2T", *A1, rng, N=50)
+    with pytest.raises(rc.InputError, match="expected 2R1T"):
+        identify("2R1T", d, compiled=False)
+    with pytest.raises(rc.InputError, match="F must have shape"):
+        measurement("1R2T", d.t, d.q, F=d.F[:, :3])
+    with pytest.raises(rc.InputError, match="strictly increasing"):
+        measurement("1R2T", d.t[::-1], d.q, F=d.F)
+    with pytest.raises(rc.InputError, match="at least one"):
+        identify("1R2T", [], compiled=False)
+    with pytest.raises(rc.InputError, match="sigma"):
+        identify("1R2T", d, sigma=[1.0, -1.0, 1.0, 1.0], compiled=False)
