@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import rpm_casadi as rc
+from reference import grad_potential, mass_matrix, random_poses
 from rpm_casadi.identification import (
     INERTIAL_NAMES,
     base_parameters,
@@ -17,8 +18,6 @@ from rpm_casadi.identification import (
     with_inertial,
 )
 from rpm_casadi.model.parametric import parameter_vector, parametric_functions
-
-from reference import grad_potential, mass_matrix, random_poses
 
 P = rc.DEFAULT_PARAMETERS
 #: A parameter set unlike the defaults: every mass off by 30-60 %.

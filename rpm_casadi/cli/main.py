@@ -16,7 +16,18 @@ from typing import NoReturn
 
 from .._version import __version__
 from ..errors import InputError, RpmError, WorkspaceError
-from . import capability_cmd, codegen_cmd, dme_cmd, optimize_cmd, params_cmd, solve_cmd, sweep_cmd, verify_cmd
+from . import (
+    capability_cmd,
+    codegen_cmd,
+    dme_cmd,
+    excite_cmd,
+    identify_cmd,
+    optimize_cmd,
+    params_cmd,
+    solve_cmd,
+    sweep_cmd,
+    verify_cmd,
+)
 from .exit_codes import (
     EXIT_BROKEN_PIPE,
     EXIT_ERROR,
@@ -32,7 +43,8 @@ __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_
            "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE", "EXIT_TERMINATED"]
 
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
-COMMANDS = [solve_cmd, optimize_cmd, dme_cmd, capability_cmd, verify_cmd, codegen_cmd, params_cmd, sweep_cmd]
+COMMANDS = [solve_cmd, optimize_cmd, dme_cmd, capability_cmd, verify_cmd, codegen_cmd, params_cmd, sweep_cmd,
+            identify_cmd, excite_cmd]
 
 
 class _Parser(argparse.ArgumentParser):

@@ -65,6 +65,20 @@ def spline_rates(t: NDArray[np.float64], q: NDArray[np.float64]) -> tuple[NDArra
     return qd, qdd
 
 
+def _rates(t: NDArray[np.float64], Q: NDArray[np.float64], qd: ArrayLike | None, qdd: ArrayLike | None,
+           source: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    if qd is None or qdd is None:
+        Qd, Qdd = spline_rates(t, Q)
+        if qd is not None:
+            Qd = np.asarray(qd, dtype=float)
+    else:
+        Qd, Qdd = np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float)
+    for name, v in (("qd", Qd), ("qdd", Qdd)):
+        if v.shape != Q.shape or not np.isfinite(v).all():
+            raise InputError(f"{source}: {name} must be finite with shape {Q.shape}, got {v.shape}")
+    return Qd, Qdd
+
+
 def measurement(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, F: ArrayLike, qd: ArrayLike | None = None,
                 qdd: ArrayLike | None = None, source: str = "<arrays>") -> Measurement:
     """A :class:`Measurement` from arrays (shapes as there); rates left out come from a smoothing spline.
@@ -85,16 +99,8 @@ def measurement(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, F: ArrayLike, q
         raise InputError(f"{source}: times, poses and forces must be finite")
     if len(tt) < 2 or np.any(np.diff(tt) <= 0):
         raise InputError(f"{source}: the times must be strictly increasing (at least 2 samples)")
+    Qd, Qdd = _rates(tt, Q, qd, qdd, source)
     if qd is None or qdd is None:
-        Qd, Qdd = spline_rates(tt, Q)
-        if qd is not None:
-            Qd = np.asarray(qd, dtype=float)
-    else:
-        Qd, Qdd = np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float)
-    for name, v in (("qd", Qd), ("qdd", Qdd)):
-        if v.shape != Q.shape or not np.isfinite(v).all():
-            raise InputError(f"{source}: {name} must be finite with shape {Q.shape}, got {v.shape}")
-    if qdd is None:
         e = max(3, int(np.ceil(SPLINE_EDGE * len(tt))))
         if len(tt) <= 2 * e + 5:
             raise InputError(f"{source}: {len(tt)} samples are too few for rates from a spline")

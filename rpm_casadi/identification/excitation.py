@@ -200,7 +200,8 @@ class _Problem:
         return np.concatenate(out)
 
 
-def excitation(mech: MechanismLike, *, duration: float, harmonics: int = 5, q0: ArrayLike | None = None,
+def excitation(mech: MechanismLike, *, duration: float, params: Parameters | None = None, harmonics: int = 5,
+               q0: ArrayLike | None = None,
                fmin: ArrayLike | None = None, fmax: ArrayLike | None = None, samples: int = 80,
                seed: int = 0, maxiter: int = 60, margin: float = 0.02) -> Excitation:
     """A finite-Fourier-series excitation motion that minimises the condition number of the base regressor.
@@ -211,6 +212,8 @@ def excitation(mech: MechanismLike, *, duration: float, harmonics: int = 5, q0: 
         The mode (``1R2T`` or ``2R1T``) and the parameters whose limits bound the motion.
     duration : float [s]
         The period, start and end at rest at ``q0``.
+    params : Parameters, optional
+        With a mode name: the parameters (default the paper's).
     harmonics : int
         H, the number of harmonics (at least 2).
     q0 : array, shape (n,), optional
@@ -231,7 +234,7 @@ def excitation(mech: MechanismLike, *, duration: float, harmonics: int = 5, q0: 
     InputError for bad options, WorkspaceError for a centre outside the limits or a result that
     leaves them between the sampled instants, SolverError if no start motion inside the limits is found.
     """
-    m = as_mechanism(mech)
+    m = as_mechanism(mech, params=params)
     mode = m.mode.name
     _check_options(mode, duration, harmonics, samples)
     n = m.mode.dof

@@ -135,6 +135,10 @@ class Identification:
             lines += _check_lines("held-out", self.validation)
         return "\n".join(lines)
 
+    def predictions(self, data: DataLike) -> list[tuple[Measurement, NDArray[np.float64]]]:
+        """Each measurement with the forces the fitted parameters predict for it (N, 4), default pinv split."""
+        return [(d, _predict(self.params, [d], False)) for d in _measurements(data, self.mode)]
+
     def check(self, data: DataLike) -> Check:
         """Residuals of the fitted parameters on other measurements (of the same mode)."""
         return _check(self.params, _measurements(data, self.mode), False)
@@ -183,11 +187,16 @@ def _whiten(J: NDArray[np.float64], sigma: NDArray[np.float64]) -> NDArray[np.fl
     return np.asarray(np.linalg.solve(C, eye), dtype=np.float64)
 
 
+def _predict(params: Parameters, data: list[Measurement], compiled: bool | None) -> NDArray[np.float64]:
+    """The forces ``params`` predict (default split) at the samples of ``data``, shape (N, 4)."""
+    mech = Mechanism(data[0].mode.name, params=params, compiled=compiled)
+    q, qd, qdd = (np.concatenate([getattr(d, k) for d in data]) for k in ("q", "qd", "qdd"))
+    return np.asarray(mech.forces(q, qd, qdd), dtype=np.float64)
+
+
 def _check(params: Parameters, data: list[Measurement], compiled: bool | None = None) -> Check:
-    mode = data[0].mode.name
-    mech = Mechanism(mode, params=params, compiled=compiled)
-    _, J, y, F, q, qd, qdd = _stack(params, data)
-    pred = np.asarray(mech.forces(q, qd, qdd))
+    _, J, y, F, *_ = _stack(params, data)
+    pred = _predict(params, data, compiled)
     tau = np.einsum("kin,ki->kn", J, pred)
     noise = np.sqrt(np.mean([noise_estimate(d.F) ** 2 * len(d) for d in data], axis=0)
                     * len(data) / len(F))

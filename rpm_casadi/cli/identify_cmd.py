@@ -1,0 +1,65 @@
+"""``rpm-casadi identify``: fit the masses and inertias to measured forces (docs/identification.md)."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+
+from ..errors import InputError
+from ..identification import Identification, identify, read_measurement
+from ..io.atomic import atomic_write_files, write_text
+from ..io.targets import check_output_paths
+from ..plotting.backend import checked_figure_format
+from ..plotting.identification import render_fit
+from .checks import operation_mode, output_path
+from .outputs import load_params
+
+__all__ = ["fitted_toml", "register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "identify", help="fit masses and inertias to measured forces",
+        description="Fit the body masses and inertias to measured motions: CSV files in the format of "
+        "`rpm-casadi solve` (t, the mode's pose columns, rate columns optional, measured f1..f4; SI). "
+        "Prints the identifiable combinations with their standard deviations, those the data cannot "
+        "identify, and the residual RMS per actuator against the noise estimated from the data. "
+        "Writes a parameter file that --params loads back.")
+    p.add_argument("data", nargs="+", metavar="DATA.csv", help="measured motions (one mode)")
+    p.add_argument("--mode", required=True, help="1R2T or 2R1T (any case)")
+    p.add_argument("--params", metavar="FILE",
+                   help="prior parameters: geometry, g, and the values of what the data cannot identify")
+    p.add_argument("--out", type=output_path, required=True, metavar="FILE", help="fitted parameters (TOML)")
+    p.add_argument("--plot", type=output_path, metavar="FILE", help="figure of measured and fitted forces")
+    p.add_argument("--validate", metavar="FILE", action="append", default=[],
+                   help="held-out motion: report the fitted model's residuals on it (repeatable)")
+    p.set_defaults(func=run)
+
+
+def fitted_toml(result: Identification, sources: list[str]) -> str:
+    """The fitted parameters as TOML, preceded by a comment block with the fit quality."""
+    head = ["# Fitted by `rpm-casadi identify` from " + ", ".join(sources) + "."]
+    head += ["# " + line for line in result.summary().splitlines()]
+    return "\n".join(head) + "\n\n" + result.params.to_toml()
+
+
+def run(args: argparse.Namespace) -> int:
+    mode = operation_mode(args.mode)
+    fmt = checked_figure_format(args.plot) if args.plot else None
+    outputs = [("--out", args.out)] + ([("--plot", args.plot)] if args.plot else [])
+    check_output_paths(outputs)
+    for f in [*args.data, *args.validate]:
+        if f in (args.out, args.plot):
+            raise InputError(f"{f} is both an input and an output")
+    prior = load_params(args)
+    data = [read_measurement(f, mode=mode.name) for f in args.data]
+    held = [read_measurement(f, mode=mode.name) for f in args.validate]
+    result = identify(mode.name, data, params=prior, validate=held or None)
+    items = [(args.out, lambda tmp: write_text(tmp, fitted_toml(result, list(args.data))))]
+    if args.plot:
+        preds = result.predictions(data + held)
+        items.append((args.plot, functools.partial(render_fit, preds, fmt=fmt or "png")))
+    atomic_write_files(items)
+    print(result.summary())
+    print("wrote " + ", ".join(p for _, p in outputs))
+    return 0

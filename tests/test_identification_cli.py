@@ -1,0 +1,103 @@
+"""``rpm-casadi identify`` and ``rpm-casadi excite``, in-process; and the excitation motion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rpm_casadi as rc
+from rpm_casadi.cli.main import main
+from rpm_casadi.identification import excitation, identify, inertial_vector, read_measurement, regressor
+from rpm_casadi.io.forces_csv import read_forces_csv
+from rpm_casadi.io.table import table_text
+
+P = rc.DEFAULT_PARAMETERS
+TRUE = P.replace(m_platform=P.m_platform * 1.4, m_links=tuple(np.multiply(P.m_links, (0.6, 1.35, 1.5))),
+                 m_sliders=tuple(np.multiply(P.m_sliders, (1.5, 0.7, 1.3))))
+SIGMA = np.array([0.02, 0.02, 0.02, 0.002])
+
+
+def _measured_csv(tmp_path, name, amp, w, rng, *, rates=True, N=1200):
+    """A solve-format CSV of a motion of TRUE with noisy f1..f4 (the forces by `rpm-casadi solve`)."""
+    t = np.linspace(0.0, 3.0, N)
+    ph = np.outer(t, w)
+    q = np.array([0.05, -0.01, 0.24]) + np.multiply(amp, np.sin(ph))
+    motion = tmp_path / f"{name}-motion.csv"
+    motion.write_text(table_text(["t", "theta", "x", "z"], [t, *q.T]))
+    truefile = tmp_path / "true.toml"
+    TRUE.save(truefile)
+    out = tmp_path / f"{name}-solve.csv"
+    assert main(["solve", "--trajectory", str(motion), "--mode", "1R2T", "--params", str(truefile),
+                 "--out", str(out), "--no-plot"]) == 0
+    cols = read_forces_csv(out)
+    F = np.column_stack([cols[f"f{i}"] for i in range(1, 5)])
+    noisy = F + SIGMA * rng.standard_normal(F.shape)
+    keep = [h for h in cols if h not in ("f1", "f2", "f3", "f4")]
+    if not rates:
+        keep = [h for h in keep if not h.startswith("d") or h.startswith("d") and h[1:].isdigit()]
+    meas = tmp_path / f"{name}.csv"
+    meas.write_text(table_text(keep + ["f1", "f2", "f3", "f4"], [cols[h] for h in keep] + list(noisy.T)))
+    return meas, F
+
+
+def test_identify_command(tmp_path, rng, capsys):
+    fit, _ = _measured_csv(tmp_path, "fit", (0.1, 0.03, 0.02), (3.1, 4.3, 5.7), rng)
+    held, held_true = _measured_csv(tmp_path, "held", (0.08, 0.04, 0.015), (2.3, 5.1, 3.7), rng, rates=False)
+    out = tmp_path / "fitted.toml"
+    capsys.readouterr()
+    assert main(["identify", str(fit), "--mode", "1r2t", "--out", str(out), "--validate", str(held),
+                 "--plot", str(tmp_path / "fit.png")]) == 0
+    text = capsys.readouterr().out
+    assert "held-out" in text and "f4:" in text and "not identifiable" in text
+    assert (tmp_path / "fit.png").stat().st_size > 1000
+    body = out.read_text()
+    assert body.startswith("# Fitted by `rpm-casadi identify`") and "# fit: residual RMS" in body
+    fitted = rc.load_parameters(out)  # loads back as --params
+    # The fitted model predicts the held-out motion's noise-free forces far inside the noise.
+    d = read_measurement(held, mode="1R2T")
+    pred = rc.Mechanism("1R2T", fitted, compiled=False).forces(d.q, d.qd, d.qdd)
+    # the file's rates were dropped: the spline trims the ends, align the truth by time
+    tt = read_forces_csv(held)["t"]
+    truth = held_true[np.searchsorted(tt, d.t)]
+    assert np.all(np.sqrt(np.mean((pred - truth) ** 2, axis=0)) < 0.5 * SIGMA)
+    # The same as the Python call.
+    res = identify("1R2T", [str(fit)], compiled=False)
+    np.testing.assert_allclose(inertial_vector(fitted), res.pi, rtol=1e-9, atol=1e-12)
+
+
+def test_identify_command_errors(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,theta,x,z\n0,0,0,0.24\n1,0,0,0.24\n")
+    assert main(["identify", str(bad), "--mode", "1R2T", "--out", str(tmp_path / "o.toml")]) == 2
+    assert "f1" in capsys.readouterr().err
+    assert main(["identify", str(bad), "--mode", "4DOF", "--out", str(tmp_path / "o.toml")]) == 2
+
+
+def test_excite_command_feeds_solve(tmp_path):
+    out = tmp_path / "excite.csv"
+    assert main(["excite", "--mode", "1R2T", "--duration", "2", "--harmonics", "3", "--out", str(out)]) == 0
+    assert main(["solve", "--trajectory", str(out), "--mode", "1R2T", "--out", str(tmp_path / "s.csv"),
+                 "--no-plot"]) == 0
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_excitation_conditions_better_than_paper_motion(mode):
+    ex = excitation(mode, duration=3.0, harmonics=4)
+    m = ex.motion
+    for t in (0.0, m.duration):  # at rest at q0, both ends
+        q, qd, qdd = m.evaluate([t])
+        np.testing.assert_allclose(q[0], m.q0, atol=1e-12)
+        np.testing.assert_allclose(qd[0], 0, atol=1e-12)
+        np.testing.assert_allclose(qdd[0], 0, atol=1e-10)
+    tr = m.sample(2000.0)
+    rc.Mechanism(mode, compiled=False).state(tr.q, tr.qd, tr.qdd, base=False)  # inside every limit
+    cols = list(ex.base.independent)
+
+    def cond(q, qd, qdd):
+        A = regressor(mode, q, qd, qdd, params=P)[:, :, cols].reshape(-1, len(cols))
+        return np.linalg.cond(A / np.linalg.norm(A, axis=0))
+
+    at1k = m.sample(1000.0)
+    assert cond(at1k.q, at1k.qd, at1k.qdd) == pytest.approx(ex.cond, rel=1e-9)
+    paper = rc.paper_motion(mode, 3.0).sample(500.0)
+    assert ex.cond < 0.3 * cond(paper.q, paper.qd, paper.qdd)
