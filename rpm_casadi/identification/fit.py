@@ -253,7 +253,7 @@ def _constrained(R: NDArray[np.float64], c: NDArray[np.float64], prior: NDArray[
 
 def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None = None,
              validate: DataLike | None = None, sigma: NDArray[np.float64] | None = None,
-             tol: float = RANK_TOLERANCE, compiled: bool | None = None) -> Identification:
+             tol: float = RANK_TOLERANCE, compiled: bool | None = False) -> Identification:
     """Fit the masses and inertias to measured motions.
 
     Parameters
@@ -271,8 +271,10 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
         (:func:`noise_estimate`).
     tol : float
         Rank tolerance of the base-parameter QR (:func:`~.base.base_parameters`).
-    compiled : bool, optional
-        The backend of the force predictions (see :class:`~rpm_casadi.Mechanism`).
+    compiled : bool or None
+        The backend of the force predictions (see :class:`~rpm_casadi.Mechanism`). Default False
+        (the SX virtual machine): the fitted parameters are a new set, and compiling a core for
+        them takes longer than the predictions.
 
     Returns
     -------
