@@ -29,7 +29,7 @@ __all__ = ["BaseParameters", "base_parameters", "RANK_TOLERANCE"]
 RANK_TOLERANCE = 1e-8
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class BaseParameters:
     """The base parameters of a stacked regressor.
 
@@ -114,4 +114,5 @@ def base_parameters(A: NDArray[np.float64], *, tol: float = RANK_TOLERANCE) -> B
     order = np.argsort(ind)  # base columns in the order of pi
     dep_order = np.argsort(dep)
     K = K[order][:, dep_order]
-    return BaseParameters(tuple(int(i) for i in np.sort(ind)), tuple(int(i) for i in np.sort(dep)), K)
+    return BaseParameters(independent=tuple(int(i) for i in np.sort(ind)),
+                          dependent=tuple(int(i) for i in np.sort(dep)), K=K)

@@ -32,7 +32,7 @@ FORCE_COLUMNS = ("f1", "f2", "f3", "f4")
 SPLINE_EDGE = 0.03
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Measurement:
     """One measured motion in one mode.
 
@@ -105,8 +105,8 @@ def measurement(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, F: ArrayLike, q
         if len(tt) <= 2 * e + 5:
             raise InputError(f"{source}: {len(tt)} samples are too few for rates from a spline")
         keep = slice(e, len(tt) - e)
-        return Measurement(m, tt[keep], Q[keep], Qd[keep], Qdd[keep], FF[keep], source)
-    return Measurement(m, tt, Q, Qd, Qdd, FF, source)
+        return Measurement(mode=m, t=tt[keep], q=Q[keep], qd=Qd[keep], qdd=Qdd[keep], F=FF[keep], source=source)
+    return Measurement(mode=m, t=tt, q=Q, qd=Qd, qdd=Qdd, F=FF, source=source)
 
 
 def read_measurement(path: str | os.PathLike, *, mode: str | None = None) -> Measurement:

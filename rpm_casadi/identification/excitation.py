@@ -47,7 +47,7 @@ _DEG = math.pi / 180
 DEFAULT_CENTRES = {"1R2T": (5 * _DEG, -0.015, 0.24), "2R1T": (5 * _DEG, 5 * _DEG, 0.24)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class FourierMotion:
     """A finite-Fourier-series motion (see the module text); a :class:`~rpm_casadi.MotionLike`.
 
@@ -92,7 +92,7 @@ class FourierMotion:
         return Trajectory(self.mode, t, q, qd=qd, qdd=qdd)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Excitation:
     """The result of :func:`excitation`.
 
@@ -173,7 +173,7 @@ class _Problem:
     def motion(self, x: NDArray[np.float64]) -> FourierMotion:
         n = len(self.centre)
         a, b = _coefficients(x * np.repeat(self.unit, 2 * (self.H - 1)), n, self.H)
-        return FourierMotion(self.m.mode, self.centre, a, b, float(self.duration))
+        return FourierMotion(mode=self.m.mode, q0=self.centre, a=a, b=b, duration=float(self.duration))
 
     def objective(self, x: NDArray[np.float64]) -> float:
         q, qd, qdd = self.motion(x).evaluate(self.t)
@@ -263,7 +263,7 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
     m.state(tr.q, tr.qd, tr.qdd, base=False)
     cond = float(np.exp(_log_cond(regressor(mode, tr.q, tr.qd, tr.qdd, params=m.params), pb.cols)))
     LOGGER.info("excitation: condition number %.4g after %d SLSQP iterations (%s)", cond, sol.nit, sol.message)
-    return Excitation(best, cond, base)
+    return Excitation(motion=best, cond=cond, base=base)
 
 
 def trajectory_csv_text(trajectory: Trajectory) -> str:

@@ -62,7 +62,7 @@ def noise_estimate(F: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(1.4826 * mad / np.sqrt(6.0), dtype=np.float64)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Check:
     """How well a parameter set predicts measured forces.
 
@@ -78,7 +78,7 @@ class Check:
     samples: int
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Identification:
     """The result of :func:`identify`.
 
@@ -198,10 +198,14 @@ def _check(params: Parameters, data: list[Measurement], compiled: bool | None = 
     _, J, y, F, *_ = _stack(params, data)
     pred = _predict(params, data, compiled)
     tau = np.einsum("kin,ki->kn", J, pred)
-    noise = np.sqrt(np.mean([noise_estimate(d.F) ** 2 * len(d) for d in data], axis=0)
-                    * len(data) / len(F))
-    return Check(np.sqrt(np.mean((F - pred) ** 2, axis=0)), np.sqrt(np.mean((y - tau) ** 2, axis=0)),
-                 noise, len(F))
+    return Check(residual_rms=np.sqrt(np.mean((F - pred) ** 2, axis=0)),
+                 tau_rms=np.sqrt(np.mean((y - tau) ** 2, axis=0)), noise=_pooled_noise(data), samples=len(F))
+
+
+def _pooled_noise(data: list[Measurement]) -> NDArray[np.float64]:
+    """The noise estimate of each actuator over several measurements (variances weighted by length), (4,)."""
+    var = np.sum([noise_estimate(d.F) ** 2 * len(d) for d in data], axis=0) / sum(len(d) for d in data)
+    return np.asarray(np.sqrt(var), dtype=np.float64)
 
 
 def _consistent(params: Parameters, pi: NDArray[np.float64]) -> Parameters | None:
@@ -289,7 +293,7 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     if N * n < len(INERTIAL_NAMES):
         raise InputError(f"{N} samples give {N * n} equations, fewer than the {len(INERTIAL_NAMES)} parameters")
     if sigma is None:
-        sig = np.sqrt(np.sum([noise_estimate(d.F) ** 2 * len(d) for d in meas], axis=0) / N)
+        sig = _pooled_noise(meas)
     else:
         sig = np.asarray(sigma, dtype=float).reshape(-1)
         if sig.shape != (4,) or not np.all(np.isfinite(sig)) or np.any(sig < 0):
