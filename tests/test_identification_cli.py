@@ -80,6 +80,7 @@ def test_excite_command_feeds_solve(tmp_path):
                  "--no-plot"]) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
 def test_excitation_conditions_better_than_paper_motion(mode):
     ex = excitation(mode, duration=3.0, harmonics=4)
@@ -101,3 +102,15 @@ def test_excitation_conditions_better_than_paper_motion(mode):
     assert cond(at1k.q, at1k.qd, at1k.qdd) == pytest.approx(ex.cond, rel=1e-9)
     paper = rc.paper_motion(mode, 3.0).sample(500.0)
     assert ex.cond < 0.3 * cond(paper.q, paper.qd, paper.qdd)
+
+
+@pytest.mark.slow
+def test_excitation_within_force_bounds():
+    """Bounds tighter than the forces of the unbounded excitation (f1 reaches about -2.6 N there)."""
+    lo, hi = np.array([-2.3, -2.6, -2.6, -0.3]), np.array([-1.5, -1.5, -1.5, 0.6])
+    ex = excitation("1R2T", duration=3.0, harmonics=4, fmin=lo, fmax=hi)
+    tr = ex.motion.sample(1000.0)
+    F = rc.Mechanism("1R2T", compiled=False).forces(tr.q, tr.qd, tr.qdd)  # the pinv split, independently
+    assert np.all(F >= lo) and np.all(F <= hi)
+    free = excitation("1R2T", duration=3.0, harmonics=4).motion.sample(1000.0)
+    assert rc.Mechanism("1R2T", compiled=False).forces(free.q, free.qd, free.qdd)[:, 0].min() < lo[0]

@@ -9,8 +9,9 @@ ends at rest at ``q0`` with zero acceleration (and can be repeated). The free co
 the logarithm of the condition number of the column-normalised base regressor stacked over
 ``samples`` instants (the base columns of the mode: :func:`~.base.base_parameters` at random states),
 subject to every limit of the mechanism (:mod:`rpm_casadi.description.workspace`), the reach, and
-the force bounds if given, at those instants (SLSQP, :func:`scipy.optimize.minimize`). The result
-is checked at 1 kHz.
+the force bounds if given, at those instants with a margin (SLSQP, :func:`scipy.optimize.minimize`).
+The result is checked at 1 kHz without the margin, and shrunk towards ``q0`` (its coefficients
+scaled by 0.95 at a time) until every limit and bound holds there.
 """
 
 from __future__ import annotations
@@ -231,8 +232,8 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
 
     Raises
     ------
-    InputError for bad options, WorkspaceError for a centre outside the limits or a result that
-    leaves them between the sampled instants, SolverError if no start motion inside the limits is found.
+    InputError for bad options, WorkspaceError for a centre outside the limits, SolverError if
+    no start motion inside the limits (and force bounds) is found.
     """
     m = as_mechanism(mech, params=params)
     mode = m.mode.name
@@ -257,10 +258,19 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
                                   constraints=[{"type": "ineq", "fun": pb.constraints}],
                                   options={"maxiter": maxiter, "ftol": 1e-6})
     x = sol.x if np.all(pb.constraints(sol.x) >= -1e-9) else x0
+    # Every limit (and force bound) at 1 kHz without the margin: shrink the motion towards q0 until it holds.
+    rate = max(1000.0, 4 * samples / duration)
+    dense = _Problem(m, centre, duration=float(duration), harmonics=harmonics,
+                     samples=int(round(duration * rate)) + 1, margin=0.0, fmin=pb.fmin, fmax=pb.fmax, cols=pb.cols)
+    dense.t = np.linspace(0.0, duration, dense.samples)
+    for _ in range(60):
+        if np.all(dense.constraints(x) >= 0):
+            break
+        x = 0.95 * x
+    else:
+        raise SolverError("the excitation motion leaves the limits between its sampled instants; raise samples")
     best = pb.motion(x)
-    # The limits at 1 kHz (between the sampled instants the margin covers small excursions).
-    tr = best.sample(max(1000.0, 4 * samples / duration))
-    m.state(tr.q, tr.qd, tr.qdd, base=False)
+    tr = best.sample(rate)
     cond = float(np.exp(_log_cond(regressor(mode, tr.q, tr.qd, tr.qdd, params=m.params), pb.cols)))
     LOGGER.info("excitation: condition number %.4g after %d SLSQP iterations (%s)", cond, sol.nit, sol.message)
     return Excitation(motion=best, cond=cond, base=base)
