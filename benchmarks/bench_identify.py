@@ -41,7 +41,7 @@ def main() -> None:
     q, qd, qdd = centre + amp * np.sin(ph), amp * w * np.cos(ph), -amp * w**2 * np.sin(ph)
     print(machine())
     t0 = time.perf_counter()
-    F = rc.solve_trajectory(rc.Trajectory(mode, t, q, qd=qd, qdd=qdd), true, compiled=False).F
+    F = rc.solve_trajectory(mode, rc.Trajectory(mode, t, q, qd=qd, qdd=qdd), params=true, compiled=False).F
     t_data = time.perf_counter() - t0
     sigma = np.array([0.02, 0.02, 0.02, 0.002])
     data = measurement(mode, t, q, F=F + sigma * np.random.default_rng(0).standard_normal(F.shape), qd=qd, qdd=qdd)

@@ -20,8 +20,8 @@ force bounds), ``optimal`` (optimal motions between poses and through the mode s
 ``analysis`` (dynamic manipulability), ``force_capability`` (wrench-feasible
 region and accelerations from rest, over the same grids), ``sweep`` (parameter sweeps on the
 parametric core, locally or on a Dask cluster),
-``control``, ``simulation`` (forward simulation under given forces), ``verification``,
-``plotting``, ``cli``.
+``control``, ``simulation`` (forward simulation under given forces), ``export`` (MJCF and URDF),
+``verification``, ``plotting``, ``visualization`` (3-D pictures and animations of the mechanism), ``cli``.
 
 The names of the CasADi-based layers (``Mechanism``, ``distribute``, ``dme_map``, ...)
 are imported on first use, so ``import rpm_casadi.trajectories`` (or ``description``,
@@ -64,7 +64,9 @@ from .trajectories import (
 
 if TYPE_CHECKING:
     from .analysis import DmeIndices, DmeMap, dme_indices, dme_map
+    from .control import ForceController
     from .distribution import ForceSplit
+    from .export import MujocoSettings, mjcf_state, to_mjcf, to_urdf, urdf_loops
     from .force_capability import Capability, CapabilityMap, capability, capability_map
     from .identification import Excitation, Identification, Measurement, excitation, identify, measurement
     from .mechanism import (
@@ -72,8 +74,12 @@ if TYPE_CHECKING:
         ForceSolution,
         KinematicState,
         Mechanism,
+        MethodComparison,
+        MinDuration,
+        compare_methods,
         distribute,
         distribute_state,
+        min_duration,
         solve_trajectories,
         solve_trajectory,
     )
@@ -81,6 +87,8 @@ if TYPE_CHECKING:
     from .simulation import SimulatedMotion, simulate
     from .sweep import sweep
     from .topp import TimeOptimalMotion, time_optimal
+    from .verification.mujoco_check import verify_mujoco
+    from .visualization import animate, plot_pose, pose_points
 
 #: Public names of the CasADi-based layers -> the subpackage that defines them (imported on first use).
 _LAZY = {
@@ -90,12 +98,17 @@ _LAZY = {
     "ForceSplit": "distribution",
     "ForceDistribution": "mechanism", "ForceSolution": "mechanism", "KinematicState": "mechanism",
     "Mechanism": "mechanism", "distribute": "mechanism", "distribute_state": "mechanism",
-    "solve_trajectories": "mechanism", "solve_trajectory": "mechanism",
+    "solve_trajectories": "mechanism", "solve_trajectory": "mechanism", "min_duration": "mechanism",
+    "compare_methods": "mechanism", "MinDuration": "mechanism", "MethodComparison": "mechanism",
+    "ForceController": "control",
     "SimulatedMotion": "simulation", "simulate": "simulation",
     "TimeOptimalMotion": "topp", "time_optimal": "topp",
     "sweep": "sweep",
     "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal", "OptimalProblem": "optimal",
     "IpoptOptions": "optimal", "Refinement": "optimal",
+    "animate": "visualization", "plot_pose": "visualization", "pose_points": "visualization",
+    "MujocoSettings": "export", "mjcf_state": "export", "to_mjcf": "export", "to_urdf": "export",
+    "urdf_loops": "export", "verify_mujoco": "verification.mujoco_check",
     "Excitation": "identification", "Identification": "identification", "Measurement": "identification",
     "excitation": "identification", "identify": "identification", "measurement": "identification",
 }
@@ -115,14 +128,18 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
-    "BuildError", "Capability", "Excitation", "Identification", "Measurement", "excitation", "identify",
-    "measurement", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
-    "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError", "IpoptOptions",
-    "KinematicState", "MODES", "Mechanism", "Mode", "Motion", "MotionLike", "OptimalMotion", "OptimalPhase",
-    "OptimalProblem", "ParameterError", "Parameters", "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "Refinement",
-    "RpmError", "Scenario", "SegmentPath", "SimulatedMotion",
-    "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory", "WorkspaceError",
-    "__version__", "capability", "capability_map", "distribute", "distribute_state", "dme_indices", "dme_map",
-    "get_mode", "load_parameters", "optimize", "paper_motion", "paper_scenario", "quintic", "simulate",
-    "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
+    "BuildError", "Capability", "CapabilityMap", "ConvergenceError", "DEFAULT_PARAMETERS", "DmeIndices", "DmeMap",
+    "ForceController", "ForceDistribution", "ForceSolution", "ForceSplit", "InfeasibleError", "InputError",
+    "IpoptOptions", "KinematicState", "MODES", "Mechanism", "MethodComparison", "MinDuration", "Mode", "Motion",
+    "MotionLike", "OptimalMotion", "OptimalPhase", "OptimalProblem", "ParameterError", "Parameters",
+    "PhasePlaneLaw", "QuinticLaw", "QuinticMotion", "Refinement", "RpmError", "Scenario", "SegmentPath",
+    "SimulatedMotion", "SingularityError", "SolverError", "SplinePath", "TimeOptimalMotion", "Trajectory",
+    "WorkspaceError", "__version__", "animate", "capability", "capability_map", "compare_methods", "distribute",
+    "distribute_state", "dme_indices", "dme_map", "get_mode", "load_parameters", "min_duration", "optimize",
+    "paper_motion", "paper_scenario", "plot_pose", "pose_points", "quintic", "simulate", "solve_trajectories",
+    "solve_trajectory", "sweep", "time_optimal",
+    # MJCF and URDF export, the MuJoCo check
+    "MujocoSettings", "mjcf_state", "to_mjcf", "to_urdf", "urdf_loops", "verify_mujoco",
+    # identification of the masses and inertias, excitation motions
+    "Excitation", "Identification", "Measurement", "excitation", "identify", "measurement",
 ]

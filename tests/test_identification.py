@@ -37,7 +37,7 @@ def _motion(mode: str, amp, w, *, T: float = 4.0, N: int = 1500, centre=None):
 
 def _data(mode: str, amp, w, rng, *, params=TRUE, noise=SIGMA, **kw):
     t, q, qd, qdd = _motion(mode, amp, w, **kw)
-    F = rc.solve_trajectory(rc.Trajectory(mode, t, q, qd=qd, qdd=qdd), params, compiled=False).F
+    F = rc.solve_trajectory(mode, rc.Trajectory(mode, t, q, qd=qd, qdd=qdd), params=params, compiled=False).F
     return measurement(mode, t, q, F=F + noise * rng.standard_normal(F.shape), qd=qd, qdd=qdd)
 
 

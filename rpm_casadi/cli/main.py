@@ -17,16 +17,19 @@ from typing import NoReturn
 from .._version import __version__
 from ..errors import InputError, RpmError, WorkspaceError
 from . import (
+    animate_cmd,
     capability_cmd,
     codegen_cmd,
     dme_cmd,
     excite_cmd,
+    export_cmd,
     identify_cmd,
     optimize_cmd,
     params_cmd,
     solve_cmd,
     sweep_cmd,
     verify_cmd,
+    view_cmd,
 )
 from .exit_codes import (
     EXIT_BROKEN_PIPE,
@@ -44,7 +47,7 @@ __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_
 
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
 COMMANDS = [solve_cmd, optimize_cmd, dme_cmd, capability_cmd, verify_cmd, codegen_cmd, params_cmd, sweep_cmd,
-            identify_cmd, excite_cmd]
+            view_cmd, animate_cmd, export_cmd, identify_cmd, excite_cmd]
 
 
 class _Parser(argparse.ArgumentParser):

@@ -76,7 +76,9 @@ class Tracking:
 
 def _pinv_split(J: NDArray, tau: NDArray, split: ForceSplit) -> NDArray:
     """The pinv split (the split's weights and conditioning limit) of tau (N, n) at J (N, 4, n) -> (N, 4)."""
-    return distribute(J, tau, weights=split.weights, cond_max=split.cond_max).F
+    pinv = split if split.method == "pinv" and not split.bounded else ForceSplit(
+        "pinv", weights=split.weights, cond_max=split.cond_max)
+    return distribute(J, tau, split=pinv).F
 
 
 def _check(m: Mechanism, motion: MotionLike, s: ForceSplit, steps: int, wn: float, zeta: float,

@@ -360,7 +360,7 @@ def _samples(path: Path, mech: Mechanism, law: PhasePlaneLaw, check: int, k0: in
 def _force_excess(smp: PathSamples, lo: NDArray, hi: NDArray) -> float:
     """Largest excess of the exact split's forces over the bounds, relative to each range."""
     st = smp.mechanism.state(smp.q, smp.qd, smp.qdd, base=False)
-    F = distribute_state(st, method="exact", fmin=lo, fmax=hi, compiled=smp.mechanism.compiled).F
+    F = distribute_state(st, split=ForceSplit("exact", fmin=lo, fmax=hi), compiled=smp.mechanism.compiled).F
     return float(np.max(np.maximum(np.maximum(F - hi, lo - F), 0.0) / (hi - lo)))
 
 
