@@ -164,3 +164,28 @@ def test_bad_inputs(rng):
         identify("1R2T", [], compiled=False)
     with pytest.raises(rc.InputError, match="sigma"):
         identify("1R2T", d, sigma=[1.0, -1.0, 1.0, 1.0], compiled=False)
+
+
+def test_joint_friction(rng):
+    """Forces with viscous and Coulomb friction at each actuator: friction=True recovers the coefficients
+    from exact data and predicts a held-out motion within the noise; without it the residuals are large."""
+    mode = "1R2T"
+    b = np.array([2.0, 1.5, 3.0, 0.01])   # N s/m, N m s/rad
+    c = np.array([0.3, 0.2, 0.4, 0.005])  # N, N m
+
+    def with_friction(d, noise):
+        J = rc.Mechanism(mode, TRUE, compiled=False).jacobian(d.q)
+        dd = np.einsum("kin,kn->ki", J, d.qd)  # independent of the package's friction columns
+        F = d.F + b * dd + c * np.sign(dd) + noise * rng.standard_normal(d.F.shape)
+        return measurement(mode, d.t, d.q, F=F, qd=d.qd, qdd=d.qdd)
+
+    exact = with_friction(_data(mode, *A1, rng, noise=0.0, N=800), 0.0)
+    res = identify(mode, exact, friction=True, compiled=False)
+    assert res.base.count == 18 and res.friction is not None
+    np.testing.assert_allclose(res.friction, np.concatenate([b, c]), rtol=1e-7)
+    noisy = with_friction(_data(mode, *A1, rng, noise=0.0), SIGMA)
+    held = with_friction(_data(mode, *A2, rng, noise=0.0), SIGMA)
+    res = identify(mode, noisy, validate=held, friction=True, compiled=False)
+    assert res.validation is not None and np.all(res.validation.residual_rms < 1.1 * SIGMA)
+    plain = identify(mode, noisy, validate=held, compiled=False)
+    assert plain.validation is not None and np.any(plain.validation.residual_rms > 3 * SIGMA)

@@ -49,6 +49,8 @@ def test_identify_command(tmp_path, rng, capsys):
                  "--plot", str(tmp_path / "fit.png")]) == 0
     text = capsys.readouterr().out
     assert "held-out" in text and "f4:" in text and "not identifiable" in text
+    assert main(["identify", str(fit), "--mode", "1R2T", "--out", str(tmp_path / "f2.toml"), "--friction"]) == 0
+    assert "coulomb[4]" in capsys.readouterr().out
     assert (tmp_path / "fit.png").stat().st_size > 1000
     body = out.read_text()
     assert body.startswith("# Fitted by `rpm-casadi identify`") and "# fit: residual RMS" in body

@@ -33,6 +33,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", type=output_path, metavar="FILE", help="figure of measured and fitted forces")
     p.add_argument("--validate", metavar="FILE", action="append", default=[],
                    help="held-out motion: report the fitted model's residuals on it (repeatable)")
+    p.add_argument("--friction", action="store_true",
+                   help="also fit viscous and Coulomb friction at each actuator (joint side; reported in the "
+                   "summary and the file's comment block, which --params does not read)")
     p.set_defaults(func=run)
 
 
@@ -54,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     prior = load_params(args)
     data = [read_measurement(f, mode=mode.name) for f in args.data]
     held = [read_measurement(f, mode=mode.name) for f in args.validate]
-    result = identify(mode.name, data, params=prior, validate=held or None)
+    result = identify(mode.name, data, params=prior, validate=held or None, friction=args.friction)
     items = [(args.out, lambda tmp: write_text(tmp, fitted_toml(result, list(args.data))))]
     if args.plot:
         preds = result.predictions(data + held)

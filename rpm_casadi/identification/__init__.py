@@ -12,9 +12,9 @@ See docs/identification.md.
 from .base import BaseParameters, base_parameters
 from .data import Measurement, measurement, read_measurement
 from .excitation import Excitation, FourierMotion, excitation
-from .fit import Check, Identification, identify, noise_estimate
+from .fit import FRICTION_NAMES, Check, Identification, identify, noise_estimate
 from .regressor import INERTIAL_NAMES, inertial_vector, regressor, regressor_function, with_inertial
 
-__all__ = ["BaseParameters", "Check", "Excitation", "FourierMotion", "INERTIAL_NAMES", "Identification",
-           "Measurement", "base_parameters", "excitation", "identify", "inertial_vector", "measurement",
-           "noise_estimate", "read_measurement", "regressor", "regressor_function", "with_inertial"]
+__all__ = ["BaseParameters", "Check", "Excitation", "FRICTION_NAMES", "FourierMotion", "INERTIAL_NAMES",
+           "Identification", "Measurement", "base_parameters", "excitation", "identify", "inertial_vector",
+           "measurement", "noise_estimate", "read_measurement", "regressor", "regressor_function", "with_inertial"]

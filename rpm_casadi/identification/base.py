@@ -36,13 +36,15 @@ class BaseParameters:
     Attributes
     ----------
     independent : tuple of int     indices in ``pi`` of the base columns (nb,)
-    dependent : tuple of int       indices of the other columns (17 - nb,)
-    K : array, shape (nb, 17 - nb) ``beta = pi[independent] + K @ pi[dependent]``
+    dependent : tuple of int       indices of the other columns (p - nb,)
+    K : array, shape (nb, p - nb)  ``beta = pi[independent] + K @ pi[dependent]``
+    labels : tuple of str          the name of each column (p,), default :data:`~.regressor.INERTIAL_NAMES`
     """
 
     independent: tuple[int, ...]
     dependent: tuple[int, ...]
     K: NDArray[np.float64]
+    labels: tuple[str, ...] = INERTIAL_NAMES
 
     @property
     def count(self) -> int:
@@ -51,8 +53,8 @@ class BaseParameters:
 
     @property
     def map(self) -> NDArray[np.float64]:
-        """B, shape (nb, 17): ``beta = B @ pi``."""
-        B = np.zeros((self.count, len(INERTIAL_NAMES)))
+        """B, shape (nb, p): ``beta = B @ pi``."""
+        B = np.zeros((self.count, len(self.labels)))
         B[:, list(self.independent)] = np.eye(self.count)
         if self.dependent:
             B[:, list(self.dependent)] = self.K
@@ -60,28 +62,28 @@ class BaseParameters:
 
     @property
     def nullspace(self) -> NDArray[np.float64]:
-        """N, shape (17, 17 - nb): the unidentifiable directions (``A @ N = 0``), one a column."""
-        N = np.zeros((len(INERTIAL_NAMES), len(self.dependent)))
+        """N, shape (p, p - nb): the unidentifiable directions (``A @ N = 0``), one a column."""
+        N = np.zeros((len(self.labels), len(self.dependent)))
         N[list(self.independent), :] = -self.K
         N[list(self.dependent), :] = np.eye(len(self.dependent))
         return N
 
     def beta(self, pi: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The base parameters of a full parameter vector ``pi`` (17,)."""
+        """The base parameters of a full parameter vector ``pi`` (p,)."""
         return self.map @ np.asarray(pi, dtype=float)
 
     def names(self) -> list[str]:
         """Each base parameter written out, e.g. ``m_links[1] + 0.25*m_sliders[1]``."""
-        return [_combination(row) for row in self.map]
+        return [_combination(row, self.labels) for row in self.map]
 
     def unidentifiable(self) -> list[str]:
         """Each unidentifiable direction written out (its entries scaled to a largest of 1)."""
-        return [_combination(col / np.max(np.abs(col))) for col in self.nullspace.T]
+        return [_combination(col / np.max(np.abs(col)), self.labels) for col in self.nullspace.T]
 
 
-def _combination(coef: NDArray[np.float64]) -> str:
+def _combination(coef: NDArray[np.float64], labels: tuple[str, ...]) -> str:
     parts: list[str] = []
-    for c, name in zip(coef, INERTIAL_NAMES, strict=True):
+    for c, name in zip(coef, labels, strict=True):
         if abs(c) < 1e-12:
             continue
         sign = "-" if c < 0 else "+"
@@ -91,15 +93,16 @@ def _combination(coef: NDArray[np.float64]) -> str:
     return text[2:] if text.startswith("+ ") else text
 
 
-def base_parameters(A: NDArray[np.float64], *, tol: float = RANK_TOLERANCE) -> BaseParameters:
-    """The base parameters of the stacked regressor ``A``, shape (m, 17) (rows: equations).
+def base_parameters(A: NDArray[np.float64], *, tol: float = RANK_TOLERANCE,
+                    labels: tuple[str, ...] = INERTIAL_NAMES) -> BaseParameters:
+    """The base parameters of the stacked regressor ``A``, shape (m, p) (rows: equations), p = len(labels).
 
     The columns are normalised to unit length first, so that the rank decision does not depend
     on the units (a mass column is larger than an inertia column by about 1/L^2).
     """
     A = np.asarray(A, dtype=float)
-    if A.ndim != 2 or A.shape[1] != len(INERTIAL_NAMES):
-        raise InputError(f"the stacked regressor must have shape (m, {len(INERTIAL_NAMES)}), got {A.shape}")
+    if A.ndim != 2 or A.shape[1] != len(labels):
+        raise InputError(f"the stacked regressor must have shape (m, {len(labels)}), got {A.shape}")
     norms = np.linalg.norm(A, axis=0)
     if not np.any(norms > 0):
         raise InputError("the regressor is zero: the data excite no inertial parameter")
@@ -115,4 +118,4 @@ def base_parameters(A: NDArray[np.float64], *, tol: float = RANK_TOLERANCE) -> B
     dep_order = np.argsort(dep)
     K = K[order][:, dep_order]
     return BaseParameters(independent=tuple(int(i) for i in np.sort(ind)),
-                          dependent=tuple(int(i) for i in np.sort(dep)), K=K)
+                          dependent=tuple(int(i) for i in np.sort(dep)), K=K, labels=tuple(labels))

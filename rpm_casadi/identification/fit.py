@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 import scipy.optimize
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..description.parameters import Parameters
 from ..errors import InputError, ParameterError
@@ -36,12 +36,17 @@ from .base import RANK_TOLERANCE, BaseParameters, base_parameters
 from .data import Measurement, read_measurement
 from .regressor import INERTIAL_NAMES, inertial_vector, regressor, with_inertial
 
-__all__ = ["DataLike", "Check", "Identification", "identify", "noise_estimate"]
+__all__ = ["DataLike", "Check", "FRICTION_NAMES", "Identification", "identify", "noise_estimate"]
 
 LOGGER = logging.getLogger(__name__)
 
 #: What ``identify`` takes as data: a Measurement, a file name, or a sequence of either.
 DataLike = Measurement | str | Sequence[Measurement | str]
+
+#: The joint-friction coefficients of ``identify(..., friction=True)``, in order; units
+#: N s/m and N for actuators 1-3, N m s/rad and N m for actuator 4.
+FRICTION_NAMES: tuple[str, ...] = tuple(f"viscous[{i}]" for i in range(1, 5)) + tuple(
+    f"coulomb[{i}]" for i in range(1, 5))
 
 #: The smallest mass the constrained fit allows [kg] (the plausibility bound of Parameters).
 _MIN_MASS = 1e-6
@@ -94,6 +99,8 @@ class Identification:
         The base parameters by weighted least squares and their standard deviations [kg, kg m^2].
     pi : array, shape (17,)
         The fitted inertial parameters (:data:`~.regressor.INERTIAL_NAMES`).
+    friction : array, shape (8,) or None
+        With ``friction=True``: the joint friction (:data:`FRICTION_NAMES`), viscous then Coulomb.
     sigma : array, shape (4,)
         The per-actuator noise the weights assume [N, N, N, N m].
     fit : Check
@@ -112,6 +119,7 @@ class Identification:
     beta: NDArray[np.float64]
     beta_std: NDArray[np.float64]
     pi: NDArray[np.float64]
+    friction: NDArray[np.float64] | None
     sigma: NDArray[np.float64]
     fit: Check
     validation: Check | None = None
@@ -130,6 +138,9 @@ class Identification:
         if self.base.unidentifiable():
             lines.append("not identifiable from these data (kept at the prior):")
             lines += [f"  {u}" for u in self.base.unidentifiable()]
+        if self.friction is not None:
+            lines.append("joint friction (viscous [N s/m, N m s/rad], Coulomb [N, N m]):")
+            lines += [f"  {k} = {v:.6g}" for k, v in zip(FRICTION_NAMES, self.friction, strict=True)]
         lines += _check_lines("fit", self.fit)
         if self.validation is not None:
             lines += _check_lines("held-out", self.validation)
@@ -137,11 +148,11 @@ class Identification:
 
     def predictions(self, data: DataLike) -> list[tuple[Measurement, NDArray[np.float64]]]:
         """Each measurement with the forces the fitted parameters predict for it (N, 4), default pinv split."""
-        return [(d, _predict(self.params, [d], False)) for d in _measurements(data, self.mode)]
+        return [(d, _predict(self.params, [d], False, self.friction)) for d in _measurements(data, self.mode)]
 
     def check(self, data: DataLike) -> Check:
         """Residuals of the fitted parameters on other measurements (of the same mode)."""
-        return _check(self.params, _measurements(data, self.mode), False)
+        return _check(self.params, _measurements(data, self.mode), False, self.friction)
 
 
 def _check_lines(what: str, c: Check) -> list[str]:
@@ -179,6 +190,16 @@ def _stack(params: Parameters, data: list[Measurement]) -> tuple[NDArray[np.floa
     return Y, J, y, F, q, qd, qdd
 
 
+def _friction_columns(J: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float64]:
+    """C, shape (N, 4, 8): the actuator forces of unit viscous and Coulomb coefficients, ``F = C theta``."""
+    dd = np.einsum("kin,kn->ki", J, qd)  # actuator rates d' [m/s, rad/s]
+    C = np.zeros((len(dd), 4, 8))
+    idx = np.arange(4)
+    C[:, idx, idx] = dd
+    C[:, idx, 4 + idx] = np.sign(dd)
+    return C
+
+
 def _whiten(J: NDArray[np.float64], sigma: NDArray[np.float64]) -> NDArray[np.float64]:
     """Per sample the inverse Cholesky factor of J^T diag(sigma^2) J, shape (N, n, n)."""
     S = np.einsum("kin,i,kim->knm", J, sigma**2, J)
@@ -187,16 +208,23 @@ def _whiten(J: NDArray[np.float64], sigma: NDArray[np.float64]) -> NDArray[np.fl
     return np.asarray(np.linalg.solve(C, eye), dtype=np.float64)
 
 
-def _predict(params: Parameters, data: list[Measurement], compiled: bool | None) -> NDArray[np.float64]:
-    """The forces ``params`` predict (default split) at the samples of ``data``, shape (N, 4)."""
+def _predict(params: Parameters, data: list[Measurement], compiled: bool | None,
+             friction: NDArray[np.float64] | None) -> NDArray[np.float64]:
+    """The forces ``params`` predict (default split, plus the joint friction) at the samples of ``data``, (N, 4)."""
     mech = Mechanism(data[0].mode.name, params=params, compiled=compiled)
     q, qd, qdd = (np.concatenate([getattr(d, k) for d in data]) for k in ("q", "qd", "qdd"))
-    return np.asarray(mech.forces(q, qd, qdd), dtype=np.float64)
+    F = np.asarray(mech.forces(q, qd, qdd), dtype=np.float64)
+    if friction is not None:
+        jac = model_functions(params, data[0].mode.name)["jacobian"]
+        J = np.asarray(jac.map(len(q))(q.T)).reshape(4, len(q), -1).transpose(1, 0, 2)
+        F = F + _friction_columns(J, qd) @ friction
+    return F
 
 
-def _check(params: Parameters, data: list[Measurement], compiled: bool | None = None) -> Check:
+def _check(params: Parameters, data: list[Measurement], compiled: bool | None = None,
+           friction: NDArray[np.float64] | None = None) -> Check:
     _, J, y, F, *_ = _stack(params, data)
-    pred = _predict(params, data, compiled)
+    pred = _predict(params, data, compiled, friction)
     tau = np.einsum("kin,ki->kn", J, pred)
     return Check(residual_rms=np.sqrt(np.mean((F - pred) ** 2, axis=0)),
                  tau_rms=np.sqrt(np.mean((y - tau) ** 2, axis=0)), noise=_pooled_noise(data), samples=len(F))
@@ -209,10 +237,10 @@ def _pooled_noise(data: list[Measurement]) -> NDArray[np.float64]:
 
 
 def _consistent(params: Parameters, pi: NDArray[np.float64]) -> Parameters | None:
-    if np.any(pi[:7] < _MIN_MASS) or np.any(pi[13:] < 0):
+    if np.any(pi[:7] < _MIN_MASS) or np.any(pi[13:] < 0):  # masses; link, rotor inertias and friction
         return None
     try:
-        return with_inertial(params, pi)
+        return with_inertial(params, pi[:len(INERTIAL_NAMES)])
     except ParameterError:
         return None
 
@@ -255,10 +283,30 @@ def _constrained(R: NDArray[np.float64], c: NDArray[np.float64], prior: NDArray[
     return _pi_of(sol.x)
 
 
+def _noise(meas: list[Measurement], sigma: ArrayLike | None) -> NDArray[np.float64]:
+    if sigma is None:
+        return _pooled_noise(meas)
+    sig = np.asarray(sigma, dtype=float).reshape(-1)
+    if sig.shape != (4,) or not np.all(np.isfinite(sig)) or np.any(sig < 0):
+        raise InputError(f"sigma must be 4 finite values >= 0, got {sigma!r}")
+    return sig
+
+
+def _wls(A: NDArray[np.float64], b: NDArray[np.float64],
+         base: BaseParameters) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """beta, its standard deviations and the residual variance s^2 of the whitened base equations."""
+    Ab = A[:, list(base.independent)]
+    Q, R = np.linalg.qr(Ab)
+    beta = scipy.linalg.solve_triangular(R, Q.T @ b)
+    s2 = float(np.sum((b - Ab @ beta) ** 2) / max(len(b) - base.count, 1))
+    Rinv = scipy.linalg.solve_triangular(R, np.eye(base.count))
+    return beta, np.sqrt(s2 * np.sum(Rinv**2, axis=1)), s2
+
+
 def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None = None,
-             validate: DataLike | None = None, sigma: NDArray[np.float64] | None = None,
+             validate: DataLike | None = None, sigma: ArrayLike | None = None, friction: bool = False,
              tol: float = RANK_TOLERANCE, compiled: bool | None = False) -> Identification:
-    """Fit the masses and inertias to measured motions.
+    """Fit the masses and inertias (and with ``friction`` the joint friction) to measured motions.
 
     Parameters
     ----------
@@ -273,6 +321,10 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     sigma : array, shape (4,), optional
         The force noise per actuator [N, N, N, N m]; default estimated from the data
         (:func:`noise_estimate`).
+    friction : bool
+        Also fit viscous and Coulomb friction at each actuator, on the joint side:
+        ``F_i = (rigid-body force) + viscous_i d_i' + coulomb_i sign(d_i')``
+        (:data:`FRICTION_NAMES`; kept >= 0), reported in :attr:`Identification.friction`.
     tol : float
         Rank tolerance of the base-parameter QR (:func:`~.base.base_parameters`).
     compiled : bool or None
@@ -288,33 +340,25 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     mode = m.mode.name
     prior = m.params
     meas = _measurements(data, mode)
-    Y, J, y, F, *_ = _stack(prior, meas)
+    Y, J, y, F, q, qd, _ = _stack(prior, meas)
+    labels = INERTIAL_NAMES
+    if friction:  # the extra columns J^T C of J^T F = Y pi + J^T C theta
+        Y = np.concatenate([Y, np.einsum("kin,kij->knj", J, _friction_columns(J, qd))], axis=2)
+        labels = INERTIAL_NAMES + FRICTION_NAMES
     N, n = y.shape
-    if N * n < len(INERTIAL_NAMES):
-        raise InputError(f"{N} samples give {N * n} equations, fewer than the {len(INERTIAL_NAMES)} parameters")
-    if sigma is None:
-        sig = _pooled_noise(meas)
-    else:
-        sig = np.asarray(sigma, dtype=float).reshape(-1)
-        if sig.shape != (4,) or not np.all(np.isfinite(sig)) or np.any(sig < 0):
-            raise InputError(f"sigma must be 4 finite values >= 0, got {sigma!r}")
+    if N * n < len(labels):
+        raise InputError(f"{N} samples give {N * n} equations, fewer than the {len(labels)} parameters")
+    sig = _noise(meas, sigma)
     # A noise-free column would make J^T diag(sigma^2) J singular: floor at a share of the largest.
     floor = max(float(sig.max()), 1e-12 * max(float(np.abs(F).max()), 1.0)) * 1e-3
-    sig_w = np.maximum(sig, floor)
-    Wh = _whiten(J, sig_w)
+    Wh = _whiten(J, np.maximum(sig, floor))
     A = np.einsum("knm,kmp->knp", Wh, Y).reshape(N * n, -1)
     b = np.einsum("knm,km->kn", Wh, y).reshape(-1)
-    base = base_parameters(A, tol=tol)
-    Ab = A[:, list(base.independent)]
-    Q, R = np.linalg.qr(Ab)
-    beta = scipy.linalg.solve_triangular(R, Q.T @ b)
-    dof = max(N * n - base.count, 1)
-    s2 = float(np.sum((b - Ab @ beta) ** 2) / dof)
-    Rinv = scipy.linalg.solve_triangular(R, np.eye(base.count))
-    std = np.sqrt(s2 * np.sum(Rinv**2, axis=1))
-    # The full set nearest the prior (relative change) with these base parameters.
-    pi0 = inertial_vector(prior)
-    scale = np.abs(pi0) + 1e-9
+    base = base_parameters(A, tol=tol, labels=labels)
+    beta, std, s2 = _wls(A, b, base)
+    # The full set nearest the prior (relative change; friction from 0 on a scale of 1) with these base parameters.
+    pi0 = np.concatenate([inertial_vector(prior), np.zeros(len(labels) - len(INERTIAL_NAMES))])
+    scale = np.concatenate([np.abs(pi0[:len(INERTIAL_NAMES)]) + 1e-9, np.ones(len(labels) - len(INERTIAL_NAMES))])
     B = base.map
     pi = pi0 + scale * (np.linalg.pinv(B * scale) @ (beta - B @ pi0))
     fitted = _consistent(prior, pi)
@@ -322,10 +366,11 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     if fitted is None:
         LOGGER.info("the least-squares parameters are not physically consistent: constrained fit")
         Qf, Rf = np.linalg.qr(A)
-        cf = Qf.T @ b
-        pi = _constrained(Rf, cf, pi0, pi, scale)
-        fitted = with_inertial(prior, pi)
-    fit = _check(fitted, meas, m.compiled)
-    val = _check(fitted, _measurements(validate, mode), m.compiled) if validate is not None else None
-    return Identification(params=fitted, prior=prior, base=base, beta=beta, beta_std=std, pi=pi, sigma=sig,
-                          fit=fit, validation=val, constrained=constrained, scale=float(np.sqrt(s2)), mode=mode)
+        pi = _constrained(Rf, Qf.T @ b, pi0, pi, scale)
+        fitted = with_inertial(prior, pi[:len(INERTIAL_NAMES)])
+    theta = pi[len(INERTIAL_NAMES):] if friction else None
+    fit = _check(fitted, meas, m.compiled, theta)
+    val = _check(fitted, _measurements(validate, mode), m.compiled, theta) if validate is not None else None
+    return Identification(params=fitted, prior=prior, base=base, beta=beta, beta_std=std,
+                          pi=pi[:len(INERTIAL_NAMES)], friction=theta, sigma=sig, fit=fit, validation=val,
+                          constrained=constrained, scale=float(np.sqrt(s2)), mode=mode)
