@@ -162,6 +162,10 @@ def test_bad_inputs(rng):
         measurement("1R2T", d.t[::-1], d.q, F=d.F)
     with pytest.raises(rc.InputError, match="at least one"):
         identify("1R2T", [], compiled=False)
+    far = d.q.copy()
+    far[7, 2] = 1.0  # z = 1 m: beyond the links' reach
+    with pytest.raises(rc.InputError, match="sample 7 .* out of reach"):
+        identify("1R2T", measurement("1R2T", d.t, far, F=d.F, qd=d.qd, qdd=d.qdd), compiled=False)
     with pytest.raises(rc.InputError, match="sigma"):
         identify("1R2T", d, sigma=[1.0, -1.0, 1.0, 1.0], compiled=False)
 

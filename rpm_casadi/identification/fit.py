@@ -186,6 +186,14 @@ def _stack(params: Parameters, data: list[Measurement]) -> tuple[NDArray[np.floa
     Y = regressor(mode, q, qd, qdd, params=params)
     jac = model_functions(params, mode)["jacobian"]
     J = np.asarray(jac.map(len(q))(q.T)).reshape(4, len(q), -1).transpose(1, 0, 2)
+    bad = ~(np.isfinite(Y).all(axis=(1, 2)) & np.isfinite(J).all(axis=(1, 2)))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        ends = np.cumsum([len(d) for d in data])
+        i = int(np.searchsorted(ends, k, side="right"))
+        row = k - (int(ends[i - 1]) if i else 0)
+        raise InputError(f"{data[i].source}: the pose of sample {row} (t = {data[i].t[row]:g} s) is out of "
+                         f"reach: {data[i].q[row].tolist()}")
     y = np.einsum("kin,ki->kn", J, F)
     return Y, J, y, F, q, qd, qdd
 
