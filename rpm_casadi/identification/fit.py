@@ -132,9 +132,12 @@ class Identification:
         lines = [f"identification, mode {self.mode}, {self.fit.samples} samples, "
                  f"{self.base.count} of {len(INERTIAL_NAMES)} combinations identifiable"
                  + (" (constrained fit: the plain one was not physically consistent)" if self.constrained else "")]
-        lines.append("base parameters [kg, kg m^2]  estimate  std")
-        for name, b, s in zip(self.base.names(), self.beta, self.beta_std, strict=True):
-            lines.append(f"  {name} = {b:.6g} +- {s:.2g}")
+        lines.append("base parameters [kg, kg m^2]: least-squares estimate +- std"
+                     + ("  (the consistent fit's value)" if self.constrained else ""))
+        full = np.concatenate([self.pi, self.friction if self.friction is not None else []])
+        consistent = self.base.beta(full)
+        for name, b, s, c in zip(self.base.names(), self.beta, self.beta_std, consistent, strict=True):
+            lines.append(f"  {name} = {b:.6g} +- {s:.2g}" + (f"  ({c:.6g})" if self.constrained else ""))
         if self.base.unidentifiable():
             lines.append("not identifiable from these data (kept at the prior):")
             lines += [f"  {u}" for u in self.base.unidentifiable()]
