@@ -92,6 +92,7 @@ def test_excitation_conditions_better_than_paper_motion(mode):
         np.testing.assert_allclose(q[0], m.q0, atol=1e-12)
         np.testing.assert_allclose(qd[0], 0, atol=1e-12)
         np.testing.assert_allclose(qdd[0], 0, atol=1e-10)
+    assert isinstance(m, rc.MotionLike) and m.t_end == m.duration == 3.0
     tr = m.sample(2000.0)
     rc.Mechanism(mode, compiled=False).state(tr.q, tr.qd, tr.qdd, base=False)  # inside every limit
     cols = list(ex.base.independent)
