@@ -163,7 +163,8 @@ class _Problem:
                  fmax: NDArray[np.float64] | None, cols: list[int]) -> None:
         self.m, self.centre, self.duration, self.H, self.samples = m, centre, duration, harmonics, samples
         self.fmin, self.fmax, self.cols = fmin, fmax, cols
-        self.fn = model_functions(m.params, m.mode.name)
+        fn = model_functions(m.params, m.mode.name)
+        self.limits, self.reach = fn["limits"].map(samples), fn["reach"].map(samples)
         lo, hi = limit_bounds(m.params)
         self.span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
         self.lo = np.where(np.isfinite(lo), lo + margin * self.span, -np.inf)
@@ -183,9 +184,8 @@ class _Problem:
     def constraints(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Every entry >= 0 inside the limits (scaled by each limit's range)."""
         q, qd, qdd = self.motion(x).evaluate(self.t)
-        N = self.samples
-        v = np.nan_to_num(np.asarray(self.fn["limits"].map(N)(q.T)).T, nan=-1e6)
-        rad = np.nan_to_num(np.asarray(self.fn["reach"].map(N)(q.T)[0]).T, nan=-1e6)
+        v = np.nan_to_num(np.asarray(self.limits(q.T)).T, nan=-1e6)
+        rad = np.nan_to_num(np.asarray(self.reach(q.T)[0]).T, nan=-1e6)
         lo_ok, hi_ok = np.isfinite(self.lo), np.isfinite(self.hi)
         out = [((v - self.lo) / self.span)[:, lo_ok].ravel(), ((self.hi - v) / self.span)[:, hi_ok].ravel(),
                (rad / self.m.params.L**2 - 1e-3).ravel()]
@@ -193,7 +193,7 @@ class _Problem:
             try:
                 F = np.nan_to_num(np.asarray(self.m.forces(q, qd, qdd)), nan=1e6)
             except RpmError:  # out of reach: the other constraints push back
-                F = np.full((N, 4), 1e6)
+                F = np.full((len(q), 4), 1e6)
             if self.fmin is not None:
                 out.append(((F - self.fmin) / (np.abs(self.fmin) + 1.0)).ravel())
             if self.fmax is not None:

@@ -106,6 +106,12 @@ def regressor_function(mode: str, params: Parameters) -> ca.Function:
     return ca.Function("Y", [q, qd, qdd], [ca.densify(Y)], ["q", "qd", "qdd"], ["Y"])
 
 
+@functools.lru_cache(maxsize=16)
+def _mapped(mode: str, params: Parameters, N: int) -> ca.Function:
+    """The regressor Function mapped over N samples (built once per size: an optimiser calls it often)."""
+    return regressor_function(mode, params).map(N)
+
+
 def regressor(mode: str, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
               params: Parameters) -> NDArray[np.float64]:
     """The regressor at every sample.
@@ -131,6 +137,5 @@ def regressor(mode: str, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *,
     if not (np.isfinite(Q).all() and np.isfinite(Qd).all() and np.isfinite(Qdd).all()):
         raise InputError("q, qd and qdd must be finite")
     N = len(Q)
-    f = regressor_function(mode, params)
-    out = np.asarray(f.map(N)(Q.T, Qd.T, Qdd.T))  # (n, 17 N): the samples' blocks side by side
+    out = np.asarray(_mapped(get_mode(mode).name, params, N)(Q.T, Qd.T, Qdd.T))  # (n, 17 N): blocks side by side
     return out.reshape(n, N, len(INERTIAL_NAMES)).transpose(1, 0, 2).copy()
