@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import warnings
 from typing import Any
 
 from ..description.modes import Mode
@@ -144,11 +143,7 @@ def run(args: argparse.Namespace) -> int:
     workers = None
     if not args.serial and not args.scheduler:
         workers = args.workers or os.cpu_count() or 1
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="dask is not installed")  # said below, once
-        run_ = _run(args, base, workers)
-    for note in run_.notes:
-        print(f"rpm-casadi sweep: {note}", file=sys.stderr)
+    run_ = _run(args, base, workers)  # its notes (e.g. no dask) are logged, shown on stderr
     varied = [ax.name for ax in run_.axes]
     columns = run_.header[len(varied):-1]
     wrote = [args.out]

@@ -15,13 +15,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from ...description import check_weights
+from ...description import Parameters, check_weights
 from ...distribution.closed_form import DEFAULT_COND_MAX
 from ...distribution.force_split import ForceSplit
 from ...errors import InputError
 from ...mechanism import Mechanism
 from ...simulation.track import DEFAULT_WN, DEFAULT_ZETA, track
+from ...trajectories import QuinticMotion
 from ..independent.multibody import FullCoordinateModel
 from .model_forces import model_forces
 
@@ -50,9 +52,10 @@ class SimulationResult:
     plant: str
 
 
-def simulate(motion, *, params=None, method: str = "pinv", weights=None, steps: int = 200,
-             feedback: bool = True, plant: str = "full-coordinate", wn: float = DEFAULT_WN,
-             zeta: float = DEFAULT_ZETA, plant_params=None, cond_max: float = DEFAULT_COND_MAX) -> SimulationResult:
+def simulate(motion: QuinticMotion, *, params: Parameters | None = None, method: str = "pinv",
+             weights: ArrayLike | None = None, steps: int = 200, feedback: bool = True, plant: str = "full-coordinate",
+             wn: float = DEFAULT_WN, zeta: float = DEFAULT_ZETA, plant_params: Parameters | None = None,
+             cond_max: float = DEFAULT_COND_MAX) -> SimulationResult:
     """Simulate ``motion`` (a QuinticMotion) with RK4 in ``steps`` equal steps.
 
     ``plant_params`` (default ``params``) lets the plant differ from the model that
@@ -70,16 +73,16 @@ def simulate(motion, *, params=None, method: str = "pinv", weights=None, steps: 
     if plant == "full-coordinate":
         fc = FullCoordinateModel(pp)
 
-        def dynamics(q, qd):
+        def dynamics(q: NDArray, qd: NDArray) -> tuple[NDArray, NDArray, NDArray]:
             Mq, hq, Jq = fc.reduced(mode, q, qd)
             return Mq[0], hq[0], Jq[0]
     else:
         pm = Mechanism(mode, pp)
 
-        def dynamics(q, qd):
+        def dynamics(q: NDArray, qd: NDArray) -> tuple[NDArray, NDArray, NDArray]:
             return pm.mass_matrix(q), pm.coriolis(q, qd) + pm.gravity(q), pm.jacobian(q)
 
-    def feedforward(t):
+    def feedforward(t: ArrayLike) -> NDArray:
         q, qd, qdd = motion.evaluate(t)
         return model_forces(mode, q, qd, qdd, method=method, weights=w, params=mech.params, cond_max=cond_max)
 
