@@ -193,3 +193,25 @@ def test_joint_friction(rng):
     assert res.validation is not None and np.all(res.validation.residual_rms < 1.1 * SIGMA)
     plain = identify(mode, noisy, validate=held, compiled=False)
     assert plain.validation is not None and np.any(plain.validation.residual_rms > 3 * SIGMA)
+
+
+def test_motor_torques_with_drives(rng):
+    """Motor torques from the drive model (its own drive_outputs): identify(drives=) recovers the drives'
+    viscous and Coulomb friction (motor side) and the base parameters from exact data."""
+    from rpm_casadi.drives import drive_outputs, example_drives
+    from rpm_casadi.mechanism.drive_bounds import actuator_accelerations
+
+    mode = "1R2T"
+    drives = example_drives()
+    d = _data(mode, *A1, rng, noise=0.0, N=800)
+    mech = rc.Mechanism(mode, TRUE, compiled=False)
+    dd = np.einsum("kin,kn->ki", mech.jacobian(d.q), d.qd)
+    tm = drive_outputs(drives, dd, actuator_accelerations(mech, d.q, qd=d.qd, qdd=d.qdd), F=d.F).tm
+    meas = measurement(mode, d.t, d.q, F=np.zeros_like(tm), tm=tm, qd=d.qd, qdd=d.qdd)
+    with pytest.raises(rc.InputError, match="need the drives"):
+        identify(mode, meas, compiled=False)
+    res = identify(mode, meas, drives=drives, compiled=False)
+    assert res.motor_friction is not None
+    np.testing.assert_allclose(res.motor_friction, np.vstack([drives.b, drives.c]), rtol=1e-6, atol=1e-12)
+    truth = res.base.beta(np.concatenate([inertial_vector(TRUE), res.friction]))
+    np.testing.assert_allclose(res.beta, truth, rtol=1e-7, atol=1e-9)

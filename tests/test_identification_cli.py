@@ -117,3 +117,30 @@ def test_excitation_within_force_bounds():
     assert np.all(F >= lo) and np.all(F <= hi)
     free = excitation("1R2T", duration=3.0, harmonics=4).motion.sample(1000.0)
     assert rc.Mechanism("1R2T", compiled=False).forces(free.q, free.qd, free.qdd)[:, 0].min() < lo[0]
+
+
+def test_identify_command_with_drives(tmp_path, rng, capsys):
+    """Motor torques tm1..tm4 and --drives: the motor-side friction of the drives file comes back."""
+    from rpm_casadi.drives import EXAMPLE_DRIVES_TOML, drive_outputs, example_drives
+    from rpm_casadi.mechanism.drive_bounds import actuator_accelerations
+
+    _, F = _measured_csv(tmp_path, "fit", (0.1, 0.03, 0.02), (3.1, 4.3, 5.7), rng)
+    cols = read_forces_csv(tmp_path / "fit-solve.csv")
+    names = ("theta", "x", "z")
+    q = np.column_stack([cols[c] for c in names])
+    qd = np.column_stack([cols[f"d{c}"] for c in names])
+    qdd = np.column_stack([cols[f"dd{c}"] for c in names])
+    mech = rc.Mechanism("1R2T", TRUE, compiled=False)
+    drives = example_drives()
+    dd = np.einsum("kin,kn->ki", mech.jacobian(q), qd)
+    tm = drive_outputs(drives, dd, actuator_accelerations(mech, q, qd=qd, qdd=qdd), F=F).tm
+    data = tmp_path / "torques.csv"
+    data.write_text(table_text(["t", "mode", *names, *(f"d{c}" for c in names), *(f"dd{c}" for c in names),
+                                "tm1", "tm2", "tm3", "tm4"], [cols["t"], cols["mode"], *q.T, *qd.T, *qdd.T, *tm.T]))
+    (tmp_path / "drives.toml").write_text(EXAMPLE_DRIVES_TOML)
+    capsys.readouterr()
+    assert main(["identify", str(data), "--mode", "1R2T", "--drives", str(tmp_path / "drives.toml"),
+                 "--out", str(tmp_path / "fitted.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "drive.1: viscous = " + f"{drives.b[0]:.6g}" in out
+    assert main(["identify", str(data), "--mode", "1R2T", "--out", str(tmp_path / "f2.toml")]) == 2

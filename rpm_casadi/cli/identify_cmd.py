@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import functools
 
+from ..drives import load_drives
 from ..errors import InputError
 from ..identification import Identification, identify, read_measurement
 from ..io.atomic import atomic_write_files, write_text
@@ -33,6 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", type=output_path, metavar="FILE", help="figure of measured and fitted forces")
     p.add_argument("--validate", metavar="FILE", action="append", default=[],
                    help="held-out motion: report the fitted model's residuals on it (repeatable)")
+    p.add_argument("--drives", metavar="FILE",
+                   help="drives file (docs/drives.md): the data may give motor torques tm1..tm4 or currents "
+                   "i1..i4 instead of f1..f4; fits the friction, reported motor side for the drives file")
     p.add_argument("--friction", action="store_true",
                    help="also fit viscous and Coulomb friction at each actuator (joint side; reported in the "
                    "summary and the file's comment block, which --params does not read)")
@@ -55,9 +59,10 @@ def run(args: argparse.Namespace) -> int:
         if f in (args.out, args.plot):
             raise InputError(f"{f} is both an input and an output")
     prior = load_params(args)
-    data = [read_measurement(f, mode=mode.name) for f in args.data]
-    held = [read_measurement(f, mode=mode.name) for f in args.validate]
-    result = identify(mode.name, data, params=prior, validate=held or None, friction=args.friction)
+    drives = load_drives(args.drives) if args.drives else None
+    data = [read_measurement(f, mode=mode.name, drives=drives) for f in args.data]
+    held = [read_measurement(f, mode=mode.name, drives=drives) for f in args.validate]
+    result = identify(mode.name, data, params=prior, validate=held or None, friction=args.friction, drives=drives)
     items = [(args.out, lambda tmp: write_text(tmp, fitted_toml(result, list(args.data))))]
     if args.plot:
         preds = result.predictions(data + held)

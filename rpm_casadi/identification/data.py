@@ -20,11 +20,13 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import make_smoothing_spline
 
 from ..description.modes import OPERATION_MODES, Mode, get_mode
+from ..drives import Drives
 from ..errors import InputError
 from ..io.motion_csv import read_motion_csv
 from ..io.table import read_table
 
-__all__ = ["FORCE_COLUMNS", "SPLINE_EDGE", "Measurement", "measurement", "read_measurement", "spline_rates"]
+__all__ = ["FORCE_COLUMNS", "SPLINE_EDGE", "Measurement", "measurement", "read_measurement", "spline_rates",
+           "torque_forces"]
 
 #: The measured force columns of a data file.
 FORCE_COLUMNS = ("f1", "f2", "f3", "f4")
@@ -41,6 +43,8 @@ class Measurement:
     q, qd, qdd : array, shape (N, n)    [rad, m], [rad/s, m/s], [rad/s^2, m/s^2]
     F : array, shape (N, 4)             measured actuator forces [N, N, N, N m]
     source : str                        where it came from (a file name), for messages
+    tm : array, shape (N, 4) or None    measured motor torques [N m] (then F is filled in from them
+                                        by ``identify(..., drives=)``, :func:`torque_forces`)
     """
 
     mode: Mode
@@ -50,6 +54,7 @@ class Measurement:
     qdd: NDArray[np.float64]
     F: NDArray[np.float64]
     source: str = "<arrays>"
+    tm: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return len(self.t)
@@ -80,17 +85,21 @@ def _rates(t: NDArray[np.float64], Q: NDArray[np.float64], qd: ArrayLike | None,
 
 
 def measurement(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, F: ArrayLike, qd: ArrayLike | None = None,
-                qdd: ArrayLike | None = None, source: str = "<arrays>") -> Measurement:
+                qdd: ArrayLike | None = None, source: str = "<arrays>", tm: ArrayLike | None = None) -> Measurement:
     """A :class:`Measurement` from arrays (shapes as there); rates left out come from a smoothing spline.
 
-    ``qdd`` without ``qd`` takes both from the spline; the samples near the ends are then dropped
-    (:data:`SPLINE_EDGE`). Raises InputError for wrong shapes,
+    ``tm`` (N, 4): measured motor torques [N m] instead of forces (``F`` is then ignored: give zeros),
+    for ``identify(..., drives=)``. ``qdd`` without ``qd`` takes both from the spline; the samples
+    near the ends are then dropped (:data:`SPLINE_EDGE`). Raises InputError for wrong shapes,
     values that are not finite, or times not strictly increasing.
     """
     m = get_mode(mode)
     tt = np.asarray(t, dtype=float).reshape(-1)
     Q = np.asarray(q, dtype=float)
     FF = np.asarray(F, dtype=float)
+    TM = None if tm is None else np.asarray(tm, dtype=float)
+    if TM is not None and (TM.shape != FF.shape or not np.isfinite(TM).all()):
+        raise InputError(f"{source}: tm must be finite with shape ({len(tt)}, 4), got {TM.shape}")
     if Q.shape != (len(tt), m.dof):
         raise InputError(f"{source}: q must have shape ({len(tt)}, {m.dof}), got {Q.shape}")
     if FF.shape != (len(tt), 4):
@@ -105,12 +114,43 @@ def measurement(mode: str | Mode, t: ArrayLike, q: ArrayLike, *, F: ArrayLike, q
         if len(tt) <= 2 * e + 5:
             raise InputError(f"{source}: {len(tt)} samples are too few for rates from a spline")
         keep = slice(e, len(tt) - e)
-        return Measurement(mode=m, t=tt[keep], q=Q[keep], qd=Qd[keep], qdd=Qdd[keep], F=FF[keep], source=source)
-    return Measurement(mode=m, t=tt, q=Q, qd=Qd, qdd=Qdd, F=FF, source=source)
+        return Measurement(mode=m, t=tt[keep], q=Q[keep], qd=Qd[keep], qdd=Qdd[keep], F=FF[keep], source=source,
+                           tm=None if TM is None else TM[keep])
+    return Measurement(mode=m, t=tt, q=Q, qd=Qd, qdd=Qdd, F=FF, source=source, tm=TM)
 
 
-def read_measurement(path: str | os.PathLike, *, mode: str | None = None) -> Measurement:
+def torque_forces(drives: Drives, tm: NDArray[np.float64], d_ddot: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The actuator forces (N, 4) [N, N, N, N m] that measured motor torques ``tm`` (N, 4) [N m] stand for.
+
+    Inverting the drive model (docs/drives.md) without its friction, which is what identification
+    fits: ``F_i + viscous_i d_i' + coulomb_i sign(d_i') = r_i eta_i (tm_i - Jm_i r_i d_i'')``, with the
+    joint-side friction ``viscous_i = r_i^2 eta_i b_i`` and ``coulomb_i = r_i eta_i c_i``.
+    ``d_ddot`` (N, 4) are the actuator accelerations [m/s^2, rad/s^2].
+    """
+    return np.asarray(drives.r * drives.eta * (tm - drives.Jm * drives.r * d_ddot), dtype=np.float64)
+
+
+def _measured_torques(cols: dict[str, NDArray[np.float64]], rows: NDArray[np.int_], drives: Drives | None,
+                      name: str) -> NDArray[np.float64] | None:
+    """tm (N, 4) from the tm1..tm4 columns, or from i1..i4 and the drives' torque constants; None if absent."""
+    if drives is None:
+        return None
+    if all(f"tm{i}" in cols for i in range(1, 5)):
+        return np.column_stack([cols[f"tm{i}"][rows] for i in range(1, 5)])
+    if all(f"i{i}" in cols for i in range(1, 5)):
+        if drives.kt is None:
+            raise InputError(f"{name}: currents i1..i4 need every drive's torque_constant")
+        return np.column_stack([cols[f"i{i}"][rows] for i in range(1, 5)]) * drives.kt
+    return None
+
+
+def read_measurement(path: str | os.PathLike, *, mode: str | None = None,
+                     drives: Drives | None = None) -> Measurement:
     """A measured motion from a CSV in the format of ``rpm-casadi solve`` (see the module text).
+
+    With ``drives``, a file without ``f1..f4`` may give the motor torques ``tm1..tm4`` [N m] or the
+    currents ``i1..i4`` [A]: :attr:`Measurement.tm` holds them, and :attr:`Measurement.F` the
+    forces they stand for (:func:`torque_forces`; friction included, for identification to fit).
 
     Raises InputError naming the file for a missing force column or a bad value.
     """
@@ -119,6 +159,12 @@ def read_measurement(path: str | os.PathLike, *, mode: str | None = None) -> Mea
     table = read_motion_csv(path, modes, mode=mode, timed=True, option="identify")
     cols = read_table(path)
     missing = [c for c in FORCE_COLUMNS if c not in cols]
+    rows0 = np.asarray(table.lines, dtype=int) - 2
+    tm = _measured_torques(cols, rows0, drives, name) if missing else None
+    if tm is not None:
+        assert table.t is not None
+        return measurement(table.mode, table.t, table.q, F=np.zeros_like(tm), qd=table.qd, qdd=table.qdd,
+                           source=name, tm=tm)
     if missing:
         raise InputError(f"{name}: no measured force column {', '.join(missing)} (expected {', '.join(FORCE_COLUMNS)})")
     rows = np.asarray(table.lines, dtype=int) - 2  # line 1 is the header

@@ -18,6 +18,7 @@ from the data (:func:`noise_estimate`). Then
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -28,12 +29,14 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from ..description.parameters import Parameters
+from ..drives import Drives
 from ..errors import InputError, ParameterError
+from ..mechanism.drive_bounds import actuator_accelerations
 from ..mechanism.mechanism import Mechanism
 from ..mechanism.resolve import MechanismLike, as_mechanism
 from ..model.dynamics import model_functions
 from .base import RANK_TOLERANCE, BaseParameters, base_parameters
-from .data import Measurement, read_measurement
+from .data import Measurement, read_measurement, torque_forces
 from .regressor import INERTIAL_NAMES, inertial_vector, regressor, with_inertial
 
 __all__ = ["DataLike", "Check", "FRICTION_NAMES", "Identification", "identify", "noise_estimate"]
@@ -101,6 +104,9 @@ class Identification:
         The fitted inertial parameters (:data:`~.regressor.INERTIAL_NAMES`).
     friction : array, shape (8,) or None
         With ``friction=True``: the joint friction (:data:`FRICTION_NAMES`), viscous then Coulomb.
+    motor_friction : array, shape (2, 4) or None
+        With ``drives=``: the same on the motor side, the drives file's ``viscous`` [N m s/rad]
+        (``viscous_i / (r_i^2 eta_i)``) and ``coulomb`` [N m] (``coulomb_i / (r_i eta_i)``) rows.
     sigma : array, shape (4,)
         The per-actuator noise the weights assume [N, N, N, N m].
     fit : Check
@@ -120,6 +126,7 @@ class Identification:
     beta_std: NDArray[np.float64]
     pi: NDArray[np.float64]
     friction: NDArray[np.float64] | None
+    motor_friction: NDArray[np.float64] | None
     sigma: NDArray[np.float64]
     fit: Check
     validation: Check | None = None
@@ -144,6 +151,10 @@ class Identification:
         if self.friction is not None:
             lines.append("joint friction (viscous [N s/m, N m s/rad], Coulomb [N, N m]):")
             lines += [f"  {k} = {v:.6g}" for k, v in zip(FRICTION_NAMES, self.friction, strict=True)]
+        if self.motor_friction is not None:
+            lines.append("motor side, for the drives file (viscous [N m s/rad], coulomb [N m]):")
+            lines += [f"  drive.{i + 1}: viscous = {self.motor_friction[0, i]:.6g}, coulomb = "
+                      f"{self.motor_friction[1, i]:.6g}" for i in range(4)]
         lines += _check_lines("fit", self.fit)
         if self.validation is not None:
             lines += _check_lines("held-out", self.validation)
@@ -294,6 +305,19 @@ def _constrained(R: NDArray[np.float64], c: NDArray[np.float64], prior: NDArray[
     return _pi_of(sol.x)
 
 
+def _with_forces(m: Mechanism, data: list[Measurement], drives: Drives | None) -> list[Measurement]:
+    """Measurements with motor torques get the forces they stand for (needs ``drives``)."""
+    out = []
+    for d in data:
+        if d.tm is not None:
+            if drives is None:
+                raise InputError(f"{d.source}: motor torques need the drives (drives=, --drives FILE)")
+            acc = actuator_accelerations(m, d.q, qd=d.qd, qdd=d.qdd)
+            d = dataclasses.replace(d, F=torque_forces(drives, d.tm, acc))
+        out.append(d)
+    return out
+
+
 def _noise(meas: list[Measurement], sigma: ArrayLike | None) -> NDArray[np.float64]:
     if sigma is None:
         return _pooled_noise(meas)
@@ -316,7 +340,8 @@ def _wls(A: NDArray[np.float64], b: NDArray[np.float64],
 
 def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None = None,
              validate: DataLike | None = None, sigma: ArrayLike | None = None, friction: bool = False,
-             tol: float = RANK_TOLERANCE, compiled: bool | None = False) -> Identification:
+             drives: Drives | None = None, tol: float = RANK_TOLERANCE,
+             compiled: bool | None = False) -> Identification:
     """Fit the masses and inertias (and with ``friction`` the joint friction) to measured motions.
 
     Parameters
@@ -336,6 +361,10 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
         Also fit viscous and Coulomb friction at each actuator, on the joint side:
         ``F_i = (rigid-body force) + viscous_i d_i' + coulomb_i sign(d_i')``
         (:data:`FRICTION_NAMES`; kept >= 0), reported in :attr:`Identification.friction`.
+    drives : Drives, optional
+        The drives (docs/drives.md): measurements with motor torques (:attr:`Measurement.tm`) are
+        turned into forces by :func:`~.data.torque_forces`, the friction is fitted (``friction``
+        implied) and also given motor side (:attr:`Identification.motor_friction`).
     tol : float
         Rank tolerance of the base-parameter QR (:func:`~.base.base_parameters`).
     compiled : bool or None
@@ -350,7 +379,8 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     m = as_mechanism(mech, params=params, compiled=compiled)
     mode = m.mode.name
     prior = m.params
-    meas = _measurements(data, mode)
+    meas = _with_forces(m, _measurements(data, mode), drives)
+    friction = friction or drives is not None
     Y, J, y, F, q, qd, _ = _stack(prior, meas)
     labels = INERTIAL_NAMES
     if friction:  # the extra columns J^T C of J^T F = Y pi + J^T C theta
@@ -381,7 +411,12 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
         fitted = with_inertial(prior, pi[:len(INERTIAL_NAMES)])
     theta = pi[len(INERTIAL_NAMES):] if friction else None
     fit = _check(fitted, meas, m.compiled, theta)
-    val = _check(fitted, _measurements(validate, mode), m.compiled, theta) if validate is not None else None
+    val = (_check(fitted, _with_forces(m, _measurements(validate, mode), drives), m.compiled, theta)
+           if validate is not None else None)
+    motor = None
+    if drives is not None and theta is not None:
+        motor = np.vstack([theta[:4] / (drives.r**2 * drives.eta), theta[4:] / (drives.r * drives.eta)])
     return Identification(params=fitted, prior=prior, base=base, beta=beta, beta_std=std,
-                          pi=pi[:len(INERTIAL_NAMES)], friction=theta, sigma=sig, fit=fit, validation=val,
+                          pi=pi[:len(INERTIAL_NAMES)], friction=theta, motor_friction=motor, sigma=sig, fit=fit,
+                          validation=val,
                           constrained=constrained, scale=float(np.sqrt(s2)), mode=mode)
