@@ -117,6 +117,10 @@ class Identification:
         The plain least-squares parameters broke physical consistency, the constrained fit replaced them.
     scale : float
         ``s``, the whitened residual RMS (near 1 when the noise estimate explains the residuals).
+    mode : str
+        The mode of the data.
+    drives : Drives or None
+        The drives the fit used (``drives=``), to turn motor torques of further data into forces.
     """
 
     params: Parameters
@@ -133,6 +137,7 @@ class Identification:
     constrained: bool = False
     scale: float = 1.0
     mode: str = field(default="1R2T")
+    drives: Drives | None = None
 
     def summary(self) -> str:
         """A plain-text report: the base parameters with their std, what is not identifiable, residuals."""
@@ -162,11 +167,15 @@ class Identification:
 
     def predictions(self, data: DataLike) -> list[tuple[Measurement, NDArray[np.float64]]]:
         """Each measurement with the forces the fitted parameters predict for it (N, 4), default pinv split."""
-        return [(d, _predict(self.params, [d], False, self.friction)) for d in _measurements(data, self.mode)]
+        return [(d, _predict(self.params, [d], False, self.friction)) for d in self._data(data)]
+
+    def _data(self, data: DataLike) -> list[Measurement]:
+        mech = Mechanism(self.mode, params=self.params, compiled=False)
+        return _with_forces(mech, _measurements(data, self.mode), self.drives)
 
     def check(self, data: DataLike) -> Check:
         """Residuals of the fitted parameters on other measurements (of the same mode)."""
-        return _check(self.params, _measurements(data, self.mode), False, self.friction)
+        return _check(self.params, self._data(data), False, self.friction)
 
 
 def _check_lines(what: str, c: Check) -> list[str]:
@@ -419,4 +428,4 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     return Identification(params=fitted, prior=prior, base=base, beta=beta, beta_std=std,
                           pi=pi[:len(INERTIAL_NAMES)], friction=theta, motor_friction=motor, sigma=sig, fit=fit,
                           validation=val,
-                          constrained=constrained, scale=float(np.sqrt(s2)), mode=mode)
+                          constrained=constrained, scale=float(np.sqrt(s2)), mode=mode, drives=drives)
