@@ -74,7 +74,7 @@ def main() -> None:
         t_vec = best_of(partial(dme_map, mode, grid=args.grid), args.repeat)
         m = dme_map(mode, grid=args.grid)
         fn = dme_function(DEFAULT_PARAMETERS, mode, ("R", "T"))
-        t_cas = best_of(partial(evaluate, fn, m.indices.q), args.repeat)
+        t_cas = best_of(partial(evaluate, fn, len(m.indices.q), m.indices.q), args.repeat)
         f_loop = per_pose_function(mode)
         t0 = time.perf_counter()
         ref = loop(f_loop, m.indices.q)
