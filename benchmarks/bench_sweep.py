@@ -52,7 +52,7 @@ def run(args) -> None:
 
     import rpm_casadi as rc
     from rpm_casadi.codegen.core import core_kinematics_name, model_core
-    from rpm_casadi.model.batch import BoundFunction, evaluate
+    from rpm_casadi.model.batch import FixedInputFunction, evaluate
     from rpm_casadi.model.dynamics import model_functions
     from rpm_casadi.model.parametric import parameter_vector, parametric_functions
     from rpm_casadi.sweep.evaluator import sweep_core
@@ -94,9 +94,9 @@ def run(args) -> None:
     rows = []
     if baked is not None and core.compiled:
         rows.append(("compiled C", *ab([(t, baked[core_kinematics_name(t.mode.name, True)],
-                                         BoundFunction(core.kinematics(t.mode.name, True), pv)) for t in traj], 30)))
+                                         FixedInputFunction(core.kinematics(t.mode.name, True), pv)) for t in traj], 30)))
     rows.append(("SX virtual machine", *ab([(t, model_functions(P, t.mode.name)["kinematics4"],
-                                             BoundFunction(parametric_functions(t.mode.name)["kinematics4"], pv))
+                                             FixedInputFunction(parametric_functions(t.mode.name)["kinematics4"], pv))
                                             for t in traj], 5)))
     print("| batch kinematics4 (both modes) | baked [us/sample] | parametric [us/sample] | parametric / baked |")
     print("| --- | ---: | ---: | ---: |")
