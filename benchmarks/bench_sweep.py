@@ -93,8 +93,9 @@ def run(args) -> None:
 
     rows = []
     if baked is not None and core.compiled:
-        rows.append(("compiled C", *ab([(t, baked[core_kinematics_name(t.mode.name, True)],
-                                         FixedInputFunction(core.kinematics(t.mode.name, True), pv)) for t in traj], 30)))
+        pairs = [(t, baked[core_kinematics_name(t.mode.name, True)],
+                  FixedInputFunction(core.kinematics(t.mode.name, True), pv)) for t in traj]
+        rows.append(("compiled C", *ab(pairs, 30)))
     rows.append(("SX virtual machine", *ab([(t, model_functions(P, t.mode.name)["kinematics4"],
                                              FixedInputFunction(parametric_functions(t.mode.name)["kinematics4"], pv))
                                             for t in traj], 5)))
