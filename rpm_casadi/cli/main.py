@@ -24,7 +24,9 @@ from . import (
     capability_cmd,
     codegen_cmd,
     dme_cmd,
+    excite_cmd,
     export_cmd,
+    identify_cmd,
     optimize_cmd,
     params_cmd,
     solve_cmd,
@@ -51,7 +53,7 @@ _LOG = logging.getLogger(__name__)
 
 #: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
 COMMANDS = [solve_cmd, optimize_cmd, dme_cmd, capability_cmd, verify_cmd, codegen_cmd, params_cmd, sweep_cmd,
-            view_cmd, animate_cmd, export_cmd, track_cmd]
+            view_cmd, animate_cmd, export_cmd, identify_cmd, excite_cmd, track_cmd]
 
 
 class _Parser(argparse.ArgumentParser):
