@@ -7,9 +7,8 @@ import time
 
 from ..errors import InputError
 from ..io.targets import check_output_paths, is_stdout
-from ..visualization import VIEWS, animate, check_video_format
 from .outputs import load_params
-from .view_cmd import parse_views
+from .view_cmd import VIEW_NAMES, parse_views
 
 __all__ = ["register", "run", "add_animate_option", "animate_output"]
 
@@ -39,12 +38,14 @@ def _add_video_options(p: argparse._ActionsContainer, prefix: str = "") -> None:
                    help="motion seconds per video second (default 1: real time; 0.5 slows down)")
     p.add_argument(f"--{prefix}forces", action="store_true", help="draw the forces as arrows on the mechanism")
     p.add_argument(f"--{prefix}views", default="1", metavar="V",
-                   help=f"1 or 2 (iso; iso and front) or one or two of {', '.join(VIEWS)} (default 1)")
+                   help=f"1 or 2 (iso; iso and front) or one or two of {', '.join(VIEW_NAMES)} (default 1)")
     p.add_argument(f"--{prefix}dpi", type=int, default=80, metavar="DPI", help="pixels per inch (default 80)")
 
 
 def _write(args: argparse.Namespace, motion: str, out: str, prefix: str = "") -> str:
     """Render ``motion`` into ``out`` with the options (named ``prefix...``) of ``args``; the report line."""
+    from ..visualization import animate
+
     opt = {k: getattr(args, f"{prefix}{k}") for k in ("fps", "speed", "forces", "views", "dpi")}
     start = time.perf_counter()
     n = animate(motion, out, params=load_params(args), fps=opt["fps"], speed=opt["speed"], forces=opt["forces"],
@@ -54,6 +55,8 @@ def _write(args: argparse.Namespace, motion: str, out: str, prefix: str = "") ->
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..visualization import check_video_format
+
     check_video_format(args.out, "--out")
     check_output_paths([("--out", args.out)])
     parse_views(args.views)
@@ -72,6 +75,8 @@ def add_animate_option(p: argparse.ArgumentParser) -> None:
 
 def _animation_path(text: str) -> str:
     """``--animate FILE``: a .gif or .mp4 path, checked when the options are read (before any work)."""
+    from ..visualization import check_video_format  # only when --animate is given
+
     try:
         check_video_format(text, "--animate")
     except InputError as exc:

@@ -11,7 +11,6 @@ from ..force_capability.maps import capability_map
 from ..force_capability.pose import check_length
 from ..force_capability.summary import capability_summary
 from ..io.capability_csv import capability_csv_text
-from ..plotting.capability import render_capability
 from .exit_codes import EXIT_OK
 from .limits import BYTES_PER_CAPABILITY_CELL, check_memory
 from .map_options import add_map_options, map_requests
@@ -70,8 +69,12 @@ def run(args: argparse.Namespace) -> int:
     maps = [capability_map(mode, split=split, grid=g, payload=payload, length=length, params=params, progress=True)
             for mode, g in requests]
     elapsed = time.perf_counter() - t0
-    wrote = write_outputs(args, lambda: capability_csv_text(maps),
-                          lambda tmp, f: render_capability(maps, tmp, fmt=f), fmt)
+    def figure(tmp: str, f: str) -> None:
+        from ..plotting.capability import render_capability  # matplotlib only when a figure is drawn
+
+        render_capability(maps, tmp, fmt=f)
+
+    wrote = write_outputs(args, lambda: capability_csv_text(maps), figure, fmt)
     n = sum(m.counts()["total"] for m in maps)
     print(f"force capability maps: {n} poses in {elapsed * 1e3:.1f} ms (building the CasADi graphs included)")
     print(capability_summary(maps))

@@ -8,7 +8,6 @@ import time
 from ..analysis.maps import dme_map
 from ..analysis.summary import summary_text
 from ..io.dme_csv import dme_csv_text
-from ..plotting.dme import render_dme
 from .exit_codes import EXIT_OK
 from .limits import BYTES_PER_CELL, check_memory
 from .map_options import add_map_options, map_requests
@@ -37,7 +36,12 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     maps = [dme_map(mode, params=params, grid=g, progress=True) for mode, g in requests]
     elapsed = time.perf_counter() - t0
-    wrote = write_outputs(args, lambda: dme_csv_text(maps), lambda tmp, f: render_dme(maps, tmp, fmt=f), fmt)
+    def figure(tmp: str, f: str) -> None:
+        from ..plotting.dme import render_dme  # matplotlib only when a figure is drawn
+
+        render_dme(maps, tmp, fmt=f)
+
+    wrote = write_outputs(args, lambda: dme_csv_text(maps), figure, fmt)
 
     n = sum(m.counts()["total"] for m in maps)
     print(f"dynamic manipulability maps: {n} poses in {elapsed * 1e3:.1f} ms (building the CasADi graphs included)")

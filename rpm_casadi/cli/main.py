@@ -1,5 +1,9 @@
 """``rpm-casadi``: the command line. One module per subcommand, registered here.
 
+Only the module of the command that runs is imported (``rpm-casadi --help`` and a mistyped
+command import none): :data:`COMMANDS` holds each command's name, module and one-line help,
+and the other commands are registered by name and help line alone.
+
 Exit status: see :mod:`.exit_codes`.
 """
 
@@ -7,31 +11,19 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import logging
 import os
 import re
 import signal
 import sys
-from collections.abc import Iterator
-from types import FrameType
+from collections.abc import Iterable, Iterator
+from types import FrameType, ModuleType
 from typing import NoReturn
 
 from .._version import __version__
 from ..errors import InputError, RpmError, WorkspaceError
 from ..logs import LOGGER
-from . import (
-    animate_cmd,
-    capability_cmd,
-    codegen_cmd,
-    dme_cmd,
-    export_cmd,
-    optimize_cmd,
-    params_cmd,
-    solve_cmd,
-    sweep_cmd,
-    verify_cmd,
-    view_cmd,
-)
 from .exit_codes import (
     EXIT_BROKEN_PIPE,
     EXIT_ERROR,
@@ -48,9 +40,40 @@ __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_ERROR", "EXIT_USAGE", "EXIT_
 
 _LOG = logging.getLogger(__name__)
 
-#: Subcommand modules; each has ``register(subparsers)`` setting ``func(args) -> int``.
-COMMANDS = [solve_cmd, optimize_cmd, dme_cmd, capability_cmd, verify_cmd, codegen_cmd, params_cmd, sweep_cmd,
-            view_cmd, animate_cmd, export_cmd]
+#: Each command's name -> (module in this package, one-line help), in the order ``--help`` lists them.
+#: A module has ``register(subparsers)`` adding its parser under that name with that help line and
+#: setting ``func(args) -> int``; tests/test_cli_startup.py checks that the two agree.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "solve": ("solve_cmd", "solve the actuator forces along a motion"),
+    "optimize": ("optimize_cmd", "optimal motion between two poses, or through the mode switch (IPOPT)"),
+    "dme": ("dme_cmd", "map the dynamic manipulability indices over the workspace"),
+    "capability": ("capability_cmd", "map the force capability (wrench-feasible region, accelerations from rest)"),
+    "verify": ("verify_cmd", "check the model's forces against independent multibody models"),
+    "codegen": ("codegen_cmd", "write the C code of the kinematics, dynamics and force distribution"),
+    "params": ("params_cmd", "print the mechanism parameters as TOML"),
+    "sweep": ("sweep_cmd", "evaluate designs over a grid of parameter values (locally or on a Dask cluster)"),
+    "view": ("view_cmd", "draw the mechanism at a pose (3-D, two or four views)"),
+    "animate": ("animate_cmd", "animate a motion CSV (GIF or MP4)"),
+    "export": ("export_cmd", "write the mechanism as a MuJoCo (MJCF) or URDF model"),
+}
+
+
+def command_module(name: str) -> ModuleType:
+    """The module of command ``name`` (a key of :data:`COMMANDS`), imported on this first use."""
+    return importlib.import_module(f"{__package__}.{COMMANDS[name][0]}")
+
+
+def command_in(argv: list[str]) -> str | None:
+    """The command that ``argv`` names, or None (``--help``, ``--version``, no or an unknown command).
+
+    The top-level options take no value, so the first token that is not an option is the command.
+    """
+    for tok in argv:
+        if tok == "--":
+            continue
+        if not tok.startswith("-"):
+            return tok if tok in COMMANDS else None
+    return None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,7 +83,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of the command line.
+
+    ``commands``: the names whose modules are imported and whose parsers are built in full; the
+    others are registered by name and help line only (enough for ``--help`` and for an unknown
+    command's error). None: all of them (the tests parse every documented command line so).
+    """
+    full = set(COMMANDS) if commands is None else set(commands)
     parser = _Parser(prog="rpm-casadi", description="Dynamics and actuator-force distribution "
                      "of the 2PRU-PUU reconfigurable parallel mechanism.")
     parser.add_argument("--version", action="version", version=f"rpm-casadi {__version__}")
@@ -70,8 +100,11 @@ def build_parser() -> argparse.ArgumentParser:
     talk.add_argument("-q", "--quiet", action="store_true", help="errors only on stderr (no notes)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for cmd in COMMANDS:
-        cmd.register(sub)
+    for name, (_, line) in COMMANDS.items():
+        if name in full:
+            command_module(name).register(sub)
+        else:
+            sub.add_parser(name, help=line)
     parser.set_defaults(_subparsers=sub.choices)
     return parser
 
@@ -181,7 +214,9 @@ def main(argv: list[str] | None = None) -> int:
     with contextlib.suppress(ValueError):  # not in the main thread: leave SIGTERM alone
         previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
-        args = _parse(build_parser(), sys.argv[1:] if argv is None else list(argv))
+        argv = sys.argv[1:] if argv is None else list(argv)
+        name = command_in(argv)
+        args = _parse(build_parser(() if name is None else (name,)), argv)
         command = f"rpm-casadi {args.command}"
         outputs = [getattr(args, "out", None)] + ([] if getattr(args, "no_plot", True) else [args.plot])
         report = sys.stderr if any(is_stdout(p) for p in outputs if p) else sys.stdout

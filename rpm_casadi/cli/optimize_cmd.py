@@ -25,8 +25,6 @@ from ..optimal import (
     check_objective,
     optimize,
 )
-from ..plotting.forces import render_forces
-from ..plotting.optimal import path_figure_name, render_optimal_path
 from ..trajectories import PAPER_POSES
 from .animate_cmd import add_animate_option, animate_output
 from .checks import check_rate, operation_mode
@@ -133,6 +131,8 @@ def run(args: argparse.Namespace) -> int:
     fmt = check_outputs(args)
     path_plot = None
     if fmt is not None:
+        from ..plotting.optimal import path_figure_name  # matplotlib only when a figure is drawn
+
         path_plot = path_figure_name(args.plot)
         if is_stdout(args.plot):
             raise InputError("--plot -: the optimize figures need file names (forces and path)")
@@ -169,6 +169,9 @@ def run(args: argparse.Namespace) -> int:
 
     items = [(args.out, lambda tmp: write_text(tmp, forces_csv_text(solutions)))]
     if fmt is not None:
+        from ..plotting.forces import render_forces
+        from ..plotting.optimal import render_optimal_path
+
         title = f"Actuator forces along the optimal motion ({objective}; split {args.method})"
         items.append((args.plot, lambda tmp: render_forces(solutions, tmp, fmt=fmt, title=title)))
         items.append((path_plot, lambda tmp: render_optimal_path(solutions, motion, tmp, fmt=fmt)))

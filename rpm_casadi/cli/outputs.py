@@ -16,7 +16,6 @@ from ..description.parameters import DEFAULT_PARAMETERS, Parameters, load_parame
 from ..errors import InputError
 from ..io.atomic import atomic_write_files, write_text
 from ..io.targets import check_output_paths, is_stdout
-from ..plotting.backend import checked_figure_format
 from ..trajectories import PAPER_DURATION
 from .checks import output_path
 
@@ -52,6 +51,8 @@ def plot_format(args: argparse.Namespace) -> str | None:
     """The figure format of ``--plot`` (checked, so a bad one fails before any work), None with ``--no-plot``."""
     if args.no_plot:
         return None
+    from ..plotting.backend import checked_figure_format  # matplotlib only when a figure is drawn
+
     return checked_figure_format(args.plot)
 
 

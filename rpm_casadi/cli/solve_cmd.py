@@ -14,13 +14,12 @@ import numpy as np
 from ..backend import cores_state, load_cores, one_shot_compiled
 from ..description import DEFAULT_PARAMETERS, Mode, Parameters
 from ..distribution.force_split import UNWEIGHTED_METHODS, ForceSplit
+from ..distribution.methods import SX_METHODS
 from ..errors import InfeasibleError, InputError, SingularityError
 from ..io.atomic import atomic_write_text
 from ..io.forces_csv import forces_csv_text
 from ..io.table import table_text
 from ..mechanism import ForceSolution, MinDuration, available_methods, compare_methods, min_duration, solve_trajectories
-from ..plotting.forces import render_forces
-from ..plotting.phase import phase_plot_path, render_phase
 from ..trajectories import (
     PAPER_DURATION,
     Motion,
@@ -334,6 +333,8 @@ def _check_method(method: str) -> None:
     """Raise :class:`InputError` for a method not usable here; a known QP solver not installed names its extra."""
     from ..distribution.qp import EXTRA_FOR, QP_SETTINGS
 
+    if method in SX_METHODS:  # always available: the QP solvers (qpsolvers, 0.2 s to import) are not asked
+        return
     avail = available_methods()
     if method in avail:
         return
@@ -371,7 +372,7 @@ def run(args: argparse.Namespace) -> int:
         fmt = None
     else:
         _check_method(args.method)
-        fmt = check_outputs(args, derived=(phase_plot_path,) if args.time_optimal else ())
+        fmt = check_outputs(args, derived=(_phase_plot_path,) if args.time_optimal else ())
     _infer_mode(args)
     args.drive_set = load_drive_option(args)
     split = split_from_args(args, method="pinv" if args.compare_methods and args.method in UNWEIGHTED_METHODS else None)
@@ -398,8 +399,12 @@ def run(args: argparse.Namespace) -> int:
         trajectories, what = trajectories_from_args(args, params)
         solutions = _solve_samples(args, trajectories, params, split)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
-    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),
-                          lambda tmp, f: render_forces(solutions, tmp, fmt=f), fmt)
+    def figure(tmp: str, f: str) -> None:
+        from ..plotting.forces import render_forces  # matplotlib only when a figure is drawn
+
+        render_forces(solutions, tmp, fmt=f)
+
+    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params), figure, fmt)
     print(prefix + summary(solutions, _headline(args, what, solutions, split, elapsed)))
     _print_sizing(args, solutions, params)
     print(wrote)
@@ -433,9 +438,19 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     solutions = _solve_samples(args, [m.sample(args.rate) for m in motions], params, split)
     elapsed = time.perf_counter() - t0 - (_core_seconds(args) - core0)
     saturated = [m.saturated_spans() for m in motions]
-    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params),
-                          lambda tmp, f: render_forces(solutions, tmp, fmt=f, saturated=saturated), fmt,
-                          more=[(phase_plot_path(args.plot), lambda tmp, f: render_phase(motions, tmp, fmt=f))])
+
+    def figure(tmp: str, f: str) -> None:
+        from ..plotting.forces import render_forces
+
+        render_forces(solutions, tmp, fmt=f, saturated=saturated)
+
+    def phase_figure(tmp: str, f: str) -> None:
+        from ..plotting.phase import render_phase
+
+        render_phase(motions, tmp, fmt=f)
+
+    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params), figure, fmt,
+                          more=[] if fmt is None else [(_phase_plot_path(args.plot), phase_figure)])
     if args.mode is None:
         what = "paper scenario (1R2T then 2R1T), each phase time-optimal"
     elif isinstance(paths[0], SplinePath):
@@ -449,6 +464,13 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     print(wrote)
     animate_output(args)
     return _infeasible_status(solutions)
+
+
+def _phase_plot_path(plot: str) -> str:
+    """The phase-plane figure's path next to ``plot`` (:func:`rpm_casadi.plotting.phase.phase_plot_path`)."""
+    from ..plotting.phase import phase_plot_path
+
+    return phase_plot_path(plot)
 
 
 def _csv_text(args: argparse.Namespace, solutions: Sequence[ForceSolution], params: Parameters) -> str:

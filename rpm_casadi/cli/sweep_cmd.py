@@ -13,7 +13,6 @@ from ..distribution.force_split import ForceSplit
 from ..errors import InputError
 from ..io.atomic import atomic_path
 from ..io.targets import check_output_paths, is_stdout
-from ..plotting.backend import checked_figure_format
 from ..sweep.metrics import METRICS
 from ..sweep.run import Execution, SweepOptions, SweepRun, run_sweep
 from ..sweep.summary import summary_lines
@@ -107,6 +106,8 @@ def _check(args: argparse.Namespace) -> str | None:
     fmt = None
     outputs = [("--out", args.out)]
     if not args.no_plot:
+        from ..plotting.backend import checked_figure_format  # matplotlib only when a figure is drawn
+
         fmt = checked_figure_format(args.plot)
         outputs.append(("--plot", args.plot))
     check_output_paths(outputs)

@@ -9,7 +9,6 @@ from typing import cast
 from ..distribution.closed_form import DEFAULT_COND_MAX
 from ..errors import InputError, SingularityError
 from ..io.atomic import atomic_write_files
-from ..plotting.verify import render_verification
 from ..trajectories import QuinticMotion, paper_motion, paper_scenario
 from ..verification.harness.report import check_sim_steps, format_report, verify_motions
 from ..verification.independent.multibody import METHODS
@@ -80,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
               + ("" if available() else f"\n  note: {PINOCCHIO_MISSING}; its check is skipped"))
     print(format_report(reports, header))
     if fmt is not None:
+        from ..plotting.verify import render_verification  # matplotlib only when a figure is drawn
+
         atomic_write_files([(args.plot, lambda tmp: render_verification(reports, tmp, fmt=fmt))])
         print(f"wrote {args.plot}")
     mujoco_ok = run_mujoco(args, params) if args.mujoco else True

@@ -7,14 +7,16 @@ import math
 
 from ..errors import InputError, WorkspaceError
 from ..io.targets import check_output_paths, is_stdout
-from ..plotting.backend import checked_figure_format
 from ..trajectories import PAPER_POSES
-from ..visualization import VIEWS, view_names, write_pose
 from .checks import operation_mode
 from .outputs import load_params
 from .units import bare_length_hint, parse_pose
 
-__all__ = ["register", "run", "parse_views"]
+__all__ = ["register", "run", "parse_views", "VIEW_NAMES"]
+
+#: The keys of :data:`rpm_casadi.visualization.VIEWS`, spelled out here so that registering the
+#: options imports no matplotlib (tests/test_cli_startup.py checks that the two agree).
+VIEW_NAMES = ("iso", "front", "side", "top")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--qdd", metavar="RATES", help="with --forces: the acceleration, units per second squared "
                                                   "(default 0)")
     p.add_argument("--views", default="4", metavar="V",
-                   help=f"2, 4, or view names separated by commas ({', '.join(VIEWS)}); default 4")
+                   help=f"2, 4, or view names separated by commas ({', '.join(VIEW_NAMES)}); default 4")
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
     p.add_argument("--out", default="pose.png", metavar="FILE",
                    help="figure output (png, pdf, svg, ...; default pose.png; - for standard output)")
@@ -46,6 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def parse_views(text: str) -> tuple[str, ...]:
     """``--views``: ``1``, ``2``, ``4`` or names such as ``iso,top``."""
+    from ..visualization import view_names
+
     text = text.strip()
     if text.isdigit():
         return view_names(int(text))
@@ -53,6 +57,9 @@ def parse_views(text: str) -> tuple[str, ...]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..plotting.backend import checked_figure_format
+    from ..visualization import write_pose
+
     mode = operation_mode(args.mode)
     fmt = checked_figure_format(args.out, "--out")
     check_output_paths([("--out", args.out)])
