@@ -1,0 +1,103 @@
+"""Start-up of the command line: ``rpm-casadi --help``, ``solve --no-plot`` and ``solve`` with its figure.
+
+Run: ``python benchmarks/bench_startup.py [--repeat N] [--base CHECKOUT]``
+
+Each command runs as a real subprocess (a fresh interpreter, as the ``rpm-casadi`` script
+runs it: ``from rpm_casadi.cli.main import main``) with this checkout first on the path, in a
+temporary folder; one untimed run first warms the caches (the compiled core), then the
+median wall time of ``--repeat`` runs is printed. Baselines, run the same way: ``python -c
+"import rpm_casadi"`` (the floor every command pays) and, with ``--base``, the same commands
+from another checkout side by side (e.g. ``git worktree add /tmp/base 30604b5``). Prints the
+times, the ratios to the baselines and the targets of issue 19 (0.3 s, 1 s, 1.8 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(__file__))
+from common import machine  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+#: (label, argv of rpm-casadi, target [s] of issue 19)
+COMMANDS = [
+    ("rpm-casadi --help", ["--help"], 0.3),
+    ("rpm-casadi solve --no-plot", ["solve", "--no-plot"], 1.0),
+    ("rpm-casadi solve (figure)", ["solve"], 1.8),
+]
+
+_CLI = "import sys; from rpm_casadi.cli.main import main; sys.exit(main(sys.argv[1:]))"
+
+
+def _cpu() -> float:
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return use.ru_utime + use.ru_stime
+
+
+def _run(checkout: str, code: str, argv: list[str], cwd: str) -> tuple[float, float]:
+    """Wall and CPU time [s] of one ``python -c code argv...`` with ``checkout`` first on the path."""
+    env = {**os.environ, "PYTHONPATH": checkout + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    t0, c0 = time.perf_counter(), _cpu()
+    done = subprocess.run([sys.executable, "-c", code, *argv], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
+                          stderr=subprocess.PIPE, text=True)
+    elapsed, cpu = time.perf_counter() - t0, _cpu() - c0
+    if done.returncode != 0:
+        raise SystemExit(f"{checkout}: rpm-casadi {' '.join(argv)} failed ({done.returncode}):\n{done.stderr}")
+    return elapsed, cpu
+
+
+def median_time(checkout: str, code: str, argv: list[str], repeat: int) -> tuple[float, float]:
+    """Median wall time and median CPU time [s] of ``repeat`` runs after one untimed (warming) run."""
+    with tempfile.TemporaryDirectory() as cwd:
+        _run(checkout, code, argv, cwd)
+        runs = [_run(checkout, code, argv, cwd) for _ in range(repeat)]
+    return statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
+
+
+def _imported_from(checkout: str) -> str:
+    env = {**os.environ, "PYTHONPATH": checkout + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    out = subprocess.run([sys.executable, "-c", "import rpm_casadi; print(rpm_casadi.__file__)"], env=env,
+                         cwd=tempfile.gettempdir(), capture_output=True, text=True, check=True)
+    return out.stdout.strip()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5, help="timed runs per command (default 5)")
+    ap.add_argument("--base", metavar="CHECKOUT", default="/tmp/base" if os.path.isdir("/tmp/base") else None,
+                    help="another checkout to time side by side (default /tmp/base if it exists)")
+    args = ap.parse_args()
+    checkouts = [("this", ROOT)] + ([("base", os.path.abspath(args.base))] if args.base else [])
+    print(machine())
+    print(f"median of {args.repeat} runs each, after one warming run; wall and CPU time of a subprocess (the "
+          "CPU time, user + system, is steadier on a shared machine, where the load adds to the wall time); "
+          f"load average now {os.getloadavg()[0]:.1f}")
+    for name, path in checkouts:
+        where = _imported_from(path)
+        if not where.startswith(path):
+            raise SystemExit(f"{name} checkout {path}: rpm_casadi comes from {where}")
+        print(f"  {name}: {path}")
+    floor = median_time(ROOT, "import rpm_casadi", [], args.repeat)
+    print(f"\n{'command':<28} {'wall [s]':>9} {'cpu [s]':>8} {'cpu/import':>10} {'target':>7}" + (
+        f" {'base wall':>10} {'base cpu':>9} {'base/this cpu':>14}" if args.base else ""))
+    print(f"{'python -c import rpm_casadi':<28} {floor[0]:>9.3f} {floor[1]:>8.3f} {1.0:>10.2f}")
+    for label, argv, target in COMMANDS:
+        wall, cpu = median_time(ROOT, _CLI, argv, args.repeat)
+        mark = ("ok " if min(wall, cpu) <= target else "NO ") + f"{target:g}"
+        row = f"{label:<28} {wall:>9.3f} {cpu:>8.3f} {cpu / floor[1]:>10.2f} {mark:>7}"
+        if args.base:
+            bwall, bcpu = median_time(checkouts[1][1], _CLI, argv, args.repeat)
+            row += f" {bwall:>10.3f} {bcpu:>9.3f} {bcpu / cpu:>14.2f}"
+        print(row)
+
+
+if __name__ == "__main__":
+    main()
