@@ -34,6 +34,11 @@ COMMANDS = [
     ("rpm-casadi solve (figure)", ["solve"], 1.8),
 ]
 
+#: Where the children keep their bytecode (PYTHONPYCACHEPREFIX): an installed package has its .pyc
+#: files, so the children write and reuse theirs, even where PYTHONDONTWRITEBYTECODE is set, without
+#: writing into the checkouts.
+_PYCACHE = os.path.join(tempfile.gettempdir(), f"rpm-casadi-bench-startup-pycache-{os.getuid()}")
+
 _CLI = "import sys; from rpm_casadi.cli.main import main; sys.exit(main(sys.argv[1:]))"
 
 
@@ -42,9 +47,16 @@ def _cpu() -> float:
     return use.ru_utime + use.ru_stime
 
 
+def _env(checkout: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPATH"] = checkout + os.pathsep + os.environ.get("PYTHONPATH", "")
+    env["PYTHONPYCACHEPREFIX"] = _PYCACHE
+    return env
+
+
 def _run(checkout: str, code: str, argv: list[str], cwd: str) -> tuple[float, float]:
     """Wall and CPU time [s] of one ``python -c code argv...`` with ``checkout`` first on the path."""
-    env = {**os.environ, "PYTHONPATH": checkout + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env = _env(checkout)
     t0, c0 = time.perf_counter(), _cpu()
     done = subprocess.run([sys.executable, "-c", code, *argv], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
                           stderr=subprocess.PIPE, text=True)
@@ -63,7 +75,7 @@ def median_time(checkout: str, code: str, argv: list[str], repeat: int) -> tuple
 
 
 def _imported_from(checkout: str) -> str:
-    env = {**os.environ, "PYTHONPATH": checkout + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env = _env(checkout)
     out = subprocess.run([sys.executable, "-c", "import rpm_casadi; print(rpm_casadi.__file__)"], env=env,
                          cwd=tempfile.gettempdir(), capture_output=True, text=True, check=True)
     return out.stdout.strip()

@@ -53,7 +53,7 @@ def test_uses_compiled_does_not_compile(tmp_path, monkeypatch):
     monkeypatch.setattr(select, "split_core", no_build)
     mech = Mechanism("1R2T", Parameters(m_platform=0.2542), compiled=True)  # compiled by no other test
     assert not mech.uses_compiled()
-    assert os.listdir(tmp_path) == []
+    assert [n for n in os.listdir(tmp_path) if n != "model"] == []  # model/: the serialised SX Functions
     with pytest.raises(AssertionError, match="must not"):
         mech.load_compiled()  # the explicit form does load
     assert not Mechanism("1R2T", compiled=False).load_compiled()

@@ -23,6 +23,7 @@ import time
 from collections.abc import Iterator
 
 from ..io.atomic import atomic_write_text
+from ..io.cache_folder import cache_dir
 
 __all__ = ["cache_dir", "build_lock", "try_build_lock", "lock_held", "write_digest", "digest_ok",
            "sweep", "STALE_AFTER", "BUILD_PREFIX"]
@@ -31,17 +32,6 @@ __all__ = ["cache_dir", "build_lock", "try_build_lock", "lock_held", "write_dige
 STALE_AFTER = 3600.0
 #: Prefix of the temporary build folders; the library's lock name follows it, then a random tail.
 BUILD_PREFIX = ".build-"
-
-
-def cache_dir(create: bool = True) -> str:
-    """The cache folder for compiled libraries (created if missing; OSError if it cannot be)."""
-    d = os.environ.get("RPM_CASADI_CACHE")
-    if not d:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        d = os.path.join(base, "rpm-casadi")
-    if create:
-        os.makedirs(d, exist_ok=True)
-    return d
 
 
 def _lock_path(folder: str, name: str) -> str:

@@ -59,6 +59,7 @@ from ..distribution.methods import CLOSED_FORM_METHODS
 from ..distribution.split import assess_function, method_function
 from ..errors import BuildError, SolverError
 from ..io.atomic import atomic_write_text
+from ..io.cache_folder import sources_digest
 from ..model.batch import register_batch_loop
 from ..model.dynamics import model_functions
 from .build import CFLAGS, compile_shared, compiler_identity, find_compiler
@@ -107,15 +108,7 @@ def core_kinematics_name(mode: str, base: bool) -> str:
 @functools.lru_cache(maxsize=1)
 def source_fingerprint() -> str:
     """Hash of the package sources the generated C is built from; names the index only, never a library."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    h = hashlib.sha256(_CASADI_VERSION.encode())
-    for sub in ("description", "model", "distribution", "codegen"):
-        folder = os.path.join(root, sub)
-        for name in sorted(os.listdir(folder)):
-            if name.endswith(".py"):
-                with open(os.path.join(folder, name), "rb") as fh:
-                    h.update(name.encode() + b"\0" + fh.read())
-    return h.hexdigest()
+    return sources_digest(_CASADI_VERSION, ("description", "model", "distribution", "codegen"))
 
 
 def _hash(*parts: str) -> str:

@@ -30,6 +30,7 @@ import casadi as ca
 from ..description.modes import Mode, get_mode
 from ..description.parameters import Parameters
 from .kinematics import geometry, limit_quantities
+from .stored import stored_functions
 
 __all__ = ["Symbolic", "build_symbolic", "functions_of", "symbolic_model", "model_functions"]
 
@@ -181,8 +182,12 @@ def model_functions(params: Parameters, mode: str) -> dict[str, ca.Function]:
     ``energy``    q, qd -> T, U
     ``kinematics`` q, qd, qdd -> radicands (3,), q4 (4,), d (4,), J (4, n), tau (n,)
     ``kinematics4`` q, qd, qdd -> the same, then J4 (4, 4), tau4 (4,), grad_g (4,)
+
+    A process loads them from the user cache when an earlier one stored them
+    (:mod:`~rpm_casadi.model.stored`), instead of building the graphs.
     """
-    return functions_of(symbolic_model(params, get_mode(mode).name))
+    name = get_mode(mode).name
+    return stored_functions(params, name, lambda: functions_of(symbolic_model(params, name)))
 
 
 def functions_of(s: Symbolic) -> dict[str, ca.Function]:
