@@ -123,7 +123,7 @@ def test_failures_exit_nonzero_with_one_line_and_no_file(in_tmp, capsys, args, s
 
 
 def test_failure_while_writing_leaves_no_file(in_tmp, capsys, monkeypatch):
-    import rpm_casadi.cli.capability_cmd as cmd
+    import rpm_casadi.plotting.capability as cmd  # imported by the command when it draws
 
     def broken(*args, **kw):
         raise OSError(28, "No space left on device")

@@ -108,12 +108,12 @@ def test_failures_exit_nonzero_with_one_line_and_no_file(in_tmp, capsys, args, s
 
 def test_failure_while_writing_leaves_no_file(in_tmp, capsys, monkeypatch):
     # The figure fails after the CSV is ready: neither file may appear.
-    import rpm_casadi.cli.dme_cmd as dme_cmd
+    import rpm_casadi.plotting.dme as plotting_dme  # imported by the command when it draws
 
     def broken(*args, **kw):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(dme_cmd, "render_dme", broken)
+    monkeypatch.setattr(plotting_dme, "render_dme", broken)
     assert main(["dme", "--grid", "3", "--mode", "2R1T", "--plot", "fig.png"]) == 1
     assert list(in_tmp.iterdir()) == []
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
