@@ -69,6 +69,7 @@ if TYPE_CHECKING:
     from .distribution import ForceSplit
     from .export import MujocoSettings, mjcf_state, to_mjcf, to_urdf, urdf_loops
     from .force_capability import Capability, CapabilityMap, capability, capability_map
+    from .identification import Excitation, Identification, Measurement, excitation, identify, measurement
     from .mechanism import (
         ForceDistribution,
         ForceSolution,
@@ -109,6 +110,8 @@ _LAZY = {
     "animate": "visualization", "plot_pose": "visualization", "pose_points": "visualization",
     "MujocoSettings": "export", "mjcf_state": "export", "to_mjcf": "export", "to_urdf": "export",
     "urdf_loops": "export", "verify_mujoco": "verification.mujoco_check",
+    "Excitation": "identification", "Identification": "identification", "Measurement": "identification",
+    "excitation": "identification", "identify": "identification", "measurement": "identification",
 }
 
 
@@ -139,4 +142,6 @@ __all__ = [
     "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
     # MJCF and URDF export, the MuJoCo check
     "MujocoSettings", "mjcf_state", "to_mjcf", "to_urdf", "urdf_loops", "verify_mujoco",
+    # identification of the masses and inertias, excitation motions
+    "Excitation", "Identification", "Measurement", "excitation", "identify", "measurement",
 ]

@@ -55,6 +55,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "view": ("view_cmd", "draw the mechanism at a pose (3-D, two or four views)"),
     "animate": ("animate_cmd", "animate a motion CSV (GIF or MP4)"),
     "export": ("export_cmd", "write the mechanism as a MuJoCo (MJCF) or URDF model"),
+    "identify": ("identify_cmd", "fit masses and inertias to measured forces"),
+    "excite": ("excite_cmd", "an excitation trajectory for identification"),
 }
 
 
