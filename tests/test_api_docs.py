@@ -180,7 +180,12 @@ def signature_problems(entry: Entry) -> list[str]:
     doc_view = [(n, k.description) for n, k, _, _ in doc]
     code_view = [(p.name, p.kind.description) for p in actual]
     if doc_view != code_view:
-        return [f"{where}: parameters {doc_view} but the code has {code_view}"]
+        pairs = enumerate(zip(doc_view, code_view, strict=False))
+        k = next((k for k, (d, c) in pairs if d != c), min(len(doc_view), len(code_view)))
+        said = " ".join(doc_view[k]) if k < len(doc_view) else "nothing"
+        is_ = " ".join(code_view[k]) if k < len(code_view) else "nothing"
+        return [f"{where}: parameter {k + 1} is {said} in the doc but {is_} in the code "
+                f"(parameters: doc {[n for n, _ in doc_view]}, code {[n for n, _ in code_view]})"]
     problems = _parameter_problems(where, doc, actual)
     if entry.returns is not None:
         code = sig.return_annotation
@@ -263,7 +268,7 @@ def test_a_name_without_parameters_is_found():
 @pytest.mark.parametrize(("old", "new", "says"), [
     # a renamed parameter
     ("`rc.distribute(J, tau, *, split=None, compiled=None)", "`rc.distribute(J, tau, *, method=None, compiled=None)",
-     "parameters"),
+     "parameter"),
     # a keyword-only parameter written as positional
     ("`rc.capability(mech, q, *, split,", "`rc.capability(mech, q, split, *,", "parameters"),
     # two parameters swapped
@@ -277,7 +282,7 @@ def test_a_name_without_parameters_is_found():
      "`rc.to_mjcf(mech, *, params=None, settings=None) -> bytes`", "returns"),
     # a method with a stale keyword
     ("`rc.Mechanism.forces(q, qd, qdd, *, split=None)", "`rc.Mechanism.forces(q, qd, qdd, weights=None)",
-     "parameters"),
+     "parameter"),
     # a name that does not exist
     ("`rc.get_mode(mode) -> Mode`", "`rc.get_mode(mode) -> Mode`\n- `rc.get_modes(mode)`", "get_modes"),
 ])
