@@ -268,11 +268,13 @@ def test_a_name_without_parameters_is_found():
 @pytest.mark.parametrize(("old", "new", "says"), [
     # a renamed parameter
     ("`rc.distribute(J, tau, *, split=None, compiled=None)", "`rc.distribute(J, tau, *, method=None, compiled=None)",
-     "parameter"),
+     "parameter 3 is method keyword-only in the doc but split keyword-only"),
     # a keyword-only parameter written as positional
-    ("`rc.capability(mech, q, *, split,", "`rc.capability(mech, q, split, *,", "parameters"),
+    ("`rc.capability(mech, q, *, split,", "`rc.capability(mech, q, split, *,",
+     "parameter 3 is split positional or keyword in the doc but split keyword-only"),
     # two parameters swapped
-    ("`rc.paper_motion(mode, duration=5.0, t0=0.0)", "`rc.paper_motion(mode, t0=0.0, duration=5.0)", "parameters"),
+    ("`rc.paper_motion(mode, duration=5.0, t0=0.0)", "`rc.paper_motion(mode, t0=0.0, duration=5.0)",
+     "parameter 2 is t0"),
     # a wrong default
     ("`rc.paper_scenario(duration=5.0)", "`rc.paper_scenario(duration=1.0)", "default"),
     # a required parameter written with a default
@@ -282,7 +284,9 @@ def test_a_name_without_parameters_is_found():
      "`rc.to_mjcf(mech, *, params=None, settings=None) -> bytes`", "returns"),
     # a method with a stale keyword
     ("`rc.Mechanism.forces(q, qd, qdd, *, split=None)", "`rc.Mechanism.forces(q, qd, qdd, weights=None)",
-     "parameter"),
+     "parameter 4 is weights"),
+    # a wrong annotation, where one is written
+    ("`rc.get_mode(mode) -> Mode`", "`rc.get_mode(mode: str) -> Mode`", "mode: str but the code says str | Mode"),
     # a name that does not exist
     ("`rc.get_mode(mode) -> Mode`", "`rc.get_mode(mode) -> Mode`\n- `rc.get_modes(mode)`", "get_modes"),
 ])
