@@ -19,7 +19,16 @@ import numpy as np
 from ..description.parameters import Parameters
 from ..distribution.force_split import ForceSplit
 from ..errors import InfeasibleError, InputError
-from ..topp import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, ActuatorSpeed, TimeOptimalMotion, time_optimal
+from ..topp import (
+    BYTES_PER_GRIDPOINT,
+    DEFAULT_GRID,
+    MAX_GRID,
+    MIN_GRID,
+    ActuatorSpeed,
+    TimeOptimalMotion,
+    drive_time_optimal,
+    time_optimal,
+)
 from ..trajectories import PAPER_POSES, Path, Scenario, SegmentPath
 from .checks import operation_mode
 from .exit_codes import EXIT_INFEASIBLE
@@ -126,7 +135,9 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
 
     The phases follow each other (each starts at rest where the one before ends): a Scenario.
     """
-    split = _finite_split(split)
+    drives = getattr(args, "drive_set", None)
+    if drives is None:  # with --drives the bounds may be infinite: the drives bound the motion (issue 20)
+        split = _finite_split(split)
     vmax = parse_vmax(args.vmax)
     constraints = [ActuatorSpeed(vmax)] if vmax is not None else []
     grid = check_grid_option(args, len(paths))
@@ -135,8 +146,12 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
     start = time.perf_counter()
     for path in paths:
         try:
-            m = time_optimal(path, path.mode or "", split=split, constraints=constraints, grid=grid, t0=t0,
-                             params=params, compiled=compiled, progress=True)
+            if drives is not None:
+                m = drive_time_optimal(path, path.mode or "", drives, split=split, constraints=constraints,
+                                       grid=grid, t0=t0, params=params, compiled=compiled, progress=True).motion
+            else:
+                m = time_optimal(path, path.mode or "", split=split, constraints=constraints, grid=grid, t0=t0,
+                                 params=params, compiled=compiled, progress=True)
         except InfeasibleError as exc:
             where = "" if len(paths) == 1 else f"{path.mode} phase: "
             print(f"rpm-casadi solve: infeasible: {where}{' '.join(str(exc).split())}", file=sys.stderr)
