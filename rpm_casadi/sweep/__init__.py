@@ -10,6 +10,7 @@
 - :mod:`.summary`: the best design per metric column.
 """
 
+import inspect
 import sys
 import types
 from typing import Any
@@ -37,6 +38,11 @@ class _CallableModule(types.ModuleType):
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         return sweep(*args, **kwargs)
+
+    @property
+    def __signature__(self) -> inspect.Signature:
+        """That of :func:`sweep`, so that ``inspect.signature(rc.sweep)`` is the same either way."""
+        return inspect.signature(sweep)
 
 
 sys.modules[__name__].__class__ = _CallableModule
