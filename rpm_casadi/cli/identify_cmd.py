@@ -10,8 +10,6 @@ from ..errors import InputError
 from ..identification import Identification, identify, read_measurement
 from ..io.atomic import atomic_write_files, write_text
 from ..io.targets import check_output_paths
-from ..plotting.backend import checked_figure_format
-from ..plotting.identification import render_fit
 from .checks import operation_mode, output_path
 from .outputs import load_params
 
@@ -52,7 +50,11 @@ def fitted_toml(result: Identification, sources: list[str]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     mode = operation_mode(args.mode)
-    fmt = checked_figure_format(args.plot) if args.plot else None
+    fmt = None
+    if args.plot:
+        from ..plotting.backend import checked_figure_format  # matplotlib only when a figure is drawn
+
+        fmt = checked_figure_format(args.plot)
     outputs = [("--out", args.out)] + ([("--plot", args.plot)] if args.plot else [])
     check_output_paths(outputs)
     for f in [*args.data, *args.validate]:
@@ -65,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
     result = identify(mode.name, data, params=prior, validate=held or None, friction=args.friction, drives=drives)
     items = [(args.out, lambda tmp: write_text(tmp, fitted_toml(result, list(args.data))))]
     if args.plot:
+        from ..plotting.identification import render_fit
+
         preds = result.predictions(data + held)
         items.append((args.plot, functools.partial(render_fit, preds, fmt=fmt or "png")))
     atomic_write_files(items)
