@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..backend import MIN_PROJECTION
 from ..description.modes import Mode, get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import within_limits
@@ -31,9 +32,6 @@ __all__ = ["PARTS", "DmeIndices", "concat_indices", "dme_function", "dme_functio
 
 #: The parts of the platform map ``J_P`` = K (rows of the twist map): rotation, translation, whole.
 PARTS = {"R": slice(0, 3), "T": slice(3, 6), "P": slice(0, 6)}
-
-#: Link 3 must have a projection on the x-z plane at least this long [m] (else d4 is undefined).
-_MIN_PROJECTION = 1e-12
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -176,7 +174,7 @@ def dme_indices(mech: MechanismLike, q: ArrayLike, *, params: Parameters | None 
     fn = dme_function(params, m.name, names) if function is None else function
     out = [o.reshape(len(arr), *fn.size_out(i)) for i, o in enumerate(evaluate(fn, len(arr), arr))]
     rad, reach, JTJ = out[0][:, :, 0], out[1][:, :, 0], out[2]
-    reachable = np.all(rad >= 0, axis=1) & (reach[:, 2] >= _MIN_PROJECTION)
+    reachable = np.all(rad >= 0, axis=1) & (reach[:, 2] >= MIN_PROJECTION)
     # Outside the mechanism's range limits is masked like out of reach (the check of every entry point).
     limits = evaluate(model_functions(params, m.name)["limits"], len(arr), arr)[0]
     reachable &= within_limits(params, limits)

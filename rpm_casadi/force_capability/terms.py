@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from ..backend import MIN_PROJECTION
 from ..description.modes import get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import within_limits
@@ -30,9 +31,6 @@ from ..model.batch import evaluate
 from ..model.dynamics import model_functions, symbolic_model
 
 __all__ = ["RestTerms", "check_payload", "rest_function", "rest_terms"]
-
-#: Link 3 must have a projection on the x-z plane at least this long [m] (else d4 is undefined).
-_MIN_PROJECTION = 1e-12
 
 
 @dataclass(frozen=True)
@@ -86,7 +84,7 @@ def rest_terms(params: Parameters, mode: str, q: NDArray, payload: float = 0.0) 
     rad, reach, J, M, G, Jv = (o.reshape(n, *fn.size_out(i)) for i, o in enumerate(evaluate(fn, n, q)))
     G, rad, reach = G[:, :, 0], rad[:, :, 0], reach[:, :, 0]
     with np.errstate(invalid="ignore"):
-        ok = np.all(rad >= 0, axis=1) & (reach[:, 2] >= _MIN_PROJECTION)
+        ok = np.all(rad >= 0, axis=1) & (reach[:, 2] >= MIN_PROJECTION)
     ok &= (np.isfinite(J).all(axis=(1, 2)) & np.isfinite(M).all(axis=(1, 2)) & np.isfinite(G).all(axis=1)
            & np.isfinite(Jv).all(axis=(1, 2)))
     ok &= within_limits(params, evaluate(model_functions(params, m.name)["limits"], n, q)[0])

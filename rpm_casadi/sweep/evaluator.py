@@ -15,14 +15,12 @@ import functools
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from ..analysis.indices import dme_function_of
 from ..backend import compiled_functions, wants_compiled
 from ..codegen.parametric import parametric_kinematics_functions, pcore_name
 from ..description.modes import OPERATION_MODES, Mode, get_mode
 from ..description.parameters import Parameters
-from ..description.workspace import limit_bounds
 from ..errors import InputError
 from ..mechanism import Mechanism
 from ..model.batch import FixedInputFunction
@@ -96,10 +94,6 @@ class ParametricMechanism(Mechanism):
                     for k, f in parametric_functions(self.mode.name).items()}
         # No one-sample fast path: its bound buffers belong to the baked core of one parameter set.
         self._fast = None
-        self._limit_bounds = tuple(b.tolist() for b in limit_bounds(params))
-        self._ones = np.ones(4)
-        self._pair_key = None
-        self._pair = ()
 
     def __repr__(self) -> str:
         return f"ParametricMechanism(mode={self.mode.name!r})"
