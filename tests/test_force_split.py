@@ -78,3 +78,23 @@ def test_replace_validates_again():
     assert s.replace(method="min-max").method == "min-max"
     with pytest.raises(rc.InputError):
         s.replace(cond_max=0.0)
+
+
+def test_reserved_shrinks_each_box_about_its_centre_and_derates_the_drives():
+    from rpm_casadi import ForceSplit
+    from rpm_casadi.drives import example_drives
+    from rpm_casadi.errors import InputError
+
+    split = ForceSplit("exact", fmin=[-40, -20, 0, -np.inf], fmax=[40, 60, np.inf, 10])
+    r = split.reserved(0.25)
+    # Hand computation: centre +- 0.75 half-width; a one-sided bound moves in by 0.25 |bound|.
+    np.testing.assert_allclose(r.lower[:3], [-30, -10, 0])
+    np.testing.assert_allclose(r.upper[:2], [30, 50])
+    assert r.upper[2] == np.inf and r.lower[3] == -np.inf and r.upper[3] == 7.5
+    assert split.reserved(0) is split
+    d = ForceSplit("exact", drives=example_drives()).reserved(0.5)
+    np.testing.assert_allclose(d.drives.peak, 0.5 * example_drives().peak)
+    assert np.all(d.drives.rated <= d.drives.peak)
+    for bad in (-0.1, 1.0, "0.1", True, float("nan")):
+        with pytest.raises(InputError, match="reserve"):
+            split.reserved(bad)

@@ -30,7 +30,7 @@ from .closed_form import DEFAULT_COND_MAX
 from .methods import SX_METHODS
 from .qp import available_qp_solvers, check_solver
 
-__all__ = ["UNWEIGHTED_METHODS", "ForceSplit", "SplitLike", "as_split", "known_method"]
+__all__ = ["UNWEIGHTED_METHODS", "ForceSplit", "SplitLike", "as_split", "check_reserve", "known_method"]
 
 #: Methods that need finite bounds on every actuator.
 _NEEDS_FINITE = ("max-margin",)
@@ -211,6 +211,31 @@ class ForceSplit:
         dlo, dhi = force_box(self.drives, d_dot, d_ddot)
         return np.maximum(lo, dlo), np.minimum(hi, dhi)
 
+    def reserved(self, reserve: float) -> ForceSplit:
+        """The split a planner uses to keep ``reserve`` of every bound free for feedback.
+
+        ``reserve`` in [0, 1): a box ``[lo, hi]`` shrinks about its centre to
+        ``centre +- (1 - reserve) (hi - lo) / 2``; a bound whose other side is infinite moves inwards
+        by ``reserve |bound|``; with drives, every peak torque becomes ``(1 - reserve) tm_peak``
+        (the speed limits stay; a rated torque above the new peak comes down to it).
+        ``reserved(0)`` is the split itself.
+        """
+        r = check_reserve(reserve)
+        if r == 0.0:
+            return self
+        lo, hi = self.lower.copy(), self.upper.copy()
+        both = np.isfinite(lo) & np.isfinite(hi)
+        with np.errstate(invalid="ignore"):
+            centre, half = (lo + hi) / 2, (hi - lo) / 2
+            new_lo = np.where(both, centre - (1 - r) * half, np.where(np.isfinite(lo), lo + r * np.abs(lo), lo))
+            new_hi = np.where(both, centre + (1 - r) * half, np.where(np.isfinite(hi), hi - r * np.abs(hi), hi))
+        drives = self.drives
+        if drives is not None:
+            drives = Drives([dataclasses.replace(d, peak_torque=(1 - r) * d.peak_torque,
+                                                 rated_torque=min(d.rated_torque, (1 - r) * d.peak_torque))
+                             for d in drives.drives])
+        return self.replace(fmin=new_lo, fmax=new_hi, drives=drives)
+
     def replace(self, **changes: Any) -> ForceSplit:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
@@ -225,6 +250,16 @@ class ForceSplit:
         if self.drives is not None:
             parts.append("drive limits")
         return ", ".join(parts)
+
+
+def check_reserve(reserve: object) -> float:
+    """Check ``reserve=`` (the fraction of every bound a planner keeps free for feedback): a number in [0, 1)."""
+    if isinstance(reserve, bool) or not isinstance(reserve, (int, float, np.floating, np.integer)):
+        raise InputError(f"reserve must be a number in [0, 1), got {type(reserve).__name__}")
+    r = float(reserve)
+    if not (0.0 <= r < 1.0):
+        raise InputError(f"reserve must be in [0, 1) (the fraction of each bound kept free for feedback), got {r!r}")
+    return r
 
 
 #: What ``split=`` accepts: a ForceSplit, a method name (short for ``ForceSplit(name)``) or None (pinv).
