@@ -18,7 +18,8 @@ from .split import assess_function, method_function, method_sx
 from .zonotope import facet_margin, zonotope_facets
 
 __all__ = [
-    "CLOSED_FORM_METHODS", "DEFAULT_COND_MAX", "ForceSplit", "Method", "SX_METHODS", "SplitLike", "as_split", "check_reserve",
+    "CLOSED_FORM_METHODS", "DEFAULT_COND_MAX", "ForceSplit", "Method", "SX_METHODS", "SplitLike", "as_split",
+    "check_reserve",
     "assess_function", "available_qp_solvers", "check_bounds", "check_conditioning", "check_weights",
     "cofactor_null_sx", "condition_numbers", "facet_margin", "known_method", "method_function", "method_info",
     "method_sx", "null_vectors", "pinv_sx", "weighted_gram", "zonotope_facets",
