@@ -28,14 +28,18 @@ _SHARED_ENV = "RPM_CASADI_TEST_SESSION_CACHE"
 
 def pytest_configure(config):
     """Tests use the SX virtual machine unless they ask for the compiled core explicitly
-    (compiling a core per parameter variant costs many seconds each); compiled libraries
-    go to a per-run cache folder, not the user's, removed when the run ends.
+    (compiling a core per parameter variant costs many seconds each), compile it at -O0, and
+    the compiled libraries go to a per-run cache folder, not the user's, removed when the run ends.
 
     Under pytest-xdist (``-n``) the controlling process makes the folder before its workers
     start and they share it: a core is compiled once for the whole run, the cache's build
     lock making concurrent first uses wait for one build, and only the controller removes it.
     """
     os.environ.setdefault("RPM_CASADI_COMPILE", "0")
+    # The tests that compile the core check its results and its cache, not its speed: -O0 builds it
+    # about four times faster than the default -O2 (the C package is still compiled once with the
+    # shipped flags and -Werror in test_codegen). Set RPM_CASADI_CFLAGS to test other flags.
+    os.environ.setdefault("RPM_CASADI_CFLAGS", "-std=c99 -Wall -Wextra -O0")
     shared = os.environ.get(_SHARED_ENV) if os.environ.get("PYTEST_XDIST_WORKER") else None
     if shared:
         os.environ[_CACHE_ENV] = shared  # a worker: the controller's folder, not removed here

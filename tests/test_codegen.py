@@ -28,9 +28,14 @@ from rpm_casadi.trajectories import paper_motion
 
 N = 1000
 TOL = 1e-12
+#: The flags of the builds that check build files rather than the code (tests/conftest.py sets them).
+QUICK_CFLAGS = os.environ.get("RPM_CASADI_CFLAGS") or "-std=c99 -Wall -Wextra -O0"
 CC = find_compiler()
 # Slow: the module compiles the generated C file several times (shared library, cmake, make, CLI).
-pytestmark = [pytest.mark.skipif(CC is None, reason="no C compiler (cc, gcc or clang) installed"), pytest.mark.slow]
+# One xdist worker runs the whole module (pyproject's --dist loadgroup): its module fixtures compile
+# the package, and a second worker would compile it all again.
+pytestmark = [pytest.mark.skipif(CC is None, reason="no C compiler (cc, gcc or clang) installed"), pytest.mark.slow,
+              pytest.mark.xdist_group("codegen")]
 
 SPEC_OF = {spec.name(m): spec for m in OPERATION_MODES for spec in EXPORT_SPECS}
 FUNCS = dict(zip(export_function_names(), export_functions(P), strict=True))
@@ -143,10 +148,13 @@ def builds(tmp_path_factory):
     jobs["so"].parent.mkdir()
     jobs["lib"] = pool.submit(_compile_lib, pkg / "rpm_casadi_gen.c", jobs["so"])
     if shutil.which("cmake"):
-        jobs["cmake"] = pool.submit(_steps, [["cmake", "-S", ".", "-B", "build", f"-DCMAKE_C_COMPILER={CC}"],
+        # The build files are checked at -O0 (a build type without flags): the shipped flags are
+        # checked once, with -Werror, by the "lib" job; every optimised build costs about 4x as long.
+        jobs["cmake"] = pool.submit(_steps, [["cmake", "-S", ".", "-B", "build", f"-DCMAKE_C_COMPILER={CC}",
+                                              "-DCMAKE_BUILD_TYPE=Check"],
                                              ["cmake", "--build", "build"], ["./build/example"]], cmake_dir)
     if shutil.which("make"):
-        jobs["make"] = pool.submit(_steps, [["make", f"CC={CC}"], ["./example"]], make_dir)
+        jobs["make"] = pool.submit(_steps, [["make", f"CC={CC}", f"CFLAGS={QUICK_CFLAGS}"], ["./example"]], make_dir)
     jobs["cli"] = pool.submit(_steps, [[sys.executable, "-m", "rpm_casadi", "codegen", "--out", cli_dir, "--build"]],
                               root)
     yield jobs

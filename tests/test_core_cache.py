@@ -38,3 +38,22 @@ def test_library_named_by_the_c_source_and_found_without_generating_it(tmp_path,
     os.unlink(a.path)
     e = core.compiled_library("test", "k", make, [])
     assert e.compiled_now and e.path == a.path
+
+
+@needs_cc
+def test_other_flags_from_the_environment_build_another_library(tmp_path, monkeypatch):
+    from rpm_casadi.codegen.build import CFLAGS, cflags
+
+    monkeypatch.setenv("RPM_CASADI_CACHE", str(tmp_path))
+    monkeypatch.setenv("RPM_CASADI_CFLAGS", "")
+    assert cflags() == CFLAGS  # empty: the defaults
+    monkeypatch.setenv("RPM_CASADI_CFLAGS", "-std=c99 -O0")
+    assert cflags() == ("-std=c99", "-O0")
+    a = core.compiled_library("flags", "k", lambda: SOURCE, [])
+    monkeypatch.setenv("RPM_CASADI_CFLAGS", "-std=c99  -O1 -DRPM_TEST='a b'")
+    assert cflags() == ("-std=c99", "-O1", "-DRPM_TEST=a b")  # split like a shell would
+    b = core.compiled_library("flags", "k", lambda: SOURCE, [])
+    assert a.compiled_now and b.compiled_now and a.path != b.path
+    monkeypatch.setenv("RPM_CASADI_CFLAGS", "-std=c99 -O0")
+    c = core.compiled_library("flags", "k", lambda: SOURCE, [])
+    assert not c.compiled_now and c.path == a.path

@@ -4,16 +4,29 @@ from __future__ import annotations
 
 import functools
 import os
+import shlex
 import shutil
 import subprocess
 from collections.abc import Sequence
 
 from ..errors import BuildError
 
-__all__ = ["CFLAGS", "find_compiler", "compiler_identity", "compile_shared", "compile_object"]
+__all__ = ["CFLAGS", "CFLAGS_ENV", "cflags", "find_compiler", "compiler_identity", "compile_shared", "compile_object"]
 
-#: Flags the generated code is compiled with (it must build without warnings under them).
+#: Flags the generated code is compiled with by default (it must build without warnings under them).
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-O2")
+#: The environment variable that replaces :data:`CFLAGS` (split like a shell would), e.g.
+#: ``"-std=c99 -O3 -march=native"`` for a deployment machine or ``"-std=c99 -O0"`` for quick builds.
+CFLAGS_ENV = "RPM_CASADI_CFLAGS"
+
+
+def cflags() -> tuple[str, ...]:
+    """The flags compilations use: ``$RPM_CASADI_CFLAGS`` when set and not empty, else :data:`CFLAGS`.
+
+    They are part of every cache key, so libraries built with other flags are never mixed up.
+    """
+    text = os.environ.get(CFLAGS_ENV, "").strip()
+    return tuple(shlex.split(text)) if text else CFLAGS
 
 
 def find_compiler() -> str | None:
@@ -47,16 +60,19 @@ def _run(cmd: list[str]) -> None:
         raise BuildError(f"C compilation failed ({' '.join(cmd)}):\n{r.stderr.strip()[-2000:]}")
 
 
-def compile_shared(source: str, output: str, cc: str | None = None, flags: Sequence[str] = CFLAGS) -> None:
-    """Compile one C file into a shared library ``output`` (with -fPIC, linked with libm)."""
+def compile_shared(source: str, output: str, cc: str | None = None, flags: Sequence[str] | None = None) -> None:
+    """Compile one C file into a shared library ``output`` (with -fPIC, linked with libm); flags default to
+    :func:`cflags`."""
+    flags = cflags() if flags is None else flags
     cc = cc or find_compiler()
     if cc is None:
         raise BuildError("no C compiler found (set CC or install cc/gcc/clang)")
     _run([cc, *flags, "-fPIC", "-shared", source, "-o", output, "-lm"])
 
 
-def compile_object(source: str, output: str, cc: str | None = None, flags: Sequence[str] = CFLAGS) -> None:
-    """Compile one C file into an object file ``output``."""
+def compile_object(source: str, output: str, cc: str | None = None, flags: Sequence[str] | None = None) -> None:
+    """Compile one C file into an object file ``output``; flags default to :func:`cflags`."""
+    flags = cflags() if flags is None else flags
     cc = cc or find_compiler()
     if cc is None:
         raise BuildError("no C compiler found (set CC or install cc/gcc/clang)")

@@ -62,7 +62,7 @@ from ..io.atomic import atomic_write_text
 from ..io.cache_folder import sources_digest
 from ..model.batch import register_batch_loop
 from ..model.dynamics import model_functions
-from .build import CFLAGS, compile_shared, compiler_identity, find_compiler
+from .build import cflags, compile_shared, compiler_identity, find_compiler
 from .cache import BUILD_PREFIX, build_lock, cache_dir, digest_ok, lock_held, sweep, write_digest
 from .functions import export_function_names
 from .loop import LOOP_SOURCE, BatchLoop
@@ -145,7 +145,7 @@ def _folder() -> str:
 
 
 def _toolchain(cc: str) -> list[str]:
-    return [_CASADI_VERSION, compiler_identity(cc), " ".join(CFLAGS)]
+    return [_CASADI_VERSION, compiler_identity(cc), " ".join(cflags())]
 
 
 def _index_name(kind: str, key_text: str, cc: str) -> str:

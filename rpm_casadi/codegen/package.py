@@ -41,7 +41,7 @@ from ..description.parameters import DEFAULT_PARAMETERS, Parameters
 from ..errors import BuildError, InputError
 from ..io.atomic import atomic_path, atomic_write_files, write_text
 from ..trajectories.paper import PAPER_DURATION, PAPER_POSES
-from .build import CFLAGS, compile_object, compile_shared, find_compiler
+from .build import CFLAGS, cflags, compile_object, compile_shared, find_compiler
 from .functions import EXPORT_SPECS, ExportSpec
 from .source import BASENAME, generate_sources
 
@@ -190,14 +190,14 @@ def build_package(out_dir: str | os.PathLike, cc: str | None = None) -> tuple[tu
     src, lib_a, lib_so, exe = (os.path.join(out, n) for n in (f"{BASENAME}.c", *BUILD_PRODUCTS))
     with tempfile.TemporaryDirectory(prefix="rpm_casadi_gen.") as tmpdir:
         obj = os.path.join(tmpdir, f"{BASENAME}.o")
-        compile_object(src, obj, cc, (*CFLAGS, "-fPIC"))
+        compile_object(src, obj, cc, (*cflags(), "-fPIC"))
         with atomic_path(lib_a) as tmp:
             os.unlink(tmp)  # ar refuses to add to an empty file that is not an archive
             _run([ar, "rcs", tmp, obj], "creating the static library")
         with atomic_path(lib_so) as tmp:
             compile_shared(obj, tmp, cc)
     with atomic_path(exe) as tmp:
-        _run([cc, *CFLAGS, "-I", out, os.path.join(out, "example.c"), lib_a, "-o", tmp, "-lm"],
+        _run([cc, *cflags(), "-I", out, os.path.join(out, "example.c"), lib_a, "-o", tmp, "-lm"],
              "compiling the example")
         os.chmod(tmp, 0o755)
     r = _run([exe], "the example", cwd=out, check=False)
