@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import os
 
 from ..drives import load_drives
 from ..errors import InputError
@@ -13,7 +14,7 @@ from ..io.targets import check_output_paths
 from .checks import operation_mode, output_path
 from .outputs import load_params
 
-__all__ = ["fitted_toml", "register", "run"]
+__all__ = ["drives_out_path", "fitted_toml", "register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,7 +35,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="held-out motion: report the fitted model's residuals on it (repeatable)")
     p.add_argument("--drives", metavar="FILE",
                    help="drives file (docs/drives.md): the data may give motor torques tm1..tm4 or currents "
-                   "i1..i4 instead of f1..f4; fits the friction, reported motor side for the drives file")
+                   "i1..i4 instead of f1..f4; fits the friction (and from torques the rotor inertias) and "
+                   "writes a fitted drives file (--drives-out)")
+    p.add_argument("--drives-out", type=output_path, metavar="FILE",
+                   help="the fitted drives file (with --drives; default: --out's name with -drives before its "
+                   "extension); loads back with --drives")
+    p.add_argument("--fit", choices=("all", "drives"), default="all",
+                   help="all (default): masses, inertias and the drive terms; drives: from motor torques, only the "
+                   "rotor inertias and friction, the masses and inertias held at --params (a rotor's reflected "
+                   "inertia moves like its slider's mass: the data give only their sum)")
     p.add_argument("--friction", action="store_true",
                    help="also fit viscous and Coulomb friction at each actuator (joint side; reported in the "
                    "summary and the file's comment block, which --params does not read)")
@@ -48,24 +57,40 @@ def fitted_toml(result: Identification, sources: list[str]) -> str:
     return "\n".join(head) + "\n\n" + result.params.to_toml()
 
 
+def drives_out_path(out: str) -> str:
+    """The default fitted drives file next to ``out``: ``fitted.toml`` -> ``fitted-drives.toml``."""
+    root, ext = os.path.splitext(out)
+    return f"{root}-drives{ext or '.toml'}"
+
+
 def run(args: argparse.Namespace) -> int:
     mode = operation_mode(args.mode)
+    if args.drives_out and not args.drives:
+        raise InputError("--drives-out needs --drives FILE (the drives to fit)")
+    if args.fit == "drives" and not args.drives:
+        raise InputError("--fit drives needs --drives FILE and measured motor torques")
+    drives_out = (args.drives_out or drives_out_path(args.out)) if args.drives else None
     fmt = None
     if args.plot:
         from ..plotting.backend import checked_figure_format  # matplotlib only when a figure is drawn
 
         fmt = checked_figure_format(args.plot)
     outputs = [("--out", args.out)] + ([("--plot", args.plot)] if args.plot else [])
+    if drives_out:
+        outputs.append(("--drives-out", drives_out))
     check_output_paths(outputs)
-    for f in [*args.data, *args.validate]:
-        if f in (args.out, args.plot):
+    for f in [*args.data, *args.validate, *([args.drives] if args.drives else [])]:
+        if f in (args.out, args.plot, drives_out):
             raise InputError(f"{f} is both an input and an output")
     prior = load_params(args)
     drives = load_drives(args.drives) if args.drives else None
     data = [read_measurement(f, mode=mode.name, drives=drives) for f in args.data]
     held = [read_measurement(f, mode=mode.name, drives=drives) for f in args.validate]
-    result = identify(mode.name, data, params=prior, validate=held or None, friction=args.friction, drives=drives)
+    result = identify(mode.name, data, params=prior, validate=held or None, friction=args.friction, drives=drives,
+                      fit=args.fit)
     items = [(args.out, lambda tmp: write_text(tmp, fitted_toml(result, list(args.data))))]
+    if drives_out:
+        items.append((drives_out, lambda tmp: write_text(tmp, result.drives_toml(list(args.data)))))
     if args.plot:
         from ..plotting.identification import render_fit
 

@@ -20,14 +20,14 @@ import sys
 
 from ..errors import InputError, ParameterError
 from ..io.inputs import PARAMETER_FILE_LIMIT, read_input_text
-from .model import Drives
+from .model import DRIVE_KEYS, Drives
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["EXAMPLE_DRIVES_TOML", "example_drives", "load_drives"]
+__all__ = ["EXAMPLE_DRIVES_TOML", "drives_toml", "example_drives", "load_drives"]
 
 _SLIDER = """\
 [drive.{i}]                  # slider {i}: 200 W servo on a 10 mm lead ball screw (EXAMPLE values)
@@ -98,3 +98,27 @@ def load_drives(path: str | os.PathLike) -> Drives:
 def example_drives() -> Drives:
     """The drives of :data:`EXAMPLE_DRIVES_TOML` (an example, not the paper's hardware)."""
     return _parse(EXAMPLE_DRIVES_TOML, "<example>")
+
+
+def drives_toml(drives: Drives) -> str:
+    """``drives`` as a drives file that :func:`load_drives` reads back to an equal :class:`Drives`.
+
+    Every value is written exactly (``repr`` of the float), with its unit as a comment; the
+    transmission as ``ratio`` (a ``lead``/``gear`` pair of the file it came from is not kept:
+    the Drive holds only ``r = 2 pi gear / lead``); optional keys only where set.
+    """
+    if not isinstance(drives, Drives):
+        raise InputError(f"drives must be a Drives object, got {type(drives).__name__}")
+    names = ("slider 1", "slider 2", "slider 3", "rotary input")
+    blocks = []
+    for i, (d, name) in enumerate(zip(drives.drives, names, strict=True), start=1):
+        lines = [f"[drive.{i}]  # {name}"]
+        for key in DRIVE_KEYS:
+            v = getattr(d, key, None)
+            if v is not None:
+                unit, meaning = DRIVE_KEYS[key]
+                if key == "ratio":
+                    unit = "rad/rad" if i == 4 else "rad/m"
+                lines.append(f"{key} = {float(v)!r}".ljust(32) + f" # {unit}, {meaning}")
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks) + "\n"

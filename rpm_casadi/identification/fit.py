@@ -29,7 +29,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from ..description.parameters import Parameters
-from ..drives import Drives
+from ..drives import Drives, drives_toml
 from ..errors import InputError, ParameterError
 from ..mechanism.drive_bounds import actuator_accelerations
 from ..mechanism.mechanism import Mechanism
@@ -39,7 +39,7 @@ from .base import RANK_TOLERANCE, BaseParameters, base_parameters
 from .data import Measurement, read_measurement, torque_forces
 from .regressor import INERTIAL_NAMES, inertial_vector, regressor, with_inertial
 
-__all__ = ["DataLike", "Check", "FRICTION_NAMES", "Identification", "identify", "noise_estimate"]
+__all__ = ["DataLike", "Check", "FRICTION_NAMES", "INERTIA_NAMES", "Identification", "identify", "noise_estimate"]
 
 LOGGER = logging.getLogger(__name__)
 
@@ -50,6 +50,10 @@ DataLike = Measurement | str | Sequence[Measurement | str]
 #: N s/m and N for actuators 1-3, N m s/rad and N m for actuator 4.
 FRICTION_NAMES: tuple[str, ...] = tuple(f"viscous[{i}]" for i in range(1, 5)) + tuple(
     f"coulomb[{i}]" for i in range(1, 5))
+
+#: The drives' reflected rotor inertias ``r_i^2 eta_i Jm_i`` (joint side; kg for actuators 1-3, kg m^2 for
+#: actuator 4) that ``identify(..., drives=)`` fits from measured motor torques, in order.
+INERTIA_NAMES: tuple[str, ...] = tuple(f"rotor_inertia[{i}]" for i in range(1, 5))
 
 #: The smallest mass the constrained fit allows [kg] (the plausibility bound of Parameters).
 _MIN_MASS = 1e-6
@@ -78,12 +82,17 @@ class Check:
     tau_rms : array, shape (n,)        RMS of ``J^T F - tau`` (independent of the split) [N m, N]
     noise : array, shape (4,)          the data's own noise estimate (:func:`noise_estimate`)
     samples : int
+    tm_rms, tm_noise : array, shape (4,), or None
+        With drives and measured motor torques only: the same residual and noise in motor torque [N m]
+        (``residual_rms / (r eta)``, the drive model being affine in F).
     """
 
     residual_rms: NDArray[np.float64]
     tau_rms: NDArray[np.float64]
     noise: NDArray[np.float64]
     samples: int
+    tm_rms: NDArray[np.float64] | None = None
+    tm_noise: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -107,6 +116,14 @@ class Identification:
     motor_friction : array, shape (2, 4) or None
         With ``drives=``: the same on the motor side, the drives file's ``viscous`` [N m s/rad]
         (``viscous_i / (r_i^2 eta_i)``) and ``coulomb`` [N m] (``coulomb_i / (r_i eta_i)``) rows.
+    motor_friction_std : array, shape (2, 4) or None
+        Their standard deviations; NaN where the coefficient is not identifiable on its own.
+    rotor_inertia, rotor_inertia_std : array, shape (4,), or None
+        With ``drives=`` and measured motor torques: the fitted rotor inertias ``Jm_i`` [kg m^2, motor
+        side] (the joint-side ``r_i^2 eta_i Jm_i`` is fitted, :data:`INERTIA_NAMES`) and their standard
+        deviations (NaN where ``Jm_i`` is not identifiable on its own: it moves with a body's inertia
+        and kept the drives file's share). None with measured forces: a force at the joint does
+        not see the rotor, the drives file's ``Jm`` is kept.
     sigma : array, shape (4,)
         The per-actuator noise the weights assume [N, N, N, N m].
     fit : Check
@@ -120,7 +137,13 @@ class Identification:
     mode : str
         The mode of the data.
     drives : Drives or None
-        The drives the fit used (``drives=``), to turn motor torques of further data into forces.
+        The drives the fit started from (``drives=``).
+    fitted_drives : Drives or None
+        ``drives`` with the fitted ``viscous``, ``coulomb`` and (from motor torques) ``rotor_inertia``:
+        what :meth:`drives_toml` writes; it turns motor torques of further data into forces.
+    scope : str
+        ``identify``'s ``fit``: ``"all"``, or ``"drives"`` (``params`` is then the prior, and ``base``,
+        ``beta`` hold the drive terms only).
     """
 
     params: Parameters
@@ -138,16 +161,23 @@ class Identification:
     scale: float = 1.0
     mode: str = field(default="1R2T")
     drives: Drives | None = None
+    fitted_drives: Drives | None = None
+    motor_friction_std: NDArray[np.float64] | None = None
+    rotor_inertia: NDArray[np.float64] | None = None
+    rotor_inertia_std: NDArray[np.float64] | None = None
+    scope: str = "all"
 
     def summary(self) -> str:
         """A plain-text report: the base parameters with their std, what is not identifiable, residuals."""
         lines = [f"identification, mode {self.mode}, {self.fit.samples} samples, "
-                 f"{self.base.count} of {len(INERTIAL_NAMES)} combinations identifiable"
+                 f"{self.base.count} of {len(self.base.labels)} combinations identifiable"
                  + (" (constrained fit: the plain one was not physically consistent)" if self.constrained else "")]
-        lines.append("base parameters [kg, kg m^2]: least-squares estimate +- std"
+        if self.scope == "drives":
+            lines.append("the drives only (fit='drives'): the masses and inertias held at the prior")
+        lines.append("base parameters [kg, kg m^2; friction N s/m, N (N m s/rad, N m for actuator 4)]: "
+                     "least-squares estimate +- std"
                      + ("  (the consistent fit's value)" if self.constrained else ""))
-        full = np.concatenate([self.pi, self.friction if self.friction is not None else []])
-        consistent = self.base.beta(full)
+        consistent = self.base.beta(self._full())
         for name, b, s, c in zip(self.base.names(), self.beta, self.beta_std, consistent, strict=True):
             lines.append(f"  {name} = {b:.6g} +- {s:.2g}" + (f"  ({c:.6g})" if self.constrained else ""))
         if self.base.unidentifiable():
@@ -156,14 +186,53 @@ class Identification:
         if self.friction is not None:
             lines.append("joint friction (viscous [N s/m, N m s/rad], Coulomb [N, N m]):")
             lines += [f"  {k} = {v:.6g}" for k, v in zip(FRICTION_NAMES, self.friction, strict=True)]
-        if self.motor_friction is not None:
-            lines.append("motor side, for the drives file (viscous [N m s/rad], coulomb [N m]):")
-            lines += [f"  drive.{i + 1}: viscous = {self.motor_friction[0, i]:.6g}, coulomb = "
-                      f"{self.motor_friction[1, i]:.6g}" for i in range(4)]
+        lines += self._drive_lines()
         lines += _check_lines("fit", self.fit)
         if self.validation is not None:
             lines += _check_lines("held-out", self.validation)
         return "\n".join(lines)
+
+    def _full(self) -> NDArray[np.float64]:
+        """The fitted vector of the base map's columns: pi, then friction and rotor inertias where fitted."""
+        parts = [np.zeros(0) if self.scope == "drives" else self.pi,
+                 self.friction if self.friction is not None else np.zeros(0)]
+        if self.rotor_inertia is not None and self.drives is not None:
+            parts.append(self.rotor_inertia * self.drives.r**2 * self.drives.eta)
+        return np.concatenate(parts)
+
+    def _drive_lines(self) -> list[str]:
+        if self.motor_friction is None:
+            return []
+        mf, sd = self.motor_friction, self.motor_friction_std
+        lines = ["motor side, for the drives file (viscous [N m s/rad], coulomb [N m]" +
+                 (", rotor_inertia [kg m^2]" if self.rotor_inertia is not None else "") + ") +- std:"]
+        for i in range(4):
+            text = (f"  drive.{i + 1}: viscous = {mf[0, i]:.6g}" + _pm(sd, (0, i)) + f", coulomb = {mf[1, i]:.6g}"
+                    + _pm(sd, (1, i)))
+            if self.rotor_inertia is not None:
+                text += f", rotor_inertia = {self.rotor_inertia[i]:.6g}" + _pm(self.rotor_inertia_std, (i,))
+            lines.append(text)
+        if self.rotor_inertia is None:
+            lines.append("  rotor_inertia: not fitted (forces measured at the joints do not see the rotors; the "
+                         "drives file's values are kept)")
+        elif self.rotor_inertia_std is not None and np.isnan(self.rotor_inertia_std).any():
+            lines.append("  (no std: not identifiable on its own, see the combinations above; the unidentifiable "
+                         "part keeps the drives file's value)")
+        if self.fit.tm_rms is not None and self.fit.tm_noise is not None:
+            lines.append("motor-torque residual RMS per drive [N m] (noise): " + ", ".join(
+                f"{r:.4g} ({n:.4g})" for r, n in zip(self.fit.tm_rms, self.fit.tm_noise, strict=True)))
+        return lines
+
+    def drives_toml(self, sources: Sequence[str] = ()) -> str:
+        """The fitted drives file (:attr:`fitted_drives`; the keys :func:`~rpm_casadi.drives.load_drives` reads),
+        headed by a comment block with the fit quality (needs ``drives=``)."""
+        if self.fitted_drives is None:
+            raise InputError("no drives were fitted (identify(..., drives=))")
+        head = ["# Drives fitted by `rpm-casadi identify`" + (" from " + ", ".join(sources) if sources else "")
+                + ": viscous, coulomb" + (" and rotor_inertia" if self.rotor_inertia is not None else "")
+                + " fitted; every other key copied from the input drives file."]
+        head += ["# " + line for line in self._drive_lines()]
+        return "\n".join(head) + "\n\n" + drives_toml(self.fitted_drives)
 
     def predictions(self, data: DataLike) -> list[tuple[Measurement, NDArray[np.float64]]]:
         """Each measurement with the forces the fitted parameters predict for it (N, 4), default pinv split."""
@@ -171,11 +240,15 @@ class Identification:
 
     def _data(self, data: DataLike) -> list[Measurement]:
         mech = Mechanism(self.mode, params=self.params, compiled=False)
-        return _with_forces(mech, _measurements(data, self.mode), self.drives)
+        return _with_forces(mech, _measurements(data, self.mode), self.fitted_drives or self.drives)
 
     def check(self, data: DataLike) -> Check:
         """Residuals of the fitted parameters on other measurements (of the same mode)."""
-        return _check(self.params, self._data(data), False, self.friction)
+        return _check(self.params, self._data(data), False, self.friction, self.fitted_drives)
+
+
+def _pm(std: NDArray[np.float64] | None, k: tuple[int, ...]) -> str:
+    return "" if std is None or not np.isfinite(std[k]) else f" +- {std[k]:.2g}"
 
 
 def _check_lines(what: str, c: Check) -> list[str]:
@@ -253,12 +326,15 @@ def _predict(params: Parameters, data: list[Measurement], compiled: bool | None,
 
 
 def _check(params: Parameters, data: list[Measurement], compiled: bool | None = None,
-           friction: NDArray[np.float64] | None = None) -> Check:
+           friction: NDArray[np.float64] | None = None, drives: Drives | None = None) -> Check:
     _, J, y, F, *_ = _stack(params, data)
     pred = _predict(params, data, compiled, friction)
     tau = np.einsum("kin,ki->kn", J, pred)
-    return Check(residual_rms=np.sqrt(np.mean((F - pred) ** 2, axis=0)),
-                 tau_rms=np.sqrt(np.mean((y - tau) ** 2, axis=0)), noise=_pooled_noise(data), samples=len(F))
+    rms, noise = np.sqrt(np.mean((F - pred) ** 2, axis=0)), _pooled_noise(data)
+    torques = drives is not None and all(d.tm is not None for d in data)
+    return Check(residual_rms=rms, tau_rms=np.sqrt(np.mean((y - tau) ** 2, axis=0)), noise=noise, samples=len(F),
+                 tm_rms=rms / drives.load_scale if torques and drives is not None else None,
+                 tm_noise=noise / drives.load_scale if torques and drives is not None else None)
 
 
 def _pooled_noise(data: list[Measurement]) -> NDArray[np.float64]:
@@ -315,7 +391,7 @@ def _constrained(R: NDArray[np.float64], c: NDArray[np.float64], prior: NDArray[
 
 
 def _with_forces(m: Mechanism, data: list[Measurement], drives: Drives | None) -> list[Measurement]:
-    """Measurements with motor torques get the forces they stand for (needs ``drives``)."""
+    """Measurements with motor torques get the forces they stand for (needs ``drives``, whose ``Jm`` it takes)."""
     out = []
     for d in data:
         if d.tm is not None:
@@ -325,6 +401,24 @@ def _with_forces(m: Mechanism, data: list[Measurement], drives: Drives | None) -
             d = dataclasses.replace(d, F=torque_forces(drives, d.tm, acc))
         out.append(d)
     return out
+
+
+def _without_rotors(drives: Drives) -> Drives:
+    """``drives`` with every rotor inertia 0: torques then give ``F + (reflected inertia) d''`` for the fit."""
+    return Drives([dataclasses.replace(d, rotor_inertia=0.0) for d in drives.drives])
+
+
+def _inertia_columns(m: Mechanism, data: list[Measurement]) -> NDArray[np.float64]:
+    """D, shape (N, 4, 4): the actuator forces of unit reflected rotor inertias, ``F = D rho`` (``d_i''`` on the
+    diagonal at the samples with motor torques, 0 at those with measured forces)."""
+    D = np.zeros((sum(len(d) for d in data), 4, 4))
+    k = 0
+    for d in data:
+        if d.tm is not None:
+            acc = actuator_accelerations(m, d.q, qd=d.qd, qdd=d.qdd)
+            D[k:k + len(d), np.arange(4), np.arange(4)] = acc
+        k += len(d)
+    return D
 
 
 def _noise(meas: list[Measurement], sigma: ArrayLike | None) -> NDArray[np.float64]:
@@ -338,18 +432,18 @@ def _noise(meas: list[Measurement], sigma: ArrayLike | None) -> NDArray[np.float
 
 def _wls(A: NDArray[np.float64], b: NDArray[np.float64],
          base: BaseParameters) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """beta, its standard deviations and the residual variance s^2 of the whitened base equations."""
+    """beta, its covariance ``s^2 (A_b^T A_b)^-1`` and the residual variance s^2 of the whitened base equations."""
     Ab = A[:, list(base.independent)]
     Q, R = np.linalg.qr(Ab)
     beta = scipy.linalg.solve_triangular(R, Q.T @ b)
     s2 = float(np.sum((b - Ab @ beta) ** 2) / max(len(b) - base.count, 1))
     Rinv = scipy.linalg.solve_triangular(R, np.eye(base.count))
-    return beta, np.sqrt(s2 * np.sum(Rinv**2, axis=1)), s2
+    return beta, s2 * (Rinv @ Rinv.T), s2
 
 
 def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None = None,
              validate: DataLike | None = None, sigma: ArrayLike | None = None, friction: bool = False,
-             drives: Drives | None = None, tol: float = RANK_TOLERANCE,
+             drives: Drives | None = None, fit: str = "all", tol: float = RANK_TOLERANCE,
              compiled: bool | None = False) -> Identification:
     """Fit the masses and inertias (and with ``friction`` the joint friction) to measured motions.
 
@@ -373,7 +467,17 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     drives : Drives, optional
         The drives (docs/drives.md): measurements with motor torques (:attr:`Measurement.tm`) are
         turned into forces by :func:`~.data.torque_forces`, the friction is fitted (``friction``
-        implied) and also given motor side (:attr:`Identification.motor_friction`).
+        implied) and also given motor side (:attr:`Identification.motor_friction`); with motor
+        torques the rotor inertias ``Jm_i`` too (:attr:`Identification.rotor_inertia`), and
+        :attr:`Identification.fitted_drives` is ``drives`` with the fitted values. Measured forces
+        (``f1..f4``, at the joints) do not see the rotors: ``Jm`` is then kept.
+    fit : ``"all"`` or ``"drives"``
+        ``"all"``: the masses and inertias with the friction and rotor inertias. A rotor's reflected
+        inertia ``r_i^2 eta_i Jm_i`` moves exactly like slider i's mass (``I_rotor`` for drive 4), so
+        the data give only their sum; the fit splits it nearest the prior (``params`` and
+        ``drives``), and ``Jm_i`` gets no standard deviation. ``"drives"``: with motor torques only,
+        the mechanism's masses and inertias held at the prior (from CAD, or a fit of measured
+        forces) and only ``Jm``, ``b``, ``c`` fitted, each identifiable with its standard deviation.
     tol : float
         Rank tolerance of the base-parameter QR (:func:`~.base.base_parameters`).
     compiled : bool or None
@@ -388,13 +492,26 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     m = as_mechanism(mech, params=params, compiled=compiled)
     mode = m.mode.name
     prior = m.params
-    meas = _with_forces(m, _measurements(data, mode), drives)
+    raw = _measurements(data, mode)
+    rotors = drives is not None and any(d.tm is not None for d in raw)  # fit Jm: torques see the rotors
+    meas = _with_forces(m, raw, None if drives is None else _without_rotors(drives) if rotors else drives)
     friction = friction or drives is not None
     Y, J, y, F, q, qd, _ = _stack(prior, meas)
     labels = INERTIAL_NAMES
     if friction:  # the extra columns J^T C of J^T F = Y pi + J^T C theta
         Y = np.concatenate([Y, np.einsum("kin,kij->knj", J, _friction_columns(J, qd))], axis=2)
         labels = INERTIAL_NAMES + FRICTION_NAMES
+    if rotors:  # and J^T D rho, rho the reflected rotor inertias r^2 eta Jm
+        Y = np.concatenate([Y, np.einsum("kin,kij->knj", J, _inertia_columns(m, meas))], axis=2)
+        labels = labels + INERTIA_NAMES
+    if fit not in ("all", "drives"):
+        raise InputError(f"fit must be 'all' or 'drives', got {fit!r}")
+    if fit == "drives":
+        if not rotors:
+            raise InputError("fit='drives' needs drives= and measured motor torques (tm1..tm4 or i1..i4): forces "
+                             "measured at the joints do not see the drives")
+        assert drives is not None
+        return _fit_drives(m, raw, meas, drives, (Y, J, y), sigma=sigma, validate=validate, tol=tol)
     N, n = y.shape
     if N * n < len(labels):
         raise InputError(f"{N} samples give {N * n} equations, fewer than the {len(labels)} parameters")
@@ -405,27 +522,99 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     A = np.einsum("knm,kmp->knp", Wh, Y).reshape(N * n, -1)
     b = np.einsum("knm,km->kn", Wh, y).reshape(-1)
     base = base_parameters(A, tol=tol, labels=labels)
-    beta, std, s2 = _wls(A, b, base)
-    # The full set nearest the prior (relative change; friction from 0 on a scale of 1) with these base parameters.
-    pi0 = np.concatenate([inertial_vector(prior), np.zeros(len(labels) - len(INERTIAL_NAMES))])
-    scale = np.concatenate([np.abs(pi0[:len(INERTIAL_NAMES)]) + 1e-9, np.ones(len(labels) - len(INERTIAL_NAMES))])
+    beta, cov, s2 = _wls(A, b, base)
+    # The full set nearest the prior (relative change; friction from 0 on a scale of 1; the rotor inertias from
+    # the drives file's) with these base parameters.
+    ni = len(INERTIAL_NAMES)
+    pi0 = np.concatenate([inertial_vector(prior), np.zeros(len(labels) - ni)])
+    scale = np.concatenate([np.abs(pi0[:ni]) + 1e-9, np.ones(len(labels) - ni)])
+    if rotors:
+        assert drives is not None
+        pi0[-4:] = drives.Jm * drives.r**2 * drives.eta
+        scale[-4:] = np.abs(pi0[-4:]) + 1e-9
     B = base.map
-    pi = pi0 + scale * (np.linalg.pinv(B * scale) @ (beta - B @ pi0))
+    M = scale[:, None] * np.linalg.pinv(B * scale)  # pi = pi0 + M (beta - B pi0)
+    pi = pi0 + M @ (beta - B @ pi0)
     fitted = _consistent(prior, pi)
     constrained = fitted is None
     if fitted is None:
         LOGGER.info("the least-squares parameters are not physically consistent: constrained fit")
         Qf, Rf = np.linalg.qr(A)
         pi = _constrained(Rf, Qf.T @ b, pi0, pi, scale)
-        fitted = with_inertial(prior, pi[:len(INERTIAL_NAMES)])
-    theta = pi[len(INERTIAL_NAMES):] if friction else None
-    fit = _check(fitted, meas, m.compiled, theta)
-    val = (_check(fitted, _with_forces(m, _measurements(validate, mode), drives), m.compiled, theta)
-           if validate is not None else None)
-    motor = None
-    if drives is not None and theta is not None:
-        motor = np.vstack([theta[:4] / (drives.r**2 * drives.eta), theta[4:] / (drives.r * drives.eta)])
-    return Identification(params=fitted, prior=prior, base=base, beta=beta, beta_std=std,
-                          pi=pi[:len(INERTIAL_NAMES)], friction=theta, motor_friction=motor, sigma=sig, fit=fit,
-                          validation=val,
-                          constrained=constrained, scale=float(np.sqrt(s2)), mode=mode, drives=drives)
+        fitted = with_inertial(prior, pi[:ni])
+    # The std of each entry alone, where it is identifiable alone (no unidentifiable direction moves it).
+    alone = np.all(np.abs(base.nullspace) < 1e-12, axis=1)
+    pi_std = np.where(alone, np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", M, cov, M), 0.0)), np.nan)
+    theta = pi[ni:ni + 8] if friction else None
+    drive_fit = _drive_fit(drives, pi[ni:], pi_std[ni:], rotors) if drives is not None else None
+    fitted_drives = None if drive_fit is None else drive_fit[0]
+    if rotors:  # the forces of the torques with the fitted Jm, for the residuals
+        meas = _with_forces(m, raw, fitted_drives)
+    check = _check(fitted, meas, m.compiled, theta, fitted_drives)
+    val = (_check(fitted, _with_forces(m, _measurements(validate, mode), fitted_drives or drives), m.compiled,
+                  theta, fitted_drives) if validate is not None else None)
+    return Identification(params=fitted, prior=prior, base=base, beta=beta, beta_std=np.sqrt(np.diag(cov)),
+                          pi=pi[:ni], friction=theta, motor_friction=None if drive_fit is None else drive_fit[1],
+                          sigma=sig, fit=check, validation=val, constrained=constrained, scale=float(np.sqrt(s2)),
+                          mode=mode, drives=drives, fitted_drives=fitted_drives,
+                          motor_friction_std=None if drive_fit is None else drive_fit[2],
+                          rotor_inertia=None if drive_fit is None else drive_fit[3],
+                          rotor_inertia_std=None if drive_fit is None else drive_fit[4])
+
+
+def _drive_fit(drives: Drives, extra: NDArray[np.float64], extra_std: NDArray[np.float64], rotors: bool) -> tuple[
+        Drives, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None, NDArray[np.float64] | None]:
+    """The fitted drives, motor friction (2, 4) and its std, rotor inertias (4,) and their std (or None).
+
+    ``extra``: the joint-side friction (8,) and, with ``rotors``, reflected rotor inertias (4,) after it.
+    Motor side: ``b = viscous / (r^2 eta)``, ``c = coulomb / (r eta)``, ``Jm = rho / (r^2 eta)``.
+    """
+    r2e, re = drives.r**2 * drives.eta, drives.load_scale
+    motor = np.vstack([extra[:4] / r2e, extra[4:8] / re])
+    motor_std = np.vstack([extra_std[:4] / r2e, extra_std[4:8] / re])
+    Jm = extra[8:12] / r2e if rotors else None
+    Jm_std = extra_std[8:12] / r2e if rotors else None
+    new = [dataclasses.replace(d, viscous=float(max(motor[0, i], 0.0)), coulomb=float(max(motor[1, i], 0.0)),
+                               rotor_inertia=d.rotor_inertia if Jm is None else float(max(Jm[i], 0.0)))
+           for i, d in enumerate(drives.drives)]
+    return Drives(new), motor, motor_std, Jm, Jm_std
+
+
+def _fit_drives(m: Mechanism, raw: list[Measurement], meas: list[Measurement], drives: Drives,
+                stacked: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], *,
+                sigma: ArrayLike | None, validate: DataLike | None, tol: float) -> Identification:
+    """``identify(fit="drives")``: the mechanism's inertial parameters held at the prior, the drive terms
+    (the joint-side friction and reflected rotor inertias, columns 17.. of ``Y``) by weighted least squares,
+    kept >= 0 (a bounded least squares where the plain one gives a negative value)."""
+    Y, J, y = stacked
+    prior, ni = m.params, len(INERTIAL_NAMES)
+    pi_prior = inertial_vector(prior)
+    rhs = y - Y[:, :, :ni] @ pi_prior
+    N, n = y.shape
+    sig = _noise(meas, sigma)
+    Wh = _whiten(J, np.maximum(sig, max(float(sig.max()), 1e-12) * 1e-3))
+    A = np.einsum("knm,kmp->knp", Wh, Y[:, :, ni:]).reshape(N * n, -1)
+    b = np.einsum("knm,km->kn", Wh, rhs).reshape(-1)
+    base = base_parameters(A, tol=tol, labels=FRICTION_NAMES + INERTIA_NAMES)
+    beta, cov, s2 = _wls(A, b, base)
+    x0 = np.concatenate([np.zeros(8), drives.Jm * drives.r**2 * drives.eta])
+    scale = np.concatenate([np.ones(8), np.abs(x0[8:]) + 1e-9])
+    B = base.map
+    M = scale[:, None] * np.linalg.pinv(B * scale)
+    x = x0 + M @ (beta - B @ x0)
+    constrained = bool(np.any(x < 0))
+    if constrained:
+        LOGGER.info("a drive coefficient came out negative: bounded least squares")
+        x = scipy.optimize.lsq_linear(A, b, bounds=(0.0, np.inf)).x
+    alone = np.all(np.abs(base.nullspace) < 1e-12, axis=1)
+    x_std = np.where(alone, np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", M, cov, M), 0.0)), np.nan)
+    fitted_drives, motor, motor_std, Jm, Jm_std = _drive_fit(drives, x, x_std, True)
+    theta = x[:8]
+    check = _check(prior, _with_forces(m, raw, fitted_drives), m.compiled, theta, fitted_drives)
+    val = (_check(prior, _with_forces(m, _measurements(validate, m.mode.name), fitted_drives), m.compiled, theta,
+                  fitted_drives) if validate is not None else None)
+    return Identification(params=prior, prior=prior, base=base, beta=beta, beta_std=np.sqrt(np.diag(cov)),
+                          pi=pi_prior, friction=theta, motor_friction=motor, sigma=sig, fit=check, validation=val,
+                          constrained=constrained, scale=float(np.sqrt(s2)), mode=m.mode.name, drives=drives,
+                          fitted_drives=fitted_drives, motor_friction_std=motor_std, rotor_inertia=Jm,
+                          rotor_inertia_std=Jm_std, scope="drives")

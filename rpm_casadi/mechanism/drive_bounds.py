@@ -17,6 +17,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.force_split import ForceSplit
 from ..model.dynamics import Symbolic
+from .distribute import distribute_within
+from .result import ForceDistribution
+from .state import KinematicState
 
 
 class Mechanism(Protocol):
@@ -26,7 +29,7 @@ class Mechanism(Protocol):
     def symbolic(self) -> Symbolic: ...
 
 
-__all__ = ["actuator_accelerations", "drive_bounds"]
+__all__ = ["actuator_accelerations", "actuator_rates", "distribute_with_drives", "drive_bounds"]
 
 Array = NDArray[np.float64]
 
@@ -51,14 +54,30 @@ def actuator_accelerations(mechanism: Mechanism, q: ArrayLike, *, qd: ArrayLike,
     return np.asarray(out, dtype=float).T.reshape(len(Q), 4)
 
 
+def actuator_rates(mechanism: Mechanism, J: ArrayLike, *, q: ArrayLike, qd: ArrayLike,
+                   qdd: ArrayLike) -> tuple[Array, Array]:
+    """Actuator rates ``d_dot = J qd`` and accelerations (:func:`actuator_accelerations`), (N, 4) each.
+
+    J : array, shape (N, 4, n); q, qd, qdd : arrays, shape (N, n) [rad, m; /s; /s^2].
+    """
+    Jb = np.asarray(J, dtype=float)
+    V = np.atleast_2d(np.asarray(qd, dtype=float))
+    return np.einsum("nij,nj->ni", Jb, V), actuator_accelerations(mechanism, q, qd=qd, qdd=qdd)
+
+
 def drive_bounds(mechanism: Mechanism, split: ForceSplit, J: ArrayLike, *, qd: ArrayLike, qdd: ArrayLike,
                  q: ArrayLike) -> tuple[Array, Array]:
     """The per-sample force bounds lo, hi (N, 4) [N, N, N, N m] of ``split`` (which has drives) at N samples.
 
     J : array, shape (N, 4, n); q, qd, qdd : arrays, shape (N, n) [rad, m; /s; /s^2].
     """
-    Jb = np.asarray(J, dtype=float)
-    V = np.atleast_2d(np.asarray(qd, dtype=float))
-    d_dot = np.einsum("nij,nj->ni", Jb, V)
-    d_ddot = actuator_accelerations(mechanism, q, qd=qd, qdd=qdd)
-    return split.bounds_at(d_dot, d_ddot)
+    return split.bounds_at(*actuator_rates(mechanism, J, q=q, qd=qd, qdd=qdd))
+
+
+def distribute_with_drives(mechanism: Mechanism, state: KinematicState, split: ForceSplit, *, q: ArrayLike,
+                           qd: ArrayLike, qdd: ArrayLike, compiled: bool | None) -> ForceDistribution:
+    """The split of ``state`` (N samples) within each sample's drive box, with the motor outputs ``w``, ``tm``
+    and ``i`` of :class:`ForceDistribution` filled in (``split`` has drives; q, qd, qdd (N, n) as ``state``'s)."""
+    d_dot, d_ddot = actuator_rates(mechanism, state.batched().J, q=q, qd=qd, qdd=qdd)
+    lo, hi = split.bounds_at(d_dot, d_ddot)
+    return distribute_within(state, lo, hi, split=split, compiled=compiled).with_drive_outputs(d_dot, d_ddot)

@@ -37,8 +37,8 @@ from ..model.batch import FixedInputFunction, as_batch, evaluate
 from ..model.dynamics import Symbolic, model_functions, symbolic_model
 from ..model.forward_dynamics import forward_dynamics
 from ..model.forward_kinematics import forward_kinematics
-from .distribute import distribute_state, distribute_within
-from .drive_bounds import drive_bounds
+from .distribute import distribute_state
+from .drive_bounds import distribute_with_drives
 from .result import ForceDistribution
 from .state import KinematicState
 
@@ -365,8 +365,7 @@ class Mechanism:
         # With drives the bounded methods bound the motor torques: the force box of each sample (issue 20).
         single = np.ndim(st.J) == 2
         Q, V, A = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd))
-        lo, hi = drive_bounds(self, sp, st.batched().J, q=Q, qd=V, qdd=A)
-        dist = distribute_within(st, lo, hi, split=sp, compiled=self.compiled)
+        dist = distribute_with_drives(self, st, sp, q=Q, qd=V, qdd=A, compiled=self.compiled)
         return dist.first() if single else dist
 
     def forces(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, split: SplitLike = None) -> NDArray[np.float64]:

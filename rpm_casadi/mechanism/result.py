@@ -7,9 +7,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.force_split import ForceSplit
+from ..drives.model import drive_outputs
 
 __all__ = ["ForceDistribution"]
 
@@ -23,7 +24,8 @@ class ForceDistribution:
     **One rule for one sample:** the shapes below are for a batch of N samples; when the input
     was one sample (q of shape (n,), J of shape (4, n), a one-sample :class:`KinematicState`) the
     leading N is dropped from every per-sample field: ``F`` is (4,), ``feasible``, ``s``,
-    ``margin``, ``reaction``, ``condition_number`` and ``solver_status`` are scalars (0-d).
+    ``margin``, ``reaction``, ``condition_number`` and ``solver_status`` are scalars (0-d), and
+    ``w``, ``tm``, ``i`` are (4,).
     A batch of one sample (q of shape (1, n)) keeps N = 1.
 
     Attributes
@@ -54,6 +56,15 @@ class ForceDistribution:
         For ``qp:`` methods the solver's own outcome per sample: ``solved``,
         ``infeasible`` (the solver certified it) or ``failed`` (no convergence; F is
         then the ``exact`` split and ``feasible`` is False).
+    w : array, shape (N, 4) [rad/s], or None
+        Motor speeds ``r_i d_i'`` when the split has drives (:attr:`ForceSplit.drives`) and the
+        call knew the motion's rates (:meth:`Mechanism.distribute`, :func:`solve_trajectory`);
+        None otherwise.
+    tm : array, shape (N, 4) [N m], or None
+        Motor torques of the drive model (``docs/drives.md``, :func:`~rpm_casadi.drives.drive_outputs`)
+        for these forces; None as ``w``.
+    i : array, shape (N, 4) [A], or None
+        Motor currents ``tm_i / kt_i``; None as ``w``, or when some drive has no torque constant.
     """
 
     F: np.ndarray
@@ -65,6 +76,9 @@ class ForceDistribution:
     split: ForceSplit
     solve_time: float
     solver_status: np.ndarray | None = None
+    w: np.ndarray | None = None
+    tm: np.ndarray | None = None
+    i: np.ndarray | None = None
 
     @property
     def method(self) -> str:
@@ -89,8 +103,23 @@ class ForceDistribution:
     def first(self) -> ForceDistribution:
         """The first sample alone (every per-sample field without its leading N)."""
         pick: dict[str, Any] = {k: (None if getattr(self, k) is None else getattr(self, k)[0])
-                for k in ("F", "feasible", "s", "margin", "reaction", "condition_number", "solver_status")}
+                for k in ("F", "feasible", "s", "margin", "reaction", "condition_number", "solver_status", "w",
+                          "tm", "i")}
         return dataclasses.replace(self, **pick)
+
+    def with_drive_outputs(self, d_dot: ArrayLike, d_ddot: ArrayLike) -> ForceDistribution:
+        """This result with ``w``, ``tm`` and ``i`` of its split's drives filled in (itself without drives).
+
+        d_dot, d_ddot : arrays, shape (N, 4) (or (4,) for a single sample) [m/s, rad/s for d4; /s^2]
+            The actuator rates and accelerations of the samples.
+        """
+        drives = self.split.drives
+        if drives is None:
+            return self
+        out = drive_outputs(drives, d_dot, d_ddot, F=np.atleast_2d(self.F))
+        if self.F.ndim == 1:
+            return dataclasses.replace(self, w=out.w[0], tm=out.tm[0], i=None if out.i is None else out.i[0])
+        return dataclasses.replace(self, w=out.w, tm=out.tm, i=out.i)
 
     @property
     def n_samples(self) -> int:

@@ -16,8 +16,8 @@ from ..distribution.force_split import SplitLike, as_split
 from ..errors import InputError, SingularityError, WorkspaceError
 from ..model.base_rates import base_rates
 from ..trajectories.trajectory import Trajectory
-from .distribute import distribute_state, distribute_within
-from .drive_bounds import drive_bounds
+from .distribute import distribute_state
+from .drive_bounds import distribute_with_drives
 from .mechanism import Mechanism
 from .resolve import MechanismLike, as_mechanism
 from .result import ForceDistribution
@@ -133,8 +133,8 @@ def solve_trajectory(mech: MechanismLike | None, trajectory: Trajectory, *, spli
         if sp.drives is None:
             dist = distribute_state(st, split=sp, compiled=m.compiled)
         else:  # the bounded methods bound the motor torques: the drive box of each sample (issue 20)
-            lo, hi = drive_bounds(m, sp, st.J, q=trajectory.q, qd=trajectory.qd, qdd=trajectory.qdd)
-            dist = distribute_within(st, lo, hi, split=sp, compiled=m.compiled)
+            dist = distribute_with_drives(m, st, sp, q=trajectory.q, qd=trajectory.qd, qdd=trajectory.qdd,
+                                          compiled=m.compiled)
     except (WorkspaceError, SingularityError) as exc:
         if exc.index is None:
             raise
