@@ -287,3 +287,35 @@ def test_solve_trajectory_bounds_motor_torques() -> None:
     assert np.all(np.abs(tm(sol.F)) <= env * (1 + 1e-7))
     one = mech.distribute(tr.q[7], tr.qd[7], tr.qdd[7], split=rc.ForceSplit("exact", drives=dr))
     np.testing.assert_allclose(one.F, sol.F[7], rtol=1e-9, atol=1e-9)
+
+
+def test_force_distribution_drive_outputs() -> None:
+    """ForceDistribution.w, tm, i of a split with drives: against the model by hand with the actuator rates and
+    accelerations from finite differences of the solution's own d(t); (4,) for one sample; None without drives
+    (and i None without torque constants)."""
+    drives = Drives([_drive(), _drive(ratio=80.0, coulomb=0.02), _drive(efficiency=0.7, viscous=5e-3),
+                     _drive(ratio=20.0, rotor_inertia=3e-4)])
+    tr = rc.paper_motion("1R2T", 1.0).sample(500)
+    mech = rc.Mechanism("1R2T", compiled=False)
+    sol = rc.solve_trajectory(mech, tr, split=rc.ForceSplit("pinv", drives=drives))
+    assert sol.tm is not None and sol.w is not None and sol.i is not None and sol.tm.shape == (len(tr.t), 4)
+    h = tr.t[1] - tr.t[0]
+    v = (sol.d[2:] - sol.d[:-2]) / (2 * h)
+    a = (sol.d[2:] - 2 * sol.d[1:-1] + sol.d[:-2]) / h**2
+    r, eta = np.array([100.0, 80.0, 100.0, 20.0]), np.array([0.8, 0.8, 0.7, 0.8])
+    Jm, b, c = np.array([1e-4, 1e-4, 1e-4, 3e-4]), np.array([2e-3, 2e-3, 5e-3, 2e-3]), np.array([0.05, 0.02, 0.05, 0.05])
+    w = r * v
+    tm = sol.F[1:-1] / (r * eta) + Jm * r * a + b * w + c * np.sign(w)
+    moving = np.abs(w) > 1e-3 * np.abs(w).max(axis=0)  # sign(w) of a difference quotient near w = 0 may differ
+    np.testing.assert_allclose(sol.w[1:-1], w, rtol=1e-4, atol=1e-4 * np.abs(w).max())
+    np.testing.assert_allclose(sol.tm[1:-1][moving], tm[moving], rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(sol.i, sol.tm / 0.5, rtol=1e-12)
+    k = 167
+    one = mech.distribute(tr.q[k], tr.qd[k], tr.qdd[k], split=sol.split)
+    assert one.tm is not None and one.tm.shape == (4,) and one.i is not None and one.i.shape == (4,)
+    np.testing.assert_allclose(one.tm, sol.tm[k], rtol=1e-12, atol=1e-15)
+    plain = rc.solve_trajectory(mech, tr)
+    assert plain.tm is None and plain.w is None and plain.i is None
+    no_kt = Drives([_drive(torque_constant=None, resistance=None)] * 4)
+    sol = rc.solve_trajectory(mech, tr, split=rc.ForceSplit("pinv", drives=no_kt))
+    assert sol.tm is not None and sol.i is None

@@ -61,3 +61,33 @@ def test_forces_outside_the_bounds_shaded_only_for_the_violating_actuator():
     shaded = [sum(p.get_facecolor()[:3] == matplotlib.colors.to_rgb("tab:red") for p in ax.patches) for ax in panels]
     assert shaded[0] > 0 and shaded[2] == 0 and shaded[3] == 0, shaded
     assert (shaded[1] > 0) == bool(out[:, 1].any())
+
+
+def test_forces_figure_motor_torque_panels():
+    """With drives on the split: a second column, per drive tm_i(t), the limit +-envelope(w_i(t)) (by hand: the
+    peak torque up to the corner speed, falling linearly to 0 at the maximum speed) and +-the rated torque."""
+    import dataclasses
+
+    from rpm_casadi import solve_trajectory
+    from rpm_casadi.drives import Drives, example_drives
+    from rpm_casadi.plotting.forces import _figure as forces_figure
+    from rpm_casadi.trajectories import paper_motion
+
+    drives = Drives([dataclasses.replace(d, corner_speed=2.0, max_speed=120.0) for d in example_drives().drives])
+    sol = solve_trajectory("1R2T", paper_motion("1R2T", 0.5).sample(100), split=ForceSplit("pinv", drives=drives),
+                           compiled=False)
+    fig = forces_figure([sol], None)
+    motor = [ax for ax in fig.axes if ax.get_ylabel().startswith("$\\tau_{m")]
+    assert len(fig.axes) == 8 and len(motor) == 4
+    for i, ax in enumerate(motor):
+        peak, wc, wmax, rated = 1.91, 2.0, 120.0, 0.64
+        aw = np.abs(sol.w[:, i])
+        env = np.where(aw <= wc, peak, peak * (wmax - aw) / (wmax - wc))
+        ys = [np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()]
+        same = [y for y in ys if y.shape == env.shape]
+        assert any(np.allclose(y, sol.tm[:, i], rtol=0, atol=1e-15) for y in same)
+        if i < 3:  # the sliders' speeds pass the corner: the limit moves
+            assert env.min() < 0.9 * peak
+        assert any(np.allclose(y, env, rtol=1e-12) for y in same) and any(np.allclose(y, -env, rtol=1e-12) for y in same)
+        flat = {round(float(y[0]), 12) for y in ys if y.shape == (2,) and y[0] == y[1]}
+        assert {rated, -rated} <= flat, flat

@@ -195,23 +195,94 @@ def test_joint_friction(rng):
     assert plain.validation is not None and np.any(plain.validation.residual_rms > 3 * SIGMA)
 
 
+def _drive_data(mode, drives, rng, *, noise=0.0, params=TRUE, N=300, amp=A1):
+    """Motor torques of a solve with the exact drive model, plus noise [N m]; and the forces' rates."""
+    t, q, qd, qdd = _motion(mode, *amp, N=N)
+    sol = rc.solve_trajectory(mode, rc.Trajectory(mode, t, q, qd=qd, qdd=qdd), params=params, compiled=False,
+                              split=rc.ForceSplit("pinv", drives=drives))
+    tm = sol.tm + noise * rng.standard_normal(sol.tm.shape)
+    return measurement(mode, t, q, F=np.zeros_like(tm), tm=tm, qd=qd, qdd=qdd), sol
+
+
+def _unlike_example():
+    """Drives unlike the example's: rotor inertia and friction off by 30-200 %."""
+    import dataclasses
+
+    from rpm_casadi.drives import Drives, example_drives
+
+    k = ((1.3, 2.0, 1.5), (0.7, 3.0, 0.5), (1.5, 0.5, 2.0), (1.2, 1.0, 1.0))
+    return Drives([dataclasses.replace(d, rotor_inertia=d.rotor_inertia * a, viscous=d.viscous * b,
+                                       coulomb=d.coulomb * c) for d, (a, b, c) in zip(example_drives().drives, k)])
+
+
 def test_motor_torques_with_drives(rng):
-    """Motor torques from the drive model (its own drive_outputs): identify(drives=) recovers the drives'
-    viscous and Coulomb friction (motor side) and the base parameters from exact data."""
-    from rpm_casadi.drives import drive_outputs, example_drives
-    from rpm_casadi.mechanism.drive_bounds import actuator_accelerations
+    """Motor torques of the exact drive model (tm by the drive model from a solve, independent of the fit's
+    columns): fit='all' recovers the base parameters, which hold each slider's mass plus its rotor's reflected
+    inertia r^2 eta Jm as one sum (I_rotor for drive 4; Jm then has no std), and the friction motor side."""
+    from rpm_casadi.drives import example_drives
 
     mode = "1R2T"
-    drives = example_drives()
-    d = _data(mode, *A1, rng, noise=0.0, N=800)
-    mech = rc.Mechanism(mode, TRUE, compiled=False)
-    dd = np.einsum("kin,kn->ki", mech.jacobian(d.q), d.qd)
-    tm = drive_outputs(drives, dd, actuator_accelerations(mech, d.q, qd=d.qd, qdd=d.qdd), F=d.F).tm
-    meas = measurement(mode, d.t, d.q, F=np.zeros_like(tm), tm=tm, qd=d.qd, qdd=d.qdd)
+    truth, prior = _unlike_example(), example_drives()
+    meas, _ = _drive_data(mode, truth, rng)
     with pytest.raises(rc.InputError, match="need the drives"):
         identify(mode, meas, compiled=False)
-    res = identify(mode, meas, drives=drives, compiled=False)
-    assert res.motor_friction is not None
-    np.testing.assert_allclose(res.motor_friction, np.vstack([drives.b, drives.c]), rtol=1e-6, atol=1e-12)
-    truth = res.base.beta(np.concatenate([inertial_vector(TRUE), res.friction]))
-    np.testing.assert_allclose(res.beta, truth, rtol=1e-7, atol=1e-9)
+    res = identify(mode, meas, drives=prior, compiled=False)
+    assert res.motor_friction is not None and res.rotor_inertia is not None and res.rotor_inertia_std is not None
+    np.testing.assert_allclose(res.motor_friction, np.vstack([truth.b, truth.c]), rtol=1e-8, atol=1e-14)
+    names = res.base.names()
+    for i in (1, 2, 3):
+        assert any(f"m_sliders[{i}] + rotor_inertia[{i}]" in n for n in names), names
+    assert "I_rotor + rotor_inertia[4]" in names and np.isnan(res.rotor_inertia_std).all()
+    joint = np.concatenate([truth.b * truth.r**2 * truth.eta, truth.c * truth.r * truth.eta,
+                            truth.Jm * truth.r**2 * truth.eta])
+    np.testing.assert_allclose(res.beta, res.base.beta(np.concatenate([inertial_vector(TRUE), joint])), rtol=1e-8,
+                               atol=1e-12)
+    assert res.fitted_drives is not None and np.all(res.fit.tau_rms < 1e-9)
+
+
+def test_drive_fit_recovers_rotor_inertia_and_friction(rng, tmp_path):
+    """fit='drives' (masses and inertias held at the prior): Jm, b, c of drives unlike the prior's from exact
+    torques to 1e-8; the fitted drives file loads back equal, the other keys the prior's."""
+    from rpm_casadi.drives import example_drives, load_drives
+
+    mode = "1R2T"
+    truth, prior = _unlike_example(), example_drives()
+    meas, _ = _drive_data(mode, truth, rng)
+    res = identify(mode, meas, params=TRUE, drives=prior, fit="drives", compiled=False)
+    assert res.rotor_inertia is not None and res.motor_friction is not None and res.params == TRUE
+    np.testing.assert_allclose(res.rotor_inertia, truth.Jm, rtol=1e-8)
+    np.testing.assert_allclose(res.motor_friction, np.vstack([truth.b, truth.c]), rtol=1e-8)
+    path = tmp_path / "fitted-drives.toml"
+    path.write_text(res.drives_toml(["exact.csv"]))
+    back = load_drives(path)
+    assert back == res.fitted_drives and "# motor-torque residual RMS" in path.read_text()
+    np.testing.assert_allclose(back.Jm, truth.Jm, rtol=1e-8)
+    np.testing.assert_array_equal(back.peak, prior.peak)
+    np.testing.assert_array_equal(back.kt, prior.kt)
+
+
+def test_drive_fit_noisy_within_std_and_forces_cannot_give_rotor_inertia(rng):
+    """Noisy torques: every fitted Jm, b, c within 4 of its stated standard deviation; measured forces at the
+    joints do not see the rotors (Jm kept, fit='drives' refused)."""
+    from rpm_casadi.drives import example_drives
+
+    mode = "1R2T"
+    truth, prior = _unlike_example(), example_drives()
+    sd = 2e-5  # N m
+    noisy, sol = _drive_data(mode, truth, rng, noise=sd)
+    res = identify(mode, noisy, params=TRUE, drives=prior, fit="drives", compiled=False)
+    assert res.rotor_inertia is not None and res.motor_friction is not None
+    assert res.rotor_inertia_std is not None and res.motor_friction_std is not None
+    got = np.concatenate([res.rotor_inertia, res.motor_friction.ravel()])
+    std = np.concatenate([res.rotor_inertia_std, res.motor_friction_std.ravel()])
+    want = np.concatenate([truth.Jm, truth.b, truth.c])
+    assert np.all(np.isfinite(std)) and np.all(std > 0)
+    assert np.all(np.abs(got - want) < 4 * std), (got - want) / std
+    assert res.fit.tm_rms is not None and np.all(res.fit.tm_rms < 1.3 * sd)
+    forces = measurement(mode, sol.t, sol.trajectory.q, F=sol.F, qd=sol.trajectory.qd, qdd=sol.trajectory.qdd)
+    with pytest.raises(rc.InputError, match="do not see the drives"):
+        identify(mode, forces, drives=prior, fit="drives", compiled=False)
+    res = identify(mode, forces, drives=prior, compiled=False)
+    assert res.rotor_inertia is None and res.fitted_drives is not None
+    np.testing.assert_array_equal(res.fitted_drives.Jm, prior.Jm)
+    assert "rotor_inertia: not fitted" in res.summary()

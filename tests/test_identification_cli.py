@@ -144,3 +144,41 @@ def test_identify_command_with_drives(tmp_path, rng, capsys):
     out = capsys.readouterr().out
     assert "drive.1: viscous = " + f"{drives.b[0]:.6g}" in out
     assert main(["identify", str(data), "--mode", "1R2T", "--out", str(tmp_path / "f2.toml")]) == 2
+
+
+def test_identify_writes_fitted_drives_file_that_solve_reads(tmp_path, capsys):
+    """solve --drives (drives unlike the prior's) gives tm1..tm4; identify --drives --fit drives writes the
+    fitted drives file next to --out, its Jm, b, c those of the truth (exact data), and solve --drives reads it."""
+    import dataclasses
+
+    from rpm_casadi.drives import Drives, drives_toml, example_drives, load_drives
+
+    prior = example_drives()
+    truth = Drives([dataclasses.replace(d, rotor_inertia=d.rotor_inertia * k, viscous=d.viscous * (2 - k),
+                                        coulomb=d.coulomb * k) for d, k in zip(prior.drives, (1.3, 0.7, 1.5, 1.2))])
+    (tmp_path / "truth.toml").write_text(drives_toml(truth))
+    (tmp_path / "prior.toml").write_text(drives_toml(prior))
+    TRUE.save(tmp_path / "true.toml")
+    t = np.linspace(0.0, 3.0, 300)
+    q = np.array([0.05, -0.01, 0.24]) + np.multiply((0.1, 0.03, 0.02), np.sin(np.outer(t, (3.1, 4.3, 5.7))))
+    (tmp_path / "motion.csv").write_text(table_text(["t", "theta", "x", "z"], [t, *q.T]))
+    solved = tmp_path / "solved.csv"
+    assert main(["solve", "--trajectory", str(tmp_path / "motion.csv"), "--mode", "1R2T", "--params",
+                 str(tmp_path / "true.toml"), "--drives", str(tmp_path / "truth.toml"), "--out", str(solved),
+                 "--no-plot"]) == 0
+    cols = read_forces_csv(solved)
+    keep = ["t", "mode", "theta", "x", "z", "dtheta", "dx", "dz", "ddtheta", "ddx", "ddz", "tm1", "tm2", "tm3", "tm4"]
+    data = tmp_path / "torques.csv"
+    data.write_text(table_text(keep, [cols[h] for h in keep]))
+    capsys.readouterr()
+    assert main(["identify", str(data), "--mode", "1R2T", "--drives", str(tmp_path / "prior.toml"), "--fit", "drives",
+                 "--params", str(tmp_path / "true.toml"), "--out", str(tmp_path / "fitted.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "fitted-drives.toml" in out and "rotor_inertia = " in out
+    fitted = load_drives(tmp_path / "fitted-drives.toml")
+    np.testing.assert_allclose(fitted.Jm, truth.Jm, rtol=1e-8)
+    np.testing.assert_allclose(np.vstack([fitted.b, fitted.c]), np.vstack([truth.b, truth.c]), rtol=1e-8)
+    assert (tmp_path / "fitted-drives.toml").read_text().startswith("# Drives fitted by `rpm-casadi identify`")
+    assert main(["solve", "--mode", "1R2T", "--duration", "1", "--rate", "100", "--drives",
+                 str(tmp_path / "fitted-drives.toml"), "--out", str(tmp_path / "again.csv"), "--no-plot"]) == 0
+    assert main(["identify", str(data), "--mode", "1R2T", "--fit", "drives", "--out", str(tmp_path / "x.toml")]) == 2

@@ -2,7 +2,9 @@
 
 With bounds, the spans where an actuator's force is outside them are shaded in that
 actuator's panel only. For a time-optimal motion the spans where an actuator is at a force bound are shaded
-in that actuator's panel (``saturated``).
+in that actuator's panel (``saturated``). When the solutions carry motor torques (their split has drives,
+:attr:`ForceDistribution.tm <rpm_casadi.ForceDistribution>`), a second column shows each drive's motor
+torque with its speed-dependent limit ``+-envelope(w_i(t))`` and its rated torque.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ __all__ = ["figure_format", "plot_forces", "render_forces"]
 Saturated = Sequence[Sequence[tuple[int, float, float]]]
 
 _LABELS = ("$f_1$ [N]", "$f_2$ [N]", "$f_3$ [N]", "$f_4$ [N m]")
+_MOTOR_LABELS = tuple(f"$\\tau_{{m{i}}}$ [N m]" for i in range(1, 5))
 
 
 _SATURATED = "tab:purple"
@@ -85,18 +88,53 @@ def _mark_bounds(axes: Sequence[Axes], solutions: Sequence[Any]) -> None:
                     shaded = True
 
 
+_COLOURS = {"1R2T": "tab:blue", "2R1T": "tab:orange"}
+
+
+def _has_torques(solutions: Sequence[Any]) -> bool:
+    """Every solution carries motor torques and speeds of one set of drives."""
+    return bool(solutions) and all(getattr(s, "tm", None) is not None and getattr(s, "w", None) is not None
+                                   and s.split.drives is not None for s in solutions)
+
+
+def _motor_panels(axes: Sequence[Axes], solutions: Sequence[Any]) -> None:
+    """Per drive: tm_i(t), the limit +-envelope_i(|w_i(t)|) (red, dotted) and +-the rated torque (grey, dashed)."""
+    drives = solutions[0].split.drives
+    for i, ax in enumerate(axes):
+        for k, sol in enumerate(solutions):
+            env = drives.envelope(sol.w)[:, i]
+            first = i == 0 and k == 0
+            ax.plot(sol.t, sol.tm[:, i], color=_COLOURS.get(sol.mode.name, "tab:green"))
+            ax.plot(sol.t, env, color="tab:red", ls=":", lw=1.0, label="limit $\\pm E(w(t))$" if first else None)
+            ax.plot(sol.t, -env, color="tab:red", ls=":", lw=1.0)
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * drives.rated[i], color="0.4", ls="--", lw=0.8,
+                       label="rated" if i == 0 and sign > 0 else None)
+        ax.set_ylabel(_MOTOR_LABELS[i])
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time t [s]")
+    axes[0].set_title("motor torques", fontsize=10)
+    axes[0].legend(loc="best", fontsize=8)
+
+
 def _figure(solutions: Sequence[Any], title: str | None, saturated: Saturated | None = None) -> Figure:
     plt = pyplot()
-    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9), constrained_layout=True)
-    colours = {"1R2T": "tab:blue", "2R1T": "tab:orange"}
+    motor = _has_torques(solutions)
+    maxes: Sequence[Axes] = ()
+    if motor:
+        fig, grid = plt.subplots(4, 2, sharex=True, figsize=(13, 9), constrained_layout=True)
+        axes, maxes = grid[:, 0], grid[:, 1]
+        _motor_panels(maxes, solutions)
+    else:
+        fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9), constrained_layout=True)
     seen = set()
     for sol in solutions:
         name = sol.mode.name
         for i, ax in enumerate(axes):
-            ax.plot(sol.t, sol.F[:, i], color=colours.get(name, "tab:green"),
+            ax.plot(sol.t, sol.F[:, i], color=_COLOURS.get(name, "tab:green"),
                     label=name if (i == 0 and name not in seen) else None)
         seen.add(name)
-    _mark_switches(axes, solutions)
+    _mark_switches([*axes, *maxes], solutions)
     _mark_bounds(axes, solutions)
     _shade_saturated(axes, saturated or ())
     for ax, lab in zip(axes, _LABELS, strict=True):
