@@ -303,7 +303,8 @@ def test_force_distribution_drive_outputs() -> None:
     v = (sol.d[2:] - sol.d[:-2]) / (2 * h)
     a = (sol.d[2:] - 2 * sol.d[1:-1] + sol.d[:-2]) / h**2
     r, eta = np.array([100.0, 80.0, 100.0, 20.0]), np.array([0.8, 0.8, 0.7, 0.8])
-    Jm, b, c = np.array([1e-4, 1e-4, 1e-4, 3e-4]), np.array([2e-3, 2e-3, 5e-3, 2e-3]), np.array([0.05, 0.02, 0.05, 0.05])
+    Jm, b = np.array([1e-4, 1e-4, 1e-4, 3e-4]), np.array([2e-3, 2e-3, 5e-3, 2e-3])
+    c = np.array([0.05, 0.02, 0.05, 0.05])
     w = r * v
     tm = sol.F[1:-1] / (r * eta) + Jm * r * a + b * w + c * np.sign(w)
     moving = np.abs(w) > 1e-3 * np.abs(w).max(axis=0)  # sign(w) of a difference quotient near w = 0 may differ

@@ -88,6 +88,7 @@ def test_forces_figure_motor_torque_panels():
         assert any(np.allclose(y, sol.tm[:, i], rtol=0, atol=1e-15) for y in same)
         if i < 3:  # the sliders' speeds pass the corner: the limit moves
             assert env.min() < 0.9 * peak
-        assert any(np.allclose(y, env, rtol=1e-12) for y in same) and any(np.allclose(y, -env, rtol=1e-12) for y in same)
+        assert any(np.allclose(y, env, rtol=1e-12) for y in same)
+        assert any(np.allclose(y, -env, rtol=1e-12) for y in same)
         flat = {round(float(y[0]), 12) for y in ys if y.shape == (2,) and y[0] == y[1]}
         assert {rated, -rated} <= flat, flat

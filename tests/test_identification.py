@@ -212,7 +212,8 @@ def _unlike_example():
 
     k = ((1.3, 2.0, 1.5), (0.7, 3.0, 0.5), (1.5, 0.5, 2.0), (1.2, 1.0, 1.0))
     return Drives([dataclasses.replace(d, rotor_inertia=d.rotor_inertia * a, viscous=d.viscous * b,
-                                       coulomb=d.coulomb * c) for d, (a, b, c) in zip(example_drives().drives, k)])
+                                       coulomb=d.coulomb * c)
+                   for d, (a, b, c) in zip(example_drives().drives, k, strict=True)])
 
 
 def test_motor_torques_with_drives(rng):

@@ -155,7 +155,8 @@ def test_identify_writes_fitted_drives_file_that_solve_reads(tmp_path, capsys):
 
     prior = example_drives()
     truth = Drives([dataclasses.replace(d, rotor_inertia=d.rotor_inertia * k, viscous=d.viscous * (2 - k),
-                                        coulomb=d.coulomb * k) for d, k in zip(prior.drives, (1.3, 0.7, 1.5, 1.2))])
+                                        coulomb=d.coulomb * k)
+                    for d, k in zip(prior.drives, (1.3, 0.7, 1.5, 1.2), strict=True)])
     (tmp_path / "truth.toml").write_text(drives_toml(truth))
     (tmp_path / "prior.toml").write_text(drives_toml(prior))
     TRUE.save(tmp_path / "true.toml")
