@@ -7,7 +7,10 @@ Run: ``python benchmarks/bench_identify.py [--samples N] [--mode M]``
   Jacobians, whitening, base parameters by QR, weighted least squares with standard deviations,
   the residuals with the force predictions of the fitted model);
 - the synthetic data themselves (``solve_trajectory`` of a parameter set unlike the defaults, SX
-  virtual machine like the predictions of ``identify``), for scale.
+  virtual machine like the predictions of ``identify``), for scale;
+- ``drive fit``: motor torques of the example drives (rotor inertia and friction changed) from the same
+  motion, then ``identify(..., drives=, fit="drives")`` (Jm, b, c with the masses held) and
+  ``fit="all"`` (masses, inertias and the drive terms together).
 """
 
 from __future__ import annotations
@@ -57,6 +60,34 @@ def main() -> None:
           f"{t_data:.2f} s")
     print(f"base parameters {res.base.count}, residual RMS {np.array2string(res.fit.residual_rms, precision=4)} "
           f"against noise {np.array2string(res.fit.noise, precision=4)}")
+    _drive_fit(mode, true, t, q, qd, qdd)
+
+
+def _drive_fit(mode: str, true: rc.Parameters, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
+               qdd: np.ndarray) -> None:
+    """The drive fit from motor torques: fit='drives' and fit='all', timed."""
+    import dataclasses
+
+    from rpm_casadi.drives import Drives, example_drives
+
+    prior = example_drives()
+    truth = Drives([dataclasses.replace(d, rotor_inertia=1.3 * d.rotor_inertia, viscous=2 * d.viscous,
+                                        coulomb=0.5 * d.coulomb) for d in prior.drives])
+    t0 = time.perf_counter()
+    sol = rc.solve_trajectory(mode, rc.Trajectory(mode, t, q, qd=qd, qdd=qdd), params=true, compiled=False,
+                              split=rc.ForceSplit("pinv", drives=truth))
+    t_data = time.perf_counter() - t0
+    assert sol.tm is not None
+    tm = sol.tm + 2e-5 * np.random.default_rng(1).standard_normal(sol.tm.shape)
+    data = measurement(mode, t, q, F=np.zeros_like(tm), tm=tm, qd=qd, qdd=qdd)
+    for fit in ("drives", "all"):
+        t0 = time.perf_counter()
+        res = identify(mode, data, params=true, drives=prior, fit=fit)
+        dt = time.perf_counter() - t0
+        assert res.rotor_inertia is not None
+        err = np.abs(res.rotor_inertia / truth.Jm - 1).max()
+        print(f"drive fit ({fit}), {len(t)} samples: {dt:.2f} s ({1e6 * dt / len(t):.1f} us/sample); "
+              f"largest relative Jm error {err:.2g}; torque data (solve_trajectory with drives) {t_data:.2f} s")
 
 
 if __name__ == "__main__":
