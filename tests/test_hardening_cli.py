@@ -18,8 +18,28 @@ HEADER = ("t,mode,theta,phi,x,z,d1,d2,d3,d4,tau1,tau2,tau3,f1,f2,f3,f4,feasible,
 CMD = [sys.executable, "-m", "rpm_casadi"]
 
 
-def run(args, cwd, timeout=120, **kw):
+def run_process(args, cwd, timeout=120, **kw):
+    """A real ``python -m rpm_casadi`` process: for what needs one (signals, pipes, memory limits)."""
     return subprocess.run([*CMD, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, **kw)
+
+
+@pytest.fixture
+def run(monkeypatch, capfd):
+    """``run(args, cwd)``: the CLI's ``main(args)`` in this process, in folder ``cwd``, with its exit status and
+    what it wrote to the file descriptors 1 and 2 (so ``--out /dev/stdout`` is seen too), like subprocess.run."""
+    from rpm_casadi.cli.main import main
+
+    def call(args, cwd):
+        monkeypatch.chdir(cwd)
+        capfd.readouterr()
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:  # usage errors found by argparse itself
+            code = exc.code
+        out, err = capfd.readouterr()
+        return subprocess.CompletedProcess(args, code, out, err)
+
+    return call
 
 
 def _limit_memory():
@@ -42,7 +62,7 @@ def _one_line_error(r, code, *texts):
 
 # -- 1. where the output goes -------------------------------------------------------------
 @pytest.mark.parametrize("target", ["-", "/dev/stdout"])
-def test_csv_to_stdout_summary_to_stderr(tmp_path, target):
+def test_csv_to_stdout_summary_to_stderr(tmp_path, target, run):
     r = run(["solve", "--mode", "1R2T", "--rate", "20", "--no-plot", "--out", target], tmp_path)
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
@@ -51,7 +71,7 @@ def test_csv_to_stdout_summary_to_stderr(tmp_path, target):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_csv_to_a_fifo_is_streamed(tmp_path):
+def test_csv_to_a_fifo_is_streamed(tmp_path, run):
     fifo = tmp_path / "pipe.csv"
     os.mkfifo(fifo)
     got = []
@@ -64,7 +84,7 @@ def test_csv_to_a_fifo_is_streamed(tmp_path):
     assert os.path.exists(tmp_path / "f.png") and sorted(p.name for p in tmp_path.iterdir()) == ["f.png", "pipe.csv"]
 
 
-def test_symlinked_output_and_mode(tmp_path):
+def test_symlinked_output_and_mode(tmp_path, run):
     (tmp_path / "run42.csv").write_text("old\n")
     os.chmod(tmp_path / "run42.csv", 0o600)
     (tmp_path / "latest.csv").symlink_to("run42.csv")
@@ -78,7 +98,7 @@ def test_symlinked_output_and_mode(tmp_path):
 # -- 2. the same file twice ---------------------------------------------------------------
 @pytest.mark.parametrize("cmd", [["solve", "--mode", "1R2T", "--rate", "20"], ["dme", "--grid", "5"]])
 @pytest.mark.parametrize("out, plot", [("same.png", "same.png"), ("./same.png", "same.png"), ("link.png", "a.png")])
-def test_same_output_twice_is_refused(tmp_path, cmd, out, plot):
+def test_same_output_twice_is_refused(tmp_path, cmd, out, plot, run):
     (tmp_path / "link.png").symlink_to("a.png")
     r = run([*cmd, "--out", out, "--plot", plot], tmp_path)
     _one_line_error(r, 2, "same file")
@@ -89,7 +109,7 @@ def test_same_output_twice_is_refused(tmp_path, cmd, out, plot):
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_signal_during_write_leaves_no_litter(tmp_path, sig, code):
     env = dict(os.environ, RPM_CASADI_COMPILE="0")
-    p = subprocess.Popen([*CMD, "solve", "--rate", "20000", "--no-plot"], cwd=tmp_path, env=env,
+    p = subprocess.Popen([*CMD, "solve", "--rate", "20000", "--duration", "2", "--no-plot"], cwd=tmp_path, env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 100
     while not _litter(tmp_path) and p.poll() is None and time.time() < deadline:
@@ -101,7 +121,7 @@ def test_signal_during_write_leaves_no_litter(tmp_path, sig, code):
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     left = [x.name for x in tmp_path.iterdir()]
     # Normally the CSV never appears; on a loaded machine the write may just have finished.
-    assert left == [] or (left == ["forces.csv"] and len(read_forces_csv(tmp_path / "forces.csv")["t"]) == 200002), left
+    assert left == [] or (left == ["forces.csv"] and len(read_forces_csv(tmp_path / "forces.csv")["t"]) == 80002), left
 
 
 def _rss_mb(pid):
@@ -130,7 +150,7 @@ def test_sigint_while_solving(tmp_path):
                                   ["verify", "--rate", "1e6"], ["dme", "--grid", "1001"]])
 def test_too_large_runs_refused_quickly(tmp_path, args):
     t0 = time.perf_counter()
-    r = run([*args, "--no-plot"], tmp_path, timeout=60, preexec_fn=_limit_memory)
+    r = run_process([*args, "--no-plot"], tmp_path, timeout=60, preexec_fn=_limit_memory)
     line = _one_line_error(r, 2, "GB", "bytes")
     assert "samples" in line or "cells" in line
     assert time.perf_counter() - t0 < 30
@@ -140,8 +160,8 @@ def test_too_large_runs_refused_quickly(tmp_path, args):
 def test_min_duration_static_load_first(tmp_path):
     """The weight alone (tau3 ~ 6.7 N) breaks |f| <= 0.5 N: exit 3 at once, not after stretching to 10^4 s."""
     t0 = time.perf_counter()
-    r = run(["solve", "--min-duration", "--fmin", "-0.5", "--fmax", "0.5", "--no-plot"], tmp_path,
-            timeout=60, preexec_fn=_limit_memory)
+    r = run_process(["solve", "--min-duration", "--fmin", "-0.5", "--fmax", "0.5", "--no-plot"], tmp_path,
+                    timeout=60, preexec_fn=_limit_memory)
     _one_line_error(r, 3, "static load")
     assert time.perf_counter() - t0 < 30
 
@@ -155,12 +175,12 @@ def test_min_duration_static_load_first(tmp_path):
     (["solve", "--compare-methods", "--out", "missing/c.csv"], "folder"),
     (["codegen", "--out", "missing/sub/pkg"], "folder"),
 ])
-def test_bad_output_paths_fail_at_once(tmp_path, args, text):
+def test_bad_output_paths_fail_at_once(tmp_path, args, text, run):
     """(Paths in a missing folder inside tmp_path: as root, /nonexistent/... could be created.)"""
     t0 = time.perf_counter()
-    r = run(args, tmp_path, timeout=60)
+    r = run(args, tmp_path)
     _one_line_error(r, 2, text)
-    assert time.perf_counter() - t0 < 10
+    assert time.perf_counter() - t0 < 5  # refused before the work
     assert list(tmp_path.iterdir()) == []
 
 
@@ -193,7 +213,7 @@ def test_broken_pipe_exits_quietly(tmp_path, extra):
     assert sorted(x.name for x in tmp_path.iterdir()) == ["err.txt"] + ([] if extra else ["forces.csv"])
 
 
-def test_compare_methods_writes_the_table(tmp_path):
+def test_compare_methods_writes_the_table(tmp_path, run):
     r = run(["solve", "--mode", "1R2T", "--rate", "50", "--compare-methods", "--fmin", "-5", "--fmax", "5",
              "--out", "cmp.csv"], tmp_path)
     assert r.returncode == 0, r.stderr
@@ -208,13 +228,13 @@ def test_compare_methods_writes_the_table(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp.csv", "pinv.csv"]
 
 
-def test_compare_methods_without_out_writes_nothing(tmp_path):
+def test_compare_methods_without_out_writes_nothing(tmp_path, run):
     r = run(["solve", "--mode", "1R2T", "--rate", "20", "--compare-methods"], tmp_path)
     assert r.returncode == 0, r.stderr
     assert list(tmp_path.iterdir()) == []
 
 
-def test_codegen_refuses_a_non_empty_folder(tmp_path):
+def test_codegen_refuses_a_non_empty_folder(tmp_path, run):
     (tmp_path / "pkg").mkdir()
     (tmp_path / "pkg" / "mine.c").write_text("keep me")
     r = run(["codegen", "--out", "pkg"], tmp_path)
@@ -225,7 +245,7 @@ def test_codegen_refuses_a_non_empty_folder(tmp_path):
     assert (tmp_path / "pkg" / "rpm_casadi_gen.c").exists() and (tmp_path / "pkg" / "mine.c").read_text() == "keep me"
 
 
-def test_cond_max_option(tmp_path):
+def test_cond_max_option(tmp_path, run):
     args = ["solve", "--mode", "1R2T", "--rate", "20", "--no-plot", "--weights", "1e-12,1,1,1"]
     r = run(args, tmp_path)
     _one_line_error(r, 1, "--cond-max")
@@ -235,19 +255,19 @@ def test_cond_max_option(tmp_path):
     _one_line_error(r, 2, "--cond-max")
 
 
-def test_dme_mode_lists_only_its_modes(tmp_path):
+def test_dme_mode_lists_only_its_modes(tmp_path, run):
     line = _one_line_error(run(["dme", "--mode", "garbage"], tmp_path), 2, "1R2T", "2R1T")
     assert "4DOF" not in line
 
 
 @pytest.mark.parametrize("cmd", ["solve", "dme", "verify", "codegen", "params"])
-def test_unknown_option_names_the_subcommand(tmp_path, cmd):
+def test_unknown_option_names_the_subcommand(tmp_path, cmd, run):
     r = run([cmd, *(["--out", "pkg"] if cmd == "codegen" else []), "--bogus"], tmp_path)
     assert r.returncode == 2 and list(tmp_path.iterdir()) == []
     assert r.stderr.startswith(f"rpm-casadi {cmd}: error: unrecognized arguments: --bogus"), r.stderr
 
 
-def test_params_print_clean_and_round_trip(tmp_path):
+def test_params_print_clean_and_round_trip(tmp_path, run):
     from rpm_casadi.description import DEFAULT_PARAMETERS, load_parameters
 
     r = run(["params"], tmp_path)
@@ -261,7 +281,7 @@ def test_params_print_clean_and_round_trip(tmp_path):
 
 @pytest.mark.parametrize("args, count", [(["--rate", "1e-9"], "2 samples"), (["--duration", "0.001"], "2 samples")])
 @pytest.mark.parametrize("cmd", ["solve", "verify"])
-def test_too_few_samples_refused(tmp_path, cmd, args, count):
+def test_too_few_samples_refused(tmp_path, cmd, args, count, run):
     r = run([cmd, "--mode", "1R2T", "--no-plot", *args], tmp_path)
     _one_line_error(r, 2, count)
 
