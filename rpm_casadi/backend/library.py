@@ -7,14 +7,15 @@ SHA-256 check, recovery of a damaged library, fallback without a compiler) for t
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 
 import casadi as ca
 
-from ..codegen.core import CompiledLibrary, functions_library
+from ..codegen.core import CompiledLibrary, compiled_library, functions_library
 from .select import wants_compiled
 
-__all__ = ["compiled_functions"]
+__all__ = ["compiled_functions", "compiled_source"]
 
 
 def compiled_functions(kind: str, functions: Sequence[ca.Function], *,
@@ -40,3 +41,14 @@ def compiled_functions(kind: str, functions: Sequence[ca.Function], *,
     if not wants_compiled(compiled):
         return None
     return functions_library(kind, functions)
+
+
+def compiled_source(kind: str, source: str, *, compiled: bool | None = None) -> str | None:
+    """The path of a shared library built once into the cache from a plain C ``source``; None when not wanted
+    (``compiled`` False, or ``RPM_CASADI_COMPILE=0``) or not possible (no compiler, a failed build: one logged
+    warning). The one compile-and-cache path, as :func:`compiled_functions`; the library is keyed by the source.
+    Open it with :mod:`ctypes`."""
+    if not wants_compiled(compiled):
+        return None
+    lib = compiled_library(kind, hashlib.sha256(source.encode()).hexdigest(), lambda: source, [])
+    return None if lib is None else lib.path

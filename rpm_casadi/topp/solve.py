@@ -28,13 +28,8 @@ from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
 from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
 from .dynamics import PathDynamics, path_dynamics, path_mechanism
-from .reachability import (
-    backward_pass,
-    forward_pass,
-    max_velocity_curve,
-    stage_rows,
-    static_bounds,
-)
+from .kernel import solve_stages
+from .reachability import max_velocity_curve, stage_rows
 
 __all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "MAX_GRID", "MIN_GRID", "TimeOptimalMotion", "check_grid",
            "time_optimal"]
@@ -284,8 +279,9 @@ def _stack(general: Sequence[Rows], n: int) -> tuple[NDArray, NDArray, NDArray]:
 class _Problem:
     """The rows of one time-optimal problem, ready for the reachability passes at any shrink."""
 
-    def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, *, scheme: str, x_cap: float) -> None:
-        self.force, self.ds, self.scheme, self.x_cap = force, ds, scheme, x_cap
+    def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, *, scheme: str, x_cap: float,
+                 compiled: bool | None = None) -> None:
+        self.force, self.ds, self.scheme, self.x_cap, self.compiled = force, ds, scheme, x_cap, compiled
         a, b, c = _stack(general, len(ds) + 1)
         pure = np.all(a == 0, axis=0)
         # Rows on x alone (speed bounds) are an upper bound on x, exactly: b x <= c with c >= 0.
@@ -300,9 +296,7 @@ class _Problem:
         a, b, c = self.general
         st = stage_rows((self.force.alpha, self.force.beta, gamma), self.ds, scheme=self.scheme,
                         general=(a, b, (1.0 - shrink) * c) if a.shape[1] else None)
-        S = static_bounds(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], x_cap=self.x_cap)
-        hi = backward_pass(st, self.ds, S)
-        return forward_pass(st, self.ds, hi), hi, S
+        return solve_stages(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], x_cap=self.x_cap, compiled=self.compiled)
 
 
 def _check_rest(problem: _Problem, constraints: tuple[Constraint, ...], general: Sequence[Rows], shrink: float,
@@ -501,7 +495,7 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     t1 = time.perf_counter()
     rows = ForceConstraint(fs.lower, fs.upper).rows(dyn)
     general = [c.rows(dyn, mech) for c in cons]
-    problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap)
+    problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap, compiled=mech.compiled)
     t_rows = time.perf_counter() - t1
     _check_rest(problem, cons, general, 0.0, dyn, mech)
     shrink, iterations, excess, whose = 0.0, 0, None, "force"

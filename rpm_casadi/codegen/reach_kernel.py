@@ -1,0 +1,125 @@
+"""The C source of the time-optimal reachability passes (:mod:`rpm_casadi.topp.reachability`).
+
+``rpm_reach_solve`` runs, per stage and in the same floating-point operations as the numpy code,
+the static bounds S_k (Newton's method on the width of u's interval, all pairs where it has not
+settled), the backward pass (the controllable sets' upper ends hi_k) and the greedy forward pass
+(x_k). It skips the numpy code's pruning of lines that cannot be the minimum, which changes no
+result beyond the last bit. Built once through the project's compile-and-cache path
+(:func:`rpm_casadi.backend.library.compiled_source`); :mod:`rpm_casadi.topp.kernel` calls it.
+
+Arrays are C-contiguous doubles: the upper rows ``aU, bU, gU`` (K, mU), the lower rows
+``aL, bL, gL`` (K, mL), ``ds`` and ``x_speed`` (K,); results ``S`` (K,), ``hi`` and ``x`` (K + 1,).
+Returns 0.
+"""
+
+from __future__ import annotations
+
+__all__ = ["REACH_SOURCE"]
+
+REACH_SOURCE = r"""
+/* rpm-casadi: TOPP-RA reachability passes (mirror of rpm_casadi/topp/reachability.py). */
+#pragma GCC optimize ("fp-contract=off")
+#include <math.h>
+
+#define EPS_COEF 1e-12
+#define EPS_ALPHA 1e-9
+
+static double bnd(double coef, double rhs, double thresh) { return coef > thresh ? rhs / coef : INFINITY; }
+static double mn(double a, double b) { return b < a ? b : a; }
+
+/* Every (upper, lower) pair and every (upper, x_{k+1} >= 0) pair of one stage. */
+static double pair_bounds(long mU, long mL, const double* aU, const double* bU, const double* gU,
+                          const double* aL, const double* bL, const double* gL, double d2) {
+  double amax = 0.0, bmax = 0.0, best = INFINITY, thresh;
+  long i, j;
+  for (i = 0; i < mU; i++) { if (fabs(aU[i]) > amax) amax = fabs(aU[i]); if (fabs(bU[i]) > bmax) bmax = fabs(bU[i]); }
+  for (j = 0; j < mL; j++) { if (fabs(aL[j]) > amax) amax = fabs(aL[j]); if (fabs(bL[j]) > bmax) bmax = fabs(bL[j]); }
+  thresh = (2 * EPS_COEF) * (amax * bmax);
+  for (i = 0; i < mU; i++)
+    for (j = 0; j < mL; j++) {
+      double coef = aU[i] * bL[j] - aL[j] * bU[i];
+      double rhs = aU[i] * gL[j] - aL[j] * gU[i];
+      best = mn(best, bnd(coef, rhs, thresh));
+    }
+  for (i = 0; i < mU; i++)
+    best = mn(best, bnd(d2 * bU[i] - aU[i], d2 * gU[i], EPS_COEF * (d2 * fabs(bU[i]) + aU[i])));
+  return best;
+}
+
+/* S_k of one stage: see static_bounds. */
+static double static_bound(long mU, long mL, const double* aU, const double* bU, const double* gU,
+                           const double* aL, const double* bL, const double* gL, double ds, double xs,
+                           double x_cap, int iterations) {
+  double amax = -INFINITY, xp = INFINITY, X;
+  long i, j;
+  int it;
+  for (i = 0; i < mU; i++) if (aU[i] > amax) amax = aU[i];
+  for (j = 0; j < mL; j++) if (-aL[j] > amax) amax = -aL[j];
+  for (i = 0; i < mU; i++) xp = mn(xp, bnd(aU[i] <= EPS_ALPHA * amax ? bU[i] : 0.0, gU[i], 0.0));
+  for (j = 0; j < mL; j++) xp = mn(xp, bnd(-aL[j] <= EPS_ALPHA * amax ? bL[j] : 0.0, gL[j], 0.0));
+  X = mn(mn(xs, x_cap), xp);
+  for (it = 0; it < iterations; it++) {
+    double ai = 1.0, bi = 0.0, gi = INFINITY, aj = -2 * ds, bj = -1.0, gj = 0.0;
+    double ub = INFINITY, lb = -INFINITY, coef, rhs, Xn;
+    int first = 1;
+    for (i = 0; i < mU; i++) {
+      int pure = aU[i] <= EPS_ALPHA * amax;
+      double a = pure ? 1.0 : aU[i], b = pure ? 0.0 : bU[i], g = pure ? INFINITY : gU[i];
+      double num = g - b * X, v = a > 0 ? num / a : (num >= 0 ? INFINITY : -INFINITY);
+      if (first || v < ub) { ub = v; ai = a; bi = b; gi = g; first = 0; }
+    }
+    first = 1;
+    for (j = 0; j <= mL; j++) {
+      int stop = j == mL, pure = !stop && -aL[j] <= EPS_ALPHA * amax;
+      double a = stop ? -2 * ds : (pure ? -1.0 : aL[j]), b = stop ? -1.0 : (pure ? 0.0 : bL[j]);
+      double g = stop ? 0.0 : (pure ? INFINITY : gL[j]);
+      double num = g - b * X, v = a < 0 ? num / a : (num >= 0 ? -INFINITY : INFINITY);
+      if (first || v > lb) { lb = v; aj = a; bj = b; gj = g; first = 0; }
+    }
+    coef = ai * bj - aj * bi;
+    rhs = ai * gj - aj * gi;
+    if (isnan(rhs)) rhs = INFINITY;
+    Xn = mn(bnd(coef, rhs, EPS_COEF * (fabs(ai * bj) + fabs(aj * bi))), X);
+    if (!(Xn < X)) return X;
+    X = Xn;
+  }
+  return mn(pair_bounds(mU, mL, aU, bU, gU, aL, bL, gL, 2 * ds), mn(xs, x_cap));
+}
+
+int rpm_reach_solve(long K, long mU, long mL, const double* aU, const double* bU, const double* gU,
+                    const double* aL, const double* bL, const double* gL, const double* ds,
+                    const double* x_speed, double x_cap, int iterations, double x_start, double x_end,
+                    double* S, double* hi, double* x) {
+  long k, i, j;
+  for (k = 0; k < K; k++)
+    S[k] = static_bound(mU, mL, aU + k * mU, bU + k * mU, gU + k * mU, aL + k * mL, bL + k * mL, gL + k * mL,
+                        ds[k], x_speed[k], x_cap, iterations);
+  hi[K] = x_end;
+  for (k = K - 1; k >= 0; k--) {
+    const double *a = aL + k * mL, *b = bL + k * mL, *g = gL + k * mL;
+    double d2 = 2 * ds[k], y = hi[k + 1], h = S[k];
+    for (j = 0; j < mL; j++) {
+      double coef = d2 * b[j] - a[j];
+      if (coef > EPS_COEF * (d2 * fabs(b[j]) - a[j])) {
+        double c = (d2 * g[j]) / coef + (-a[j] / coef) * y;
+        if (c < h) h = c;
+      }
+    }
+    hi[k] = h;
+  }
+  x[0] = x_start;
+  for (k = 0; k < K; k++) {
+    const double *a = aU + k * mU, *b = bU + k * mU, *g = gU + k * mU;
+    double d2 = 2 * ds[k], amax = -INFINITY, y = hi[k + 1], xk = x[k];
+    for (i = 0; i < mU; i++) if (a[i] > amax) amax = a[i];
+    for (j = 0; j < mL; j++) if (-aL[k * mL + j] > amax) amax = -aL[k * mL + j];
+    for (i = 0; i < mU; i++)
+      if (a[i] > EPS_ALPHA * amax) {
+        double c = (d2 * g[i]) / a[i] + (1.0 - (d2 * b[i]) / a[i]) * xk;
+        if (c < y) y = c;
+      }
+    x[k + 1] = y > 0.0 ? y : 0.0;
+  }
+  return 0;
+}
+"""
