@@ -20,9 +20,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.force_split import ForceSplit, SplitLike, as_split
+from ..distribution.zonotope import facet_normals
 from ..errors import InfeasibleError, InputError, SolverError
 from ..logs import progress_bar
-from ..mechanism import Mechanism, distribute_state
+from ..mechanism import Mechanism
 from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
@@ -351,30 +352,86 @@ def _samples(path: Path, mech: Mechanism, law: PhasePlaneLaw, check: int, k0: in
     return PathSamples(s=sf, q=q, dq=dq, ddq=ddq, x=x, u=u, qd=qd, qdd=qdd, J=J, mechanism=mech)
 
 
-def _force_excess(smp: PathSamples, lo: NDArray, hi: NDArray) -> float:
-    """Largest excess of the exact split's forces over the bounds, relative to each range."""
-    st = smp.mechanism.state(smp.q, smp.qd, smp.qdd, base=False)
-    F = distribute_state(st, split=ForceSplit("exact", fmin=lo, fmax=hi), compiled=smp.mechanism.compiled).F
-    return float(np.max(np.maximum(np.maximum(F - hi, lo - F), 0.0) / (hi - lo)))
+def _relative_slack(rows: ForceRows, k: NDArray, x: NDArray, u: NDArray) -> NDArray:
+    """Facet slack of gridpoint rows k (M,) at x, u (M,), relative to each facet's half-width: (M, 12)."""
+    slack = rows.gamma(0.0)[k] - rows.alpha[k] * u[:, None] - rows.beta[k] * x[:, None]
+    return slack / _facet_size(rows.half_width[k])
+
+
+def _facet_size(h: NDArray) -> NDArray:
+    """The half-widths h (M, 12) with degenerate facets raised to 1e-12 of the zonotope's size."""
+    return np.maximum(h, 1e-12 * np.maximum(h.max(axis=1, keepdims=True), 1e-300))
+
+
+def _quadratic_min(r0: NDArray, rm: NDArray, r1: NDArray) -> NDArray:
+    """Smallest value on [0, 1] of the quadratic through (0, r0), (1/2, rm), (1, r1), elementwise."""
+    B = 4.0 * rm - 3.0 * r0 - r1
+    C = 2.0 * (r0 + r1) - 4.0 * rm
+    lo = np.minimum(np.minimum(r0, r1), rm)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -B / (2.0 * C)
+        vertex = r0 - B * B / (4.0 * C)
+    inside = (C > 0) & (t > 0) & (t < 1)
+    return np.where(inside, np.minimum(vertex, lo), lo)
+
+
+def _midpoints(path: Path, mech: Mechanism, law: PhasePlaneLaw) -> tuple[NDArray, NDArray]:
+    """tau (K, 3) and J (K, 4, 3) of the motion at the midpoint of every grid interval, in one batch."""
+    s = law.gridpoints
+    sm = 0.5 * (s[:-1] + s[1:])
+    x, u = law.at_s(sm, np.arange(len(sm)))
+    q, dq, ddq = path.derivatives(sm)
+    st = mech.state(q, dq * np.sqrt(x)[:, None], dq * u[:, None] + ddq * x[:, None], base=False)
+    return st.tau, st.J
+
+
+def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRows, split: ForceSplit) -> float:
+    """Largest excess of tau over the feasible-force zonotope between the gridpoints, relative to the
+    half-width of the zonotope along the facet: the fraction by which the force ranges would have to shrink.
+
+    On interval k the motion has the constant sddot u_k and ``x(s) = x_k + 2 u_k (s - s_k)``, so each
+    facet's slack ``gamma - alpha u - beta x`` is a smooth function of s there (the dynamics and the
+    facet normals are smooth along the path; the law switches only at gridpoints). Its values at both
+    ends come from the gridpoint rows with the interval's own u (no evaluation: the interpolation scheme
+    keeps them >= 0); one batched evaluation at the midpoints gives the third value, and the smallest
+    value of the quadratic through the three is the interval's worst slack, exact to third order in the
+    interval's length (a midpoint check alone misses a violation next to an end that is active).
+    """
+    K = len(law.u)
+    k = np.arange(K)
+    u, x = law.u, law.x
+    r0 = _relative_slack(rows, k, x[:-1], u)
+    r1 = _relative_slack(rows, k + 1, x[1:], u)
+    tau, J = _midpoints(path, mech, law)
+    nrm, G, cz = facet_normals(J, split.lower, split.upper)
+    A = np.concatenate([nrm, -nrm], axis=1)  # (K, 12, 3), the rows' facet order
+    h = 0.5 * np.abs(np.einsum("nfj,nij->nfi", A, G)).sum(axis=2)
+    rm = (h + np.einsum("nfj,nj->nf", A, cz - tau)) / _facet_size(h)
+    return float(max(-_quadratic_min(r0, rm, r1).min(), 0.0))
 
 
 def _verify(path: Path, mech: Mechanism, law: PhasePlaneLaw, split: ForceSplit, constraints: tuple[Constraint, ...],
-            check: int, bar: Any) -> tuple[float, str]:
+            check: int, bar: Any, rows: ForceRows) -> tuple[float, str]:
     """Largest excess over every bound between the gridpoints (relative to each bound), and whose it is.
 
-    Checked at ``check + 1`` points of every grid interval (both ends included), each with the
-    interval's own acceleration, in chunks of at most :data:`VERIFY_CHUNK` samples.
+    The force bounds: see :func:`_force_excess` (one batched evaluation at the K midpoints). The
+    constraint objects measure their own excess at ``check + 1`` points of every grid interval (both
+    ends included), each with the interval's own acceleration, in chunks of at most
+    :data:`VERIFY_CHUNK` samples (sampled only when there are any).
     """
     K = len(law.gridpoints) - 1
+    worst, whose = _force_excess(path, mech, law, rows, split), "force"
+    if not constraints:
+        bar.update(K)
+        return worst, whose
     step = max(1, VERIFY_CHUNK // (check + 1))
-    worst, whose = 0.0, "force"
     for k0 in range(0, K, step):
         k1 = min(K, k0 + step)
         smp = _samples(path, mech, law, check, k0, k1)
-        for name, e in [("force", _force_excess(smp, split.lower, split.upper))] + [
-                (c.name, c.excess(smp)) for c in constraints]:
+        for c in constraints:
+            e = c.excess(smp)
             if e > worst:
-                worst, whose = e, name
+                worst, whose = e, c.name
         bar.update(k1 - k0)
     return max(worst, 0.0), whose
 
@@ -519,7 +576,7 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
             law = PhasePlaneLaw(s, x)
             if not verify:
                 break
-            excess, whose = _verify(path, mech, law, fs, cons, check, bar)
+            excess, whose = _verify(path, mech, law, fs, cons, check, bar, rows)
             t_verify += time.perf_counter() - t2
         if excess <= VERIFY_TOL:
             break
