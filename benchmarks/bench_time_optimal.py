@@ -1,21 +1,27 @@
-"""Time-optimal path parametrisation: rpm-casadi against toppra on the same path, dynamics and constraint.
+"""Time-optimal path parametrisation: rpm-casadi against its own force batch, toppra and COPP on the same rows.
 
-Run: ``python benchmarks/bench_time_optimal.py [--bound F] [--grids 100 1000] [--repeat 5]``
+Run: ``python benchmarks/bench_time_optimal.py [--grids 100 1000] [--repeat 20]``
 
-Both solve the same problem: the paper's 1R2T segment (Eq. 37) and a 2R1T spline
-through three waypoints, rest to rest, with every force split within ``-F..F``
-(default 5, on all four actuators), the constraints at both ends of every grid
-interval (toppra's ``Interpolation`` discretisation). toppra gets the project's own
-dynamics and the same exact constraint: ``SecondOrderConstraint`` with
-``inv_dyn(q, qd, qdd)`` = the model's tau and ``F(q) tau <= g(q)`` = the 12 facets of
-the feasible-force zonotope, on a toppra path object wrapping our path. Its time
-includes the dynamics along the path (its per-gridpoint inv_dyn calls), as ours does
-(one batched model call). rpm-casadi is timed and compared without its verification
-pass (toppra has none; its cost, the ranges' shrink it needed and the verified duration
-are printed separately) on the SX virtual machine and on the compiled core. Times are
-wall times (best of ``--repeat``; toppra: one run) and, steadier when other work shares
-the machine, process CPU times.
-toppra is in the ``bench`` extra (``pip install .[bench]``).
+The problem: the 1R2T segment of ``rc.paper_scenario(0.5)`` (and a 2R1T spline through three
+waypoints), rest to rest, every force split within the bounds (``ForceSplit("exact", -60..60)``;
+the spline ``-4..4`` N, ``-1..1`` N m), the constraints at both ends of every grid interval
+(the interpolation scheme), on the compiled core.
+
+Timed, best of ``--repeat`` (wall and process CPU time):
+
+(a) ``time_optimal`` verified and unverified at each grid (with a split of one run's time into
+    dynamics, facet rows, reachability and verification);
+(b) the baseline in the same process: ``ForceController.batch`` (the checked batch of the exact
+    split) for the 9 (K + 1) samples the old verification evaluated (9000 at 1000 gridpoints) and
+    for the K + 1 gridpoints, and the ratios issue 19 states: verified within 3x the batch of
+    9 (K + 1), unverified within 2x the batch of K + 1, and under 0.3 ms at 100 gridpoints;
+(c) toppra 0.6 (seidel) given the same 12 facet rows per gridpoint precomputed (a
+    ``LinearConstraint`` returning our rows: algorithm against algorithm);
+(d) COPP's TOPP2-RA (``copp-py``, Rust) on the same rows (``Constraints.add_constraint_2nd``).
+
+toppra and COPP solve from rows that are already there; rpm-casadi's times include the path,
+the model and the rows. toppra and copp-py are in the ``bench`` extra (``pip install .[bench]``);
+either missing is said and skipped.
 """
 
 from __future__ import annotations
@@ -24,120 +30,179 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 from common import best_cpu, best_of, machine  # noqa: E402
 
-from rpm_casadi import ForceSplit, Mechanism, SegmentPath, SplinePath, time_optimal  # noqa: E402
-from rpm_casadi.distribution.zonotope import zonotope_facets  # noqa: E402
-from rpm_casadi.trajectories import PAPER_POSES  # noqa: E402
-
-CASES = {
-    "1R2T segment (Eq. 37)": ("1R2T", SegmentPath(*PAPER_POSES["1R2T"], mode="1R2T")),
-    "2R1T spline (3 waypoints)": ("2R1T", SplinePath([[0.0, 0.0, 0.23], [0.08, 0.06, 0.24], [0.17, 0.17, 0.25]],
-                                                     mode="2R1T")),
-}
+import rpm_casadi as rc  # noqa: E402
+from rpm_casadi.codegen.build import CFLAGS, compiler_identity, find_compiler  # noqa: E402
+from rpm_casadi.control.controller import ForceController  # noqa: E402
+from rpm_casadi.topp.constraints import ForceConstraint, ForceRows  # noqa: E402
+from rpm_casadi.topp.dynamics import path_dynamics  # noqa: E402
+from rpm_casadi.topp.kernel import reach_kernel  # noqa: E402
+from rpm_casadi.topp.solve import _samples  # noqa: E402
 
 
-def toppra_solve(path, mech: Mechanism, lo, hi, gridpoints):
-    """toppra with our tau and our facets; returns (duration [s], x = sdot^2 at the gridpoints)."""
-    import toppra
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-    from toppra.interpolator import AbstractGeometricPath
+def cases() -> dict[str, tuple[str, rc.SegmentPath | rc.SplinePath, rc.ForceSplit]]:
+    seg = rc.paper_scenario(0.5)[0]
+    return {
+        "1R2T segment of paper_scenario(0.5), -60..60": (
+            "1R2T", rc.SegmentPath(seg.start, seg.end, mode="1R2T"), rc.ForceSplit("exact", fmin=-60, fmax=60)),
+        "2R1T spline (3 waypoints), -4..4 N, -1..1 N m": (
+            "2R1T", rc.SplinePath([[0.0, 0.0, 0.23], [0.08, 0.06, 0.24], [0.17, 0.17, 0.25]], mode="2R1T"),
+            rc.ForceSplit("exact", fmin=[-4, -4, -4, -1], fmax=[4, 4, 4, 1])),
+    }
 
-    class Wrapped(AbstractGeometricPath):
+
+def facet_rows(path, mech: rc.Mechanism, split: rc.ForceSplit, s: np.ndarray) -> ForceRows:
+    return ForceConstraint(split.lower, split.upper).rows(path_dynamics(path, mech, s))
+
+
+def duration(s: np.ndarray, x: np.ndarray) -> float:
+    sd = np.sqrt(np.maximum(x, 0.0))
+    return float(np.sum(2 * np.diff(s) / (sd[:-1] + sd[1:])))
+
+
+def toppra_solver(rows: ForceRows, s: np.ndarray) -> Callable[[], float] | None:
+    """toppra's TOPPRA (seidel) on our precomputed facet rows ``alpha u + beta x <= gamma``; None without it."""
+    try:
+        import toppra
+        import toppra.algorithm as algo
+        from toppra.constraint import DiscretizationType, LinearConstraint, canlinear_colloc_to_interpolate
+        from toppra.interpolator import AbstractGeometricPath
+    except ImportError:
+        return None
+
+    class Rows(LinearConstraint):
+        def __init__(self) -> None:
+            super().__init__()
+            self.discretization_type = DiscretizationType.Interpolation
+            self.identical = True
+
+        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+            m = rows.alpha.shape[1]
+            return canlinear_colloc_to_interpolate(rows.alpha, rows.beta, -np.maximum(rows.gamma(0.0), 0.0),
+                                                   np.eye(m), np.zeros(m), None, None, gridpoints, identical=True)
+
+    class Unit(AbstractGeometricPath):  # the rows carry the path; toppra only needs its interval
         def __call__(self, s, order=0):
-            return path.derivative(s, order)
+            return np.zeros((len(np.atleast_1d(s)), 3))
 
         @property
-        def dof(self):
+        def dof(self) -> int:
             return 3
 
         @property
-        def path_interval(self):
+        def path_interval(self) -> np.ndarray:
             return np.array([0.0, 1.0])
 
-    facets = {}
-
-    def zono(q):
-        if not np.any(q):  # toppra probes the shapes at q = 0 (not a pose of the mechanism)
-            return np.zeros((12, 3)), np.zeros(12)
-        key = q.tobytes()
-        if key not in facets:
-            facets[key] = zonotope_facets(mech.jacobian(q), lo, hi)
-        return facets[key]
-
     toppra.setup_logging("WARNING")
-    pc = constraint.SecondOrderConstraint(lambda q, qd, qdd: mech.inverse_dynamics(q, qd, qdd),
-                                          lambda q: zono(q)[0], lambda q: zono(q)[1], dof=3,
-                                          discretization_scheme=constraint.DiscretizationType.Interpolation)
-    inst = algo.TOPPRA([pc], Wrapped(), gridpoints=gridpoints, solver_wrapper="seidel")
-    _, sd, _, _ = inst.compute_parameterization(0, 0, return_data=True)
-    if sd is None or np.any(np.isnan(sd)):
-        return float("nan"), None
-    T = float(np.sum(2 * np.diff(gridpoints) / (sd[:-1] + sd[1:])))
-    return T, sd**2
+
+    def solve() -> float:
+        inst = algo.TOPPRA([Rows()], Unit(), gridpoints=s, solver_wrapper="seidel")
+        _, sd, _, _ = inst.compute_parameterization(0, 0, return_data=True)
+        return float("nan") if sd is None else duration(s, sd**2)
+
+    return solve
+
+
+def copp_solver(rows: ForceRows, s: np.ndarray) -> tuple[Callable[[], float] | None, str]:
+    """COPP's TOPP2-RA on the same rows (``acc_a x + acc_b u <= acc_max``); None and why without it."""
+    try:
+        import copp_py as copp
+    except ImportError:
+        return None, "copp-py not installed (pip install .[bench])"
+    gamma = np.ascontiguousarray(np.maximum(rows.gamma(0.0), 0.0))
+    beta, alpha = np.ascontiguousarray(rows.beta), np.ascontiguousarray(rows.alpha)
+
+    def solve() -> float:
+        c = copp.Constraints(3, capacity=len(s))
+        c.append_s(s)
+        c.add_constraint_2nd(beta, alpha, gamma, 0)
+        problem = copp.solver.topp2_ra.Problem(c, idx_s_interval=(0, len(s) - 1), a_boundary=(0.0, 0.0))
+        return duration(s, copp.solver.topp2_ra.solve(problem))
+
+    try:
+        solve()
+    except Exception as exc:  # noqa: BLE001 - any API mismatch of the external package
+        return None, f"copp-py could not take the rows ({type(exc).__name__}: {exc})"
+    return solve, f"copp-py {getattr(copp, '__version__', '?')}"
+
+
+def row(label: str, T: float, wall: float, cpu: float, ref: float | None = None, note: str = "") -> None:
+    rel = "" if ref is None or not np.isfinite(T) else f"{(T - ref) / ref:+.1e}"
+    print(f"  {label:<40} {T:>11.7f} {wall * 1e3:>9.3f} {cpu * 1e3:>9.3f} {rel:>9}  {note}")
+
+
+def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int], repeat: int) -> None:
+    mech = rc.Mechanism(mode, compiled=True)
+    ctrl = ForceController(mech, split)
+    print(f"\n{name}  (backend: {ctrl.backend})")
+    print(f"  {'':<40} {'duration s':>11} {'wall ms':>9} {'cpu ms':>9} {'vs ours':>9}")
+    for n in grids:
+        s = np.linspace(0.0, 1.0, n)
+        print(f" {n} gridpoints")
+
+        def ours(v: bool, n: int = n) -> rc.TimeOptimalMotion:
+            return rc.time_optimal(path, mech, split=split, grid=n, verify=v)
+
+        unv, ver = ours(False), ours(True)
+        t_unv, c_unv = best_of(lambda: ours(False), repeat), best_cpu(lambda: ours(False), repeat)
+        t_ver, c_ver = best_of(lambda: ours(True), repeat), best_cpu(lambda: ours(True), repeat)
+        row("rpm-casadi, unverified", unv.duration, t_unv, c_unv)
+        tm = ver.timings
+        row("rpm-casadi, verified", ver.duration, t_ver, c_ver, unv.duration,
+            f"shrink {ver.shrink:.2g}, {ver.iterations} solve(s)")
+        print(f"  {'':<40} one verified run: dynamics {tm['dynamics'] * 1e3:.3f}, facet rows "
+              f"{tm['constraints'] * 1e3:.3f}, reachability {tm['reachability'] * 1e3:.3f}, verification "
+              f"{tm['verification'] * 1e3:.3f} ms")
+        # (b) the baseline: the checked batch of the exact split on the motion's own states
+        smp = _samples(path, mech, unv.law, 8, 0, n - 1)
+        q1, qd1 = unv.dynamics.q, unv.dynamics.dq * unv.sdot_grid[:, None]
+        qdd1 = unv.dynamics.dq * np.append(unv.u, 0.0)[:, None] + unv.dynamics.ddq * unv.x[:, None]
+        b9 = best_of(lambda: ctrl.batch(smp.q, smp.qd, smp.qdd), repeat)
+        b1 = best_of(lambda: ctrl.batch(q1, qd1, qdd1), repeat)
+        print(f"  {f'ForceController.batch, {len(smp.s)} samples':<40} {'':>11} {b9 * 1e3:>9.3f}")
+        print(f"  {f'ForceController.batch, {n} samples':<40} {'':>11} {b1 * 1e3:>9.3f}")
+        ok = (lambda r, lim: f"{r:.2f} ({'met' if r <= lim else 'NOT met'}, target <= {lim:g})")
+        print(f"  ratios: verified / batch of {len(smp.s)}: {ok(t_ver / b9, 3.0)}; unverified / batch of {n}: "
+              f"{ok(t_unv / b1, 2.0)}" + (f"; at 100 gridpoints: unverified {t_unv * 1e3:.3f} ms, verified "
+                                         f"{t_ver * 1e3:.3f} ms (target < 0.3 ms)" if n == 100 else ""))
+        # (c), (d): the same rows, precomputed
+        rows = facet_rows(path, mech, split, s)
+        tp = toppra_solver(rows, s)
+        if tp is None:
+            print("  toppra not installed (pip install .[bench]): skipped")
+        else:
+            T = tp()
+            r = max(1, repeat // 5)
+            row("toppra 0.6 seidel, rows precomputed", T, best_of(tp, r), best_cpu(tp, r), unv.duration)
+        cp, what = copp_solver(rows, s)
+        if cp is None:
+            print(f"  {what}: skipped")
+        else:
+            T = cp()
+            t_cp = best_of(cp, repeat)
+            row(f"COPP TOPP2-RA ({what}), rows precomputed", T, t_cp, best_cpu(cp, repeat), unv.duration,
+                f"ours unverified / COPP: {t_unv / t_cp:.2f}")
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--bound", type=float, default=5.0)
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--grids", type=int, nargs="+", default=[100, 1000])
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=20)
     args = ap.parse_args()
-    lo, hi = -args.bound, args.bound
+    cc = find_compiler()
     print(f"machine: {machine()}")
-    print(f"bounds -{args.bound:g}..{args.bound:g} on f1-f4, rest to rest, constraints at both ends of every interval")
-    try:
-        import toppra  # noqa: F401
-        have_toppra = True
-    except ImportError:
-        have_toppra = False
-        print("toppra not installed (pip install .[bench]): rpm-casadi only")
-    for name, (mode, path) in CASES.items():
-        sx, comp = Mechanism(mode, compiled=False), Mechanism(mode, compiled=True)
-        print(f"\n{name}")
-        print(f"{'grid':>5} {'solver':<22} {'duration s':>12} {'wall ms':>9} {'ratio':>7} {'rel. diff':>10} "
-              f"{'cpu ms':>8}")
-        split = ForceSplit("exact", fmin=lo, fmax=hi)
-        for n in args.grids:
-            s = np.linspace(0.0, 1.0, n)
-            for mech in (sx, comp):
-                time_optimal(path, mech, split=split, grid=n, verify=False)  # build the batched maps once
-            t_sx = best_of(lambda p=path, m=sx, n=n, f=split: time_optimal(p, m, split=f, grid=n, verify=False),
-                           args.repeat)
-            t_c = best_of(lambda p=path, m=comp, n=n, f=split: time_optimal(p, m, split=f, grid=n, verify=False),
-                          args.repeat)
-            c_sx = best_cpu(lambda p=path, m=sx, n=n, f=split: time_optimal(p, m, split=f, grid=n, verify=False),
-                            args.repeat)
-            c_c = best_cpu(lambda p=path, m=comp, n=n, f=split: time_optimal(p, m, split=f, grid=n, verify=False),
-                           args.repeat)
-            ours = time_optimal(path, comp, split=split, grid=n, verify=False)  # the same problem as toppra's
-            checked = time_optimal(path, comp, split=split, grid=n)
-            if have_toppra:
-                t0, c0 = time.perf_counter(), time.process_time()
-                T_tp, _ = toppra_solve(path, sx, lo, hi, s)
-                t_tp, c_tp = time.perf_counter() - t0, time.process_time() - c0
-            else:
-                T_tp, t_tp, c_tp = float("nan"), float("nan"), float("nan")
-            rel = (ours.duration - T_tp) / T_tp
-            print(f"{n:>5} {'toppra 0.6 (seidel)':<22} {T_tp:>12.6f} {t_tp * 1e3:>9.1f} {1.0:>7.1f} {'':>10} "
-                  f"{c_tp * 1e3:>8.1f}")
-            print(f"{n:>5} {'rpm-casadi SX':<22} {ours.duration:>12.6f} {t_sx * 1e3:>9.2f} {t_tp / t_sx:>6.1f}x "
-                  f"{rel:>+10.2e} {c_sx * 1e3:>8.2f}")
-            print(f"{n:>5} {'rpm-casadi compiled':<22} {ours.duration:>12.6f} {t_c * 1e3:>9.2f} {t_tp / t_c:>6.1f}x "
-                  f"{rel:>+10.2e} {c_c * 1e3:>8.2f}")
-            tm = checked.timings
-            print(f"{'':>5}   compiled, one run: dynamics {tm['dynamics'] * 1e3:.2f} ms, facet rows "
-                  f"{tm['constraints'] * 1e3:.2f} ms, reachability {tm['reachability'] * 1e3:.2f} ms; "
-                  f"verification (9 points per interval) {tm['verification'] * 1e3:.1f} ms, shrink "
-                  f"{checked.shrink:.2g}, verified duration {checked.duration:.6f} s")
-        conv = {n: time_optimal(path, comp, split=split, grid=n).duration for n in (250, 500, 1000, 2000)}
-        print("grid convergence (verified): " + ", ".join(
-            f"{n}: {T:.6f} s ({(T - conv[2000]) / conv[2000]:+.1e})" for n, T in conv.items()))
+    print(f"compiler: {compiler_identity(cc) if cc else 'none'}; flags {' '.join(CFLAGS)}; reachability kernel "
+          f"{'compiled C' if reach_kernel(True) is not None else 'numpy (no compiler)'}")
+    t0 = time.perf_counter()
+    for name, (mode, path, split) in cases().items():
+        bench_case(name, mode, path, split, args.grids, args.repeat)
+    print(f"\n(total {time.perf_counter() - t0:.1f} s)")
 
 
 if __name__ == "__main__":
