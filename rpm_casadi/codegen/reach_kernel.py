@@ -7,7 +7,8 @@ settled), the backward pass (the controllable sets' upper ends hi_k) and the gre
 result beyond the last bit. Built once through the project's compile-and-cache path
 (:func:`rpm_casadi.backend.library.compiled_source`); :mod:`rpm_casadi.topp.kernel` calls it.
 
-Arrays are C-contiguous doubles: the upper rows ``aU, bU, gU`` (K, mU), the lower rows
+``rpm_reach_force`` builds the stages' rows from the force rows alone (``stage_rows`` without
+other constraints) and runs the same passes. Arrays are C-contiguous doubles: the upper rows ``aU, bU, gU`` (K, mU), the lower rows
 ``aL, bL, gL`` (K, mL), ``ds`` and ``x_speed`` (K,); results ``S`` (K,), ``hi`` and ``x`` (K + 1,).
 Returns 0.
 """
@@ -121,5 +122,39 @@ int rpm_reach_solve(long K, long mU, long mL, const double* aU, const double* bU
     x[k + 1] = y > 0.0 ? y : 0.0;
   }
   return 0;
+}
+/* One set of stage rows from gridpoint rows g of m columns in opposite pairs (j, j + m/2): the upper and the lower
+   row of each pair, as split_rows; shift moves the rows to (u_k, x_{k+1}) (the interpolation scheme's second set). */
+static void split_pairs(long m, const double* al, const double* be, const double* ga, int shift, double d2,
+                        double* aU, double* bU, double* gU, double* aL, double* bL, double* gL) {
+  long half = m / 2, j;
+  for (j = 0; j < half; j++) {
+    double a1 = shift ? al[j] + d2 * be[j] : al[j];
+    int up = a1 >= 0;
+    aU[j] = fabs(a1);
+    bU[j] = up ? be[j] : -be[j];
+    gU[j] = up ? ga[j] : ga[j + half];
+    aL[j] = -aU[j];
+    bL[j] = -bU[j];
+    gL[j] = up ? ga[j + half] : ga[j];
+  }
+}
+
+/* The passes from the force rows alone: alpha, beta, gamma (K + 1, m) in opposite pairs (stage_rows without general
+   rows, then rpm_reach_solve). interp: the interpolation scheme (stage rows of m columns), else collocation (m / 2).
+   The stage rows are written to aU .. gL, each (K, m) or (K, m / 2). */
+int rpm_reach_force(long K, long m, const double* alpha, const double* beta, const double* gamma, int interp,
+                    const double* ds, const double* x_speed, double x_cap, int iterations, double x_start,
+                    double x_end, double* aU, double* bU, double* gU, double* aL, double* bL, double* gL,
+                    double* S, double* hi, double* x) {
+  long k, half = m / 2, n = interp ? m : half;
+  for (k = 0; k < K; k++) {
+    long o = k * n;
+    split_pairs(m, alpha + k * m, beta + k * m, gamma + k * m, 0, 0.0, aU + o, bU + o, gU + o, aL + o, bL + o, gL + o);
+    if (interp)
+      split_pairs(m, alpha + (k + 1) * m, beta + (k + 1) * m, gamma + (k + 1) * m, 1, 2 * ds[k], aU + o + half,
+                  bU + o + half, gU + o + half, aL + o + half, bL + o + half, gL + o + half);
+  }
+  return rpm_reach_solve(K, n, n, aU, bU, gU, aL, bL, gL, ds, x_speed, x_cap, iterations, x_start, x_end, S, hi, x);
 }
 """

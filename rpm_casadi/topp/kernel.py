@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import ctypes
 import functools
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,9 +20,9 @@ from numpy.typing import NDArray
 from ..backend.library import compiled_source
 from ..backend.select import wants_compiled
 from ..codegen.reach_kernel import REACH_SOURCE
-from .reachability import StageRows, backward_pass, forward_pass, static_bounds
+from .reachability import GeneralRows, StageRows, backward_pass, forward_pass, stage_rows, static_bounds
 
-__all__ = ["reach_kernel", "solve_stages"]
+__all__ = ["ReachKernel", "reach_kernel", "solve_force", "solve_stages"]
 
 #: Newton steps of the static bounds before the stages not settled take every pair.
 ITERATIONS = 6
@@ -28,21 +30,32 @@ ITERATIONS = 6
 _P = ctypes.c_void_p
 _D = ctypes.c_double
 _L = ctypes.c_long
+_I = ctypes.c_int
+
+
+@dataclass(frozen=True)
+class ReachKernel:
+    """The two entry points of the compiled kernel (ctypes functions)."""
+
+    solve: Any
+    force: Any
 
 
 @functools.lru_cache(maxsize=1)
-def _load() -> ctypes._CFuncPtr | None:  # type: ignore[name-defined]
+def _load() -> ReachKernel | None:
     path = compiled_source("reach", REACH_SOURCE, compiled=True)
     if path is None:
         return None
-    fn = ctypes.CDLL(path).rpm_reach_solve
-    fn.restype = ctypes.c_int
-    fn.argtypes = [_L, _L, _L, _P, _P, _P, _P, _P, _P, _P, _P, _D, ctypes.c_int, _D, _D, _P, _P, _P]
-    return fn
+    lib = ctypes.CDLL(path)
+    solve, force = lib.rpm_reach_solve, lib.rpm_reach_force
+    solve.argtypes = [_L, _L, _L, *[_P] * 8, _D, _I, _D, _D, _P, _P, _P]
+    force.argtypes = [_L, _L, _P, _P, _P, _I, _P, _P, _D, _I, _D, _D, *[_P] * 9]
+    solve.restype = force.restype = _I
+    return ReachKernel(solve=solve, force=force)
 
 
-def reach_kernel(compiled: bool | None = None) -> ctypes._CFuncPtr | None:  # type: ignore[name-defined]
-    """The compiled ``rpm_reach_solve`` (built on first use), or None when not wanted or not possible."""
+def reach_kernel(compiled: bool | None = None) -> ReachKernel | None:
+    """The compiled kernel (built on first use), or None when not wanted or not possible."""
     return _load() if wants_compiled(compiled) else None
 
 
@@ -58,8 +71,8 @@ def solve_stages(rows: StageRows, ds: NDArray, x_speed: NDArray, *, x_cap: float
     intervals, ``x_speed`` (K,) the bounds on x alone, ``x_cap`` the cap on x [1/s^2]. On the
     compiled kernel when ``compiled`` (None: ``RPM_CASADI_COMPILE``) and a compiler allow, else numpy.
     """
-    fn = reach_kernel(compiled)
-    if fn is None:
+    kern = reach_kernel(compiled)
+    if kern is None:
         S = static_bounds(rows, ds, x_speed, x_cap=x_cap, iterations=ITERATIONS)
         hi = backward_pass(rows, ds, S, x_end=x_end)
         return forward_pass(rows, ds, hi, x_start=x_start), hi, S
@@ -67,6 +80,31 @@ def solve_stages(rows: StageRows, ds: NDArray, x_speed: NDArray, *, x_cap: float
     mL = rows.aL.shape[1]
     arrays = [_c(v) for v in (rows.aU, rows.bU, rows.gU, rows.aL, rows.bL, rows.gL, ds, x_speed)]
     S, hi, x = np.empty(K), np.empty(K + 1), np.empty(K + 1)
-    fn(K, mU, mL, *[a.ctypes.data for a in arrays], float(x_cap), ITERATIONS, float(x_start), float(x_end),
+    kern.solve(K, mU, mL, *[a.ctypes.data for a in arrays], float(x_cap), ITERATIONS, float(x_start), float(x_end),
        S.ctypes.data, hi.ctypes.data, x.ctypes.data)
+    return x, hi, S
+
+
+def solve_force(force: GeneralRows, ds: NDArray, x_speed: NDArray, *, scheme: str, x_cap: float,
+                x_start: float = 0.0, x_end: float = 0.0,
+                compiled: bool | None = None) -> tuple[NDArray, NDArray, NDArray]:
+    """:func:`solve_stages` of the stages :func:`~.reachability.stage_rows` makes from the force rows alone.
+
+    ``force = (alpha, beta, gamma)``, each (K + 1, m) in opposite pairs (j, j + m/2), gamma >= 0. The
+    compiled kernel builds the stages itself (no numpy arrays of the stages' rows).
+    """
+    kern = reach_kernel(compiled)
+    if kern is None:
+        return solve_stages(stage_rows(force, ds, scheme=scheme), ds, x_speed, x_cap=x_cap, x_start=x_start,
+                            x_end=x_end, compiled=False)
+    alpha, beta, gamma = (_c(v) for v in force)
+    K, m = len(ds), alpha.shape[1]
+    interp = scheme == "interpolation"
+    n = m if interp else m // 2
+    work = [np.empty((K, n)) for _ in range(6)]
+    ds, xs = _c(ds), _c(x_speed)
+    S, hi, x = np.empty(K), np.empty(K + 1), np.empty(K + 1)
+    kern.force(K, m, alpha.ctypes.data, beta.ctypes.data, gamma.ctypes.data, int(interp), ds.ctypes.data,
+               xs.ctypes.data, float(x_cap), ITERATIONS, float(x_start), float(x_end),
+               *[w.ctypes.data for w in work], S.ctypes.data, hi.ctypes.data, x.ctypes.data)
     return x, hi, S

@@ -29,7 +29,7 @@ from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
 from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
 from .dynamics import PathDynamics, path_dynamics, path_mechanism
-from .kernel import solve_stages
+from .kernel import solve_force, solve_stages
 from .reachability import max_velocity_curve, stage_rows
 
 __all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "MAX_GRID", "MIN_GRID", "TimeOptimalMotion", "check_grid",
@@ -295,6 +295,10 @@ class _Problem:
         """x at the gridpoints, the controllable sets' upper ends, and the stage bounds S (K,)."""
         gamma = np.maximum(self.force.gamma(shrink), 0.0)
         a, b, c = self.general
+        if not a.shape[1]:
+            return solve_force((self.force.alpha, self.force.beta, gamma), self.ds,
+                               (1.0 - shrink) * self.x_bound[:-1], scheme=self.scheme, x_cap=self.x_cap,
+                               compiled=self.compiled)
         st = stage_rows((self.force.alpha, self.force.beta, gamma), self.ds, scheme=self.scheme,
                         general=(a, b, (1.0 - shrink) * c) if a.shape[1] else None)
         return solve_stages(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], x_cap=self.x_cap, compiled=self.compiled)
