@@ -132,6 +132,16 @@ def copp_solver(rows: ForceRows, s: np.ndarray) -> tuple[Callable[[], float] | N
     return solve, f"copp-py {getattr(copp, '__version__', '?')}"
 
 
+def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
+    """Best wall and best process CPU time of ``repeat`` calls [s]."""
+    return best_of(fn, repeat), best_cpu(fn, repeat)
+
+
+def verdict(wall: float, cpu: float, limit: float) -> str:
+    """A ratio against its target, judged on CPU time (steadier than wall time on a shared machine)."""
+    return f"{wall:.2f} wall, {cpu:.2f} cpu ({'met' if cpu <= limit else 'NOT met'}, target <= {limit:g})"
+
+
 def row(label: str, T: float, wall: float, cpu: float, ref: float | None = None, note: str = "") -> None:
     rel = "" if ref is None or not np.isfinite(T) else f"{(T - ref) / ref:+.1e}"
     print(f"  {label:<40} {T:>11.7f} {wall * 1e3:>9.3f} {cpu * 1e3:>9.3f} {rel:>9}  {note}")
@@ -150,8 +160,8 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
             return rc.time_optimal(path, mech, split=split, grid=n, verify=v)
 
         unv, ver = ours(False), ours(True)
-        t_unv, c_unv = best_of(lambda: ours(False), repeat), best_cpu(lambda: ours(False), repeat)
-        t_ver, c_ver = best_of(lambda: ours(True), repeat), best_cpu(lambda: ours(True), repeat)
+        t_unv, c_unv = timed(lambda: ours(False), repeat)
+        t_ver, c_ver = timed(lambda: ours(True), repeat)
         row("rpm-casadi, unverified", unv.duration, t_unv, c_unv)
         tm = ver.timings
         row("rpm-casadi, verified", ver.duration, t_ver, c_ver, unv.duration,
@@ -163,21 +173,15 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
         smp = _samples(path, mech, unv.law, 8, 0, n - 1)
         q1, qd1 = unv.dynamics.q, unv.dynamics.dq * unv.sdot_grid[:, None]
         qdd1 = unv.dynamics.dq * np.append(unv.u, 0.0)[:, None] + unv.dynamics.ddq * unv.x[:, None]
-        b9, c9 = best_of(lambda: ctrl.batch(smp.q, smp.qd, smp.qdd), repeat), best_cpu(
-            lambda: ctrl.batch(smp.q, smp.qd, smp.qdd), repeat)
-        b1, c1 = best_of(lambda: ctrl.batch(q1, qd1, qdd1), repeat), best_cpu(lambda: ctrl.batch(q1, qd1, qdd1), repeat)
+        b9, c9 = timed(lambda s=smp: ctrl.batch(s.q, s.qd, s.qdd), repeat)
+        b1, c1 = timed(lambda a=(q1, qd1, qdd1): ctrl.batch(*a), repeat)
         print(f"  {f'ForceController.batch, {len(smp.s)} samples':<40} {'':>11} {b9 * 1e3:>9.3f} {c9 * 1e3:>9.3f}")
         print(f"  {f'ForceController.batch, {n} samples':<40} {'':>11} {b1 * 1e3:>9.3f} {c1 * 1e3:>9.3f}")
-
-        def ok(wall: float, cpu: float, lim: float) -> str:
-            return f"{wall:.2f} wall, {cpu:.2f} cpu ({'met' if min(wall, cpu) <= lim else 'NOT met'}, target <= {lim:g})"
-
-        print(f"  ratios: verified / batch of {len(smp.s)}: {ok(t_ver / b9, c_ver / c9, 3.0)}; unverified / batch "
-              f"of {n}: {ok(t_unv / b1, c_unv / c1, 2.0)}")
+        print(f"  ratios: verified / batch of {len(smp.s)}: {verdict(t_ver / b9, c_ver / c9, 3.0)}; unverified / "
+              f"batch of {n}: {verdict(t_unv / b1, c_unv / c1, 2.0)}")
         if n == 100:
-            print(f"  at 100 gridpoints: unverified {min(t_unv, c_unv) * 1e3:.3f} ms, verified "
-                  f"{min(t_ver, c_ver) * 1e3:.3f} ms (target < 0.3 ms: "
-                  f"{'met' if min(t_unv, c_unv) < 3e-4 else 'NOT met'})")
+            print(f"  at 100 gridpoints: unverified {t_unv * 1e3:.3f} ms wall, {c_unv * 1e3:.3f} ms cpu; verified "
+                  f"{t_ver * 1e3:.3f} ms wall (target < 0.3 ms: {'met' if c_unv < 3e-4 else 'NOT met'})")
         # (c), (d): the same rows, precomputed
         rows = facet_rows(path, mech, split, s)
         tp = toppra_solver(rows, s)

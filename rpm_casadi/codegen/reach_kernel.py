@@ -8,9 +8,9 @@ result beyond the last bit. Built once through the project's compile-and-cache p
 (:func:`rpm_casadi.backend.library.compiled_source`); :mod:`rpm_casadi.topp.kernel` calls it.
 
 ``rpm_reach_force`` builds the stages' rows from the force rows alone (``stage_rows`` without
-other constraints) and runs the same passes. Arrays are C-contiguous doubles: the upper rows ``aU, bU, gU`` (K, mU), the lower rows
-``aL, bL, gL`` (K, mL), ``ds`` and ``x_speed`` (K,); results ``S`` (K,), ``hi`` and ``x`` (K + 1,).
-Returns 0.
+other constraints) and runs the same passes. Arrays are C-contiguous doubles: the upper rows
+``aU, bU, gU`` (K, mU), the lower rows ``aL, bL, gL`` (K, mL), ``ds`` and ``x_speed`` (K,);
+results ``S`` (K,), ``hi`` and ``x`` (K + 1,). Returns 0.
 """
 
 from __future__ import annotations
