@@ -199,6 +199,9 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
             t_cp = best_of(cp, repeat)
             row(f"COPP TOPP2-RA ({what}), rows precomputed", T, t_cp, best_cpu(cp, repeat), unv.duration,
                 f"ours unverified / COPP: {t_unv / t_cp:.2f}")
+    conv = {n: rc.time_optimal(path, mech, split=split, grid=n).duration for n in (250, 500, 1000, 2000)}
+    print("  grid convergence (verified): " + ", ".join(
+        f"{n}: {T:.6f} s ({(T - conv[2000]) / conv[2000]:+.1e})" for n, T in conv.items()))
 
 
 def main() -> None:

@@ -128,8 +128,9 @@ class TimeOptimalMotion(Motion):
         constraint's right-hand side c scaled down by ``1 - shrink``, so that the motion
         between gridpoints stays within the bounds asked for (0 if none was needed).
     max_excess : float or None
-        Largest excess found by the verification, relative to each bound (<= VERIFY_TOL),
-        None without verification.
+        Largest excess found by the verification, relative to each bound (<= VERIFY_TOL; for the
+        forces, the fraction by which the ranges would have to grow about their centres), None
+        without verification.
     iterations : int                           solves done (1 + shrink steps)
     scheme : str                               ``interpolation`` or ``collocation``
     timings : dict [s]
@@ -516,8 +517,9 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         with that interval's constant sddot; ``collocation``: only at its start (faster,
         relies on the verification's shrinking more).
     verify : bool
-        Check the exact split and every constraint at ``check + 1`` points of every interval
-        and, where they are exceeded between gridpoints, shrink every bound internally and
+        Check the force bounds between the gridpoints (the facet slacks at both ends of every
+        interval and at its midpoint, one batched evaluation) and every other constraint at
+        ``check + 1`` points of every interval and, where they are exceeded, shrink every bound internally and
         solve again (up to ``max_iterations`` solves). The amount is reported as ``shrink``.
     x_cap : float [1/s^2]
         Cap on ``sdot^2`` where no bound limits it.
