@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import logging
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,6 +25,7 @@ from .reachability import GeneralRows, StageRows, backward_pass, forward_pass, s
 
 __all__ = ["ReachKernel", "reach_kernel", "solve_force", "solve_stages"]
 
+_LOG = logging.getLogger(__name__)
 #: Newton steps of the static bounds before the stages not settled take every pair.
 ITERATIONS = 6
 
@@ -46,8 +48,12 @@ def _load() -> ReachKernel | None:
     path = compiled_source("reach", REACH_SOURCE, compiled=True)
     if path is None:
         return None
-    lib = ctypes.CDLL(path)
-    solve, force = lib.rpm_reach_solve, lib.rpm_reach_force
+    try:
+        lib = ctypes.CDLL(path)
+        solve, force = lib.rpm_reach_solve, lib.rpm_reach_force
+    except (OSError, AttributeError) as exc:  # not loadable, or a library without the entry points
+        _LOG.warning("the compiled reachability kernel %s cannot be used (%s); using the numpy passes", path, exc)
+        return None
     solve.argtypes = [_L, _L, _L, *[_P] * 8, _D, _I, _D, _D, _P, _P, _P]
     force.argtypes = [_L, _L, _P, _P, _P, _I, _P, _P, _D, _I, _D, _D, *[_P] * 9]
     solve.restype = force.restype = _I

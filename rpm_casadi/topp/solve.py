@@ -357,9 +357,10 @@ def _samples(path: Path, mech: Mechanism, law: PhasePlaneLaw, check: int, k0: in
     return PathSamples(s=sf, q=q, dq=dq, ddq=ddq, x=x, u=u, qd=qd, qdd=qdd, J=J, mechanism=mech)
 
 
-def _relative_slack(rows: ForceRows, k: NDArray, x: NDArray, u: NDArray) -> NDArray:
-    """Facet slack of gridpoint rows k (M,) at x, u (M,), relative to each facet's half-width: (M, 12)."""
-    slack = rows.gamma(0.0)[k] - rows.alpha[k] * u[:, None] - rows.beta[k] * x[:, None]
+def _relative_slack(rows: ForceRows, gamma: NDArray, k: slice, x: NDArray, u: NDArray) -> NDArray:
+    """Facet slack of the gridpoint rows k (M of them) with right-hand sides gamma (K + 1, 12) at x, u (M,),
+    relative to each facet's half-width: (M, 12)."""
+    slack = gamma[k] - rows.alpha[k] * u[:, None] - rows.beta[k] * x[:, None]
     return slack / _facet_size(rows.half_width[k])
 
 
@@ -402,16 +403,15 @@ def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRo
     value of the quadratic through the three is the interval's worst slack, exact to third order in the
     interval's length (a midpoint check alone misses a violation next to an end that is active).
     """
-    K = len(law.u)
-    k = np.arange(K)
-    u, x = law.u, law.x
-    r0 = _relative_slack(rows, k, x[:-1], u)
-    r1 = _relative_slack(rows, k + 1, x[1:], u)
+    u, x, gamma = law.u, law.x, rows.gamma(0.0)
+    r0 = _relative_slack(rows, gamma, slice(None, -1), x[:-1], u)
+    r1 = _relative_slack(rows, gamma, slice(1, None), x[1:], u)
     tau, J = _midpoints(path, mech, law)
-    nrm, G, cz = facet_normals(J, split.lower, split.upper)
-    A = np.concatenate([nrm, -nrm], axis=1)  # (K, 12, 3), the rows' facet order
-    h = 0.5 * np.abs(np.einsum("nfj,nij->nfi", A, G)).sum(axis=2)
-    rm = (h + np.einsum("nfj,nj->nf", A, cz - tau)) / _facet_size(h)
+    nrm, G, cz = facet_normals(J, split.lower, split.upper)  # (K, 6, 3): facets j; j + 6 are the opposites
+    h6 = 0.5 * np.abs(nrm @ G.transpose(0, 2, 1)).sum(axis=2)
+    p = np.einsum("nfj,nj->nf", nrm, cz - tau)
+    h = np.concatenate([h6, h6], axis=1)
+    rm = (h + np.concatenate([p, -p], axis=1)) / _facet_size(h)
     return float(max(-_quadratic_min(r0, rm, r1).min(), 0.0))
 
 
