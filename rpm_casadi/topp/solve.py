@@ -393,7 +393,8 @@ def _midpoints(path: Path, mech: Mechanism, law: PhasePlaneLaw) -> tuple[NDArray
 
 def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRows, split: ForceSplit) -> float:
     """Largest excess of tau over the feasible-force zonotope between the gridpoints, relative to the
-    half-width of the zonotope along the facet: the fraction by which the force ranges would have to shrink.
+    half-width of the zonotope along the facet: the fraction by which the force ranges would have to grow
+    about their centres for tau to lie within them.
 
     On interval k the motion has the constant sddot u_k and ``x(s) = x_k + 2 u_k (s - s_k)``, so each
     facet's slack ``gamma - alpha u - beta x`` is a smooth function of s there (the dynamics and the
