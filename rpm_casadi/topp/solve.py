@@ -20,21 +20,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.force_split import ForceSplit, SplitLike, as_split
+from ..distribution.zonotope import facet_normals
 from ..errors import InfeasibleError, InputError, SolverError
 from ..logs import progress_bar
-from ..mechanism import Mechanism, distribute_state
+from ..mechanism import Mechanism
 from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
 from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
 from .dynamics import PathDynamics, path_dynamics, path_mechanism
-from .reachability import (
-    backward_pass,
-    forward_pass,
-    max_velocity_curve,
-    stage_rows,
-    static_bounds,
-)
+from .kernel import solve_force, solve_stages
+from .reachability import max_velocity_curve, stage_rows
 
 __all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "MAX_GRID", "MIN_GRID", "TimeOptimalMotion", "check_grid",
            "time_optimal"]
@@ -132,8 +128,9 @@ class TimeOptimalMotion(Motion):
         constraint's right-hand side c scaled down by ``1 - shrink``, so that the motion
         between gridpoints stays within the bounds asked for (0 if none was needed).
     max_excess : float or None
-        Largest excess found by the verification, relative to each bound (<= VERIFY_TOL),
-        None without verification.
+        Largest excess found by the verification, relative to each bound (<= VERIFY_TOL; for the
+        forces, the fraction by which the ranges would have to grow about their centres), None
+        without verification.
     iterations : int                           solves done (1 + shrink steps)
     scheme : str                               ``interpolation`` or ``collocation``
     timings : dict [s]
@@ -284,8 +281,9 @@ def _stack(general: Sequence[Rows], n: int) -> tuple[NDArray, NDArray, NDArray]:
 class _Problem:
     """The rows of one time-optimal problem, ready for the reachability passes at any shrink."""
 
-    def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, *, scheme: str, x_cap: float) -> None:
-        self.force, self.ds, self.scheme, self.x_cap = force, ds, scheme, x_cap
+    def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, *, scheme: str, x_cap: float,
+                 compiled: bool | None = None) -> None:
+        self.force, self.ds, self.scheme, self.x_cap, self.compiled = force, ds, scheme, x_cap, compiled
         a, b, c = _stack(general, len(ds) + 1)
         pure = np.all(a == 0, axis=0)
         # Rows on x alone (speed bounds) are an upper bound on x, exactly: b x <= c with c >= 0.
@@ -298,11 +296,13 @@ class _Problem:
         """x at the gridpoints, the controllable sets' upper ends, and the stage bounds S (K,)."""
         gamma = np.maximum(self.force.gamma(shrink), 0.0)
         a, b, c = self.general
+        if not a.shape[1]:
+            return solve_force((self.force.alpha, self.force.beta, gamma), self.ds,
+                               (1.0 - shrink) * self.x_bound[:-1], scheme=self.scheme, x_cap=self.x_cap,
+                               compiled=self.compiled)
         st = stage_rows((self.force.alpha, self.force.beta, gamma), self.ds, scheme=self.scheme,
                         general=(a, b, (1.0 - shrink) * c) if a.shape[1] else None)
-        S = static_bounds(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], x_cap=self.x_cap)
-        hi = backward_pass(st, self.ds, S)
-        return forward_pass(st, self.ds, hi), hi, S
+        return solve_stages(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], x_cap=self.x_cap, compiled=self.compiled)
 
 
 def _check_rest(problem: _Problem, constraints: tuple[Constraint, ...], general: Sequence[Rows], shrink: float,
@@ -357,30 +357,87 @@ def _samples(path: Path, mech: Mechanism, law: PhasePlaneLaw, check: int, k0: in
     return PathSamples(s=sf, q=q, dq=dq, ddq=ddq, x=x, u=u, qd=qd, qdd=qdd, J=J, mechanism=mech)
 
 
-def _force_excess(smp: PathSamples, lo: NDArray, hi: NDArray) -> float:
-    """Largest excess of the exact split's forces over the bounds, relative to each range."""
-    st = smp.mechanism.state(smp.q, smp.qd, smp.qdd, base=False)
-    F = distribute_state(st, split=ForceSplit("exact", fmin=lo, fmax=hi), compiled=smp.mechanism.compiled).F
-    return float(np.max(np.maximum(np.maximum(F - hi, lo - F), 0.0) / (hi - lo)))
+def _relative_slack(rows: ForceRows, gamma: NDArray, k: slice, x: NDArray, u: NDArray) -> NDArray:
+    """Facet slack of the gridpoint rows k (M of them) with right-hand sides gamma (K + 1, 12) at x, u (M,),
+    relative to each facet's half-width: (M, 12)."""
+    slack = gamma[k] - rows.alpha[k] * u[:, None] - rows.beta[k] * x[:, None]
+    return slack / _facet_size(rows.half_width[k])
+
+
+def _facet_size(h: NDArray) -> NDArray:
+    """The half-widths h (M, 12) with degenerate facets raised to 1e-12 of the zonotope's size."""
+    return np.maximum(h, 1e-12 * np.maximum(h.max(axis=1, keepdims=True), 1e-300))
+
+
+def _quadratic_min(r0: NDArray, rm: NDArray, r1: NDArray) -> NDArray:
+    """Smallest value on [0, 1] of the quadratic through (0, r0), (1/2, rm), (1, r1), elementwise."""
+    B = 4.0 * rm - 3.0 * r0 - r1
+    C = 2.0 * (r0 + r1) - 4.0 * rm
+    lo = np.minimum(np.minimum(r0, r1), rm)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -B / (2.0 * C)
+        vertex = r0 - B * B / (4.0 * C)
+    inside = (C > 0) & (t > 0) & (t < 1)
+    return np.where(inside, np.minimum(vertex, lo), lo)
+
+
+def _midpoints(path: Path, mech: Mechanism, law: PhasePlaneLaw) -> tuple[NDArray, NDArray]:
+    """tau (K, 3) and J (K, 4, 3) of the motion at the midpoint of every grid interval, in one batch."""
+    s = law.gridpoints
+    sm = 0.5 * (s[:-1] + s[1:])
+    x, u = law.at_s(sm, np.arange(len(sm)))
+    q, dq, ddq = path.derivatives(sm)
+    st = mech.state(q, dq * np.sqrt(x)[:, None], dq * u[:, None] + ddq * x[:, None], base=False)
+    return st.tau, st.J
+
+
+def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRows, split: ForceSplit) -> float:
+    """Largest excess of tau over the feasible-force zonotope between the gridpoints, relative to the
+    half-width of the zonotope along the facet: the fraction by which the force ranges would have to grow
+    about their centres for tau to lie within them.
+
+    On interval k the motion has the constant sddot u_k and ``x(s) = x_k + 2 u_k (s - s_k)``, so each
+    facet's slack ``gamma - alpha u - beta x`` is a smooth function of s there (the dynamics and the
+    facet normals are smooth along the path; the law switches only at gridpoints). Its values at both
+    ends come from the gridpoint rows with the interval's own u (no evaluation: the interpolation scheme
+    keeps them >= 0); one batched evaluation at the midpoints gives the third value, and the smallest
+    value of the quadratic through the three is the interval's worst slack, exact to third order in the
+    interval's length (a midpoint check alone misses a violation next to an end that is active).
+    """
+    u, x, gamma = law.u, law.x, rows.gamma(0.0)
+    r0 = _relative_slack(rows, gamma, slice(None, -1), x[:-1], u)
+    r1 = _relative_slack(rows, gamma, slice(1, None), x[1:], u)
+    tau, J = _midpoints(path, mech, law)
+    nrm, G, cz = facet_normals(J, split.lower, split.upper)  # (K, 6, 3): facets j; j + 6 are the opposites
+    h6 = 0.5 * np.abs(nrm @ G.transpose(0, 2, 1)).sum(axis=2)
+    p = np.einsum("nfj,nj->nf", nrm, cz - tau)
+    h = np.concatenate([h6, h6], axis=1)
+    rm = (h + np.concatenate([p, -p], axis=1)) / _facet_size(h)
+    return float(max(-_quadratic_min(r0, rm, r1).min(), 0.0))
 
 
 def _verify(path: Path, mech: Mechanism, law: PhasePlaneLaw, split: ForceSplit, constraints: tuple[Constraint, ...],
-            check: int, bar: Any) -> tuple[float, str]:
+            check: int, bar: Any, rows: ForceRows) -> tuple[float, str]:
     """Largest excess over every bound between the gridpoints (relative to each bound), and whose it is.
 
-    Checked at ``check + 1`` points of every grid interval (both ends included), each with the
-    interval's own acceleration, in chunks of at most :data:`VERIFY_CHUNK` samples.
+    The force bounds: see :func:`_force_excess` (one batched evaluation at the K midpoints). The
+    constraint objects measure their own excess at ``check + 1`` points of every grid interval (both
+    ends included), each with the interval's own acceleration, in chunks of at most
+    :data:`VERIFY_CHUNK` samples (sampled only when there are any).
     """
     K = len(law.gridpoints) - 1
+    worst, whose = _force_excess(path, mech, law, rows, split), "force"
+    if not constraints:
+        bar.update(K)
+        return worst, whose
     step = max(1, VERIFY_CHUNK // (check + 1))
-    worst, whose = 0.0, "force"
     for k0 in range(0, K, step):
         k1 = min(K, k0 + step)
         smp = _samples(path, mech, law, check, k0, k1)
-        for name, e in [("force", _force_excess(smp, split.lower, split.upper))] + [
-                (c.name, c.excess(smp)) for c in constraints]:
+        for c in constraints:
+            e = c.excess(smp)
             if e > worst:
-                worst, whose = e, name
+                worst, whose = e, c.name
         bar.update(k1 - k0)
     return max(worst, 0.0), whose
 
@@ -461,8 +518,9 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         with that interval's constant sddot; ``collocation``: only at its start (faster,
         relies on the verification's shrinking more).
     verify : bool
-        Check the exact split and every constraint at ``check + 1`` points of every interval
-        and, where they are exceeded between gridpoints, shrink every bound internally and
+        Check the force bounds between the gridpoints (the facet slacks at both ends of every
+        interval and at its midpoint, one batched evaluation) and every other constraint at
+        ``check + 1`` points of every interval and, where they are exceeded, shrink every bound internally and
         solve again (up to ``max_iterations`` solves). The amount is reported as ``shrink``.
     x_cap : float [1/s^2]
         Cap on ``sdot^2`` where no bound limits it.
@@ -501,7 +559,7 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     t1 = time.perf_counter()
     rows = ForceConstraint(fs.lower, fs.upper).rows(dyn)
     general = [c.rows(dyn, mech) for c in cons]
-    problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap)
+    problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap, compiled=mech.compiled)
     t_rows = time.perf_counter() - t1
     _check_rest(problem, cons, general, 0.0, dyn, mech)
     shrink, iterations, excess, whose = 0.0, 0, None, "force"
@@ -525,7 +583,7 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
             law = PhasePlaneLaw(s, x)
             if not verify:
                 break
-            excess, whose = _verify(path, mech, law, fs, cons, check, bar)
+            excess, whose = _verify(path, mech, law, fs, cons, check, bar, rows)
             t_verify += time.perf_counter() - t2
         if excess <= VERIFY_TOL:
             break
