@@ -118,12 +118,24 @@ def test_every_20khz_sample_within_the_envelope(mech: Mechanism, weak) -> None: 
     m_fric = d.Jm * d.r * acc + d.b * w + d.c * np.sign(w)
     rho = d.r * d.eta
     tol = 1e-7 * 0.3
-    for k in range(len(tr.t)):
-        # some motor torques tm within +-E give J^T (rho (tm - m)) = tau
-        A = st.J[k].T * rho[None, :]
-        res = linprog(np.zeros(4), A_eq=A, b_eq=st.tau[k] + A @ m_fric[k],
-                      bounds=list(zip(-E[k] - tol, E[k] + tol, strict=True)), method="highs")
-        assert res.status == 0, f"sample {k} at t = {tr.t[k]:.6g} s outside the drive envelope"
+    # Some motor torques tm within +-E give J^T (rho (tm - m)) = tau: A tm = b, A = J^T diag(rho) (3 x 4).
+    A = np.transpose(st.J, (0, 2, 1)) * rho[None, None, :]
+    b = st.tau + np.einsum("nij,nj->ni", A, m_fric)
+    # Every sample: the solutions form the line tm0 + t n (n spans the null space of A); it meets the box
+    # iff the intervals of t that keep each tm_i within +-E_i overlap.
+    tm0 = np.einsum("nij,nj->ni", np.linalg.pinv(A), b)
+    n = np.linalg.svd(A)[2][:, -1, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta, tb = (-E - tol - tm0) / n, (E + tol - tm0) / n
+    lo_t = np.max(np.where(np.abs(n) > 1e-14, np.minimum(ta, tb), -np.inf), axis=1)
+    hi_t = np.min(np.where(np.abs(n) > 1e-14, np.maximum(ta, tb), np.inf), axis=1)
+    bad = np.flatnonzero(lo_t > hi_t + 1e-12 * np.maximum(1.0, np.abs(hi_t)))
+    assert bad.size == 0, f"{bad.size} samples outside the drive envelope, first at t = {tr.t[bad[0]]:.6g} s"
+    # And an LP (scipy's HiGHS) at 200 of them, spread over the motion.
+    for k in np.linspace(0, len(tr.t) - 1, 200).astype(int):
+        res = linprog(np.zeros(4), A_eq=A[k], b_eq=b[k], bounds=list(zip(-E[k] - tol, E[k] + tol, strict=True)),
+                      method="highs")
+        assert res.status == 0, f"sample {k} at t = {tr.t[k]:.6g} s outside the drive envelope (LP)"
 
 
 def test_iteration_from_the_feasible_side(mech: Mechanism, weak) -> None:  # type: ignore[no-untyped-def]
