@@ -21,19 +21,35 @@ ENV = {**os.environ, "PYTHONPATH": ROOT + os.pathsep + os.environ.get("PYTHONPAT
 SMALL = ["--vary", "a=85mm:95mm:3", "--vary", "L=0.32,0.34", "--rate", "20"]
 
 
-def run(args, cwd, timeout=180):
-    return subprocess.run([sys.executable, "-m", "rpm_casadi", "sweep", *args], cwd=cwd, env=ENV,
-                          capture_output=True, text=True, timeout=timeout)
+@pytest.fixture
+def run(monkeypatch, capfd):
+    """``run(args, cwd)``: ``main(["sweep", *args])`` in this process, in folder ``cwd``, with its exit status and
+    what it wrote to the file descriptors 1 and 2, like subprocess.run (no process needed: Ctrl-C and the Dask
+    cluster below start their own)."""
+
+    def call(args, cwd):
+        monkeypatch.chdir(cwd)
+        monkeypatch.setenv("RPM_CASADI_COMPILE", "0")
+        capfd.readouterr()
+        try:
+            code = main(["sweep", *[str(a) for a in args]])
+        except SystemExit as exc:
+            code = exc.code
+        out, err = capfd.readouterr()
+        return subprocess.CompletedProcess(args, code, out, err)
+
+    return call
 
 
-def test_serial_sweep_writes_rows_figure_and_summary(tmp_path):
-    r = run([*SMALL, "--serial", "--metrics", "peak-force,dme", "--dme-grid", "5"], tmp_path)
+def test_serial_sweep_writes_rows_and_summary(tmp_path, run):
+    # (The figure is drawn by the next test: drawing costs more than these six designs.)
+    r = run([*SMALL, "--serial", "--metrics", "peak-force,dme", "--dme-grid", "5", "--no-plot"], tmp_path)
     assert r.returncode == EXIT_OK, r.stderr
     header, rows = read_sweep_csv(tmp_path / "sweep.csv")
     assert header[:3] == ["a", "L", "peak_f1"] and header[-1] == "status" and "dme_valid_fraction" in header
     assert len(rows) == 6 and all(row[-1] == "ok" for row in rows)
     assert sorted({row[0] for row in rows}) == pytest.approx([0.085, 0.09, 0.095], rel=1e-12)
-    assert (tmp_path / "sweep.png").stat().st_size > 1000
+    assert not (tmp_path / "sweep.png").exists()
     assert "best peak_f1 (min)" in r.stdout and "6 designs: 6 ok" in r.stdout
     assert "designs" not in r.stderr  # the progress bar is drawn on a terminal only, never into a pipe
     # the best design named is the row with the smallest value
@@ -42,7 +58,7 @@ def test_serial_sweep_writes_rows_figure_and_summary(tmp_path):
     assert f"a={best[0]:.6g}, L={best[1]:.6g}" in line
 
 
-def test_parallel_coordinates_for_three_keys(tmp_path):
+def test_parallel_coordinates_for_three_keys(tmp_path, run):
     r = run(["--vary", "a=0.085,0.09", "--vary", "L=0.32,0.34", "--vary", "m_platform=200g,300g", "--rate", "20",
              "--serial", "--samples", "3"], tmp_path)
     assert r.returncode == EXIT_OK, r.stderr
@@ -124,7 +140,7 @@ def test_a_range_too_large_is_exit_2_at_once(tmp_path, monkeypatch, capsys):
 
 
 @pytest.mark.slow
-def test_sigint_keeps_whole_rows_and_resume_completes(tmp_path):
+def test_sigint_keeps_whole_rows_and_resume_completes(tmp_path, run):
     args = ["--vary", "a=0.08:0.10:5", "--vary", "L=0.31:0.35:4", "--rate", "300", "--serial", "--no-plot"]
     ref = run(args + ["--out", "full.csv"], tmp_path)
     assert ref.returncode == EXIT_OK, ref.stderr
@@ -176,8 +192,8 @@ def dask_scheduler(tmp_path_factory):
             c.wait_for_workers(2, timeout=90)
         yield address
     finally:
-        for p in reversed(procs):
-            p.terminate()
+        for p in reversed(procs):  # the workers are killed: their graceful close waits for the scheduler
+            p.terminate() if p is procs[0] else p.kill()
         for p in procs:
             try:
                 p.wait(timeout=30)
@@ -186,7 +202,7 @@ def dask_scheduler(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_dask_cluster_equals_serial_row_for_row(tmp_path, dask_scheduler):
+def test_dask_cluster_equals_serial_row_for_row(tmp_path, dask_scheduler, run):
     args = [*SMALL, "--vary", "m_links[3]=0.3,0.4", "--metrics", "peak-force,time-optimal", "--fmin", "-20",
             "--fmax", "20", "--topp-grid", "50", "--no-plot"]
     serial = run(args + ["--serial", "--out", "serial.csv"], tmp_path)

@@ -147,6 +147,11 @@ def _run_dask(client: Client, config: SweepConfig, todo: list[Design], sink: _Or
         client.cancel(list(futures))
 
 
+def _workers(client: Client) -> str:
+    n = len(client.nthreads())
+    return f"{n} worker" if n == 1 else f"{n} workers"
+
+
 def _local_client(workers: int) -> tuple[Client, LocalCluster]:
     from distributed import Client, LocalCluster
 
@@ -259,7 +264,7 @@ def _executor(execution: Execution, notes: list[str]) -> Iterator[tuple[Client |
         yield None, "this process"
         return
     if client is not None:
-        yield client, f"the Dask cluster of {client} ({len(client.nthreads())} workers)"
+        yield client, f"the Dask cluster of {client} ({_workers(client)})"
         return
     if scheduler is not None:
         from distributed import Client
@@ -269,7 +274,7 @@ def _executor(execution: Execution, notes: list[str]) -> Iterator[tuple[Client |
         except (OSError, TimeoutError) as exc:
             raise InputError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from exc
         try:
-            yield own, f"the Dask cluster at {scheduler} ({len(own.nthreads())} workers)"
+            yield own, f"the Dask cluster at {scheduler} ({_workers(own)})"
         finally:
             own.close()
         return
