@@ -42,7 +42,8 @@ def _measured_csv(tmp_path, name, amp, w, rng, *, rates=True, N=1200):
 
 def test_identify_command(tmp_path, rng, capsys):
     fit, _ = _measured_csv(tmp_path, "fit", (0.1, 0.03, 0.02), (3.1, 4.3, 5.7), rng)
-    held, held_true = _measured_csv(tmp_path, "held", (0.08, 0.04, 0.015), (2.3, 5.1, 3.7), rng, rates=False)
+    held, held_true = _measured_csv(tmp_path, "held", (0.08, 0.04, 0.015), (2.3, 5.1, 3.7), rng, rates=False,
+                                    N=400)  # (the spline's smoothing choice costs O(N) Python work per trial)
     out = tmp_path / "fitted.toml"
     capsys.readouterr()
     assert main(["identify", str(fit), "--mode", "1r2t", "--out", str(out), "--validate", str(held),
