@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..distribution.force_split import check_reserve
 from ..distribution.zonotope import PAIRS, facet_normals, finite_bounds
 from ..errors import InputError
 from ..mechanism import Mechanism
@@ -94,6 +95,14 @@ class Constraint:
     def excess(self, samples: PathSamples) -> float:
         """Largest violation on the fine sampling, relative to the bound (<= 0 when met everywhere)."""
         raise NotImplementedError
+
+    def reserved(self, reserve: float) -> Constraint:
+        """The constraint a planner keeps to with ``reserve`` (fraction in [0, 1)) of its bound free for feedback.
+
+        The default is the constraint itself: bounds that feedback does not draw on (speeds, a
+        user's rows). Bounds on what a feedback correction needs (force, acceleration) shrink.
+        """
+        return self
 
 
 def _positive(value: ArrayLike, n: int, what: str, unit: str) -> Array:
@@ -206,6 +215,11 @@ class ActuatorAcceleration(Constraint):
 
     def __repr__(self) -> str:
         return f"ActuatorAcceleration(amax={self.amax.tolist()})"
+
+    def reserved(self, reserve: float) -> ActuatorAcceleration:
+        """``amax`` scaled by ``1 - reserve``: a feedback correction is an acceleration too."""
+        r = check_reserve(reserve)
+        return self if r == 0.0 else ActuatorAcceleration((1.0 - r) * self.amax)
 
     def rows(self, dyn: PathDynamics, mechanism: Mechanism) -> Rows:
         fin = np.isfinite(self.amax)

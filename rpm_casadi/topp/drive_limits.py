@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..distribution.force_split import ForceSplit, SplitLike, as_split
+from ..distribution.force_split import ForceSplit, SplitLike, as_split, check_reserve
 from ..distribution.zonotope import facet_normals
 from ..drives.model import Drives, _check_drives, box_at
 from ..errors import InputError
@@ -100,6 +100,18 @@ class DriveLimits(Constraint):
 
     def __repr__(self) -> str:
         return f"DriveLimits({self.drives!r}{', x_ref=...' if self.x_ref is not None else ''})"
+
+    def reserved(self, reserve: float) -> DriveLimits:
+        """The limits of the drives derated as :meth:`ForceSplit.reserved` derates them (every peak
+        torque times ``1 - reserve``; the speed limits stay), with the same reference profile."""
+        r = check_reserve(reserve)
+        if r == 0.0:
+            return self
+        derated = ForceSplit(drives=self.drives).reserved(r).drives
+        assert derated is not None
+        out = DriveLimits(derated)
+        out.x_ref = self.x_ref
+        return out
 
     def _x0(self, s: Array, d1: Array) -> Array:
         dr = self.drives
@@ -200,9 +212,9 @@ class DriveTimeOptimal:
 
 def drive_time_optimal(path: Path, mech: Mechanism | str, drives: Drives, *, split: SplitLike = None,
                        constraints: Iterable[Constraint] = (), grid: int | ArrayLike = DEFAULT_GRID,
-                       iterations: int = 12, rtol: float = 1e-4, progress: bool = False,
-                       **options: Any) -> DriveTimeOptimal:
-    """The fastest rest-to-rest motion along ``path`` within the drives' limits (and the split's bounds).
+                       iterations: int = 12, rtol: float = 1e-4, progress: bool = False, reserve: float = 0.0,
+                       sd_start: float = 0.0, sd_end: float = 0.0, **options: Any) -> DriveTimeOptimal:
+    """The fastest motion along ``path`` (rest to rest by default) within the drives' limits (and the split's bounds).
 
     Parameters
     ----------
@@ -214,6 +226,14 @@ def drive_time_optimal(path: Path, mech: Mechanism | str, drives: Drives, *, spl
     constraints, grid, progress, options : passed to :func:`~rpm_casadi.topp.time_optimal`
     iterations : int       most solves of the outer iteration on the sdot profile
     rtol : float           stop when the duration changes by less than this fraction
+    reserve : float
+        Fraction in [0, 1) kept free for feedback, as in :func:`~rpm_casadi.topp.time_optimal`:
+        the split's box shrinks about its centre and every drive's peak torque is derated to
+        ``(1 - reserve) tm_peak`` (:meth:`DriveLimits.reserved`); the speed limits stay.
+    sd_start, sd_end : float [1/s]
+        The path speeds at the ends, as in :func:`~rpm_casadi.topp.time_optimal`. (The rows
+        without Coulomb friction that hold at rest are imposed at the ends all the same: with a
+        non-zero end speed they are only conservative.)
     """
     dr = _check_drives(drives)
     fs: ForceSplit = as_split("exact" if split is None else split)
@@ -230,7 +250,7 @@ def drive_time_optimal(path: Path, mech: Mechanism | str, drives: Drives, *, spl
     converged = False
     for k in range(iterations):
         cand = time_optimal(path, mech, split=fs, constraints=(*extra, limits), grid=grid, progress=progress,
-                            **options)
+                            reserve=reserve, sd_start=sd_start, sd_end=sd_end, **options)
         if motion is None or cand.duration <= motion.duration:
             motion = cand
         durations.append(float(cand.duration))

@@ -14,12 +14,13 @@ import logging
 import math
 import time
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..distribution.force_split import ForceSplit, SplitLike, as_split
+from ..distribution.force_split import ForceSplit, SplitLike, as_split, check_reserve
 from ..errors import InfeasibleError, InputError, SolverError
 from ..logs import progress_bar
 from ..mechanism import Mechanism, distribute_state
@@ -29,6 +30,7 @@ from ..trajectories.paths import Path
 from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
 from .dynamics import PathDynamics, path_dynamics, path_mechanism
 from .reachability import (
+    StageRows,
     backward_pass,
     forward_pass,
     max_velocity_curve,
@@ -36,8 +38,8 @@ from .reachability import (
     static_bounds,
 )
 
-__all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "MAX_GRID", "MIN_GRID", "TimeOptimalMotion", "check_grid",
-           "time_optimal"]
+__all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "END_TOL", "EndSpeedError", "MAX_GRID", "MIN_GRID", "RetimeData",
+           "TimeOptimalMotion", "check_grid", "check_speed", "time_optimal"]
 
 LOG = logging.getLogger(__name__)
 
@@ -63,6 +65,41 @@ ACTIVE_TOL = 1e-6
 X_ZERO = 1e-24
 #: Default cap on x = sdot^2 [1/s^2] where no bound limits the speed.
 X_CAP = 1e12
+#: A start (end) speed counts as feasible within this fraction of x = sdot^2 above the controllable set
+#: (below the reachable end): rounding of the passes.
+END_TOL = 1e-9
+
+
+class EndSpeedError(InfeasibleError):
+    """A start or end path speed that no motion within the bounds can have.
+
+    Attributes (besides ``s``, ``pose``, ``index`` of :class:`~rpm_casadi.InfeasibleError`)
+    ----------
+    end : str            ``start`` or ``end``: which speed is at fault
+    given : float [1/s]  the speed asked for
+    largest : float [1/s]
+        The largest feasible value of that speed (the others kept).
+    """
+
+    def __init__(self, message: str, *, s: float, pose: Any, index: int | None, end: str, given: float,
+                 largest: float) -> None:
+        super().__init__(message, s=s, pose=pose, index=index)
+        self.end, self.given, self.largest = end, float(given), float(largest)
+
+    @property
+    def excess(self) -> float:
+        """By how much the speed asked for exceeds the largest feasible one [1/s]."""
+        return self.given - self.largest
+
+
+def check_speed(name: str, value: object) -> float:
+    """A path speed sdot [1/s] given as ``name``: a finite number >= 0 (InputError otherwise)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name} must be a path speed sdot [1/s], a number >= 0, got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and v >= 0.0):
+        raise InputError(f"{name} must be a finite path speed sdot >= 0 [1/s], got {v!r}")
+    return v
 
 
 def check_grid(grid: int | ArrayLike) -> NDArray[np.float64]:
@@ -93,8 +130,31 @@ def _pose(mech: Mechanism, q: NDArray) -> str:
     return ", ".join(f"{c}={v:.6g}" for c, v in zip(mech.mode.coordinates, q, strict=False))
 
 
+@dataclass(frozen=True)
+class RetimeData:
+    """What :func:`~rpm_casadi.topp.retime` needs of a solved motion, none of it depending on the state.
+
+    problem : the rows at the gridpoints (force rows of ``split``, the constraints' rows)
+    stages : StageRows          the K stages' rows at ``shrink`` (what the passes take)
+    S : array, shape (K,)       the stage bounds at ``shrink``
+    split : ForceSplit          the split the plan keeps to (``split.reserved(reserve)``)
+    constraints : tuple         the constraints the plan keeps to (each ``.reserved(reserve)``)
+    shrink : float              the plan's internal shrink (see :class:`TimeOptimalMotion`)
+    """
+
+    problem: _Problem
+    stages: StageRows
+    S: NDArray
+    split: ForceSplit
+    constraints: tuple[Constraint, ...]
+    shrink: float
+
+
 class TimeOptimalMotion(Motion):
-    """The fastest rest-to-rest motion along a path within the force bounds and the constraints.
+    """The fastest motion along a path within the force bounds and the constraints.
+
+    From ``sd_start`` at s = 0 to ``sd_end`` at s = 1 (rest to rest by default); before ``t0``
+    and after ``t_end`` :meth:`evaluate` holds the end pose with the end's speed and no acceleration.
 
     A :class:`~rpm_casadi.trajectories.Motion` (``mode``, ``t0``, ``duration``, ``t_end``, ``s(t)``,
     ``sdot(t)``, ``sddot(t)``, ``evaluate(t)``, ``sample(rate)``: it satisfies
@@ -105,10 +165,15 @@ class TimeOptimalMotion(Motion):
     ----------
     mechanism : Mechanism
     split : ForceSplit
-        Its bounds are the feasibility condition; its method is the one to split the
-        motion's forces with (``exact``, ``min-max``, ``max-margin`` and ``qp:*`` keep them
-        within the bounds; ``pinv`` need not).
-    constraints : tuple of Constraint         the constraints besides the forces
+        The split as given: its bounds (less ``reserve``) are the feasibility condition; its
+        method is the one to split the motion's forces with (``exact``, ``min-max``,
+        ``max-margin`` and ``qp:*`` keep them within the bounds; ``pinv`` need not).
+    reserve : float
+        The fraction of every bound kept free for feedback (0 to 1).
+    planned_split : ForceSplit
+        ``split.reserved(reserve)``: the bounds the motion keeps to (``split`` itself for reserve 0).
+    constraints : tuple of Constraint         the constraints besides the forces, as given
+    sd_start, sd_end : float [1/s]            the path speeds at s = 0 and s = 1
     gridpoints : array, shape (K + 1,)
     x : array, shape (K + 1,) [1/s^2]         sdot^2 at the gridpoints
     sdot_grid : array, shape (K + 1,) [1/s]
@@ -125,7 +190,7 @@ class TimeOptimalMotion(Motion):
         Actuators at their :class:`~rpm_casadi.topp.ActuatorSpeed` bound (all False without one).
     mvc, sdot_mvc : array, shape (K + 1,)
         The maximum-velocity curve (x = sdot^2 and sdot) for the phase-plane figure.
-    fmin, fmax : array, shape (4,)            the bounds of ``split`` [N, N, N, N m]
+    fmin, fmax : array, shape (4,)            the bounds of ``planned_split`` [N, N, N, N m]
     vmax : array, shape (4,) or None          the first ActuatorSpeed's bounds, if any
     shrink : float
         Fraction by which every force range was shrunk about its centre, and every other
@@ -140,17 +205,23 @@ class TimeOptimalMotion(Motion):
         ``dynamics`` (path and model along the gridpoints), ``constraints`` (rows),
         ``reachability`` (all solves), ``verification``.
     dynamics : PathDynamics
+    retime_data : RetimeData or None
+        The precomputed rows and stage bounds :func:`~rpm_casadi.topp.retime` continues from.
     """
 
     def __init__(self, path: Path, law: PhasePlaneLaw, mech: Mechanism, *, t0: float, split: ForceSplit,
                  constraints: tuple[Constraint, ...], controllable: NDArray, shrink: float,
                  max_excess: float | None, iterations: int, scheme: str, dynamics: PathDynamics,
-                 timings: dict[str, float], rows: ForceRows, general: Sequence[Rows]) -> None:
+                 timings: dict[str, float], rows: ForceRows, general: Sequence[Rows], reserve: float = 0.0,
+                 retime_data: RetimeData | None = None) -> None:
         super().__init__(path, law, t0=t0, mode=mech.mode.name)
         self.law: PhasePlaneLaw = law
         self.mechanism = mech
         self.split, self.constraints = split, constraints
-        self.fmin, self.fmax = split.lower, split.upper
+        self.reserve = check_reserve(reserve)
+        self.planned_split = retime_data.split if retime_data is not None else split.reserved(self.reserve)
+        self.fmin, self.fmax = self.planned_split.lower, self.planned_split.upper
+        self.retime_data = retime_data
         speeds = [c for c in constraints if isinstance(c, ActuatorSpeed)]
         self.vmax: NDArray | None = speeds[0].vmax if speeds else None
         self.controllable = controllable
@@ -161,6 +232,16 @@ class TimeOptimalMotion(Motion):
     @property
     def gridpoints(self) -> NDArray:
         return self.law.gridpoints
+
+    @property
+    def sd_start(self) -> float:
+        """The path speed at s = 0 [1/s]."""
+        return float(self.law.sdot_grid[0])
+
+    @property
+    def sd_end(self) -> float:
+        """The path speed at s = 1 [1/s]."""
+        return float(self.law.sdot_grid[-1])
 
     @property
     def x(self) -> NDArray:
@@ -282,27 +363,64 @@ def _stack(general: Sequence[Rows], n: int) -> tuple[NDArray, NDArray, NDArray]:
 
 
 class _Problem:
-    """The rows of one time-optimal problem, ready for the reachability passes at any shrink."""
+    """The rows of one time-optimal problem, ready for the reachability passes at any shrink.
+
+    The constraints' columns are split once into rows on x alone (speed bounds, ``pure``: an upper
+    bound ``x_bound`` on x, exactly) and rows with u; :meth:`point` splits the rows at another path
+    position the same way (for :func:`~rpm_casadi.topp.retime`).
+    """
 
     def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, *, scheme: str, x_cap: float) -> None:
         self.force, self.ds, self.scheme, self.x_cap = force, ds, scheme, x_cap
         a, b, c = _stack(general, len(ds) + 1)
-        pure = np.all(a == 0, axis=0)
+        self.pure = np.all(a == 0, axis=0)
+        self.x_bound, self.general = self._split(a, b, c)
+
+    def _split(self, a: NDArray, b: NDArray, c: NDArray) -> tuple[NDArray, tuple[NDArray, NDArray, NDArray]]:
+        pure = self.pure
         # Rows on x alone (speed bounds) are an upper bound on x, exactly: b x <= c with c >= 0.
         with np.errstate(divide="ignore", invalid="ignore"):
             xb = np.where(b[:, pure] > 0, c[:, pure] / np.where(b[:, pure] > 0, b[:, pure], 1.0), np.inf)
-        self.x_bound = xb.min(axis=1) if xb.shape[1] else np.full(len(ds) + 1, np.inf)
-        self.general = (a[:, ~pure], b[:, ~pure], c[:, ~pure])
+        x_bound = xb.min(axis=1) if xb.shape[1] else np.full(len(a), np.inf)
+        return x_bound, (a[:, ~pure], b[:, ~pure], c[:, ~pure])
 
-    def solve(self, shrink: float) -> tuple[NDArray, NDArray, NDArray]:
-        """x at the gridpoints, the controllable sets' upper ends, and the stage bounds S (K,)."""
+    def point(self, force: ForceRows, general: Sequence[Rows], k: int) -> _Problem:
+        """The one-stage problem from a path position (its rows ``force``, ``general`` at one point) to
+        gridpoint ``k``; its ``ds`` is set by the caller."""
+        out = object.__new__(_Problem)
+        out.ds, out.scheme, out.x_cap, out.pure = self.ds[:1], self.scheme, self.x_cap, self.pure
+        out.force = ForceRows(*(np.concatenate([getattr(force, f), getattr(self.force, f)[k:k + 1]])
+                                for f in ("A", "alpha", "beta", "centre", "half_width", "static")))
+        a, b, c = _stack(general, 1)
+        xb, (ga, gb, gc) = self._split(a, b, c)
+        out.x_bound = np.append(xb, self.x_bound[k])
+        out.general = (np.concatenate([ga, self.general[0][k:k + 1]]), np.concatenate([gb, self.general[1][k:k + 1]]),
+                       np.concatenate([gc, self.general[2][k:k + 1]]))
+        return out
+
+    def stages(self, shrink: float) -> tuple[StageRows, NDArray]:
+        """The stage rows (K stages) and the stage bounds S (K,) at ``shrink``."""
         gamma = np.maximum(self.force.gamma(shrink), 0.0)
         a, b, c = self.general
         st = stage_rows((self.force.alpha, self.force.beta, gamma), self.ds, scheme=self.scheme,
                         general=(a, b, (1.0 - shrink) * c) if a.shape[1] else None)
-        S = static_bounds(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], x_cap=self.x_cap)
-        hi = backward_pass(st, self.ds, S)
-        return forward_pass(st, self.ds, hi), hi, S
+        return st, static_bounds(st, self.ds, (1.0 - shrink) * self.x_bound[:-1], x_cap=self.x_cap)
+
+    def solve(self, shrink: float, *, x_start: float = 0.0,
+              x_end: float = 0.0) -> tuple[NDArray, NDArray, StageRows, NDArray]:
+        """x at the gridpoints (from x_start), the controllable sets' upper ends (to x_end), the stage rows
+        and the stage bounds S (K,)."""
+        st, S = self.stages(shrink)
+        hi = backward_pass(st, self.ds, S, x_end=x_end)
+        return forward_pass(st, self.ds, hi, x_start=min(x_start, float(hi[0]))), hi, st, S
+
+    def mvc_ends(self) -> tuple[float, float]:
+        """The maximum-velocity curve (x = sdot^2 [1/s^2]) at the first and the last gridpoint."""
+        f, (a, b, c) = self.force, self.general
+        ends = [0, -1]
+        mvc = max_velocity_curve((f.alpha[ends], f.beta[ends], np.maximum(f.gamma()[ends], 0.0)), self.x_bound[ends],
+                                 general=(a[ends], b[ends], c[ends]) if a.shape[1] else None)
+        return float(mvc[0]), float(mvc[1])
 
 
 def _check_rest(problem: _Problem, constraints: tuple[Constraint, ...], general: Sequence[Rows], shrink: float,
@@ -418,6 +536,51 @@ def _check_options(path: Path, scheme: str, check: int, max_iterations: int, x_c
         raise InputError(f"x_cap must be a positive finite number, got {x_cap!r}")
 
 
+def _check_mvc(problem: _Problem, v0: float, v1: float, dyn: PathDynamics, mech: Mechanism) -> None:
+    """EndSpeedError where sd_start or sd_end lies above the maximum-velocity curve at its end."""
+    for (end, v, k), mvc in zip((("start", v0, 0), ("end", v1, len(dyn.s) - 1)), problem.mvc_ends(), strict=True):
+        if v * v > mvc * (1 + END_TOL):
+            top = math.sqrt(mvc)
+            raise EndSpeedError(
+                f"sd_{end} = {v:.6g} 1/s is above the maximum-velocity curve at the {end} (s = {dyn.s[k]:g}, "
+                f"{_pose(mech, dyn.q[k])}): at that speed no acceleration keeps the bounds; at most {top:.6g} 1/s "
+                f"({v - top:.3g} 1/s less)", s=dyn.s[k], pose=dyn.q[k], index=k, end=end, given=v, largest=top)
+
+
+def largest_end(st: StageRows, ds: NDArray, S: NDArray, x_start: float, x_cap: float) -> float:
+    """The largest x = sdot^2 [1/s^2] at the last gridpoint reachable from x_start: the forward pass with a free end."""
+    free = backward_pass(st, ds, S, x_end=x_cap)
+    return float(forward_pass(st, ds, free, x_start=min(x_start, float(free[0])))[-1])
+
+
+def _meet_ends(x: NDArray, hi: NDArray, x_start: float, x_end: float, problem: _Problem, st: StageRows, S: NDArray,
+               dyn: PathDynamics, mech: Mechanism) -> NDArray:
+    """x with its ends set to x_start and x_end, or EndSpeedError if either is out of reach.
+
+    The start must lie in the controllable set ``[0, hi_0]``; the forward pass from it must reach
+    x_end (it stops at ``hi_K = x_end`` when it can, below when it cannot).
+    """
+    v0, v1 = math.sqrt(x_start), math.sqrt(x_end)
+    offset, last = 0, len(x) - 1
+    if x_start > hi[0] * (1 + END_TOL):
+        top = math.sqrt(hi[0])
+        raise EndSpeedError(
+            f"the start speed {v0:.6g} 1/s at s = {dyn.s[offset]:.6g} ({_pose(mech, dyn.q[offset])}) is too fast: "
+            f"from it the motion cannot slow down to the end speed {v1:.6g} 1/s by the end within the bounds; the "
+            f"largest feasible start speed is {top:.6g} 1/s ({v0 - top:.3g} 1/s less)",
+            s=dyn.s[offset], pose=dyn.q[offset], index=offset, end="start", given=v0, largest=top)
+    if x[-1] < x_end * (1 - END_TOL):
+        top = min(math.sqrt(largest_end(st, problem.ds, S, x_start, problem.x_cap)), v1)
+        raise EndSpeedError(
+            f"the end speed {v1:.6g} 1/s at s = {dyn.s[last]:.6g} ({_pose(mech, dyn.q[last])}) cannot be reached: "
+            f"starting at {v0:.6g} 1/s the fastest the motion can arrive within the bounds is {top:.6g} 1/s "
+            f"({v1 - top:.3g} 1/s short)", s=dyn.s[last], pose=dyn.q[last], index=last, end="end", given=v1,
+            largest=top)
+    x = x.copy()
+    x[0], x[-1] = x_start, x_end
+    return x
+
+
 def _coarse(grid_size: int, shrink: float, whose: str, exc: Exception | None = None) -> SolverError:
     cause = f" ({' '.join(str(exc).split())})" if exc is not None else ""
     return SolverError(f"the grid of {grid_size} gridpoints is too coarse for this path: between the gridpoints the "
@@ -429,8 +592,9 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
                  constraints: Iterable[Constraint] = (), grid: int | ArrayLike = DEFAULT_GRID,
                  progress: bool = False, scheme: str = "interpolation", verify: bool = True, check: int = 8,
                  max_iterations: int = 8, x_cap: float = X_CAP, t0: float = 0.0, params: Any = None,
-                 compiled: bool | None = None) -> TimeOptimalMotion:
-    """The fastest rest-to-rest motion along ``path`` with some split of the forces within the bounds.
+                 compiled: bool | None = None, sd_start: float = 0.0, sd_end: float = 0.0,
+                 reserve: float = 0.0) -> TimeOptimalMotion:
+    """The fastest motion along ``path`` (rest to rest by default) with some split of the forces within the bounds.
 
     Time-optimal path parametrisation by reachability analysis (TOPP-RA), with the exact
     condition of a redundantly actuated mechanism: at every instant some split F with
@@ -470,6 +634,18 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         Start time of the motion.
     params, compiled :
         For a mechanism given by name.
+    sd_start, sd_end : float [1/s]
+        The path speeds sdot at s = 0 and s = 1 (default 0: at rest), finite and >= 0. The
+        start speed must lie in the controllable set (from it the end speed can still be
+        reached within the bounds), the end speed in the set the forward pass reaches from the
+        start speed; both below the maximum-velocity curve.
+    reserve : float
+        Fraction in [0, 1) of every bound kept free for feedback: the force bounds are those of
+        ``split.reserved(reserve)`` (a box shrinks about its centre), and every constraint
+        is replaced by ``constraint.reserved(reserve)`` (:class:`ActuatorAcceleration` bounds
+        scaled by ``1 - reserve``, :class:`~rpm_casadi.topp.DriveLimits` peak torques derated;
+        speed bounds and :class:`PathConstraint` rows stay: a feedback correction needs force,
+        not speed). The motion keeps to these; ``split`` as given is kept for splitting its forces.
 
     Returns
     -------
@@ -480,18 +656,25 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     InfeasibleError
         The static load alone breaks the bounds at some gridpoint, a constraint excludes
         rest, or the path cannot be left from rest (or a point passed); carries the first
-        such ``s`` and ``pose``.
+        such ``s`` and ``pose``. :class:`EndSpeedError` (a subclass) when ``sd_start`` or
+        ``sd_end`` is not feasible: ``end`` says which, ``largest`` the largest feasible value.
     SolverError
         The grid is too coarse: the bounds are exceeded between gridpoints and shrinking
         them leaves no motion (a finer grid solves it).
     InputError
-        Infinite or bad bounds, a bad grid (too few or too many gridpoints), a path in another mode.
+        Infinite or bad bounds, a bad grid (too few or too many gridpoints), a path in another mode,
+        a negative or non-finite speed, a reserve outside [0, 1).
     WorkspaceError, SingularityError
         The path leaves the workspace or passes a singular pose.
     """
     _check_options(path, scheme, check, max_iterations, x_cap)
     fs = _finite_split(split)
-    cons = _constraints(constraints)
+    r = check_reserve(reserve)
+    plan = fs.reserved(r)
+    given = _constraints(constraints)
+    cons = tuple(c.reserved(r) for c in given)
+    v0, v1 = check_speed("sd_start", sd_start), check_speed("sd_end", sd_end)
+    x_start, x_end = v0 * v0, v1 * v1
     s = check_grid(grid)
     mech = path_mechanism(mech, path, params=params, compiled=compiled)
     ds = np.diff(s)
@@ -499,11 +682,13 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
 
     dyn = path_dynamics(path, mech, s)
     t1 = time.perf_counter()
-    rows = ForceConstraint(fs.lower, fs.upper).rows(dyn)
+    rows = ForceConstraint(plan.lower, plan.upper).rows(dyn)
     general = [c.rows(dyn, mech) for c in cons]
     problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap)
     t_rows = time.perf_counter() - t1
     _check_rest(problem, cons, general, 0.0, dyn, mech)
+    if x_start or x_end:
+        _check_mvc(problem, v0, v1, dyn, mech)
     shrink, iterations, excess, whose = 0.0, 0, None, "force"
     t_reach = t_verify = 0.0
     while True:
@@ -513,8 +698,14 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         with progress_bar(3 * K if verify else 2 * K, desc=f"time-optimal solve {iterations}", progress=progress,
                           unit="stage") as bar:
             t1 = time.perf_counter()
-            x, hi, _ = problem.solve(shrink)
+            x, hi, st, S = problem.solve(shrink, x_start=x_start, x_end=x_end)
             bar.update(2 * K)
+            try:
+                x = _meet_ends(x, hi, x_start, x_end, problem, st, S, dyn, mech)
+            except EndSpeedError as exc:
+                if shrink == 0.0:
+                    raise
+                raise _coarse(len(s), shrink, whose, exc) from exc
             x, stuck = _stuck(x, dyn, mech)
             t2 = time.perf_counter()
             t_reach += t2 - t1
@@ -525,7 +716,7 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
             law = PhasePlaneLaw(s, x)
             if not verify:
                 break
-            excess, whose = _verify(path, mech, law, fs, cons, check, bar)
+            excess, whose = _verify(path, mech, law, plan, cons, check, bar)
             t_verify += time.perf_counter() - t2
         if excess <= VERIFY_TOL:
             break
@@ -537,8 +728,9 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
                  "bound shrunk by %.3g", whose, excess, shrink)
 
     return TimeOptimalMotion(
-        path, law, mech, t0=t0, split=fs, constraints=cons, controllable=hi, shrink=shrink, max_excess=excess,
+        path, law, mech, t0=t0, split=fs, constraints=given, controllable=hi, shrink=shrink, max_excess=excess,
         iterations=iterations, scheme=scheme, dynamics=dyn,
         timings={"dynamics": dyn.eval_time, "constraints": t_rows, "reachability": t_reach, "verification": t_verify},
-        rows=rows, general=general,
+        rows=rows, general=general, reserve=r,
+        retime_data=RetimeData(problem=problem, stages=st, S=S, split=plan, constraints=cons, shrink=shrink),
     )
