@@ -87,7 +87,7 @@ if TYPE_CHECKING:
     from .optimal import IpoptOptions, OptimalMotion, OptimalPhase, OptimalProblem, Refinement, optimize
     from .simulation import SimulatedMotion, simulate
     from .sweep import Execution, SweepOptions, sweep
-    from .topp import TimeOptimalMotion, time_optimal
+    from .topp import TimeOptimalMotion, retime, time_optimal
     from .verification.mujoco_check import verify_mujoco
     from .visualization import animate, plot_pose, pose_points
 
@@ -104,7 +104,7 @@ _LAZY = {
     "ForceController": "control", "TrackingController": "control", "track": "control", "PlantSetup": "control",
     "TrackResult": "control",
     "SimulatedMotion": "simulation", "simulate": "simulation",
-    "TimeOptimalMotion": "topp", "time_optimal": "topp",
+    "TimeOptimalMotion": "topp", "time_optimal": "topp", "retime": "topp",
     "sweep": "sweep", "SweepOptions": "sweep", "Execution": "sweep", "Grid": "analysis",
     "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal", "OptimalProblem": "optimal",
     "IpoptOptions": "optimal", "Refinement": "optimal",
@@ -147,4 +147,6 @@ __all__ = [
     "MujocoSettings", "mjcf_state", "to_mjcf", "to_urdf", "urdf_loops", "verify_mujoco",
     # identification of the masses and inertias, excitation motions
     "Excitation", "Identification", "Measurement", "excitation", "identify", "measurement",
+    # re-timing a time-optimal motion on the fly
+    "retime",
 ]

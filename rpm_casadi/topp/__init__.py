@@ -4,7 +4,7 @@ As in toppra, three separate things: the path (:mod:`rpm_casadi.trajectories.pat
 constraints (:mod:`.constraints`: the force zonotope of ``split``, always in, and the composable
 :class:`ActuatorSpeed`, :class:`ActuatorAcceleration`, :class:`PlatformSpeed`,
 :class:`PathConstraint`) and the algorithm (:mod:`.reachability`). :func:`time_optimal` puts them
-together and returns a :class:`TimeOptimalMotion`.
+together and returns a :class:`TimeOptimalMotion`; :func:`retime` continues one from a new state.
 """
 
 from .constraints import (
@@ -29,12 +29,24 @@ from .reachability import (
     stage_rows,
     static_bounds,
 )
-from .solve import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, TimeOptimalMotion, check_grid, time_optimal
+from .retime import RetimedMotion, retime
+from .solve import (
+    BYTES_PER_GRIDPOINT,
+    DEFAULT_GRID,
+    MAX_GRID,
+    MIN_GRID,
+    EndSpeedError,
+    RetimeData,
+    TimeOptimalMotion,
+    check_grid,
+    time_optimal,
+)
 
 __all__ = [
     "ActuatorAcceleration", "ActuatorSpeed", "BYTES_PER_GRIDPOINT", "Constraint", "DEFAULT_GRID", "DriveLimits",
-    "DriveTimeOptimal", "ForceConstraint", "ForceRows", "MAX_GRID", "MIN_GRID", "PathConstraint", "PathDynamics",
-    "PathSamples", "PlatformSpeed", "Rows", "StageRows", "TimeOptimalMotion", "actuator_accelerations",
-    "backward_pass", "check_grid", "drive_time_optimal", "forward_pass", "max_velocity_curve", "path_dynamics",
-    "path_mechanism", "stage_rows", "static_bounds", "time_optimal",
+    "DriveTimeOptimal", "EndSpeedError", "ForceConstraint", "ForceRows", "MAX_GRID", "MIN_GRID", "PathConstraint",
+    "PathDynamics", "PathSamples", "PlatformSpeed", "RetimeData", "RetimedMotion", "Rows", "StageRows",
+    "TimeOptimalMotion", "actuator_accelerations", "backward_pass", "check_grid", "drive_time_optimal",
+    "forward_pass", "max_velocity_curve", "path_dynamics", "path_mechanism", "retime", "stage_rows",
+    "static_bounds", "time_optimal",
 ]

@@ -138,6 +138,7 @@ class RetimeData:
     stages : StageRows          the K stages' rows at ``shrink`` (what the passes take)
     S : array, shape (K,)       the stage bounds at ``shrink``
     split : ForceSplit          the split the plan keeps to (``split.reserved(reserve)``)
+    force : ForceConstraint     its force constraint (for the rows at another path position)
     constraints : tuple         the constraints the plan keeps to (each ``.reserved(reserve)``)
     shrink : float              the plan's internal shrink (see :class:`TimeOptimalMotion`)
     """
@@ -146,6 +147,7 @@ class RetimeData:
     stages: StageRows
     S: NDArray
     split: ForceSplit
+    force: ForceConstraint
     constraints: tuple[Constraint, ...]
     shrink: float
 
@@ -384,6 +386,10 @@ class _Problem:
         x_bound = xb.min(axis=1) if xb.shape[1] else np.full(len(a), np.inf)
         return x_bound, (a[:, ~pure], b[:, ~pure], c[:, ~pure])
 
+    def point_rows(self, general: Sequence[Rows]) -> tuple[NDArray, tuple[NDArray, NDArray, NDArray]]:
+        """The constraints' rows at one path position split as the grid's: ``x_bound`` (1,) and ``(a, b, c)``."""
+        return self._split(*_stack(general, 1))
+
     def point(self, force: ForceRows, general: Sequence[Rows], k: int) -> _Problem:
         """The one-stage problem from a path position (its rows ``force``, ``general`` at one point) to
         gridpoint ``k``; its ``ds`` is set by the caller."""
@@ -391,8 +397,7 @@ class _Problem:
         out.ds, out.scheme, out.x_cap, out.pure = self.ds[:1], self.scheme, self.x_cap, self.pure
         out.force = ForceRows(*(np.concatenate([getattr(force, f), getattr(self.force, f)[k:k + 1]])
                                 for f in ("A", "alpha", "beta", "centre", "half_width", "static")))
-        a, b, c = _stack(general, 1)
-        xb, (ga, gb, gc) = self._split(a, b, c)
+        xb, (ga, gb, gc) = self.point_rows(general)
         out.x_bound = np.append(xb, self.x_bound[k])
         out.general = (np.concatenate([ga, self.general[0][k:k + 1]]), np.concatenate([gb, self.general[1][k:k + 1]]),
                        np.concatenate([gc, self.general[2][k:k + 1]]))
@@ -581,6 +586,25 @@ def _meet_ends(x: NDArray, hi: NDArray, x_start: float, x_end: float, problem: _
     return x
 
 
+def _solve_once(problem: _Problem, shrink: float, x_start: float, x_end: float, dyn: PathDynamics, mech: Mechanism,
+                whose: str) -> tuple[NDArray, NDArray, StageRows, NDArray]:
+    """One solve at ``shrink``: x, hi, the stage rows and bounds; the errors of an infeasible start, end or
+    standstill (a SolverError asking for more gridpoints when only the shrink made it so)."""
+    x, hi, st, S = problem.solve(shrink, x_start=x_start, x_end=x_end)
+    try:
+        x = _meet_ends(x, hi, x_start, x_end, problem, st, S, dyn, mech)
+    except EndSpeedError as exc:
+        if shrink == 0.0:
+            raise
+        raise _coarse(len(dyn.s), shrink, whose, exc) from exc
+    x, stuck = _stuck(x, dyn, mech)
+    if stuck is not None:
+        if shrink == 0.0:
+            raise stuck
+        raise _coarse(len(dyn.s), shrink, whose, stuck)
+    return x, hi, st, S
+
+
 def _coarse(grid_size: int, shrink: float, whose: str, exc: Exception | None = None) -> SolverError:
     cause = f" ({' '.join(str(exc).split())})" if exc is not None else ""
     return SolverError(f"the grid of {grid_size} gridpoints is too coarse for this path: between the gridpoints the "
@@ -682,7 +706,8 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
 
     dyn = path_dynamics(path, mech, s)
     t1 = time.perf_counter()
-    rows = ForceConstraint(plan.lower, plan.upper).rows(dyn)
+    force = ForceConstraint(plan.lower, plan.upper)
+    rows = force.rows(dyn)
     general = [c.rows(dyn, mech) for c in cons]
     problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap)
     t_rows = time.perf_counter() - t1
@@ -698,21 +723,10 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         with progress_bar(3 * K if verify else 2 * K, desc=f"time-optimal solve {iterations}", progress=progress,
                           unit="stage") as bar:
             t1 = time.perf_counter()
-            x, hi, st, S = problem.solve(shrink, x_start=x_start, x_end=x_end)
+            x, hi, st, S = _solve_once(problem, shrink, x_start, x_end, dyn, mech, whose)
             bar.update(2 * K)
-            try:
-                x = _meet_ends(x, hi, x_start, x_end, problem, st, S, dyn, mech)
-            except EndSpeedError as exc:
-                if shrink == 0.0:
-                    raise
-                raise _coarse(len(s), shrink, whose, exc) from exc
-            x, stuck = _stuck(x, dyn, mech)
             t2 = time.perf_counter()
             t_reach += t2 - t1
-            if stuck is not None:
-                if shrink == 0.0:
-                    raise stuck
-                raise _coarse(len(s), shrink, whose, stuck)
             law = PhasePlaneLaw(s, x)
             if not verify:
                 break
@@ -732,5 +746,6 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         iterations=iterations, scheme=scheme, dynamics=dyn,
         timings={"dynamics": dyn.eval_time, "constraints": t_rows, "reachability": t_reach, "verification": t_verify},
         rows=rows, general=general, reserve=r,
-        retime_data=RetimeData(problem=problem, stages=st, S=S, split=plan, constraints=cons, shrink=shrink),
+        retime_data=RetimeData(problem=problem, stages=st, S=S, split=plan, force=force, constraints=cons,
+                               shrink=shrink),
     )
