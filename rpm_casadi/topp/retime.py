@@ -141,7 +141,9 @@ def _first_stage(base: TimeOptimalMotion, k: int, s0: float, v: float) -> float:
 
     The rows at s0 (the model evaluated there) and at gridpoint k + 1 (precomputed) are rows in u
     alone at the given x; when they leave no u (x above the controllable set at s0, or at its
-    boundary within rounding) the exact one-stage backward step decides.
+    boundary within rounding) the exact one-stage backward step decides. At s0 the bounds hold as
+    asked (no shrink: the state there is measured, not planned; the plan's own state between its
+    gridpoints meets them, not always the shrunk ones); at the gridpoints with the plan's shrink.
     """
     data = base.retime_data
     assert data is not None
@@ -154,7 +156,7 @@ def _first_stage(base: TimeOptimalMotion, k: int, s0: float, v: float) -> float:
     xb, (ga, gb, gc) = pb.point_rows(general)
     hi_next = float(base.controllable[j])
     A = [f.alpha[0], ga[0]]
-    B = [np.maximum(f.gamma(sh)[0], 0.0) - f.beta[0] * x0, (1.0 - sh) * gc[0] - gb[0] * x0]
+    B = [np.maximum(f.gamma()[0], 0.0) - f.beta[0] * x0, gc[0] - gb[0] * x0]
     if pb.scheme == "interpolation":
         F, (na, nb, nc) = pb.force, pb.general
         g1 = np.maximum(F.centre[j] + (1.0 - sh) * F.half_width[j] - F.static[j], 0.0)
@@ -165,9 +167,9 @@ def _first_stage(base: TimeOptimalMotion, k: int, s0: float, v: float) -> float:
     up, lo = a > eps, a < -eps
     u_hi = min(float(np.min(b[up] / a[up], initial=np.inf)), (hi_next - x0) / d2)
     u_lo = max(float(np.max(b[lo] / a[lo], initial=-np.inf)), -x0 / d2)
-    if u_lo <= u_hi and x0 <= (1.0 - sh) * float(xb[0]) and bool(np.all(b[~(up | lo)] >= 0.0)):
+    if u_lo <= u_hi and x0 <= float(xb[0]) and bool(np.all(b[~(up | lo)] >= 0.0)):
         return max(x0 + d2 * u_hi, 0.0)
-    one = pb.point(f, general, j)
+    one = pb.point(f, general, j, unshrink=sh)
     # At or above the controllable set's boundary: its exact upper end at s0, one backward step.
     one.ds = np.array([d2 / 2.0])
     st1, S1 = one.stages(sh)

@@ -390,17 +390,22 @@ class _Problem:
         """The constraints' rows at one path position split as the grid's: ``x_bound`` (1,) and ``(a, b, c)``."""
         return self._split(*_stack(general, 1))
 
-    def point(self, force: ForceRows, general: Sequence[Rows], k: int) -> _Problem:
+    def point(self, force: ForceRows, general: Sequence[Rows], k: int, *, unshrink: float = 0.0) -> _Problem:
         """The one-stage problem from a path position (its rows ``force``, ``general`` at one point) to
-        gridpoint ``k``; its ``ds`` is set by the caller."""
+        gridpoint ``k``; its ``ds`` is set by the caller. ``unshrink``: the point's rows are scaled so that
+        at that shrink they are its rows unshrunk (the bounds as asked hold there)."""
         out = object.__new__(_Problem)
         out.ds, out.scheme, out.x_cap, out.pure = self.ds[:1], self.scheme, self.x_cap, self.pure
+        grow = 1.0 / (1.0 - unshrink)
+        # gamma(shrink) = centre + (1 - shrink) h - static: with h grown by 1 / (1 - shrink) it is gamma(0).
+        force = ForceRows(A=force.A, alpha=force.alpha, beta=force.beta, centre=force.centre,
+                          half_width=grow * force.half_width, static=force.static)
         out.force = ForceRows(*(np.concatenate([getattr(force, f), getattr(self.force, f)[k:k + 1]])
                                 for f in ("A", "alpha", "beta", "centre", "half_width", "static")))
         xb, (ga, gb, gc) = self.point_rows(general)
-        out.x_bound = np.append(xb, self.x_bound[k])
+        out.x_bound = np.append(grow * xb, self.x_bound[k])
         out.general = (np.concatenate([ga, self.general[0][k:k + 1]]), np.concatenate([gb, self.general[1][k:k + 1]]),
-                       np.concatenate([gc, self.general[2][k:k + 1]]))
+                       np.concatenate([grow * gc, self.general[2][k:k + 1]]))
         return out
 
     def stages(self, shrink: float) -> tuple[StageRows, NDArray]:
