@@ -12,6 +12,12 @@ Both on the 1R2T paper pose with the bounded ``exact`` split (bounds not active)
 
 Printed: the best (of ``--repeat``) per-call CPU time [us]. Times are the machine's; nothing
 here is asserted.
+
+``retime`` section (:func:`retime_section`): ``rc.retime`` of a time-optimal plan (1R2T spline,
+bounds -3..3 N, the default core) at 200 and 1000 gridpoints, from s = 0.3 at 0.9 of the plan's
+speed there: the median CPU time of ``--retime-calls`` calls, against a full ``rc.time_optimal``
+on the same remainder (the retimed motion's path and gridpoints, the same start and end speeds),
+with and without its verification, in the same process.
 """
 
 from __future__ import annotations
@@ -23,6 +29,11 @@ import sys
 sys.path.insert(0, os.path.dirname(__file__))
 from common import best_cpu, machine  # noqa: E402
 
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import rpm_casadi as rc  # noqa: E402
 from rpm_casadi import ForceController, ForceSplit, TrackingController  # noqa: E402
 
 
@@ -33,10 +44,44 @@ def per_call(fn, calls: int, repeat: int) -> float:
     return best_cpu(loop, repeat) / calls * 1e6
 
 
+def _median_cpu(fn, calls: int) -> float:
+    """Median process CPU time of ``calls`` calls [s] (steadier than wall time on a shared machine)."""
+    times = []
+    for _ in range(calls):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return float(np.median(times))
+
+
+def retime_section(calls: int = 500) -> None:
+    """Print rc.retime's median time at 200 and 1000 gridpoints against a full time_optimal of the remainder."""
+    path = rc.SplinePath([[0.17, -0.03, 0.25], [0.10, -0.01, 0.245], [0.0, 0.0, 0.23]], mode="1R2T")
+    split = ForceSplit("exact", fmin=-3.0, fmax=3.0)
+    mech = rc.Mechanism("1R2T")
+    print(f"retime (1R2T spline, bounds -3..3, from s = 0.3 at 0.9 of the plan's speed; median of {calls} calls)")
+    for grid in (200, 1000):
+        plan = rc.time_optimal(path, mech, split=split, grid=grid)
+        s = 0.3 + 0.37 / (grid - 1)  # between gridpoints: the model is evaluated at s
+        sd = 0.9 * float(np.sqrt(plan.law.at_s(s)[0]))
+        r = rc.retime(plan, 0.0, s=s, sd=sd)
+        t_r = _median_cpu(lambda: rc.retime(plan, 0.0, s=s, sd=sd), calls)
+        L = 1.0 - s
+        kw = dict(split=split, grid=(r.gridpoints - s) / L, sd_start=sd / L, sd_end=plan.sd_end / L)
+        full = rc.time_optimal(r.path, mech, **kw)
+        n = max(5, calls // 50)
+        t_f = _median_cpu(lambda: rc.time_optimal(r.path, mech, **kw), n)
+        t_nv = _median_cpu(lambda: rc.time_optimal(r.path, mech, verify=False, **kw), n)
+        print(f"  {grid:5d} gridpoints ({len(r.gridpoints)} left): retime {t_r * 1e6:8.1f} us; time_optimal of the "
+              f"remainder {t_f * 1e3:7.2f} ms ({t_f / t_r:5.1f} x), without verification {t_nv * 1e3:7.2f} ms "
+              f"({t_nv / t_r:5.1f} x); durations {r.duration:.6f} s and {full.duration:.6f} s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=20000)
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--retime-calls", type=int, default=500)
     a = ap.parse_args()
     pose = [0.1, 0.0, 0.25]
     split = ForceSplit("exact", fmin=-3000, fmax=3000)
@@ -56,6 +101,7 @@ def main() -> None:
     print(f"ForceController.step()               {t_fc:7.2f} us")
     print(f"TrackingController.step()            {t_tc:7.2f} us  ({t_tc / t_fc:.2f} x)")
     print(f"TrackingController.step(), saturated {t_sat:7.2f} us  (scale {sat.scale:.4f})")
+    retime_section(a.retime_calls)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,15 @@ import pytest
 
 from rpm_casadi import ForceSplit, InfeasibleError, InputError, Mechanism, MotionLike
 from rpm_casadi.drives import Drive, Drives
-from rpm_casadi.topp import ActuatorAcceleration, ActuatorSpeed, DriveLimits, EndSpeedError, time_optimal
+from rpm_casadi.topp import (
+    ActuatorAcceleration,
+    ActuatorSpeed,
+    DriveLimits,
+    EndSpeedError,
+    actuator_accelerations,
+    drive_time_optimal,
+    time_optimal,
+)
 from rpm_casadi.trajectories import SplinePath
 
 PATH = SplinePath([[0.17, -0.03, 0.25], [0.10, -0.01, 0.245], [0.0, 0.0, 0.23]], mode="1R2T")
@@ -96,7 +104,6 @@ def test_reserve_keeps_a_share_of_every_force_and_acceleration_bound_free(mech, 
     traj = m.sample(7 * GRID / m.duration)  # ~7 samples per grid interval, off the gridpoints
     assert forces_within(mech, traj, [-2.4] * 4, [2.4] * 4)
     assert not forces_within(mech, traj, [-2.3] * 4, [2.3] * 4)  # the reserved bounds are used, not more
-    from rpm_casadi.topp import actuator_accelerations
     acc = actuator_accelerations(mech, traj.q, qd=traj.qd, qdd=traj.qdd)
     assert np.abs(acc).max() <= 0.8 * amax * (1 + 1e-9)
     with pytest.raises(InputError, match="reserve"):
@@ -112,3 +119,19 @@ def test_drive_limits_reserved_derate_the_peak_torques():
     assert np.allclose(half.drives.peak, 1.0) and np.allclose(half.drives.w_max, dr.w_max)
     assert half.x_ref is lim.x_ref and lim.reserved(0.0) is lim
     assert ActuatorSpeed(1.0).reserved(0.5).vmax.tolist() == [1.0] * 4  # speeds are not feedback
+
+
+def test_drive_time_optimal_takes_reserve_and_end_speeds(mech):
+    """reserve= derates every peak torque: the same as drives derated by hand (and an unbounded box)."""
+    kw = dict(efficiency=0.9, rotor_inertia=2e-5, viscous=3e-4, coulomb=0.02, rated_torque=0.2, max_speed=150.0,
+              corner_speed=40.0)
+
+    def drives(peak):
+        return Drives([Drive(ratio=628.3, peak_torque=peak, **kw)] * 3 + [Drive(ratio=20.0, peak_torque=peak, **kw)])
+
+    opts = dict(grid=40, verify=False)
+    got = drive_time_optimal(PATH, mech, drives(0.4), reserve=0.25, sd_start=0.5, **opts)
+    ref = drive_time_optimal(PATH, mech, drives(0.3), sd_start=0.5, **opts)
+    assert got.motion.sd_start == 0.5 and got.motion.reserve == 0.25
+    assert got.motion.duration == pytest.approx(ref.motion.duration, rel=1e-9)
+    assert got.motion.duration > drive_time_optimal(PATH, mech, drives(0.4), sd_start=0.5, **opts).motion.duration
