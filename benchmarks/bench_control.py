@@ -23,15 +23,15 @@ with and without its verification, in the same process.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
+import time
+
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 from common import best_cpu, machine  # noqa: E402
-
-import time  # noqa: E402
-
-import numpy as np  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
 from rpm_casadi import ForceController, ForceSplit, TrackingController  # noqa: E402
@@ -54,6 +54,23 @@ def _median_cpu(fn, calls: int) -> float:
     return float(np.median(times))
 
 
+def _retime_row(path, mech, split, grid: int, calls: int) -> str:
+    plan = rc.time_optimal(path, mech, split=split, grid=grid)
+    s = 0.3 + 0.37 / (grid - 1)  # between gridpoints: the model is evaluated at s
+    sd = 0.9 * float(np.sqrt(plan.law.at_s(s)[0]))
+    r = rc.retime(plan, 0.0, s=s, sd=sd)
+    t_r = _median_cpu(functools.partial(rc.retime, plan, 0.0, s=s, sd=sd), calls)
+    L = 1.0 - s
+    kw = dict(split=split, grid=(r.gridpoints - s) / L, sd_start=sd / L, sd_end=plan.sd_end / L)
+    full = rc.time_optimal(r.path, mech, **kw)
+    n = max(5, calls // 50)
+    t_f = _median_cpu(functools.partial(rc.time_optimal, r.path, mech, **kw), n)
+    t_nv = _median_cpu(functools.partial(rc.time_optimal, r.path, mech, verify=False, **kw), n)
+    return (f"  {grid:5d} gridpoints ({len(r.gridpoints)} left): retime {t_r * 1e6:8.1f} us; time_optimal of the "
+            f"remainder {t_f * 1e3:7.2f} ms ({t_f / t_r:5.1f} x), without verification {t_nv * 1e3:7.2f} ms "
+            f"({t_nv / t_r:5.1f} x); durations {r.duration:.6f} s and {full.duration:.6f} s")
+
+
 def retime_section(calls: int = 500) -> None:
     """Print rc.retime's median time at 200 and 1000 gridpoints against a full time_optimal of the remainder."""
     path = rc.SplinePath([[0.17, -0.03, 0.25], [0.10, -0.01, 0.245], [0.0, 0.0, 0.23]], mode="1R2T")
@@ -61,20 +78,7 @@ def retime_section(calls: int = 500) -> None:
     mech = rc.Mechanism("1R2T")
     print(f"retime (1R2T spline, bounds -3..3, from s = 0.3 at 0.9 of the plan's speed; median of {calls} calls)")
     for grid in (200, 1000):
-        plan = rc.time_optimal(path, mech, split=split, grid=grid)
-        s = 0.3 + 0.37 / (grid - 1)  # between gridpoints: the model is evaluated at s
-        sd = 0.9 * float(np.sqrt(plan.law.at_s(s)[0]))
-        r = rc.retime(plan, 0.0, s=s, sd=sd)
-        t_r = _median_cpu(lambda: rc.retime(plan, 0.0, s=s, sd=sd), calls)
-        L = 1.0 - s
-        kw = dict(split=split, grid=(r.gridpoints - s) / L, sd_start=sd / L, sd_end=plan.sd_end / L)
-        full = rc.time_optimal(r.path, mech, **kw)
-        n = max(5, calls // 50)
-        t_f = _median_cpu(lambda: rc.time_optimal(r.path, mech, **kw), n)
-        t_nv = _median_cpu(lambda: rc.time_optimal(r.path, mech, verify=False, **kw), n)
-        print(f"  {grid:5d} gridpoints ({len(r.gridpoints)} left): retime {t_r * 1e6:8.1f} us; time_optimal of the "
-              f"remainder {t_f * 1e3:7.2f} ms ({t_f / t_r:5.1f} x), without verification {t_nv * 1e3:7.2f} ms "
-              f"({t_nv / t_r:5.1f} x); durations {r.duration:.6f} s and {full.duration:.6f} s")
+        print(_retime_row(path, mech, split, grid, calls))
 
 
 def main() -> None:
