@@ -15,7 +15,8 @@ here is asserted.
 
 ``retime`` section (:func:`retime_section`): ``rc.retime`` of a time-optimal plan (1R2T spline,
 bounds -3..3 N, the default core) at 200 and 1000 gridpoints, from s = 0.3 at 0.9 of the plan's
-speed there: the median CPU time of ``--retime-calls`` calls, against a full ``rc.time_optimal``
+speed there (and from the gridpoint before, where the model is not evaluated): the median CPU
+time of ``--retime-calls`` calls, against a full ``rc.time_optimal``
 on the same remainder (the retimed motion's path and gridpoints, the same start and end speeds),
 with and without its verification, in the same process.
 """
@@ -60,13 +61,16 @@ def _retime_row(path, mech, split, grid: int, calls: int) -> str:
     sd = 0.9 * float(np.sqrt(plan.law.at_s(s)[0]))
     r = rc.retime(plan, 0.0, s=s, sd=sd)
     t_r = _median_cpu(functools.partial(rc.retime, plan, 0.0, s=s, sd=sd), calls)
+    k = int(np.searchsorted(plan.gridpoints, s)) - 1  # the gridpoint before s: no model evaluation
+    t_g = _median_cpu(functools.partial(rc.retime, plan, 0.0, s=float(plan.gridpoints[k]), sd=sd), calls)
     L = 1.0 - s
     kw = dict(split=split, grid=(r.gridpoints - s) / L, sd_start=sd / L, sd_end=plan.sd_end / L)
     full = rc.time_optimal(r.path, mech, **kw)
     n = max(5, calls // 50)
     t_f = _median_cpu(functools.partial(rc.time_optimal, r.path, mech, **kw), n)
     t_nv = _median_cpu(functools.partial(rc.time_optimal, r.path, mech, verify=False, **kw), n)
-    return (f"  {grid:5d} gridpoints ({len(r.gridpoints)} left): retime {t_r * 1e6:8.1f} us; time_optimal of the "
+    return (f"  {grid:5d} gridpoints ({len(r.gridpoints)} left): retime {t_r * 1e6:8.1f} us (from a gridpoint "
+            f"{t_g * 1e6:6.1f} us); time_optimal of the "
             f"remainder {t_f * 1e3:7.2f} ms ({t_f / t_r:5.1f} x), without verification {t_nv * 1e3:7.2f} ms "
             f"({t_nv / t_r:5.1f} x); durations {r.duration:.6f} s and {full.duration:.6f} s")
 
