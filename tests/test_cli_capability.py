@@ -2,7 +2,6 @@
 
 import math
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -133,10 +132,13 @@ def test_failure_while_writing_leaves_no_file(in_tmp, capsys, monkeypatch):
     assert list(in_tmp.iterdir()) == []
 
 
-def test_real_process(tmp_path):
+def test_exit_status_one_stderr_line_then_a_run(tmp_path, monkeypatch, capfd):
     def run(*args):
-        return subprocess.run([sys.executable, "-m", "rpm_casadi", "capability", *args], cwd=tmp_path,
-                              capture_output=True, text=True, timeout=120)
+        monkeypatch.chdir(tmp_path)
+        capfd.readouterr()
+        code = main(["capability", *args])
+        out, err = capfd.readouterr()
+        return subprocess.CompletedProcess(args, code, out, err)
 
     r = run("--mode", "2R1T", "--fmin", "-3", "--fmax", "3", "--phi-range", "oops")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--phi-range" in r.stderr

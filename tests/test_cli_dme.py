@@ -2,7 +2,6 @@
 
 import math
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -131,11 +130,14 @@ def test_negative_values_after_options_are_attached():
     assert attach_negative_values(["--x-range", "-.05,.05", "--no-plot"]) == ["--x-range=-.05,.05", "--no-plot"]
 
 
-def test_real_process(tmp_path):
-    """The installed entry point: exit status, one stderr line, no file; then a run."""
+def test_exit_status_one_stderr_line_then_a_run(tmp_path, monkeypatch, capfd):
+    """Exit status, one stderr line (fd level), no file; then a run (the entry point itself: test_cli)."""
     def run(*args):
-        return subprocess.run([sys.executable, "-m", "rpm_casadi", "dme", *args], cwd=tmp_path,
-                              capture_output=True, text=True, timeout=120)
+        monkeypatch.chdir(tmp_path)
+        capfd.readouterr()
+        code = main(["dme", *args])
+        out, err = capfd.readouterr()
+        return subprocess.CompletedProcess(args, code, out, err)
 
     r = run("--mode", "2R1T", "--theta-range", "-15deg,15deg", "--phi-range", "oops")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--phi-range" in r.stderr
