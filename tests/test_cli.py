@@ -5,7 +5,6 @@ import dataclasses
 import io
 import os
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -314,9 +313,11 @@ def test_messages_name_the_input(tmp_path):
     assert list(tmp_path.glob("forces*")) == []
 
 
-def test_plot_to_standard_output_is_named_in_the_wrote_line(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "rpm_casadi", "solve", "--mode", "1R2T", "--rate", "20",
-                        "--out", "a.csv", "--plot", "-"], cwd=tmp_path, capture_output=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith(b"\x89PNG")
-    assert "wrote a.csv, standard output" in r.stderr.decode()
+def test_plot_to_standard_output_is_named_in_the_wrote_line(tmp_path, monkeypatch, capfdbinary):
+    from rpm_casadi.cli.main import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["solve", "--mode", "1R2T", "--rate", "20", "--out", "a.csv", "--plot", "-"]) == 0
+    out, err = capfdbinary.readouterr()
+    assert out.startswith(b"\x89PNG")
+    assert "wrote a.csv, standard output" in err.decode()
