@@ -60,3 +60,26 @@ def pytest_unconfigure(config):
     else:
         os.environ[_CACHE_ENV] = previous
     shutil.rmtree(folder, ignore_errors=True)
+
+
+@pytest.fixture
+def run_cli(monkeypatch, capfd):
+    """``run_cli(args, cwd)``: the CLI's ``main(args)`` in this process, in folder ``cwd``: a
+    ``subprocess.CompletedProcess`` with its exit status and what it wrote to the file descriptors
+    1 and 2 (so ``--out /dev/stdout`` is seen too). For the tests where no real process matters
+    (signals, pipes, memory limits and fresh caches start their own)."""
+    import subprocess
+
+    from rpm_casadi.cli.main import main
+
+    def call(args, cwd):
+        monkeypatch.chdir(cwd)
+        capfd.readouterr()
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:  # usage errors found by argparse itself
+            code = exc.code
+        out, err = capfd.readouterr()
+        return subprocess.CompletedProcess(list(args), code, out, err)
+
+    return call

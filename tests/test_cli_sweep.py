@@ -22,23 +22,10 @@ SMALL = ["--vary", "a=85mm:95mm:3", "--vary", "L=0.32,0.34", "--rate", "20"]
 
 
 @pytest.fixture
-def run(monkeypatch, capfd):
-    """``run(args, cwd)``: ``main(["sweep", *args])`` in this process, in folder ``cwd``, with its exit status and
-    what it wrote to the file descriptors 1 and 2, like subprocess.run (no process needed: Ctrl-C and the Dask
-    cluster below start their own)."""
-
-    def call(args, cwd):
-        monkeypatch.chdir(cwd)
-        monkeypatch.setenv("RPM_CASADI_COMPILE", "0")
-        capfd.readouterr()
-        try:
-            code = main(["sweep", *[str(a) for a in args]])
-        except SystemExit as exc:
-            code = exc.code
-        out, err = capfd.readouterr()
-        return subprocess.CompletedProcess(args, code, out, err)
-
-    return call
+def run(run_cli, monkeypatch):
+    """``run(args, cwd)``: ``sweep`` in this process (conftest's run_cli)."""
+    monkeypatch.setenv("RPM_CASADI_COMPILE", "0")
+    return lambda args, cwd: run_cli(["sweep", *args], cwd)
 
 
 def test_serial_sweep_writes_rows_and_summary(tmp_path, run):

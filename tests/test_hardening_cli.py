@@ -24,22 +24,8 @@ def run_process(args, cwd, timeout=120, **kw):
 
 
 @pytest.fixture
-def run(monkeypatch, capfd):
-    """``run(args, cwd)``: the CLI's ``main(args)`` in this process, in folder ``cwd``, with its exit status and
-    what it wrote to the file descriptors 1 and 2 (so ``--out /dev/stdout`` is seen too), like subprocess.run."""
-    from rpm_casadi.cli.main import main
-
-    def call(args, cwd):
-        monkeypatch.chdir(cwd)
-        capfd.readouterr()
-        try:
-            code = main([str(a) for a in args])
-        except SystemExit as exc:  # usage errors found by argparse itself
-            code = exc.code
-        out, err = capfd.readouterr()
-        return subprocess.CompletedProcess(args, code, out, err)
-
-    return call
+def run(run_cli):
+    return run_cli
 
 
 def _limit_memory():

@@ -1,8 +1,5 @@
 """Bad input gets a package error naming what is wrong, never a traceback or a silent NaN."""
 
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -23,12 +20,10 @@ def test_non_utf8_parameter_file_names_file_and_offset(tmp_path):
     assert "byte 20" in msg  # offset of the first invalid byte, 0-based
 
 
-def test_non_utf8_parameter_file_cli_exit_2(tmp_path):
+def test_non_utf8_parameter_file_cli_exit_2(tmp_path, run_cli):
     f = tmp_path / "bad.toml"
     f.write_bytes(b"\xc3\x28 = 1\n")
-    env = dict(os.environ, PYTHONPATH=os.getcwd())
-    r = subprocess.run([sys.executable, "-m", "rpm_casadi", "solve", "--params", str(f)],
-                       capture_output=True, text=True, cwd=tmp_path, env=env)
+    r = run_cli(["solve", "--params", str(f)], tmp_path)
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and "byte 0" in r.stderr
 
@@ -114,11 +109,9 @@ def test_solve_trajectory_at_the_base_names_the_limb():
         rc.solve_trajectory("1R2T", motion.sample(50))
 
 
-def test_cli_start_at_the_base_names_the_limb(tmp_path):
-    env = dict(os.environ, PYTHONPATH=os.getcwd())
-    r = subprocess.run([sys.executable, "-m", "rpm_casadi", "solve", "--mode", "1R2T", "--start", "theta=0,x=0,z=0",
-                        "--end", "theta=0,x=0,z=230mm", "--out", "f.csv", "--no-compile"],
-                       capture_output=True, text=True, cwd=tmp_path, env=env)
+def test_cli_start_at_the_base_names_the_limb(tmp_path, run_cli):
+    r = run_cli(["solve", "--mode", "1R2T", "--start", "theta=0,x=0,z=0", "--end", "theta=0,x=0,z=230mm",
+                 "--out", "f.csv", "--no-compile"], tmp_path)
     assert r.returncode != 0
     assert "limb 3" in r.stderr and "nan" not in r.stderr.lower(), r.stderr
 

@@ -6,7 +6,6 @@ path, forward kinematics, the CLI) is shown to reject a pose just outside a tigh
 """
 
 import math
-import subprocess
 import sys
 
 import numpy as np
@@ -147,11 +146,12 @@ def test_limit_parameters_are_validated():
 CMD = [sys.executable, "-m", "rpm_casadi"]
 
 
-def _run(args, cwd):
-    return subprocess.run([*CMD, *args], cwd=cwd, capture_output=True, text=True, timeout=120, check=False)
+@pytest.fixture
+def _run(run_cli):
+    return run_cli
 
 
-def test_cli_solve_start_below_the_base_names_the_limit(tmp_path):
+def test_cli_solve_start_below_the_base_names_the_limit(tmp_path, _run):
     r = _run(["solve", "--mode", "1R2T", "--start", "theta=0,x=0,z=-10mm", "--end", "theta=0,x=0,z=230mm",
               "--out", "x.csv", "--no-plot"], tmp_path)
     assert r.returncode == 1 and "Traceback" not in r.stderr
@@ -159,7 +159,7 @@ def test_cli_solve_start_below_the_base_names_the_limit(tmp_path):
     assert not (tmp_path / "x.csv").exists()
 
 
-def test_a_toml_with_tightened_limits_is_honoured_and_round_trips(tmp_path):
+def test_a_toml_with_tightened_limits_is_honoured_and_round_trips(tmp_path, _run):
     p = P.replace(d4_range=(-5 * DEG, 5 * DEG), d1_range=(0.2, 0.45),
                   platform_joint_range=((0.0, 1.2), (0.1, 1.3), (0.0, 1.4)))
     (tmp_path / "tight.toml").write_text(p.to_toml())
