@@ -87,7 +87,7 @@ if TYPE_CHECKING:
     from .optimal import IpoptOptions, OptimalMotion, OptimalPhase, OptimalProblem, Refinement, optimize
     from .simulation import SimulatedMotion, simulate
     from .sweep import Execution, SweepOptions, sweep
-    from .topp import TimeOptimalMotion, time_optimal
+    from .topp import SmoothTimeOptimalMotion, TimeOptimalMotion, smooth_time_optimal, time_optimal
     from .verification.mujoco_check import verify_mujoco
     from .visualization import animate, plot_pose, pose_points
 
@@ -105,6 +105,7 @@ _LAZY = {
     "TrackResult": "control",
     "SimulatedMotion": "simulation", "simulate": "simulation",
     "TimeOptimalMotion": "topp", "time_optimal": "topp",
+    "SmoothTimeOptimalMotion": "topp", "smooth_time_optimal": "topp",
     "sweep": "sweep", "SweepOptions": "sweep", "Execution": "sweep", "Grid": "analysis",
     "OptimalMotion": "optimal", "OptimalPhase": "optimal", "optimize": "optimal", "OptimalProblem": "optimal",
     "IpoptOptions": "optimal", "Refinement": "optimal",
@@ -141,6 +142,8 @@ __all__ = [
     "distribute", "distribute_state", "dme_indices", "dme_map", "get_mode", "load_parameters", "min_duration",
     "optimize", "paper_motion", "paper_scenario", "plot_pose", "pose_points", "quintic", "simulate",
     "solve_trajectories", "solve_trajectory", "sweep", "time_optimal",
+    # smooth time-optimal motion (force-rate and jerk bounds)
+    "SmoothTimeOptimalMotion", "smooth_time_optimal",
     # closed-loop tracking
     "PlantSetup", "TrackResult", "TrackingController", "track",
     # MJCF and URDF export, the MuJoCo check

@@ -45,8 +45,12 @@ from .limits import BYTES_PER_SAMPLE, check_memory, check_samples, sample_count
 from .motion_files import load_path, load_trajectory
 from .outputs import add_motion_options, add_output_options, check_outputs, load_params, write_outputs
 from .time_optimal_run import (
+    add_smooth_options,
     check_grid_option,
     size_time_optimal,
+    smooth_report,
+    smooth_requested,
+    smooth_solutions,
     solve_time_optimal,
     time_optimal_paths,
     time_optimal_report,
@@ -95,6 +99,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "for d4) or four, e.g. 0.2,0.2,0.2,90deg/s")
     p.add_argument("--grid", type=int, metavar="N", help="with --time-optimal: gridpoints along each path "
                                                          "(default 1000; 3 to 200000)")
+    add_smooth_options(p)
     p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (positive; default 1,1,1,1)")
     p.add_argument("--method", metavar="NAME",
                    help="distribution method: pinv (default; exact with --time-optimal), exact, max-margin, min-max, "
@@ -145,7 +150,7 @@ def check_options(args: argparse.Namespace) -> None:
     if args.trajectory is not None and args.rate is not None:
         raise InputError("--trajectory is solved at the file's own sample times; --rate does not apply "
                          "(resample the file to change them)")
-    for name in ("vmax", "grid"):
+    for name in ("vmax", "grid", "force_rate", "jerk"):
         if _given(args, name) and not args.time_optimal:
             raise InputError(f"--{name} needs --time-optimal")
     if args.time_optimal and (args.fmin is None or args.fmax is None) and args.drives is None:
@@ -436,10 +441,18 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     size_time_optimal(motions, args.rate)
     t0, core0 = time.perf_counter(), _core_seconds(args)
     solutions = _solve_samples(args, [m.sample(args.rate) for m in motions], params, split)
+    smooth = smooth_requested(args)  # the smooth law (--force-rate, --jerk): its own split of the forces
+    if smooth:
+        solutions = smooth_solutions(motions, solutions)
     elapsed = time.perf_counter() - t0 - (_core_seconds(args) - core0)
-    saturated = [m.saturated_spans() for m in motions]
+    saturated = None if smooth else [m.saturated_spans() for m in motions]
 
     def figure(tmp: str, f: str) -> None:
+        if smooth:
+            from ..plotting.smooth import render_smooth
+
+            render_smooth(motions, tmp, fmt=f)
+            return
         from ..plotting.forces import render_forces
 
         render_forces(solutions, tmp, fmt=f, saturated=saturated)
@@ -447,7 +460,7 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     def phase_figure(tmp: str, f: str) -> None:
         from ..plotting.phase import render_phase
 
-        render_phase(motions, tmp, fmt=f)
+        render_phase([m.bang_bang for m in motions] if smooth else motions, tmp, fmt=f)
 
     wrote = write_outputs(args, lambda: _csv_text(args, solutions, params), figure, fmt,
                           more=[] if fmt is None else [(_phase_plot_path(args.plot), phase_figure)])
@@ -458,7 +471,9 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     else:
         eq = "37" if mode == "1R2T" else "38"
         what = f"{mode} {'segment' if args.start else f'paper motion (Eq. {eq})'}, time-optimal"
-    print(time_optimal_report(motions, seconds))
+    if smooth:
+        what += ", smooth (bounded force rate / jerk; forces: the law's own split)"
+    print(smooth_report(motions, seconds) if smooth else time_optimal_report(motions, seconds))
     print(summary(solutions, _headline(args, what, solutions, split, elapsed)))
     _print_sizing(args, solutions, params)
     print(wrote)

@@ -4,7 +4,8 @@ As in toppra, three separate things: the path (:mod:`rpm_casadi.trajectories.pat
 constraints (:mod:`.constraints`: the force zonotope of ``split``, always in, and the composable
 :class:`ActuatorSpeed`, :class:`ActuatorAcceleration`, :class:`PlatformSpeed`,
 :class:`PathConstraint`) and the algorithm (:mod:`.reachability`). :func:`time_optimal` puts them
-together and returns a :class:`TimeOptimalMotion`.
+together and returns a :class:`TimeOptimalMotion`; :func:`smooth_time_optimal` (:mod:`.smooth`) adds
+bounds on the force rates and the actuator jerks.
 """
 
 from .constraints import (
@@ -29,10 +30,21 @@ from .reachability import (
     stage_rows,
     static_bounds,
 )
+from .smooth import (
+    DEFAULT_SMOOTH_GRID,
+    MAX_SMOOTH_GRID,
+    JerkLaw,
+    SmoothBounds,
+    SmoothCheck,
+    SmoothTimeOptimalMotion,
+    smooth_time_optimal,
+)
 from .solve import BYTES_PER_GRIDPOINT, DEFAULT_GRID, MAX_GRID, MIN_GRID, TimeOptimalMotion, check_grid, time_optimal
 
 __all__ = [
     "ActuatorAcceleration", "ActuatorSpeed", "BYTES_PER_GRIDPOINT", "Constraint", "DEFAULT_GRID", "DriveLimits",
+    "DEFAULT_SMOOTH_GRID", "JerkLaw", "MAX_SMOOTH_GRID", "SmoothBounds", "SmoothCheck", "SmoothTimeOptimalMotion",
+    "smooth_time_optimal",
     "DriveTimeOptimal", "ForceConstraint", "ForceRows", "MAX_GRID", "MIN_GRID", "PathConstraint", "PathDynamics",
     "PathSamples", "PlatformSpeed", "Rows", "StageRows", "TimeOptimalMotion", "actuator_accelerations",
     "backward_pass", "check_grid", "drive_time_optimal", "forward_pass", "max_velocity_curve", "path_dynamics",
