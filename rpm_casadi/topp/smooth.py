@@ -56,7 +56,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..distribution.force_split import ForceSplit, SplitLike
+from ..distribution.force_split import ForceSplit, SplitLike, check_reserve
 from ..errors import InputError, SolverError
 from ..logs import progress_bar
 from ..mechanism import Mechanism
@@ -158,7 +158,7 @@ class JerkLaw(TimeLaw):
         sd = np.where((tt < 0) | (tt > T), np.where(tt > T, self.sdot_grid[-1], self.sdot_grid[0]),
                       v + tau * (a + tau * j / 2))
         inside = (tt >= 0) & (tt <= T)
-        sdd = np.where(inside, a + j * tau, 0.0)
+        sdd = np.where(inside, np.where(tt == T, self.sddot_grid[-1], a + j * tau), 0.0)
         jerk = np.where(inside, j, 0.0)
         return s, sd, sdd, jerk, single
 
@@ -236,9 +236,9 @@ class SmoothTimeOptimalMotion(Motion):
     Attributes
     ----------
     mechanism : Mechanism
-    split : ForceSplit                  its bounds are the force condition
+    split : ForceSplit                  its bounds are the force condition (with the reserve taken off)
     constraints : tuple of Constraint
-    bounds : SmoothBounds               the third-order bounds asked for
+    bounds : SmoothBounds               the third-order bounds kept (those asked for, less the reserve)
     bang_bang : TimeOptimalMotion       the TOPP-RA law on the same grid (the start)
     gridpoints : array, shape (K + 1,)
     sdot_grid, sddot_grid : array, shape (K + 1,) [1/s, 1/s^2]
@@ -483,7 +483,8 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
                         constraints: Iterable[Constraint] = (), force_rate: ArrayLike | None = None,
                         jerk: ArrayLike | None = None, grid: int | ArrayLike = DEFAULT_SMOOTH_GRID,
                         bang_bang_grid: int = DEFAULT_GRID, progress: bool = False, max_iterations: int = 6,
-                        t0: float = 0.0, params: Any = None, compiled: bool | None = None) -> SmoothTimeOptimalMotion:
+                        reserve: float = 0.0, t0: float = 0.0, params: Any = None,
+                        compiled: bool | None = None) -> SmoothTimeOptimalMotion:
     """The fastest rest-to-rest motion along ``path`` with bounded force rates and actuator jerks.
 
     Every condition of :func:`time_optimal` (some split F within the bounds of ``split``, every
@@ -506,6 +507,10 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         Draw a progress bar of the solves (on a terminal only).
     max_iterations : int
         Most NLP solves (each further one with the bounds tightened after the verification).
+    reserve : float
+        Fraction in [0, 1) of every bound kept free for feedback (:meth:`ForceSplit.reserved`:
+        the force box shrinks about its centre); the force-rate and jerk bounds are scaled by
+        ``1 - reserve`` as well.
 
     Returns
     -------
@@ -523,10 +528,12 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         Bad bounds or grid, as :func:`time_optimal`.
     """
     _check_options(path, "interpolation", 8, max_iterations, 1e12)
-    fs = _finite_split(split)
+    fs = _finite_split(split).reserved(reserve)
     cons = _constraints(constraints)
-    bounds = SmoothBounds(_rates(force_rate, "force_rate", "N/s for f1-f3, N m/s for f4"),
-                          _rates(jerk, "jerk", "m/s^3 for d1-d3, rad/s^3 for d4"))
+    keep = 1.0 - check_reserve(reserve)
+    rate, jrk = (_rates(force_rate, "force_rate", "N/s for f1-f3, N m/s for f4"),
+                 _rates(jerk, "jerk", "m/s^3 for d1-d3, rad/s^3 for d4"))
+    bounds = SmoothBounds(None if rate is None else keep * rate, None if jrk is None else keep * jrk)
     if isinstance(grid, (int, np.integer)) and not isinstance(grid, bool):
         check_grid(grid)
         if grid > MAX_SMOOTH_GRID:

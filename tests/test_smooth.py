@@ -1,0 +1,179 @@
+"""The smooth time-optimal law (rc.smooth_time_optimal, solve --time-optimal --force-rate/--jerk).
+
+Every bound is checked on an independent resampling at 20 kHz: the forces against the inverse
+dynamics and the bounds, their rate by differences of the samples, the actuator jerk by second
+differences of the actuator speeds J qd (not the solver's own formulas). Small grids (the SX
+virtual machine, see conftest) keep each solve to a fraction of a second.
+"""
+
+import contextlib
+import io
+import os
+
+import numpy as np
+import pytest
+
+import rpm_casadi as rc
+from rpm_casadi.cli.main import main
+from rpm_casadi.cli.time_optimal_run import parse_force_rate, parse_jerk
+from rpm_casadi.io import read_forces_csv
+from rpm_casadi.trajectories import PAPER_POSES, SegmentPath
+
+BOUND = 3.0
+GRID = 40
+RATE = 20_000.0
+#: Excess over a rate or jerk bound accepted: differences of samples at 20 kHz (see the module doc).
+TOL = 1e-5
+
+
+@pytest.fixture(scope="module")
+def setup():
+    path = SegmentPath(*PAPER_POSES["1R2T"], mode="1R2T")
+    mech = rc.Mechanism("1R2T", compiled=False)
+    split = rc.ForceSplit("exact", fmin=-BOUND, fmax=BOUND)
+    fine = rc.time_optimal(path, mech, split=split, grid=1000)
+    return path, mech, split, fine
+
+
+@pytest.fixture(scope="module")
+def rate_limited(setup):
+    path, mech, split, _ = setup
+    return rc.smooth_time_optimal(path, mech, split=split, force_rate=100.0, grid=GRID, bang_bang_grid=300)
+
+
+@pytest.fixture(scope="module")
+def jerk_limited(setup):
+    path, mech, split, _ = setup
+    return rc.smooth_time_optimal(path, mech, split=split, jerk=[50.0, 50.0, 50.0, 200.0], grid=GRID,
+                                  bang_bang_grid=300)
+
+
+def samples(m, rate=RATE):
+    t = m.t0 + np.linspace(0.0, m.duration, int(m.duration * rate) + 1)
+    q, qd, qdd = m.evaluate(t)
+    return t, q, qd, qdd, m.mechanism.state(q, qd, qdd, base=False)
+
+
+def test_force_rate_bound_holds_at_20khz(rate_limited):
+    m = rate_limited
+    t, q, qd, qdd, st = samples(m)
+    F = m.forces(t)
+    # The forces are a split of the inverse dynamics, within the bounds.
+    assert np.allclose(np.einsum("nji,nj->ni", st.J, F), st.tau, rtol=1e-9, atol=1e-9)
+    assert np.all(np.abs(F) <= BOUND * (1 + 1e-6))
+    rate = np.abs(np.diff(F, axis=0)) / np.diff(t)[:, None]
+    assert rate.max() <= 100.0 * (1 + TOL)
+    assert rate.max() >= 0.9 * 100.0  # the bound is what limits the motion: it is reached
+    assert isinstance(m, rc.MotionLike) and m.sample(2000.0).t[-1] == pytest.approx(m.duration)
+
+
+def test_jerk_bound_holds_at_20khz(jerk_limited):
+    m = jerk_limited
+    t, q, qd, qdd, st = samples(m)
+    dt = t[1] - t[0]
+    d_dot = np.einsum("nij,nj->ni", st.J, qd)
+    jerk = np.abs(np.diff(d_dot, n=2, axis=0)) / dt**2
+    bound = np.array([50.0, 50.0, 50.0, 200.0])
+    assert np.all(jerk.max(axis=0) <= bound * (1 + 1e-3))  # second differences: rounding ~1e-7 of the bound
+    assert np.any(jerk.max(axis=0) >= 0.9 * bound)
+    F = m.forces(t)
+    assert np.all(np.abs(F) <= BOUND * (1 + 1e-6))
+
+
+def test_never_faster_than_bang_bang(setup, rate_limited, jerk_limited):
+    fine = setup[3]
+    for m in (rate_limited, jerk_limited):
+        # TOPP-RA on 1000 gridpoints is within 1e-4 of the optimum of the second-order problem.
+        assert m.duration >= fine.duration * (1 - 1e-4)
+        assert m.duration >= m.bang_bang.duration * (1 - 1e-4)
+
+
+def test_converges_to_bang_bang_as_the_rate_bound_grows(setup, rate_limited):
+    path, mech, split, fine = setup
+    K = GRID - 1
+    loose = rc.smooth_time_optimal(path, mech, split=split, force_rate=1e5, grid=GRID, bang_bang_grid=300)
+    durations = [rate_limited.duration, loose.duration]
+    assert durations[0] > durations[1]
+    gap = durations[1] / fine.duration - 1
+    # What is left is the grid's: sddot ramps over one interval at each end and at each switch (about 1.8 / K).
+    assert 0 < gap < 2.5 / K
+    assert durations[0] / fine.duration - 1 > 3 * gap  # a tight bound costs much more than the grid
+
+
+def test_zero_acceleration_and_rest_at_both_ends(rate_limited):
+    m = rate_limited
+    for t in (m.t0, m.t_end):
+        q, qd, qdd = m.evaluate(np.array([t]))
+        assert np.allclose(qd, 0.0, atol=1e-12) and np.allclose(qdd, 0.0, atol=1e-12)
+    assert m.sddot(m.t0) == 0.0 and m.sddot(m.t_end) == 0.0
+    # Continuous at the ends: the acceleration grows from zero at a finite jerk.
+    eps = 1e-5
+    jmax = float(np.max(np.abs(m.law.jerk_grid)))
+    assert abs(m.sddot(m.t0 + eps)) <= jmax * eps * (1 + 1e-9)
+    assert abs(m.sddot(m.t_end - eps)) <= jmax * eps * (1 + 1e-9)
+    # The bang-bang law starts at full acceleration: the check tells the two apart.
+    assert abs(m.bang_bang.sddot(m.bang_bang.t0)) > 1.0
+
+
+def test_bad_input(setup):
+    path, mech, split, _ = setup
+    with pytest.raises(rc.InputError, match="force_rate"):
+        rc.smooth_time_optimal(path, mech, split=split, force_rate=-1.0, grid=GRID)
+    with pytest.raises(rc.InputError, match="jerk"):
+        rc.smooth_time_optimal(path, mech, split=split, jerk=[1.0, 2.0], grid=GRID)
+    with pytest.raises(rc.InputError, match="at most"):
+        rc.smooth_time_optimal(path, mech, split=split, force_rate=100.0, grid=10_000)
+    with pytest.raises(rc.InfeasibleError):
+        rc.smooth_time_optimal(path, mech, split=rc.ForceSplit("exact", fmin=-0.1, fmax=0.1), force_rate=100.0,
+                               grid=GRID, bang_bang_grid=100)
+
+
+def test_cli_units():
+    assert np.allclose(parse_jerk("5,5000mm/s^3,5m/s^3,90deg/s^3"), [5, 5, 5, np.pi / 2])
+    assert np.allclose(parse_force_rate("100"), [100] * 4)
+    for bad in ("5deg/s^3", "1,2", "0", "-1,1,1,1"):
+        with pytest.raises(rc.InputError):
+            parse_jerk(bad)
+    with pytest.raises(rc.InputError):
+        parse_force_rate("0,1,1,1")
+
+
+def run(args, cwd):
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else 2
+    finally:
+        os.chdir(here)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_cli_force_rate(tmp_path):
+    code, out, err = run(["solve", "--time-optimal", "--mode", "1R2T", "--fmin", -BOUND, "--fmax", BOUND,
+                          "--force-rate", "100", "--grid", 30, "--rate", 4000, "--plot", "f.png"], tmp_path)
+    assert code == 0, err
+    c = read_forces_csv(tmp_path / "forces.csv")
+    F = np.column_stack([c[f"f{i}"] for i in range(1, 5)])
+    rate = np.abs(np.diff(F, axis=0)) / np.diff(c["t"])[:, None]
+    assert rate.max() <= 100.0 * (1 + TOL) and np.all(np.abs(F) <= BOUND * (1 + 1e-6))
+    assert np.all(c["feasible"] == 1)
+    assert "smooth time-optimal duration" in out and "bang-bang" in out
+    assert (tmp_path / "f.png").stat().st_size > 10_000 and (tmp_path / "f-phase.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--force-rate", "100"], "needs --time-optimal"),
+    (["--time-optimal", "--force-rate", "-5"], "positive"),
+    (["--time-optimal", "--jerk", "5m/s^3"], "takes no unit"),
+    (["--time-optimal", "--force-rate", "100", "--grid", "5000"], "at most"),
+])
+def test_cli_bad_options(tmp_path, args, text):
+    code, out, err = run(["solve", "--mode", "1R2T", "--fmin", -BOUND, "--fmax", BOUND, *args, "--no-plot"],
+                         tmp_path)
+    assert code == 2 and text in err, err
+    assert not (tmp_path / "forces.csv").exists()
