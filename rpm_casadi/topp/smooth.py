@@ -130,7 +130,7 @@ class JerkLaw(TimeLaw):
     gridpoints, sdot_grid, sddot_grid, h, times (K + 1,) [s], jerk_grid (K,) [1/s^3], duration [s]
     """
 
-    def __init__(self, gridpoints: ArrayLike, sdot: ArrayLike, sddot: ArrayLike, h: ArrayLike) -> None:
+    def __init__(self, gridpoints: ArrayLike, *, sdot: ArrayLike, sddot: ArrayLike, h: ArrayLike) -> None:
         s = np.asarray(gridpoints, dtype=float).reshape(-1)
         v, a = (np.asarray(z, dtype=float).reshape(-1) for z in (sdot, sddot))
         hh = np.asarray(h, dtype=float).reshape(-1)
@@ -562,7 +562,7 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
             if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
                 raise SolverError(f"the smooth time-optimal program found no solution (IPOPT: {status}) after "
                                   f"{iterations} solves; loosen the force-rate or jerk bounds or change the grid")
-            law = JerkLaw(s, v, a, h)
+            law = JerkLaw(s, sdot=v, sddot=a, h=h)
             motion = SmoothTimeOptimalMotion(
                 path, law, mech, t0=t0, split=fs, constraints=cons, bounds=bounds, bang_bang=bb, sigma=sigma,
                 shrink=shrink, rate_shrink=rate_shrink, check=_empty_check(), iterations=iterations,
