@@ -6,18 +6,14 @@ differences of the actuator speeds J qd (not the solver's own formulas). Small g
 virtual machine, see conftest) keep each solve to a fraction of a second.
 """
 
-import contextlib
-import io
-import os
-
 import numpy as np
 import pytest
 
 import rpm_casadi as rc
-from rpm_casadi.cli.main import main
 from rpm_casadi.cli.time_optimal_run import parse_force_rate, parse_jerk
 from rpm_casadi.io import read_forces_csv
 from rpm_casadi.trajectories import PAPER_POSES, SegmentPath
+from test_cli_time_optimal import run  # the CLI in-process, main(argv)
 
 BOUND = 3.0
 GRID = 40
@@ -138,31 +134,16 @@ def test_cli_units():
         parse_force_rate("0,1,1,1")
 
 
-def run(args, cwd):
-    out, err = io.StringIO(), io.StringIO()
-    here = os.getcwd()
-    os.chdir(cwd)
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                code = main([str(a) for a in args])
-            except SystemExit as exc:
-                code = exc.code if isinstance(exc.code, int) else 2
-    finally:
-        os.chdir(here)
-    return code, out.getvalue(), err.getvalue()
-
-
 def test_cli_force_rate(tmp_path):
-    code, out, err = run(["solve", "--time-optimal", "--mode", "1R2T", "--fmin", -BOUND, "--fmax", BOUND,
-                          "--force-rate", "100", "--grid", 30, "--rate", 4000, "--plot", "f.png"], tmp_path)
-    assert code == 0, err
+    r = run(["solve", "--time-optimal", "--mode", "1R2T", "--fmin", -BOUND, "--fmax", BOUND,
+             "--force-rate", "100", "--grid", 30, "--rate", 4000, "--plot", "f.png"], tmp_path)
+    assert r.returncode == 0, r.stderr
     c = read_forces_csv(tmp_path / "forces.csv")
     F = np.column_stack([c[f"f{i}"] for i in range(1, 5)])
     rate = np.abs(np.diff(F, axis=0)) / np.diff(c["t"])[:, None]
     assert rate.max() <= 100.0 * (1 + TOL) and np.all(np.abs(F) <= BOUND * (1 + 1e-6))
     assert np.all(c["feasible"] == 1)
-    assert "smooth time-optimal duration" in out and "bang-bang" in out
+    assert "smooth time-optimal duration" in r.stdout and "bang-bang" in r.stdout
     assert (tmp_path / "f.png").stat().st_size > 10_000 and (tmp_path / "f-phase.png").stat().st_size > 10_000
 
 
@@ -173,7 +154,6 @@ def test_cli_force_rate(tmp_path):
     (["--time-optimal", "--force-rate", "100", "--grid", "5000"], "at most"),
 ])
 def test_cli_bad_options(tmp_path, args, text):
-    code, out, err = run(["solve", "--mode", "1R2T", "--fmin", -BOUND, "--fmax", BOUND, *args, "--no-plot"],
-                         tmp_path)
-    assert code == 2 and text in err, err
+    r = run(["solve", "--mode", "1R2T", "--fmin", -BOUND, "--fmax", BOUND, *args, "--no-plot"], tmp_path)
+    assert r.returncode == 2 and text in r.stderr, r.stderr
     assert not (tmp_path / "forces.csv").exists()
