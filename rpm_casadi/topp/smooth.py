@@ -358,10 +358,17 @@ class _Program:
         d2 = actuator_accelerations(mech, dyn.q, qd=dyn.dq, qdd=dyn.ddq)
         self.d = (d1, d2, np.gradient(d2, s, axis=0, edge_order=2))
 
-    def _second_order(self, a: ca.SX, x: ca.SX, g: ca.SX, shrink: float, scale: tuple[float, float],
+    def _second_order(self, law: tuple[ca.SX, ca.SX, ca.SX, ca.SX], shrink: float, scale: tuple[float, float],
                       rows: _RowList) -> list[ca.SX]:
-        """The split's forces F_i (N,) at the gridpoints; appends their box rows and every constraint's rows."""
+        """The split's forces F_i (N,) at the gridpoints; appends their box rows and every constraint's rows.
+
+        ``law`` is (v, a, sigma, h). The constraints' rows hold at the gridpoints and at the middle
+        (in time) of every interval, with the rows of its ends averaged: a constant jerk lets
+        sdot bulge between gridpoints, and a bound on x alone (a speed) would be exceeded there.
+        """
+        v, a, g, h = law
         N = len(self.dyn.s)
+        x = v * v
         lo, hi = self.split.lower, self.split.upper
         centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         F = []
@@ -371,11 +378,16 @@ class _Program:
             F.append(Fi)
             rows.add((Fi - centre[i]) / half[i], np.full(N, -(1.0 - shrink)), np.full(N, 1.0 - shrink))
         as_, vs = scale
+        v_mid = v[:-1] + h * (3 * a[:-1] + a[1:]) / 8
+        at = ((a, x, slice(None)), ((a[:-1] + a[1:]) / 2, v_mid * v_mid, None))
         for r in self.general:
             for j in range(r.a.shape[1]):
-                sc = np.abs(r.c[:, j]) + np.abs(r.a[:, j]) * as_ + np.abs(r.b[:, j]) * vs * vs + 1e-300
-                rows.add((ca.DM(r.a[:, j]) * a + ca.DM(r.b[:, j]) * x) / ca.DM(sc), np.full(N, -np.inf),
-                         (1.0 - shrink) * r.c[:, j] / sc)
+                for uu, xx, where in at:
+                    ra, rb, rc = ((z[:, j] if where is not None else (z[:-1, j] + z[1:, j]) / 2)
+                                  for z in (r.a, r.b, r.c))
+                    sc = np.abs(rc) + np.abs(ra) * as_ + np.abs(rb) * vs * vs + 1e-300
+                    rows.add((ca.DM(ra) * uu + ca.DM(rb) * xx) / ca.DM(sc), np.full(len(sc), -np.inf),
+                             (1.0 - shrink) * rc / sc)
         return F
 
     def _third_order(self, F: list[ca.SX], v: ca.SX, a: ca.SX, h: ca.SX, rate_shrink: float, hs: float,
@@ -412,7 +424,7 @@ class _Program:
         # Collocation: exact for a constant jerk on each interval.
         rows.add((v[1:] - v[:-1] - h * (a[:-1] + a[1:]) / 2) / vs, np.zeros(K), np.zeros(K))
         rows.add((v[:-1] * h + h * h * (2 * a[:-1] + a[1:]) / 6 - ds) / ds, np.zeros(K), np.zeros(K))
-        F = self._second_order(a, v * v, g, shrink, (as_, vs), rows)
+        F = self._second_order((v, a, g, h), shrink, (as_, vs), rows)
         self._third_order(F, v, a, h, rate_shrink, hs, rows)
         lbz = np.concatenate([np.zeros(N), np.full(2 * N, -np.inf), np.full(K, 1e-6)])
         ubz = np.full(3 * N + K, np.inf)
