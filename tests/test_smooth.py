@@ -12,6 +12,7 @@ import pytest
 import rpm_casadi as rc
 from rpm_casadi.cli.time_optimal_run import parse_force_rate, parse_jerk
 from rpm_casadi.io import read_forces_csv
+from rpm_casadi.topp import ActuatorSpeed
 from rpm_casadi.trajectories import PAPER_POSES, SegmentPath
 from test_cli_time_optimal import run  # the CLI in-process, main(argv)
 
@@ -94,6 +95,21 @@ def test_converges_to_bang_bang_as_the_rate_bound_grows(setup, rate_limited):
     # What is left is the grid's: sddot ramps over one interval at each end and at each switch (about 1.8 / K).
     assert 0 < gap < 2.5 / K
     assert durations[0] / fine.duration - 1 > 3 * gap  # a tight bound costs much more than the grid
+
+
+def test_speed_bound_holds_between_gridpoints(setup):
+    """A constant jerk lets sdot bulge between gridpoints: a speed bound must hold there too."""
+    path, mech, split, _ = setup
+    vmax = 0.25  # d2 only (its bang-bang peak is about 0.43 m/s): a short motion, limited by the speed
+    m = rc.smooth_time_optimal(path, mech, split=split, force_rate=200.0,
+                               constraints=[ActuatorSpeed([np.inf, vmax, np.inf, np.inf])], grid=30,
+                               bang_bang_grid=200)
+    t, q, qd, qdd, st = samples(m)
+    speed = np.abs(np.einsum("nij,nj->ni", st.J, qd))[:, 1]
+    assert speed.max() <= vmax * (1 + 1e-6)
+    assert speed.max() >= 0.95 * vmax  # the bound limits the motion
+    assert m.shrink < 0.015  # held by the rows in the middle of the intervals, not by tightening afterwards
+    assert m.duration >= m.bang_bang.duration * (1 - 1e-4)
 
 
 def test_zero_acceleration_and_rest_at_both_ends(rate_limited):

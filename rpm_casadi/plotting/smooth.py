@@ -45,7 +45,8 @@ def _bound_text(m: SmoothTimeOptimalMotion) -> str:
 
 def _figure(motions: Sequence[SmoothTimeOptimalMotion], title: str | None) -> Figure:
     plt = pyplot()
-    fig, axes = plt.subplots(4, 2, figsize=(11.0, 8.0), sharex="col", sharey="row", constrained_layout=True)
+    fig, axes = plt.subplots(4, 2, figsize=(11.0, 8.0), sharex="col", sharey="row")
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.07, top=0.91, wspace=0.06, hspace=0.12)  # fixed: fast
     colours = ("tab:blue", "tab:orange", "tab:green", "tab:red")
     t_bb = motions[0].bang_bang.t0
     for m in motions:
