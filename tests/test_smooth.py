@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import rpm_casadi as rc
-from rpm_casadi.cli.time_optimal_run import parse_force_rate, parse_jerk
+from rpm_casadi.cli.time_optimal_run import parse_force_rate, parse_jerk, switch_forces
 from rpm_casadi.io import read_forces_csv
 from rpm_casadi.topp import ActuatorSpeed
 from rpm_casadi.trajectories import PAPER_POSES, SegmentPath
@@ -125,6 +125,29 @@ def test_zero_acceleration_and_rest_at_both_ends(rate_limited):
     assert abs(m.sddot(m.t_end - eps)) <= jmax * eps * (1 + 1e-9)
     # The bang-bang law starts at full acceleration: the check tells the two apart.
     assert abs(m.bang_bang.sddot(m.bang_bang.t0)) > 1.0
+
+
+def test_forces_run_on_over_the_switch():
+    """The zero-reaction split at the switch holds both modes at rest: the second phase starts on it."""
+    paths = [SegmentPath(*PAPER_POSES[m], mode=m) for m in ("1R2T", "2R1T")]
+    split = rc.ForceSplit("exact", fmin=-BOUND, fmax=BOUND)
+    f = switch_forces(paths, split, params=rc.DEFAULT_PARAMETERS, compiled=False)
+    assert f is not None
+    mech = rc.Mechanism("2R1T", compiled=False)
+    # Independently: f splits the static load of either mode at the switch configuration.
+    for mode, path, s in (("1R2T", paths[0], 1.0), ("2R1T", paths[1], 0.0)):
+        q = path.derivatives(np.array([s]))[0]
+        st = rc.Mechanism(mode, compiled=False).state(q, 0 * q, 0 * q, base=False)
+        assert np.allclose(st.J[0].T @ f, st.tau[0], atol=1e-9)
+    m = rc.smooth_time_optimal(paths[1], mech, split=split, force_rate=200.0, grid=30, bang_bang_grid=200,
+                               end_forces=(f, None))
+    assert np.allclose(m.forces(np.array([m.t0]))[0], f, atol=1e-9)
+    t = m.t0 + np.linspace(0.0, m.duration, int(m.duration * RATE) + 1)
+    F = m.forces(t)
+    assert (np.abs(np.diff(F, axis=0)) / np.diff(t)[:, None]).max() <= 200.0 * (1 + TOL)
+    with pytest.raises(rc.InputError, match="does not hold the mechanism"):
+        rc.smooth_time_optimal(paths[1], mech, split=split, force_rate=200.0, grid=30, bang_bang_grid=200,
+                               end_forces=(None, f + 0.1))
 
 
 def test_bad_input(setup):

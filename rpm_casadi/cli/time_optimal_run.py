@@ -46,7 +46,7 @@ from .units import is_bare_number, parse_floats, parse_quantity
 
 __all__ = ["add_smooth_options", "check_grid_option", "parse_force_rate", "parse_jerk", "parse_vmax",
            "saturation_text", "size_time_optimal", "smooth_report", "smooth_requested", "smooth_solutions",
-           "solve_time_optimal", "time_optimal_paths", "time_optimal_report"]
+           "solve_time_optimal", "switch_forces", "time_optimal_paths", "time_optimal_report"]
 
 _RATE_UNITS = {"m": {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2}, "rad": {"rad/s": 1.0, "deg/s": math.pi / 180}}
 #: Most spans listed per actuator in the summary.
@@ -206,13 +206,15 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
     motions: list[Any] = []
     t0 = 0.0
     start = time.perf_counter()
-    for path in paths:
+    switch = switch_forces(paths, split, params=params, compiled=compiled) if smooth and len(paths) == 2 else None
+    for k, path in enumerate(paths):
         m: TimeOptimalMotion | SmoothTimeOptimalMotion
         try:
             if smooth:
+                ends = (switch if k == 1 else None, switch if k == 0 else None)
                 m = smooth_time_optimal(path, path.mode or "", split=split, constraints=constraints,
-                                        force_rate=rates[0], jerk=rates[1], grid=grid, t0=t0, params=params,
-                                        compiled=compiled, progress=True)
+                                        force_rate=rates[0], jerk=rates[1], grid=grid, end_forces=ends, t0=t0,
+                                        params=params, compiled=compiled, progress=True)
             elif drives is not None:
                 m = drive_time_optimal(path, path.mode or "", drives, split=split, constraints=constraints,
                                        grid=grid, t0=t0, params=params, compiled=compiled, progress=True).motion
@@ -226,6 +228,24 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
         motions.append(m)
         t0 = m.t_end
     return Scenario(motions), time.perf_counter() - start
+
+
+def switch_forces(paths: Sequence[Path], split: ForceSplit, *, params: Parameters,
+                  compiled: bool | None) -> np.ndarray | None:
+    """The zero-reaction split of the static load at the switch (the first path's end), if within the bounds.
+
+    It holds the mechanism at rest in both modes (no load on the reconfigurable joint), so the
+    smooth laws of the two phases can end and start on it: the forces run on over the switch
+    without a step. None (the ends left free) where it breaks the bounds.
+    """
+    from ..mechanism import Mechanism, distribute_state
+
+    mech = Mechanism(paths[0].mode or "1R2T", params, compiled=compiled)
+    q = paths[0].derivatives(np.array([1.0]))[0]
+    zero = np.zeros_like(q)
+    F = distribute_state(mech.state(q, zero, zero), split=ForceSplit("zero-reaction"), compiled=compiled).F[0]
+    lo, hi = split.lower, split.upper
+    return F if np.all(F >= lo) and np.all(F <= hi) else None
 
 
 def size_time_optimal(motions: Sequence[TimeOptimalMotion | SmoothTimeOptimalMotion], rate: float) -> None:
@@ -287,6 +307,13 @@ def smooth_report(motions: Sequence[SmoothTimeOptimalMotion], seconds: float) ->
         if m.shrink > 0 or m.rate_shrink > 0:
             lines.append(f"{name}: bounds tightened internally so that the motion between gridpoints keeps them: "
                          f"force ranges by {m.shrink:.3g}, force-rate and jerk bounds by {m.rate_shrink:.3g}")
+    for m1, m2 in zip(motions[:-1], motions[1:], strict=True):
+        f1, f2 = m1.forces(np.array([m1.t_end]))[0], m2.forces(np.array([m2.t0]))[0]
+        step = float(np.max(np.abs(f2 - f1)))
+        lines.append(f"switch {m1.mechanism.mode.name} -> {m2.mechanism.mode.name}: " + (
+            "the forces run on without a step (both phases rest on the zero-reaction split of the static load)"
+            if step <= 1e-9 * (1 + float(np.max(np.abs(f1)))) else
+            f"the forces step by up to {step:.4g} N (N m) at rest (the zero-reaction split is outside the bounds)"))
     if len(motions) > 1:
         total, bb_total = sum(m.duration for m in motions), sum(m.bang_bang.duration for m in motions)
         lines.append(f"total: smooth time-optimal duration: {total:.6g} s, bang-bang {bb_total:.6g} s")

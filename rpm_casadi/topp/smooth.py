@@ -48,7 +48,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -357,6 +357,29 @@ class _Program:
         d1 = np.einsum("nij,nj->ni", dyn.J, dyn.dq)
         d2 = actuator_accelerations(mech, dyn.q, qd=dyn.dq, qdd=dyn.ddq)
         self.d = (d1, d2, np.gradient(d2, s, axis=0, edge_order=2))
+        #: sigma fixed at gridpoints (the ends), by index: forces given at rest there.
+        self.fixed: dict[int, float] = {}
+
+    def fix_forces(self, k: int, f: ArrayLike, what: str) -> None:
+        """Make the split at gridpoint k (an end, at rest) the forces f (4,) [N, N, N, N m].
+
+        f must hold the mechanism at rest there (``J^T f`` the static load) within the bounds.
+        """
+        try:
+            ff = np.asarray(f, dtype=float).reshape(4)
+        except (TypeError, ValueError):
+            raise InputError(f"{what} must be four forces [N, N, N, N m], got {f!r}") from None
+        lo, hi = self.split.lower, self.split.upper
+        if not np.all(np.isfinite(ff)) or np.any(ff < lo - 1e-9 * (hi - lo)) or np.any(ff > hi + 1e-9 * (hi - lo)):
+            raise InputError(f"{what} {ff.tolist()} must be finite and within the bounds {lo.tolist()} .. "
+                             f"{hi.tolist()}")
+        d = ff - self.fc[k]  # at rest tau = c: F = P c + sigma n
+        sigma = float(d @ self.n[k])
+        off = float(np.linalg.norm(d - sigma * self.n[k]))
+        if off > 1e-6 * (1.0 + float(np.linalg.norm(ff))):
+            raise InputError(f"{what} {ff.tolist()} does not hold the mechanism at rest at s = {self.dyn.s[k]:g}: "
+                             f"J^T f differs from the static load (a force {off:.3g} out of the null space)")
+        self.fixed[k] = sigma
 
     def _second_order(self, law: tuple[ca.SX, ca.SX, ca.SX, ca.SX], shrink: float, scale: tuple[float, float],
                       rows: _RowList) -> list[ca.SX]:
@@ -376,7 +399,9 @@ class _Program:
             Fi = (ca.DM(self.fa[:, i]) * a + ca.DM(self.fb[:, i]) * x + ca.DM(self.fc[:, i])
                   + ca.DM(self.n[:, i]) * g)
             F.append(Fi)
-            rows.add((Fi - centre[i]) / half[i], np.full(N, -(1.0 - shrink)), np.full(N, 1.0 - shrink))
+            box = np.full(N, 1.0 - shrink)
+            box[list(self.fixed)] = 1.0  # given forces: within the bounds as they are
+            rows.add((Fi - centre[i]) / half[i], -box, box)
         as_, vs = scale
         v_mid = v[:-1] + h * (3 * a[:-1] + a[1:]) / 8
         at = ((a, x, slice(None)), ((a[:-1] + a[1:]) / 2, v_mid * v_mid, None))
@@ -430,6 +455,10 @@ class _Program:
         ubz = np.full(3 * N + K, np.inf)
         for idx in (0, N - 1, N, 2 * N - 1):  # at rest at both ends, zero acceleration
             lbz[idx] = ubz[idx] = 0.0
+        g0 = g0.copy()
+        for k, sigma in self.fixed.items():
+            lbz[2 * N + k] = ubz[2 * N + k] = sigma / gs
+            g0[k] = sigma
         solver = ca.nlpsol("smooth_topp", "ipopt",
                            {"x": ca.vertcat(zv, za, zg, zh), "f": ca.sum1(zh) / K, "g": ca.vertcat(*rows.g)},
                            {"print_time": False, "ipopt": dict(IPOPT_OPTIONS)})
@@ -495,8 +524,8 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
                         constraints: Iterable[Constraint] = (), force_rate: ArrayLike | None = None,
                         jerk: ArrayLike | None = None, grid: int | ArrayLike = DEFAULT_SMOOTH_GRID,
                         bang_bang_grid: int = DEFAULT_GRID, progress: bool = False, max_iterations: int = 6,
-                        reserve: float = 0.0, t0: float = 0.0, params: Any = None,
-                        compiled: bool | None = None) -> SmoothTimeOptimalMotion:
+                        end_forces: tuple[ArrayLike | None, ArrayLike | None] = (None, None), reserve: float = 0.0,
+                        t0: float = 0.0, params: Any = None, compiled: bool | None = None) -> SmoothTimeOptimalMotion:
     """The fastest rest-to-rest motion along ``path`` with bounded force rates and actuator jerks.
 
     Every condition of :func:`time_optimal` (some split F within the bounds of ``split``, every
@@ -519,6 +548,11 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         Draw a progress bar of the solves (on a terminal only).
     max_iterations : int
         Most NLP solves (each further one with the bounds tightened after the verification).
+    end_forces : (f_start, f_end), each None or array, shape (4,) [N, N, N, N m]
+        The split of the static load at rest at the start and at the end (default free): e.g.
+        the zero-reaction split at the switch configuration, which holds the mechanism in both
+        modes, so that the forces run on without a step from one phase into the next. Each must
+        be within the bounds and give ``J^T f`` = the static load there (else InputError).
     reserve : float
         Fraction in [0, 1) of every bound kept free for feedback (:meth:`ForceSplit.reserved`:
         the force box shrinks about its centre); the force-rate and jerk bounds are scaled by
@@ -546,59 +580,79 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     rate, jrk = (_rates(force_rate, "force_rate", "N/s for f1-f3, N m/s for f4"),
                  _rates(jerk, "jerk", "m/s^3 for d1-d3, rad/s^3 for d4"))
     bounds = SmoothBounds(None if rate is None else keep * rate, None if jrk is None else keep * jrk)
-    if isinstance(grid, (int, np.integer)) and not isinstance(grid, bool):
-        check_grid(grid)
-        if grid > MAX_SMOOTH_GRID:
-            raise InputError(f"the smooth law takes at most {MAX_SMOOTH_GRID} gridpoints (an NLP over them), "
-                             f"got {grid}")
+    if not (isinstance(end_forces, tuple) and len(end_forces) == 2):
+        raise InputError(f"end_forces must be a pair (f_start, f_end), each None or four forces, got {end_forces!r}")
+    _check_smooth_grid(grid)
     mech = path_mechanism(mech, path, params=params, compiled=compiled)
     tb = time.perf_counter()
     bb = time_optimal(path, mech, split=fs, constraints=cons, grid=bang_bang_grid, t0=t0)
     t_bb = time.perf_counter() - tb
-    s = time_grid(bb, int(grid)) if isinstance(grid, (int, np.integer)) else check_grid(grid)
-    if len(s) > MAX_SMOOTH_GRID:
-        raise InputError(f"the smooth law takes at most {MAX_SMOOTH_GRID} gridpoints (an NLP over them), got {len(s)}")
+    s = time_grid(bb, int(grid)) if isinstance(grid, (int, np.integer)) else _check_smooth_grid(check_grid(grid))
     dyn = path_dynamics(path, mech, s)
     prog = _Program(dyn, mech, fs, [c.rows(dyn, mech) for c in cons], bounds)
-    start = _start(bb, dyn, prog.P, prog.n)
+    for k, f, what in ((0, end_forces[0], "the start forces"), (len(s) - 1, end_forces[1], "the end forces")):
+        if f is not None:
+            prog.fix_forces(k, f, what)
+
+    def build(sol: tuple[NDArray, NDArray, NDArray, NDArray], shrink: tuple[float, float],
+              iterations: int) -> SmoothTimeOptimalMotion:
+        v, a, sigma, h = sol
+        return SmoothTimeOptimalMotion(
+            path, JerkLaw(s, sdot=v, sddot=a, h=h), mech, t0=t0, split=fs, constraints=cons, bounds=bounds,
+            bang_bang=bb, sigma=sigma, shrink=shrink[0], rate_shrink=shrink[1], check=_empty_check(),
+            iterations=iterations, timings={"bang_bang": t_bb})
+
+    with progress_bar(max_iterations, desc="smooth time-optimal", progress=progress, unit="solve") as bar:
+        return _solve_verified(prog, _start(bb, dyn, prog.P, prog.n), build, max_iterations, bar)
+
+
+def _check_smooth_grid(grid: Any) -> Any:
+    """InputError for more than :data:`MAX_SMOOTH_GRID` gridpoints (a count, checked before any work, or points)."""
+    if isinstance(grid, (int, np.integer)) and not isinstance(grid, bool):
+        check_grid(grid)
+        n = int(grid)
+    else:
+        n = len(np.atleast_1d(grid))
+    if n > MAX_SMOOTH_GRID:
+        raise InputError(f"the smooth law takes at most {MAX_SMOOTH_GRID} gridpoints (an NLP over them), got {n}")
+    return grid
+
+
+def _solve_verified(prog: _Program, start: tuple[NDArray, NDArray, NDArray, NDArray],
+                    build: Callable[..., SmoothTimeOptimalMotion], max_iterations: int,
+                    bar: Any) -> SmoothTimeOptimalMotion:
+    """Solve, verify at 20 kHz, tighten what is exceeded and solve again (see the module docstring)."""
     shrink = rate_shrink = 0.0
     t_nlp = t_ver = 0.0
     iterations = 0
-    with progress_bar(max_iterations, desc="smooth time-optimal", progress=progress, unit="solve") as bar:
-        while True:
-            iterations += 1
-            t1 = time.perf_counter()
-            v, a, sigma, h, status = prog.solve(start, shrink, rate_shrink)
-            t2 = time.perf_counter()
-            t_nlp += t2 - t1
-            if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-                raise SolverError(f"the smooth time-optimal program found no solution (IPOPT: {status}) after "
-                                  f"{iterations} solves; loosen the force-rate or jerk bounds or change the grid")
-            law = JerkLaw(s, sdot=v, sddot=a, h=h)
-            motion = SmoothTimeOptimalMotion(
-                path, law, mech, t0=t0, split=fs, constraints=cons, bounds=bounds, bang_bang=bb, sigma=sigma,
-                shrink=shrink, rate_shrink=rate_shrink, check=_empty_check(), iterations=iterations,
-                timings={})
-            check = _verify(motion)
-            t_ver += time.perf_counter() - t2
-            bar.update(1)
-            second, third = check.second_order, check.third_order
-            if second <= SMOOTH_TOL and third <= SMOOTH_TOL:
-                break
-            if iterations >= max_iterations:
-                raise SolverError(f"the smooth law still exceeds its bounds between gridpoints after {iterations} "
-                                  f"solves (second order by {second:.3g}, third order by {third:.3g} of the bound); "
-                                  "use more gridpoints (grid=)")
-            if second > SMOOTH_TOL:
-                shrink = min(shrink + 2.0 * second + 1e-9, 0.5)
-            if third > SMOOTH_TOL:
-                rate_shrink = min(1.0 - (1.0 - rate_shrink) / (1.0 + 1.2 * third) + 1e-9, 0.9)
-            LOG.info("smooth time-optimal: bounds exceeded between gridpoints (second order %.3g, third order %.3g);"
-                     " solving again tightened by %.3g and %.3g", second, third, shrink, rate_shrink)
-            start = (v, a, sigma, h)
-    motion.check = check
-    motion.timings = {"bang_bang": t_bb, "nlp": t_nlp, "verification": t_ver}
-    return motion
+    while True:
+        iterations += 1
+        t1 = time.perf_counter()
+        *sol, status = prog.solve(start, shrink, rate_shrink)
+        t2 = time.perf_counter()
+        t_nlp += t2 - t1
+        if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+            raise SolverError(f"the smooth time-optimal program found no solution (IPOPT: {status}) after "
+                              f"{iterations} solves; loosen the force-rate or jerk bounds or change the grid")
+        motion = build(tuple(sol), (shrink, rate_shrink), iterations)
+        motion.check = check = _verify(motion)
+        t_ver += time.perf_counter() - t2
+        bar.update(1)
+        second, third = check.second_order, check.third_order
+        if second <= SMOOTH_TOL and third <= SMOOTH_TOL:
+            motion.timings.update(nlp=t_nlp, verification=t_ver)
+            return motion
+        if iterations >= max_iterations:
+            raise SolverError(f"the smooth law still exceeds its bounds between gridpoints after {iterations} "
+                              f"solves (second order by {second:.3g}, third order by {third:.3g} of the bound); "
+                              "use more gridpoints (grid=)")
+        if second > SMOOTH_TOL:
+            shrink = min(shrink + 2.0 * second + 1e-9, 0.5)
+        if third > SMOOTH_TOL:
+            rate_shrink = min(1.0 - (1.0 - rate_shrink) / (1.0 + 1.2 * third) + 1e-9, 0.9)
+        LOG.info("smooth time-optimal: bounds exceeded between gridpoints (second order %.3g, third order %.3g);"
+                 " solving again tightened by %.3g and %.3g", second, third, shrink, rate_shrink)
+        start = (sol[0], sol[1], sol[2], sol[3])
 
 
 def _empty_check() -> SmoothCheck:
