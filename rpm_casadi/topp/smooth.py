@@ -23,11 +23,13 @@ are those of ``time_optimal``, at ``(u, x) = (a_k, v_k^2)``: the dynamics along 
 (:func:`~rpm_casadi.topp.path_dynamics`, ``tau = a u + b x + c``) with the split written out,
 ``F_k = P_k tau_k + sigma_k n_k`` (P_k a right inverse of J_k^T, n_k its unit null vector) and
 ``fmin <= F_k <= fmax`` (the exact redundancy-aware condition: the zonotope of ``split``), and
-every constraint object's rows ``a u + b x <= c``. The third-order conditions are finite
+every constraint object's rows ``a u + b x <= c`` (also at the middle of every interval in time,
+with the rows of its ends averaged: a constant jerk lets sdot bulge between gridpoints, which a
+speed bound would otherwise miss). The third-order conditions are finite
 differences along the interval: ``|F_{k+1} - F_k| <= force_rate h_k``, and the actuator jerk
 ``d''' = d_s' j + 3 d_s'' sdot sddot + d_s''' sdot^3`` at both ends of every interval (``d_s'``,
-``d_s''`` exact, ``d_s'''`` by differences of ``d_s''`` along s). The start is the TOPP-RA
-solution on the same grid slowed by :data:`WARM_SCALE`.
+``d_s''`` exact, ``d_s'''`` by differences of ``d_s''`` along s). The gridpoints are uniform in
+the time of the TOPP-RA law (:func:`time_grid`), which, slowed by :data:`WARM_SCALE`, is the start.
 
 **Verification.** The result is resampled at :data:`VERIFY_RATE` (20 kHz): the forces
 ``F(t) = P(t) tau(t) + sigma(t) n(t)`` (sigma linear in time between gridpoints) within the
@@ -37,10 +39,11 @@ about their centres, the constraints' c) or the third-order bounds are tightened
 problem solved again, as :func:`time_optimal` and ``optimize`` do.
 
 **Optimality.** The program is non-convex (the duration is not convex in v); IPOPT finds a
-local optimum of the discretised problem (a KKT point), which from the TOPP-RA start is in
-practice the global one: as the third-order bounds grow, its duration converges to the
-bang-bang one (see docs/time_optimal.md). It is never shorter than the time-optimal duration
-of the second-order problem, up to the grid's discretisation.
+local optimum of the discretised problem (a KKT point) started from the global optimum of the
+second-order problem. Verified, it keeps every bound of that problem, so it is never faster
+than the bang-bang law (to the latter's grid convergence); as the third-order bounds grow its
+duration converges to the bang-bang one, up to about 1.8 / K of it with K intervals (the
+acceleration ramps over one interval at each end and at each switch; docs/time_optimal.md).
 """
 
 from __future__ import annotations
