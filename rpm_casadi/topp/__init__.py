@@ -4,7 +4,8 @@ As in toppra, three separate things: the path (:mod:`rpm_casadi.trajectories.pat
 constraints (:mod:`.constraints`: the force zonotope of ``split``, always in, and the composable
 :class:`ActuatorSpeed`, :class:`ActuatorAcceleration`, :class:`PlatformSpeed`,
 :class:`PathConstraint`) and the algorithm (:mod:`.reachability`). :func:`time_optimal` puts them
-together and returns a :class:`TimeOptimalMotion`; :func:`retime` continues one from a new state.
+together and returns a :class:`TimeOptimalMotion`; :func:`retime` continues one from a new state;
+:func:`smooth_time_optimal` (:mod:`.smooth`) adds bounds on the force rates and the actuator jerks.
 """
 
 from .constraints import (
@@ -30,6 +31,15 @@ from .reachability import (
     static_bounds,
 )
 from .retime import RetimedMotion, retime
+from .smooth import (
+    DEFAULT_SMOOTH_GRID,
+    MAX_SMOOTH_GRID,
+    JerkLaw,
+    SmoothBounds,
+    SmoothCheck,
+    SmoothTimeOptimalMotion,
+    smooth_time_optimal,
+)
 from .solve import (
     BYTES_PER_GRIDPOINT,
     DEFAULT_GRID,
@@ -43,10 +53,11 @@ from .solve import (
 )
 
 __all__ = [
-    "ActuatorAcceleration", "ActuatorSpeed", "BYTES_PER_GRIDPOINT", "Constraint", "DEFAULT_GRID", "DriveLimits",
-    "DriveTimeOptimal", "EndSpeedError", "ForceConstraint", "ForceRows", "MAX_GRID", "MIN_GRID", "PathConstraint",
-    "PathDynamics", "PathSamples", "PlatformSpeed", "RetimeData", "RetimedMotion", "Rows", "StageRows",
-    "TimeOptimalMotion", "actuator_accelerations", "backward_pass", "check_grid", "drive_time_optimal",
-    "forward_pass", "max_velocity_curve", "path_dynamics", "path_mechanism", "retime", "stage_rows",
-    "static_bounds", "time_optimal",
+    "ActuatorAcceleration", "ActuatorSpeed", "BYTES_PER_GRIDPOINT", "Constraint", "DEFAULT_GRID",
+    "DEFAULT_SMOOTH_GRID", "DriveLimits", "DriveTimeOptimal", "EndSpeedError", "ForceConstraint", "ForceRows",
+    "JerkLaw", "MAX_GRID", "MAX_SMOOTH_GRID", "MIN_GRID", "PathConstraint", "PathDynamics", "PathSamples",
+    "PlatformSpeed", "RetimeData", "RetimedMotion", "Rows", "SmoothBounds", "SmoothCheck", "SmoothTimeOptimalMotion",
+    "StageRows", "TimeOptimalMotion", "actuator_accelerations", "backward_pass", "check_grid", "drive_time_optimal",
+    "forward_pass", "max_velocity_curve", "path_dynamics", "path_mechanism", "retime", "smooth_time_optimal",
+    "stage_rows", "static_bounds", "time_optimal",
 ]
