@@ -457,6 +457,11 @@ _STUB = """\
 #define SIZES_J {12}
 STUB(rpm_forces_1r2t, 4, 2, SIZES_F)
 STUB(rpm_jacobian_1r2t, 1, 1, SIZES_J)
+void rpm_track_init(rpm_track_state *s) { (void)s; }
+int rpm_1r2t_track_step(rpm_track_state *s, const casadi_real *q, const casadi_real *qd, const casadi_real *q_ref,
+                        const casadi_real *qd_ref, const casadi_real *qdd_ref, casadi_real *f) {
+  int i; (void)q; (void)qd; (void)q_ref; (void)qd_ref; (void)qdd_ref;
+  s->scale = 1.0; s->saturated = 0; for (i = 0; i < 4; ++i) f[i] = %(value)s; return 0; }
 """
 
 
@@ -470,3 +475,66 @@ def test_example_exits_nonzero_when_a_check_fails(builds, tmp_path, value, messa
     assert r.returncode == 0, r.stderr
     r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and message in r.stderr, (r.returncode, r.stderr)
+
+
+# -- the tracking step: C against Python over a whole tracked motion --------------------------------
+def _track_state_type():
+    import ctypes
+
+    d3, d4 = ctypes.c_double * 3, ctypes.c_double * 4
+
+    class TrackState(ctypes.Structure):
+        """``rpm_track_state`` of the generated header (the README's layout)."""
+
+        _fields_ = [("kp", d3), ("kd", d3), ("ki", d3), ("dt", ctypes.c_double), ("w", d4), ("fmin", d4),
+                    ("fmax", d4), ("method", ctypes.c_int), ("integral", d3), ("qdd_cmd", d3),
+                    ("scale", ctypes.c_double), ("saturated", ctypes.c_int)]
+
+    return TrackState, d3, d4
+
+
+@pytest.mark.parametrize("mode, method, widen", [("1R2T", "exact", 0.05), ("2R1T", "zero-reaction", 2.0)])
+def test_track_step_matches_python_over_a_tracked_motion(lib, mode, method, widen):
+    """rpm_<m>_track_step fed the states of a Python closed loop (+50 % platform mass, integral action,
+    bounds about the feedforward's range: tight in 1R2T, so samples saturate both ways) gives the
+    Python controller's forces, flags and integral to 1e-12."""
+    import ctypes
+
+    from rpm_casadi import ForceSplit, Mechanism, PlantSetup, TrackingController, track
+    from rpm_casadi.codegen.track import TRACK_METHODS, track_step_name
+
+    state_t, d3, d4 = _track_state_type()
+    so = ctypes.CDLL(lib)
+    motion = paper_motion(mode, 0.5)
+    ff = Mechanism(mode).distribute(*motion.evaluate(np.linspace(0, 0.5, 101)), split=method).F
+    lo, hi = ff.min(axis=0), ff.max(axis=0)
+    centre, half = (lo + hi) / 2, (hi - lo) / 2 * 1.1 + widen
+    split = ForceSplit(method, fmin=centre - half, fmax=centre + half)
+    ctrl = TrackingController(mode, split, ki=[2000.0, 3000.0, 4000.0], dt=1e-3)
+    r = track(mode, motion, controller=ctrl, plant=PlantSetup(payload=0.5 * P.m_platform), rate=1000.0,
+              compare=False)
+    s = state_t()
+    so.rpm_track_init(ctypes.byref(s))
+    s.kp[:], s.kd[:], s.ki[:], s.dt = ctrl.kp, ctrl.kd, ctrl.ki, ctrl.dt
+    s.w[:], s.fmin[:], s.fmax[:] = split.w.tolist(), split.lower.tolist(), split.upper.tolist()
+    s.method = TRACK_METHODS[method]
+    step = getattr(so, track_step_name(mode))
+    qdd_ref = motion.evaluate(r.t)[2]
+    f = d4()
+    F, sat, scale = np.zeros((len(r.t), 4)), np.zeros(len(r.t), dtype=bool), np.zeros(len(r.t))
+    for k in range(len(r.t)):
+        assert step(ctypes.byref(s), *(d3(*v) for v in (r.q[k], r.qd[k], r.q_ref[k], r.qd_ref[k], qdd_ref[k])),
+                    f) == 0
+        F[k], sat[k], scale[k] = f[:], bool(s.saturated), s.scale
+    assert np.all(np.isfinite(r.q))
+    _assert_close(F, r.F, f"{mode} {method} track step")
+    assert np.array_equal(sat, r.saturated)
+    assert np.allclose(s.integral[:], ctrl.integral, rtol=1e-12, atol=1e-15)
+    assert np.allclose(s.qdd_cmd[:], ctrl.qdd_cmd, rtol=1e-12, atol=1e-12)
+    if mode == "1R2T":  # both saturation branches were taken: feedback scaled down, and dropped (a = 0)
+        assert ((scale > 0) & (scale < 1)).sum() > 10 and (sat & (scale == 0)).sum() > 10
+    s.method = 99
+    assert step(ctypes.byref(s), *(d3(*v) for v in (r.q[0], r.qd[0], r.q_ref[0], r.qd_ref[0], qdd_ref[0])), f) == 2
+    s.method = TRACK_METHODS[method]
+    far = d3(0.0, 0.0, P.L + OUT_OF_REACH_MARGIN)
+    assert step(ctypes.byref(s), far, d3(), far, d3(), d3(), f) == 1

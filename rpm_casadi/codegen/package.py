@@ -7,14 +7,16 @@
 ``rpm_casadi_gen.h``  their declarations, under a comment block stating the parameters
 ``CMakeLists.txt``    static library target ``rpm_casadi_gen``, shared ``rpm_casadi_gen_shared``, ``example``
 ``Makefile``          ``all`` (``librpm_casadi_gen.a``, ``librpm_casadi_gen.so``, ``example``), ``run``, ``clean``
-``example.c``         ``rpm_forces_1r2t`` along the paper's 1R2T motion, with NaN checks
+``example.c``         ``rpm_forces_1r2t`` along the paper's 1R2T motion, with NaN checks; one tracking step
 ``README.md``         every function, shapes, units, memory layout, calling convention, build
 ==================  ==================================================================
 
 The build files, the example and the README are templates in ``templates/`` (package
 data, :data:`TEMPLATES`), filled by ``string.Template``. The function tables of the
 README come from :data:`~rpm_casadi.codegen.functions.EXPORT_SPECS` and the API list
-from the generated header, so neither can drift from the code.
+from the generated header, so neither can drift from the code. The tracking step
+(:mod:`~rpm_casadi.codegen.track`: ``rpm_<m>_track_step``, ``rpm_track_state``) is appended to the
+generated ``.c`` file and declared in the header, so every build of the package has it.
 With ``build=True`` the libraries and the example are compiled with the system C
 compiler and the example is run once.
 """
@@ -44,6 +46,7 @@ from ..trajectories.paper import PAPER_DURATION, PAPER_POSES
 from .build import CFLAGS, compile_object, compile_shared, find_compiler
 from .functions import EXPORT_SPECS, ExportSpec
 from .source import BASENAME, generate_sources
+from .track import track_texts
 
 __all__ = ["PACKAGE_FILES", "BUILD_PRODUCTS", "TEMPLATES", "PackageResult", "package_texts", "write_package",
            "write_folder", "build_package", "template_text", "fill_template"]
@@ -152,6 +155,11 @@ def write_folder(out: str, texts: Sequence[tuple[str, str]]) -> tuple[str, ...]:
 def package_texts(params: Parameters) -> dict[str, str]:
     """The text of every file of the package, keyed by file name (:data:`PACKAGE_FILES`)."""
     c_text, h_text = generate_sources(params)
+    track_c, track_h = track_texts(h_text, BASENAME)
+    at = h_text.rfind('#ifdef __cplusplus\n} /* extern "C" */')  # inside CasADi's extern "C" block
+    at = at if at >= 0 else h_text.rindex("#endif /* RPM_CASADI_GEN_H */")
+    h_text = h_text[:at] + track_h.lstrip("\n") + "\n" + h_text[at:]
+    c_text += track_c
     return {
         f"{BASENAME}.c": c_text,
         f"{BASENAME}.h": h_text,

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..codegen.track import BISECTIONS, DEFAULT_WN, DEFAULT_ZETA
 from ..distribution.force_split import SplitLike
 from ..errors import InputError
 from ..mechanism import Mechanism, MechanismLike
@@ -42,11 +43,6 @@ from .controller import ForceController
 
 __all__ = ["BISECTIONS", "DEFAULT_WN", "DEFAULT_ZETA", "TrackingController"]
 
-#: Default natural frequency [rad/s] (2 pi x 20 Hz) and damping ratio of the error dynamics.
-DEFAULT_WN = 2 * math.pi * 20.0
-DEFAULT_ZETA = 1.0
-#: Halvings of the feedback scale on a saturated sample (resolution 2^-BISECTIONS).
-BISECTIONS = 12
 
 
 def _gains(value: ArrayLike | None, name: str, n: int) -> list[float] | None:
