@@ -165,13 +165,123 @@ def test_logged_motion_satisfies_the_plant_dynamics():
     assert np.max(np.abs((r.qd[k + 1] - r.qd[k]) / T - a_model)) > 10 * worst
 
 
-def test_track_refuses_a_scenario_and_a_bad_setup():
-    with pytest.raises(InputError, match="scenario"):
-        track("1R2T", rc.paper_scenario(0.5))
+def test_track_refuses_a_bad_setup():
     with pytest.raises(InputError, match="payload"):
         PlantSetup(payload=-1.0)
     with pytest.raises(InputError, match="mode"):
         track("1R2T", _motion("2R1T"))
+    with pytest.raises(InputError, match="reserve"):
+        track("1R2T", _motion("1R2T"), reserve=1.0)
+
+
+# -- through the switch ----------------------------------------------------------------------------
+def _residual4(plant: rc.Mechanism, q, qd, F):
+    """tau4 - J4^T F of the plant at its own acceleration (numpy forward dynamics): the joint's load
+    direction; zero when the reconfigurable joint carries nothing."""
+    qdd = np.linalg.solve(plant.mass_matrix(q), plant.jacobian(q).T @ F - plant.coriolis(q, qd) - plant.gravity(q))
+    st = plant.state(q, qd, qdd)
+    return st.tau4 - st.J4.T @ F
+
+
+def test_scenario_zero_reaction_through_the_switch_on_an_exact_plant():
+    """Both phases tracked at the sample-and-hold level; the zero-reaction split leaves the joint
+    unloaded at every sample, the switch instant included; pinv loads it there (reported inf)."""
+    sc = rc.paper_scenario(0.3)
+    r = track("1R2T", sc, split="zero-reaction", rate=500.0, compare=False)
+    assert isinstance(r, rc.control.ScenarioTrackResult)
+    assert [p.mode.name for p in r.phases] == ["1R2T", "2R1T"]
+    one, two = r.phases
+    assert one.t[-1] < 0.3 - 1e-9 and two.t[0] == pytest.approx(0.3)  # the switch instant is the later phase's
+    for p in r.phases:
+        assert np.all(p.figures.error_max < 1e-4), p.figures.error_max
+    sw, = r.switches
+    assert sw.modes == ("1R2T", "2R1T") and sw.gap < 1e-5 and sw.reaction_at == 0.0 and sw.reaction_before == 0.0
+    assert np.all(one.reaction == 0.0) and np.all(two.reaction == 0.0)
+    plant = rc.Mechanism("2R1T")
+    res = _residual4(plant, two.q[0], two.qd[0], two.F[0])
+    assert np.linalg.norm(res) < 1e-9
+    p = track("1R2T", sc, split="pinv", rate=500.0, compare=False)
+    assert np.isinf(p.switches[0].reaction_at) and abs(p.switches[0].reaction_before) > 100.0
+    assert np.linalg.norm(_residual4(plant, p.phases[1].q[0], p.phases[1].qd[0], p.phases[1].F[0])) > 1e-3
+
+
+@pytest.mark.slow
+def test_scenario_with_a_mass_error_stays_within_the_aim():
+    p = rc.DEFAULT_PARAMETERS
+    r = track("1R2T", rc.paper_scenario(0.5), plant=PlantSetup(payload=0.5 * p.m_platform, noise=1e-5, delay=1),
+              compare=False)
+    for ph in r.phases:
+        for c, err in zip(ph.mode.coordinates, ph.figures.error_max, strict=True):
+            assert err < (math.radians(0.1) if c in ("theta", "phi") else 1e-3), (ph.mode.name, c, err)
+    assert np.isinf(r.switches[0].reaction_at)  # a mismatched plant loads the joint: at the switch it cannot hold
+
+
+def test_carry_state_across_the_switch():
+    m1, m2 = rc.get_mode("1R2T"), rc.get_mode("2R1T")
+    x = np.array([0.01, 0.002, 0.23, 0.1, 0.02, -0.03])  # theta, x, z and rates in 1R2T
+    new, gap, rate_gap = rc.control.carry_state(x, m1, m2)
+    np.testing.assert_allclose(new, [0.01, 0.0, 0.23, 0.1, 0.0, -0.03])
+    assert gap == pytest.approx(abs(0.002 - 0.23 * math.tan(0.01)), rel=1e-12)
+    dx_branch = -0.03 * math.tan(0.01) + 0.23 * 0.1 / math.cos(0.01) ** 2
+    assert rate_gap == pytest.approx(abs(0.02 - dx_branch), rel=1e-6)
+    back, gap2, _ = rc.control.carry_state(new, m2, m1)
+    np.testing.assert_allclose(back[:3], [0.01, 0.23 * math.tan(0.01), 0.23], rtol=1e-12)
+    assert gap2 == 0.0
+
+
+# -- plant drives and the reserve --------------------------------------------------------------------
+def _drives(**changes):
+    import dataclasses
+
+    return rc.drives.Drives([dataclasses.replace(d, **changes) for d in rc.drives.example_drives().drives])
+
+
+def test_lossless_drives_are_the_plain_plant_and_a_torque_limit_saturates():
+    mo = rc.paper_motion("1R2T", 0.2)
+    plain = track("1R2T", mo, rate=500.0, compare=False)
+    ideal = _drives(rotor_inertia=0.0, viscous=0.0, coulomb=0.0, peak_torque=1e6, rated_torque=1.0,
+                    max_speed=1e9, corner_speed=None)
+    r = track("1R2T", mo, rate=500.0, compare=False, plant=PlantSetup(drives=ideal))
+    np.testing.assert_allclose(r.q, plain.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.F, plain.F, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(r.tm, r.F / ideal.load_scale, rtol=1e-10)  # lossless: F = r eta tm
+    peak = 0.8 * float(np.max(np.abs(r.tm[:, :3])))
+    weak = _drives(rotor_inertia=0.0, viscous=0.0, coulomb=0.0, peak_torque=peak, rated_torque=peak * 0.5,
+                   max_speed=1e9, corner_speed=None)
+    s = track("1R2T", mo, rate=500.0, compare=False, plant=PlantSetup(drives=weak))
+    assert np.all(np.abs(s.tm) <= peak * (1 + 1e-12))
+    hit = np.any(np.abs(s.tm) >= peak * (1 - 1e-12), axis=1)
+    assert hit.sum() > 5 and np.all(s.saturated[hit])
+    np.testing.assert_allclose(np.abs(s.F[hit]).max(), peak * weak.load_scale[0], rtol=1e-9)
+
+
+def test_reserve_used_against_hand_arithmetic():
+    split = rc.ForceSplit("exact", fmin=-10.0, fmax=10.0)  # reserve 0.2: planned within +-8
+    reserve_used = rc.control.reserve_used
+    assert reserve_used(split, 0.2, [[5.0, 0.0, -7.9, 1.0]]) == 0.0
+    assert reserve_used(split, 0.2, [[9.0, 0.0, 0.0, 0.0], [0.0, -8.5, 0.0, 0.0]]) == pytest.approx(0.5)
+    assert reserve_used(split, 0.2, [[0.0, 0.0, -10.0, 0.0]]) == pytest.approx(1.0)
+    assert reserve_used(split, 0.2, [[12.0, 0.0, 0.0, 0.0]]) == pytest.approx(2.0)
+    assert reserve_used(split, 0.0, [[9.0, 0.0, 0.0, 0.0]]) is None
+    assert reserve_used(rc.ForceSplit("pinv"), 0.2, [[9.0, 0.0, 0.0, 0.0]]) is None
+
+
+def test_track_takes_the_reserve_of_the_motion():
+    class Planned:  # a motion planned with a reserve (as TimeOptimalMotion.reserve)
+        def __init__(self, m):
+            self._m, self.reserve = m, 0.25
+
+        def __getattr__(self, name):
+            return getattr(self._m, name)
+
+    mo = rc.paper_motion("1R2T", 0.2)
+    split = rc.ForceSplit("exact", fmin=-3.0, fmax=3.0)
+    r = track("1R2T", Planned(mo), split=split, rate=250.0, compare=False)
+    F = r.F_cmd
+    # independent: the band of +-3 reserved by 25 % is |F| in (2.25, 3]
+    expect = max(0.0, float(np.max((np.abs(F) - 2.25) / 0.75)))
+    assert r.figures.reserve_used == pytest.approx(expect, abs=1e-12)
+    assert track("1R2T", mo, split=split, rate=250.0, compare=False).figures.reserve_used is None
 
 
 def test_cli_track(tmp_path, capsys):
@@ -191,9 +301,39 @@ def test_cli_track(tmp_path, capsys):
     assert all(abs(float(r[f"f{i}"])) <= 3 for r in rows for i in (1, 2, 3, 4))
 
 
-def test_cli_track_refuses_two_modes(tmp_path, capsys):
+def test_cli_track_follows_a_scenario_file(tmp_path, capsys):
     ref = tmp_path / "both.csv"
-    assert main(["solve", "--duration", "0.5", "--no-plot", "--out", str(ref)]) == 0
+    assert main(["solve", "--duration", "0.3", "--rate", "200", "--no-plot", "--out", str(ref)]) == 0
     capsys.readouterr()
-    assert main(["track", str(ref), "--no-plot", "--out", str(tmp_path / "t.csv")]) == 2
-    assert "two modes" in capsys.readouterr().err
+    out = tmp_path / "t.csv"
+    assert main(["track", str(ref), "--rate", "250", "--method", "zero-reaction", "--no-plot", "--out",
+                 str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "1R2T closed loop:" in text and "2R1T closed loop:" in text
+    assert "switch 1R2T -> 2R1T at t = 0.3 s: joint reaction 0 N m before, 0 N m at the switch" in text
+    rows = list(csv.DictReader(out.open()))
+    assert {r["mode"] for r in rows} == {"1R2T", "2R1T"}
+    assert {"theta_ref", "phi_ref", "x_ref", "z_ref", "phi", "x", "reaction"} <= set(rows[0])
+    at = [r for r in rows if abs(float(r["t"]) - 0.3) < 1e-12]
+    assert len(at) == 1 and at[0]["mode"] == "2R1T"  # the switch instant is the later phase's
+    assert max(abs(float(r["z"]) - float(r["z_ref"])) for r in rows) < 1e-4
+
+
+def test_cli_track_plant_drives_columns(tmp_path, capsys):
+    ref = tmp_path / "ref.csv"
+    assert main(["solve", "--mode", "1R2T", "--duration", "0.2", "--rate", "200", "--no-plot", "--out",
+                 str(ref)]) == 0
+    drives = tmp_path / "drives.toml"
+    drives.write_text(rc.drives.EXAMPLE_DRIVES_TOML)
+    capsys.readouterr()
+    out = tmp_path / "t.csv"
+    assert main(["track", str(ref), "--rate", "250", "--plant-drives", str(drives), "--fmin", "-20", "--fmax", "20",
+                 "--reserve", "0.2", "--no-plot", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "plant drives" in text and "of the reserve used" in text
+    rows = list(csv.DictReader(out.open()))
+    assert {"w1", "w4", "tm1", "tm4"} <= set(rows[0])
+    d = rc.drives.example_drives()
+    tm = np.array([[float(r[f"tm{i}"]) for i in range(1, 5)] for r in rows])
+    w = np.array([[float(r[f"w{i}"]) for i in range(1, 5)] for r in rows])
+    assert np.all(np.abs(tm) <= d.envelope(w) * (1 + 1e-12))

@@ -46,8 +46,8 @@ from ..trajectories.trajectory import Trajectory
 from .plant import drive_plant_function
 from .tracking import TrackingController
 
-__all__ = ["PlantSetup", "ScenarioTrackResult", "SwitchRecord", "TrackFigures", "TrackResult", "carry_state",
-           "reserve_used", "track"]
+__all__ = ["PlantSetup", "SampledMotion", "ScenarioTrackResult", "SwitchRecord", "TrackFigures", "TrackResult",
+           "carry_state", "reserve_used", "sampled_motion", "track"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -102,7 +102,7 @@ class TrackFigures:
     feedback_share : float     max |F_cmd - F_ff| / max |F_ff| (F_ff the feedforward at the reference)
     saturated : int            samples whose feedback was scaled down, forces clipped or a drive at its limit
     diverged_at : float or None   time [s] the plant left the workspace (the loop ends there)
-    reserve_used : float or None  share of the planning reserve the applied forces used
+    reserve_used : float or None  share of the planning reserve the applied commands (and motor torques) used
                                   (:func:`reserve_used`; None without a reserve or without bounds)
     """
 
@@ -193,7 +193,7 @@ class ScenarioTrackResult:
         return self.phases[0].closed_loop
 
 
-class _Sampled:
+class SampledMotion:
     """A :class:`~rpm_casadi.Trajectory` as a MotionLike: cubic Hermite pieces (q from (q, qd), qd from
     (qd, qdd)), qdd linear between the samples."""
 
@@ -231,8 +231,13 @@ class _Sampled:
         return self.traj
 
 
+def sampled_motion(traj: Trajectory) -> SampledMotion:
+    """A :class:`~rpm_casadi.Trajectory` as a motion (:class:`SampledMotion`), e.g. a phase of a Scenario."""
+    return SampledMotion(traj)
+
+
 def _as_motion(motion: MotionLike | Trajectory) -> MotionLike:
-    return _Sampled(motion) if isinstance(motion, Trajectory) else motion
+    return SampledMotion(motion) if isinstance(motion, Trajectory) else motion
 
 
 @dataclass
@@ -366,7 +371,7 @@ def reserve_used(split: ForceSplit, reserve: float, F: ArrayLike, *, drives: Dri
     ----------
     split : ForceSplit       the bounds (:attr:`ForceSplit.lower`, :attr:`ForceSplit.upper`)
     reserve : float          the planning reserve in [0, 1): the planner's bounds are ``split.reserved(reserve)``
-    F : array, shape (K, 4) [N, N, N, N m]   the applied forces
+    F : array, shape (K, 4) [N, N, N, N m]   the forces the controller applied (its commands after saturation)
     drives, tm, w : optional  the plant's drives, motor torques [N m] and speeds [rad/s] (K, 4): the band
                               between ``(1 - reserve) E(|w|)`` and the envelope ``E(|w|)`` of the motor torque
 
@@ -620,7 +625,7 @@ def _phase(ctrl: TrackingController, phase: MotionLike, pm: Mechanism, nxt: Mode
                               "mismatch or raise the gains")
         F, qdd, tm, w, limited = _applied(pm, setup.drives, lp.X, lp.F_cmd)
         sat = (lp.sat | limited)[keep]
-        share = reserve_used(ctrl.split, run.reserve, F[keep], drives=setup.drives,
+        share = reserve_used(ctrl.split, run.reserve, lp.F_cmd[keep], drives=setup.drives,
                              tm=None if tm is None else tm[keep], w=None if w is None else w[keep])
         fig = _figures(lp.X[keep, :n], ref[0][keep], lp.F_cmd[keep], F_ff[keep], sat, lp.diverged, share)
         done[closed] = (lp, fig, F, qdd, tm, w, sat)
