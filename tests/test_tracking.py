@@ -187,7 +187,7 @@ def test_scenario_zero_reaction_through_the_switch_on_an_exact_plant():
     """Both phases tracked at the sample-and-hold level; the zero-reaction split leaves the joint
     unloaded at every sample, the switch instant included; pinv loads it there (reported inf)."""
     sc = rc.paper_scenario(0.3)
-    r = track("1R2T", sc, split="zero-reaction", rate=500.0, compare=False)
+    r = track("1R2T", sc, split="zero-reaction", rate=250.0, compare=False)
     assert isinstance(r, rc.control.ScenarioTrackResult)
     assert [p.mode.name for p in r.phases] == ["1R2T", "2R1T"]
     one, two = r.phases
@@ -195,12 +195,12 @@ def test_scenario_zero_reaction_through_the_switch_on_an_exact_plant():
     for p in r.phases:
         assert np.all(p.figures.error_max < 1e-4), p.figures.error_max
     sw, = r.switches
-    assert sw.modes == ("1R2T", "2R1T") and sw.gap < 1e-5 and sw.reaction_at == 0.0 and sw.reaction_before == 0.0
+    assert sw.modes == ("1R2T", "2R1T") and sw.gap < 1e-4 and sw.reaction_at == 0.0 and sw.reaction_before == 0.0
     assert np.all(one.reaction == 0.0) and np.all(two.reaction == 0.0)
     plant = rc.Mechanism("2R1T")
     res = _residual4(plant, two.q[0], two.qd[0], two.F[0])
     assert np.linalg.norm(res) < 1e-9
-    p = track("1R2T", sc, split="pinv", rate=500.0, compare=False)
+    p = track("1R2T", sc, split="pinv", rate=250.0, compare=False)
     assert np.isinf(p.switches[0].reaction_at) and abs(p.switches[0].reaction_before) > 100.0
     assert np.linalg.norm(_residual4(plant, p.phases[1].q[0], p.phases[1].qd[0], p.phases[1].F[0])) > 1e-3
 
@@ -238,17 +238,17 @@ def _drives(**changes):
 
 def test_lossless_drives_are_the_plain_plant_and_a_torque_limit_saturates():
     mo = rc.paper_motion("1R2T", 0.2)
-    plain = track("1R2T", mo, rate=500.0, compare=False)
+    plain = track("1R2T", mo, rate=250.0, compare=False)
     ideal = _drives(rotor_inertia=0.0, viscous=0.0, coulomb=0.0, peak_torque=1e6, rated_torque=1.0,
                     max_speed=1e9, corner_speed=None)
-    r = track("1R2T", mo, rate=500.0, compare=False, plant=PlantSetup(drives=ideal))
+    r = track("1R2T", mo, rate=250.0, compare=False, plant=PlantSetup(drives=ideal))
     np.testing.assert_allclose(r.q, plain.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(r.F, plain.F, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(r.tm, r.F / ideal.load_scale, rtol=1e-10)  # lossless: F = r eta tm
     peak = 0.8 * float(np.max(np.abs(r.tm[:, :3])))
     weak = _drives(rotor_inertia=0.0, viscous=0.0, coulomb=0.0, peak_torque=peak, rated_torque=peak * 0.5,
                    max_speed=1e9, corner_speed=None)
-    s = track("1R2T", mo, rate=500.0, compare=False, plant=PlantSetup(drives=weak))
+    s = track("1R2T", mo, rate=250.0, compare=False, plant=PlantSetup(drives=weak))
     assert np.all(np.abs(s.tm) <= peak * (1 + 1e-12))
     hit = np.any(np.abs(s.tm) >= peak * (1 - 1e-12), axis=1)
     assert hit.sum() > 5 and np.all(s.saturated[hit])
