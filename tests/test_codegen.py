@@ -493,8 +493,9 @@ def _track_state_type():
     return TrackState, d3, d4
 
 
-@pytest.mark.parametrize("mode, method, widen", [("1R2T", "exact", 0.05), ("2R1T", "zero-reaction", 2.0)])
-def test_track_step_matches_python_over_a_tracked_motion(lib, mode, method, widen):
+@pytest.mark.parametrize("mode, method, spread, widen", [("1R2T", "exact", 1.0, 0.0),
+                                                          ("2R1T", "zero-reaction", 1.1, 2.0)])
+def test_track_step_matches_python_over_a_tracked_motion(lib, mode, method, spread, widen):
     """rpm_<m>_track_step fed the states of a Python closed loop (+50 % platform mass, integral action,
     bounds about the feedforward's range: tight in 1R2T, so samples saturate both ways) gives the
     Python controller's forces, flags and integral to 1e-12."""
@@ -505,13 +506,13 @@ def test_track_step_matches_python_over_a_tracked_motion(lib, mode, method, wide
 
     state_t, d3, d4 = _track_state_type()
     so = ctypes.CDLL(lib)
-    motion = paper_motion(mode, 0.5)
-    ff = Mechanism(mode).distribute(*motion.evaluate(np.linspace(0, 0.5, 101)), split=method).F
+    motion = paper_motion(mode, 0.3)
+    ff = Mechanism(mode).distribute(*motion.evaluate(np.linspace(0, 0.3, 61)), split=method).F
     lo, hi = ff.min(axis=0), ff.max(axis=0)
-    centre, half = (lo + hi) / 2, (hi - lo) / 2 * 1.1 + widen
+    centre, half = (lo + hi) / 2, (hi - lo) / 2 * spread + widen
     split = ForceSplit(method, fmin=centre - half, fmax=centre + half)
-    ctrl = TrackingController(mode, split, ki=[2000.0, 3000.0, 4000.0], dt=1e-3)
-    r = track(mode, motion, controller=ctrl, plant=PlantSetup(payload=0.5 * P.m_platform), rate=1000.0,
+    ctrl = TrackingController(mode, split, ki=[2000.0, 3000.0, 4000.0], dt=2e-3)
+    r = track(mode, motion, controller=ctrl, plant=PlantSetup(payload=0.5 * P.m_platform), rate=500.0,
               compare=False)
     s = state_t()
     so.rpm_track_init(ctypes.byref(s))
@@ -531,8 +532,8 @@ def test_track_step_matches_python_over_a_tracked_motion(lib, mode, method, wide
     assert np.array_equal(sat, r.saturated)
     assert np.allclose(s.integral[:], ctrl.integral, rtol=1e-12, atol=1e-15)
     assert np.allclose(s.qdd_cmd[:], ctrl.qdd_cmd, rtol=1e-12, atol=1e-12)
-    if mode == "1R2T":  # both saturation branches were taken: feedback scaled down, and dropped (a = 0)
-        assert ((scale > 0) & (scale < 1)).sum() > 10 and (sat & (scale == 0)).sum() > 10
+    if mode == "1R2T":  # both saturation branches were taken (feedback scaled down; dropped, a = 0), and none
+        assert ((scale > 0) & (scale < 1)).sum() > 10 and (sat & (scale == 0)).sum() > 10 and (~sat).sum() > 5
     s.method = 99
     assert step(ctypes.byref(s), *(d3(*v) for v in (r.q[0], r.qd[0], r.q_ref[0], r.qd_ref[0], qdd_ref[0])), f) == 2
     s.method = TRACK_METHODS[method]
