@@ -236,6 +236,37 @@ def _drives(**changes):
     return rc.drives.Drives([dataclasses.replace(d, **changes) for d in rc.drives.example_drives().drives])
 
 
+def test_drive_plant_against_numpy():
+    """The plant behind its drives (rpm_casadi.control.plant) against the drive model written out with
+    numpy: tm = clip(tm_cmd, +-E(|w|)), F = r eta (tm - Jm r d'' - b w - c sign w), d'' = J qdd + J' qd."""
+    from rpm_casadi.control.plant import drive_plant_function
+
+    rng = np.random.default_rng(5)
+    mech = rc.Mechanism("1R2T")
+    d = _drives(coulomb=0.002, peak_torque=0.05, rated_torque=0.04)
+    fn = drive_plant_function(mech.params, "1R2T", d)
+    for _ in range(5):
+        q = POSES["1R2T"] + rng.uniform(-0.01, 0.01, 3)
+        qd, tm_cmd = rng.uniform(-0.05, 0.05, 3), rng.uniform(-0.08, 0.08, 4)
+        J = mech.jacobian(q)
+        h = 1e-6
+        Jd_qd = (mech.jacobian(q + h * qd) - mech.jacobian(q - h * qd)) @ qd / (2 * h)
+        w = d.r * (J @ qd)
+        E = d.envelope(w)
+        tm = np.clip(tm_cmd, -E, E)
+        rho, D = d.r * d.eta, d.r * d.eta * d.Jm * d.r
+        F0 = rho * (tm - d.b * w - d.c * np.sign(w))
+        A = mech.mass_matrix(q) + J.T @ np.diag(D) @ J
+        qdd = np.linalg.solve(A, J.T @ (F0 - D * Jd_qd) - mech.coriolis(q, qd) - mech.gravity(q))
+        F = F0 - D * (J @ qdd + Jd_qd)
+        got = [np.asarray(v).ravel() for v in fn(q, qd, tm_cmd)]
+        np.testing.assert_allclose(got[0], qdd, rtol=1e-6, atol=1e-6 * (1 + np.abs(qdd).max()))
+        np.testing.assert_allclose(got[1], F, rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(got[2], tm, rtol=1e-12)
+        np.testing.assert_allclose(got[3], w, rtol=1e-12)
+        assert np.any(tm != tm_cmd)  # the envelope clipped something: the check can see a clip
+
+
 def test_lossless_drives_are_the_plain_plant_and_a_torque_limit_saturates():
     mo = rc.paper_motion("1R2T", 0.2)
     plain = track("1R2T", mo, rate=250.0, compare=False)
