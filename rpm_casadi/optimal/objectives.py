@@ -9,15 +9,22 @@
   the integrand is ``p_i^+ + p_i^-`` (equal to ``|p_i|`` at the optimum, where one of
   the two is zero): no smoothing error, and IPOPT sees smooth functions only.
 
+With drives that have torque constants and resistances (``ForceSplit(..., drives=D)``) ``energy``
+is the electrical energy instead, ``integral of sum_i (max(0, tm_i w_i) + R_i (tm_i / kt_i)^2) dt``
+[J] (braking power not recovered), or with ``regen=True`` ``integral of sum_i (tm_i w_i +
+R_i (tm_i / kt_i)^2) dt`` (recovered); ``max(0, p)`` through an epigraph slack, exact at the
+optimum (:mod:`.drive_terms`). Drives without them keep the mechanical energy above.
+
 The integrals are the trapezoidal rule on every interval of the transcription (the
 forces at both ends of each interval are decision variables).
 """
 
 from __future__ import annotations
 
+from ..drives.model import Drives
 from ..errors import InputError
 
-__all__ = ["OBJECTIVES", "REGULARISATION", "check_objective"]
+__all__ = ["OBJECTIVES", "REGULARISATION", "check_objective", "check_regen", "is_electrical"]
 
 #: The objective names.
 OBJECTIVES = ("time", "effort", "energy")
@@ -41,3 +48,18 @@ def check_objective(objective: str, duration: float | None) -> str:
     if not (isinstance(duration, (int, float)) and duration > 0 and duration < float("inf")):
         raise InputError(f"duration must be a positive number of seconds, got {duration!r}")
     return name
+
+
+def is_electrical(objective: str, drives: Drives | None) -> bool:
+    """Whether ``objective`` with ``drives`` is the electrical energy (drives with kt and R on every drive)."""
+    return objective == "energy" and drives is not None and drives.kt is not None and drives.R is not None
+
+
+def check_regen(regen: object, objective: str, drives: Drives | None) -> bool:
+    """Check ``regen=`` (braking power recovered): a bool, and True only with the electrical energy objective."""
+    if not isinstance(regen, bool):
+        raise InputError(f"regen must be True or False, got {regen!r}")
+    if regen and not is_electrical(objective, drives):
+        raise InputError("regen (braking power recovered) is for the energy objective with drives that have "
+                         "torque_constant and resistance (the electrical energy); drop it or give such drives")
+    return regen

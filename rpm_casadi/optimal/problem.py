@@ -25,6 +25,10 @@ Per phase (one operation mode, coordinates q of size n, N intervals of length h 
 
 On a fixed straight segment (``segment``) the coordinates are written as
 ``q = q0 + sigma (q1 - q0)`` with one scalar state ``sigma`` per node instead.
+
+With drives (``drives=``) the motor speeds, torques and their limits are added at every force
+column, the RMS torque over the whole motion bounded, and the ``energy`` objective becomes the
+electrical energy when the drives have torque constants and resistances (:mod:`.drive_terms`).
 """
 
 from __future__ import annotations
@@ -42,9 +46,11 @@ from numpy.typing import NDArray
 from ..description.modes import get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import LIMIT_NAMES, limit_bounds
+from ..drives.model import Drives
 from ..errors import InputError, SolverError
 from ..model.dynamics import symbolic_model
-from .objectives import REGULARISATION
+from .drive_terms import drive_function
+from .objectives import REGULARISATION, is_electrical
 from .options import IpoptOptions
 from .switch import switch_poses
 
@@ -191,6 +197,8 @@ class _Phase:
     view: PhaseVariables
     pscale: float = 1.0
     slack: list[ca.MX] = field(default_factory=list)
+    #: The electrical energy's epigraph slack (4, 2N) and the mechanical powers it bounds (scaled), with drives.
+    drive_slack: tuple[ca.MX, ca.MX] | None = None
 
 
 class Transcription:
@@ -221,15 +229,28 @@ class Transcription:
         Mode -> the node Function to use (e.g. compiled, :mod:`.compiled`); default the SX graph.
     fscale, vscale : array, shape (4,)
         Typical force [N, N m] and actuator speed: the variables are scaled by them.
+    drives : Drives, optional
+        The drive limits at every force column and the RMS torque over the motion (:mod:`.drive_terms`);
+        with torque constants and resistances the ``energy`` objective is the electrical energy.
+    regen : bool
+        With the electrical energy: braking power recovered (else counted as zero).
     """
 
     def __init__(self, phases: Sequence[PhaseSpec], *, objective: str, params: Parameters, intervals: int,
                  fmin: NDArray, fmax: NDArray, vmax: NDArray | None, margin: float, weights: NDArray,
                  switch: tuple[float, float] | None, fscale: NDArray, vscale: NDArray,
                  scales: dict[str, float], limits: Mapping[str, tuple[float, float]] | None = None,
-                 node_functions: dict[str, ca.Function] | None = None) -> None:
+                 node_functions: dict[str, ca.Function] | None = None, drives: Drives | None = None,
+                 regen: bool = False) -> None:
         self.opti = opti = ca.Opti()
         self.params = params
+        self.drives = drives
+        self.regen = bool(regen)
+        #: Whether the energy objective is the electrical one (drives with kt and R).
+        self.electrical = is_electrical(objective, drives)
+        self._dshrink = opti.parameter()
+        opti.set_value(self._dshrink, 0.0)
+        self._rms: list[ca.MX] = []
         self.objective_name = objective
         self.N = int(intervals)
         self.fscale = np.asarray(fscale, dtype=float)
@@ -253,6 +274,9 @@ class Transcription:
             cost, reg = self._add_phase(spec, fn, sw, fmin, fmax, vmax, w, objective)
             costs.append(cost)
             regs.append(reg)
+        if drives is not None:  # the RMS torque over the whole motion, against the rated torque
+            total = sum((ph.T for ph in self.phases), ca.MX(0.0))
+            opti.subject_to(sum(self._rms[1:], self._rms[0]) <= (1 - self._dshrink) ** 2 * total)
         self.cost = sum(costs[1:], costs[0])
         reg = sum(regs[1:], regs[0])
         eps = REGULARISATION[objective]
@@ -325,6 +349,10 @@ class Transcription:
         opti.subject_to(ca.vec(proj) >= MIN_PROJECTION)
         self._range_limits(ca.horzcat(mlim[:, :N], mlim[:, 2 * N - 1]))
         self._bounds(Fh, v, fmin, fmax, vmax)
+        drive = None
+        if self.drives is not None:
+            cols = (ca.horzcat(Q[:, :N], Q[:, 1:]), ca.horzcat(Qd[:, :N], Qd[:, 1:]), ca.horzcat(Qdd, Qdd))
+            drive = self._drive_limits(spec.mode, cols, F, h)
         t0 = sum((p.T for p in self.phases), ca.MX(0.0))
         view = PhaseVariables(mode=spec.mode, intervals=N, q=Q, qd=Qd, qdd=Qdd, F=F, T=T, t0=t0)
         ph = _Phase(spec=spec, n=n, Z=Z, Zd=Zd, U=U, Fh=Fh, T=T, A=A, b=b, view=view)
@@ -335,12 +363,44 @@ class Transcription:
         if objective == "effort":
             return effort_hat, effort_hat
         pscale = float(np.max(self.fscale * self.vscale))
+        if self.electrical and drive is not None:
+            return self._electrical_energy(ph, drive, h, pscale), effort_hat
         pp, pn = opti.variable(4, 2 * N), opti.variable(4, 2 * N)
         opti.subject_to(ca.vec(pp) >= 0)
         opti.subject_to(ca.vec(pn) >= 0)
         opti.subject_to(ca.vec(p / pscale - pp + pn) == 0)
         ph.slack, ph.pscale = [pp, pn], pscale
         return pscale * (h / 2) * ca.sum1(ca.sum2(pp + pn)), effort_hat
+
+    def _drive_limits(self, mode: str, cols: tuple[ca.MX, ca.MX, ca.MX], F: ca.MX,
+                      h: ca.MX) -> tuple[ca.MX, ca.MX]:
+        """The drive limits at the 2N force columns of a phase, its RMS integral noted; returns the mechanical
+        powers and copper losses (4, 2N) [W]."""
+        assert self.drives is not None
+        fn = drive_function(self.params, mode, self.drives).map(cols[0].shape[1])
+        g, tm2, pm, cu, _, _ = fn(*cols, F, 1 - self._dshrink)
+        self.opti.subject_to(ca.vec(g) <= ca.MX(0.0))
+        self._rms.append((h / 2) * ca.sum2(tm2))
+        return pm, cu
+
+    def _electrical_energy(self, ph: _Phase, drive: tuple[ca.MX, ca.MX], h: ca.MX, pscale: float) -> ca.MX:
+        """The electrical energy of a phase [J]: mechanical power (its positive part unless regen) plus copper
+        losses, trapezoidal on the force columns; ``max(0, p)`` through an epigraph slack (:mod:`.drive_terms`)."""
+        assert self.drives is not None
+        mech, copper = drive
+        if self.regen:
+            return (h / 2) * ca.sum1(ca.sum2(mech + copper))
+        opti = self.opti
+        s = opti.variable(4, mech.shape[1])
+        opti.subject_to(ca.vec(s) >= 0)
+        opti.subject_to(ca.vec(s - mech / pscale) >= 0)
+        ph.drive_slack, ph.pscale = (s, mech / pscale), pscale
+        return (h / 2) * ca.sum1(ca.sum2(pscale * s + copper))
+
+    def set_drive_shrink(self, shrink: float) -> None:
+        """Derate every drive limit by ``shrink`` in [0, 1): peak torque (the envelope), maximum speed and rated
+        torque times ``1 - shrink`` (the re-solves after a check between the nodes)."""
+        self.opti.set_value(self._dshrink, float(shrink))
 
     def _ends(self, spec: PhaseSpec, Z: ca.MX, Zd: ca.MX, sw: SwitchPoses | None) -> None:
         """Both ends of a phase: the given poses, or the switch configuration; at rest."""
@@ -424,6 +484,11 @@ class Transcription:
         if self.switch_vars is not None and switch is not None:
             opti.set_initial(self.switch_vars[0], switch[0])
             opti.set_initial(self.switch_vars[1], switch[1])
+        for ph in self.phases:  # the electrical energy's slack: the positive part of the guess's powers
+            if ph.drive_slack is not None:
+                slack, power = ph.drive_slack
+                pv = np.asarray(opti.value(power, opti.initial() + opti.value_parameters()), dtype=float)
+                opti.set_initial(slack, np.maximum(pv, 0.0) + 1e-6)
 
     def set_initial_from(self, values: dict[str, Any]) -> None:
         """Warm start from the raw values of an earlier solve of the same structure (:meth:`values`)."""

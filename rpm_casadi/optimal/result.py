@@ -126,13 +126,14 @@ class OptimalMotion(Scenario):
                                       its method the one to split the output forces with
     vmax : array (4,) or None         actuator speed bounds [m/s, m/s, m/s, rad/s]
     margin : float [m]
+    reserve : float                   the fraction of every bound kept free for feedback (``reserve=``)
     timings : dict                    seconds of the warm start, the NLP set-up and the solves
     """
 
     def __init__(self, phases: Sequence[OptimalPhase], *, objective: str, objective_value: float,
                  switch_pose: NDArray | None, iterations: int, status: str, solve_time: float, max_violation: float,
                  shrink: float, solves: int, split: ForceSplit, vmax: NDArray | None, margin: float,
-                 added_cost: float = 0.0, timings: Mapping[str, float] | None = None) -> None:
+                 added_cost: float = 0.0, timings: Mapping[str, float] | None = None, reserve: float = 0.0) -> None:
         super().__init__(phases)
         self._optimal_phases = tuple(phases)
         self.objective = objective
@@ -148,6 +149,7 @@ class OptimalMotion(Scenario):
         self.split = split
         self.vmax = vmax
         self.margin = float(margin)
+        self.reserve = float(reserve)
         self.timings = dict(timings or {})
 
     def __repr__(self) -> str:

@@ -26,7 +26,8 @@ from ..trajectories.motion import Motion
 from ..trajectories.paths import SegmentPath
 from ..trajectories.quintic import QuinticMotion
 from .compiled import optimiser_node_function
-from .objectives import check_objective
+from .drive_terms import drive_excess, rest_split, warm_vmax
+from .objectives import check_objective, check_regen
 from .options import VIOLATION_TOL, IpoptOptions, Refinement
 from .problem import (
     DEFAULT_LIMITS,
@@ -316,7 +317,9 @@ class OptimalProblem:
         The force bounds (``fmin <= F <= fmax`` at every force variable: the constraint) and W
         (normalised, :attr:`ForceSplit.w`; the effort objective and the regularisation); its
         method is the one for splitting the output forces (:attr:`OptimalMotion.split`). Default
-        ``ForceSplit("exact")``, unbounded.
+        ``ForceSplit("exact")``, unbounded. With ``drives=`` the drive limits hold too, at and
+        between the nodes (motor speed, torque-speed envelope, RMS torque over the motion against
+        the rated torque; :mod:`~rpm_casadi.optimal.drive_terms`), and fmin/fmax are optional.
     duration : float [s], optional
         Duration of each phase, for effort and energy; left out for time.
     vmax : float or array of 4, optional
@@ -347,6 +350,12 @@ class OptimalProblem:
         Tolerance, iterations, print level, barrier strategy, jit, further IPOPT options.
     refine : Refinement, optional
         The check between the nodes after each solve and the re-solves with tightened bounds.
+    regen : bool
+        With the electrical energy (``energy`` with drives that have torque constants and
+        resistances): braking power recovered; default False (counted as zero).
+    reserve : float in [0, 1)
+        The fraction of every bound kept free for feedback (:meth:`ForceSplit.reserved`: a force box
+        shrinks about its centre, the drives' peak torques are derated); default 0.
 
     Attributes
     ----------
@@ -358,7 +367,9 @@ class OptimalProblem:
     mechanisms : list of Mechanism
         The mechanism of each phase.
     split : ForceSplit
+        The split the constraints use: ``split`` reserved by ``reserve``.
     objective : str
+    reserve : float
 
     Raises
     ------
@@ -389,11 +400,14 @@ class OptimalProblem:
                  margin: float = DEFAULT_MARGIN, limits: Mapping[str, tuple[float, float]] | None = None,
                  intervals: int = DEFAULT_INTERVALS, switch: SwitchLike | None = None, segment: bool = False,
                  params: Parameters | None = None, compiled: bool | None = None, ipopt: IpoptOptions | None = None,
-                 refine: Refinement | None = None) -> None:
+                 refine: Refinement | None = None, regen: bool = False, reserve: float = 0.0) -> None:
         name = check_objective(objective, duration)
-        fs = as_split("exact" if split is None else split)
+        fs = as_split("exact" if split is None else split).reserved(reserve)
+        self.reserve = float(reserve)
+        rg = check_regen(regen, name, fs.drives)
+        rest = rest_split(fs)  # (without drives: fs; with them the box they admit at rest)
         vm = _check_vmax(vmax)
-        _check_options(name, fs, margin, intervals)
+        _check_options(name, rest, margin, intervals)
         self.ipopt = IpoptOptions() if ipopt is None else ipopt
         self.refine = Refinement() if refine is None else refine
         if not isinstance(self.ipopt, IpoptOptions) or not isinstance(self.refine, Refinement):
@@ -407,7 +421,7 @@ class OptimalProblem:
         modes, poses, sw = _phase_poses(start, end, mode, switch, segment)
         mechs = mechs_given or [Mechanism(mn, params, compiled=compiled) for mn in modes]
         p = mechs[0].params
-        _check_ends(mechs, poses, sw, fs, margin, DEFAULT_LIMITS if limits is None else limits)
+        _check_ends(mechs, poses, sw, rest, margin, DEFAULT_LIMITS if limits is None else limits)
 
         N = int(intervals)
         T = None if name == "time" or duration is None else float(duration)  # (check_objective: a duration unless time)
@@ -417,9 +431,10 @@ class OptimalProblem:
             specs.append(PhaseSpec(mode=mn, start=q0 if (first or sw is not None) else None,
                                    end=q1 if (last or sw is not None) else None, duration=T, segment=segment))
         t_setup = time.perf_counter()
-        warm_motions = [_warm_motion(mc, q0, q1, T, fs, vm) for mc, (q0, q1) in zip(mechs, poses, strict=True)]
-        warm = [_warm_start(mc, wm, N, fs) for mc, wm in zip(mechs, warm_motions, strict=True)]
-        fscale, vscale, scales = _scales(mechs, warm, name, fs)
+        warm_motions = [_warm_motion(mc, q0, q1, T, rest, warm_vmax(fs, vm))
+                        for mc, (q0, q1) in zip(mechs, poses, strict=True)]
+        warm = [_warm_start(mc, wm, N, rest) for mc, wm in zip(mechs, warm_motions, strict=True)]
+        fscale, vscale, scales = _scales(mechs, warm, name, rest)
         t_warm = time.perf_counter() - t_setup
         t1 = time.perf_counter()
         jit = self.ipopt.jit
@@ -427,7 +442,7 @@ class OptimalProblem:
                  for mn, mc in zip(modes, mechs, strict=True)}
         tr = Transcription(specs, objective=name, params=p, intervals=N, fmin=fs.lower, fmax=fs.upper, vmax=vm,
                            margin=margin, weights=fs.w, switch=sw, fscale=fscale, vscale=vscale, scales=scales,
-                           limits=limits, node_functions=nodes)
+                           limits=limits, node_functions=nodes, drives=fs.drives, regen=rg)
         tr.set_initial(warm, sw if sw is not None else PAPER_SWITCH)
         self._tr, self._sw, self._vm, self._poses, self._modes = tr, sw, vm, poses, modes
         self._timings = {"warm_start": t_warm, "build": time.perf_counter() - t1}
@@ -510,12 +525,13 @@ class OptimalProblem:
             added_cost=tr.added_cost_value(value), switch_pose=None if swv is None else switch_q4(*swv),
             iterations=run.iterations, status=run.status, solve_time=run.solve_time, max_violation=run.violation,
             shrink=run.shrink, solves=run.solves, split=self.split, vmax=self._vm, margin=self.margin,
-            timings={**self._timings, "solve": run.solve_time})
+            timings={**self._timings, "solve": run.solve_time}, reserve=self.reserve)
 
     def _refine(self) -> _Run:
         """Solve, check between the nodes, tighten and solve again (warm) until the motion holds; raise if not."""
         tr, fs, vm, rf = self._tr, self.split, self._vm, self.refine
         tr.set_bounds(fs.lower, fs.upper, vm)
+        tr.set_drive_shrink(0.0)
         tight_lo, tight_hi = np.zeros(len(LIMIT_NAMES)), np.zeros(len(LIMIT_NAMES))
         tr.set_limit_tightening(tight_lo, tight_hi)
         tr.configure(self.ipopt)
@@ -550,6 +566,8 @@ class OptimalProblem:
             else:
                 run.violation = max(_violation(ph, mc, fs, vm, rf.points)
                                     for ph, mc in zip(run.phases, self.mechanisms, strict=True))
+                if fs.drives is not None:  # the drive limits on the exact model (optimal/drive_terms.py)
+                    run.violation = max(run.violation, drive_excess(run.phases, self.mechanisms, fs, rf.points).worst)
                 if run.violation <= rf.tolerance:
                     return run
                 if run.solves >= rf.max_solves:
@@ -562,6 +580,7 @@ class OptimalProblem:
                          "tightening the bounds by %.3g and solving again", run.violation, run.shrink)
                 lo_s, hi_s = _shrunk(fs.lower, fs.upper, run.shrink)
                 tr.set_bounds(lo_s, hi_s, None if vm is None else (1 - run.shrink) * vm)
+                tr.set_drive_shrink(run.shrink)
             tr.set_initial_from(tr.values(run.value))
             if not self.ipopt.jit:  # (a new solver: with jit it would compile again)
                 tr.configure(self.ipopt, WARM_RESTART)
@@ -586,7 +605,8 @@ def optimize(mech: MechanismLike | None, start: PoseLike, end: PoseLike, *, obje
              margin: float = DEFAULT_MARGIN, limits: Mapping[str, tuple[float, float]] | None = None,
              intervals: int = DEFAULT_INTERVALS, switch: SwitchLike | None = None, segment: bool = False,
              params: Parameters | None = None, compiled: bool | None = None, ipopt: IpoptOptions | None = None,
-             refine: Refinement | None = None, progress: bool = False) -> OptimalMotion:
+             refine: Refinement | None = None, regen: bool = False, reserve: float = 0.0,
+             progress: bool = False) -> OptimalMotion:
     """The optimal rest-to-rest motion between two poses, or through the mode switch: build and solve.
 
     ``optimize(mech, start, end, **options)`` is ``OptimalProblem(mech, start, end, **options).solve(progress=...)``;
@@ -601,7 +621,8 @@ def optimize(mech: MechanismLike | None, start: PoseLike, end: PoseLike, *, obje
     """
     problem = OptimalProblem(mech, start, end, objective=objective, split=split, duration=duration, vmax=vmax,
                              margin=margin, limits=limits, intervals=intervals, switch=switch, segment=segment,
-                             params=params, compiled=compiled, ipopt=ipopt, refine=refine)
+                             params=params, compiled=compiled, ipopt=ipopt, refine=refine, regen=regen,
+                             reserve=reserve)
     return problem.solve(progress=progress)
 
 def _phases(modes: list[str], raw: list[dict[str, Any]]) -> list[OptimalPhase]:

@@ -1,0 +1,275 @@
+"""The drive model in the optimiser: symbolic (CasADi) motor terms, their limits, and the check between the nodes.
+
+With drives (:class:`~rpm_casadi.drives.Drives`, carried by ``split=ForceSplit(..., drives=D)``)
+the transcription computes at every force column (both ends of every interval) the motor
+speed ``w = r J qd`` [rad/s], acceleration ``a = r (J qdd + (dJ/dt) qd)`` [rad/s^2] and torque
+
+    tm_i = F_i / (r_i eta_i) + Jm_i a_i + b_i w_i + c_i tanh(w_i / eps_i)         [N m]
+
+(:func:`motor_torque`; the model of :mod:`rpm_casadi.drives.model` with its sign smoothed) and
+bounds them:
+
+- ``|w_i| <= w_max_i``;
+- ``|tm_i| <= tm_peak_i``, and above the corner speed the falling line
+  ``|tm_i| <= tm_peak_i (w_max_i - |w_i|) / (w_max_i - w_corner_i)``: with ``|tm| + k |w| <= c``
+  written as its four sign combinations the envelope is exact and smooth (linear in (tm, w));
+- the RMS over the whole motion (all phases): ``integral of tm_i^2 dt <= tm_rated_i^2 T``,
+  the trapezoidal rule on the force columns (as the effort objective).
+
+**The sign.** ``sign(w)`` jumps at 0, which IPOPT cannot differentiate; it becomes
+``tanh(w / eps)`` with ``eps_i = SIGN_EPS w_max_i`` (0.1 % of the maximum speed, 0.63 rad/s for a
+6000 rpm motor). At ``w = 0`` both are 0 (a drive at rest, as at both ends of a phase); beyond
+``|w| = 4 eps`` (0.4 % of the maximum speed) the smoothed Coulomb term is within ``7e-4 c`` of the
+exact one. Its curvature ``c / eps^2`` stays small (about 0.02 N m s^2/rad^2 for c = 0.01 N m),
+so IPOPT's Newton steps are not slowed. Only a motion crossing zero speed sees the difference, in
+a speed band the resampling below covers.
+
+**After each solve** (:func:`drive_excess`) the motion is resampled (``Refinement.points + 1``
+points an interval, as for the force bounds), the optimiser's forces carried between the nodes
+(:func:`forces_between`: ``J^T F = tau`` exactly, the null-space coordinate of the forces linear
+over each interval; one force history for every limit, since the RMS bound on each drive couples
+the choice over time), and the exact model of
+:func:`rpm_casadi.drives.drive_outputs` (exact sign) evaluated: the excess of ``|tm|`` over the
+envelope (relative to the peak torque), of ``|w|`` over the maximum speed, of the RMS over the
+rated torque (relative) and of the forces over fmin..fmax (relative to the range). The solver
+tightens every drive limit (peak, speed, rated torque) by the same fraction as the force
+bounds and solves again until the excess is within ``Refinement.tolerance``
+(:meth:`Transcription.set_drive_shrink <rpm_casadi.optimal.Transcription.set_drive_shrink>`).
+
+**Electrical energy** (:func:`electrical_power`): with the torque constant and resistance on
+every drive the ``energy`` objective is ``integral of sum_i (max(0, tm_i w_i) + R_i (tm_i /
+kt_i)^2) dt`` [J]: the mechanical power the motors deliver plus the copper losses, braking
+power not recovered (counted as zero, a conservative figure: the copper losses while braking are
+counted as drawn from the supply). ``max(0, p)`` is written exactly through an epigraph slack
+``s >= p / pscale, s >= 0`` whose integral is minimised (``s = max(0, p) / pscale`` at the optimum):
+smooth for IPOPT and without smoothing error. With ``regen=True`` the braking power is
+recovered: the integrand is ``sum_i (tm_i w_i + R_i (tm_i / kt_i)^2)``.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from ..description.parameters import Parameters
+from ..distribution import ForceSplit
+from ..drives.model import Drives, drive_outputs
+from ..mechanism import Mechanism
+from ..mechanism.drive_bounds import actuator_accelerations
+from ..model.dynamics import symbolic_model
+from ..trajectories.trajectory import Trajectory
+from .result import OptimalPhase
+
+__all__ = ["SIGN_EPS", "DriveExcess", "acceleration_function", "drive_excess", "drive_function", "electrical",
+           "envelope_terms", "forces_between", "motor_torque", "rest_split", "scale_rows", "sign_widths",
+           "warm_vmax"]
+
+LOG = logging.getLogger(__name__)
+
+#: The width of the smoothed sign, as a fraction of each drive's maximum speed: ``eps_i = SIGN_EPS w_max_i``.
+SIGN_EPS = 1e-3
+
+#: A CasADi expression (MX, SX or DM): the functions here work on any of them.
+Expr = Any
+
+
+def sign_widths(drives: Drives) -> NDArray[np.float64]:
+    """``eps_i = SIGN_EPS w_max_i`` [rad/s], shape (4,): the speed over which ``tanh(w / eps)`` rises."""
+    return np.asarray(SIGN_EPS * drives.w_max, dtype=float)
+
+
+def scale_rows(values: NDArray, M: Expr) -> Expr:
+    """Row i of ``M`` (4, K) times ``values[i]``."""
+    return ca.mtimes(ca.diag(ca.DM(np.asarray(values, dtype=float))), M)
+
+
+def motor_torque(drives: Drives, w: Expr, a: Expr, F: Expr, *, smooth: bool = True) -> Expr:
+    """The motor torques [N m], shape (4, K), as a CasADi expression.
+
+    w : (4, K) motor speeds [rad/s]; a : (4, K) motor accelerations [rad/s^2]; F : (4, K) actuator
+    forces [N, N, N, N m]. ``smooth`` takes ``tanh(w / eps)`` for ``sign(w)`` (see the module
+    docstring), else the exact ``sign`` (0 at 0), which equals :func:`rpm_casadi.drives.drive_outputs`.
+    """
+    eps = sign_widths(drives)
+    s = ca.tanh(scale_rows(1.0 / eps, w)) if smooth else ca.sign(w)
+    return (scale_rows(1.0 / drives.load_scale, F) + scale_rows(drives.Jm, a) + scale_rows(drives.b, w)
+            + scale_rows(drives.c, s))
+
+
+def electrical(drives: Drives, tm: Expr, w: Expr) -> tuple[Expr, Expr]:
+    """The mechanical powers ``tm w`` [W] and the copper losses ``R (tm / kt)^2`` [W] of each drive (4, K) each.
+
+    Needs the torque constant and resistance on every drive (``drives.kt``, ``drives.R``).
+    """
+    if drives.kt is None or drives.R is None:
+        raise ValueError("electrical needs torque_constant and resistance on every drive")
+    return tm * w, scale_rows(drives.R / drives.kt**2, tm * tm)
+
+
+def envelope_terms(drives: Drives, tm: Expr, w: Expr, keep: Expr) -> list[Expr]:
+    """The drive limits as expressions that must be ``<= 0``, each (4, K) (the falling line only on the drives that
+    have one), scaled to order 1.
+
+    ``keep`` (a scalar, ``1 - shrink``) derates the peak torque and the maximum speed: ``|w| <= keep w_max``,
+    ``|tm| <= keep tm_peak`` and above the corner speed ``|tm| / tm_peak + keep |w| / span <= keep w_max / span``
+    (``span = w_max - w_corner``; for ``keep = 1`` the linear fall of the envelope), the last as its four sign
+    combinations.
+    """
+    wn = scale_rows(1.0 / drives.w_max, w)
+    tn = scale_rows(1.0 / drives.peak, tm)
+    out = [wn - keep, -wn - keep, tn - keep, -tn - keep]
+    span = drives.w_max - drives.w_corner
+    idx = [int(i) for i in np.flatnonzero(span > 0)]
+    if idx:
+        tf = scale_rows(np.where(span > 0, span / drives.w_max, 0.0), tn)
+        for s1 in (1.0, -1.0):
+            for s2 in (1.0, -1.0):
+                out.append((s1 * tf + s2 * keep * wn - keep)[idx, :])
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def acceleration_function(params: Parameters, mode: str) -> ca.Function:
+    """``(q, qd, qdd) -> d_ddot = J qdd + (dJ/dt) qd`` (4,) [m/s^2, rad/s^2 for d4], from the model's SX graphs."""
+    s = symbolic_model(params, mode)
+    jv = ca.mtimes(s.J, s.qd)
+    acc = ca.mtimes(s.J, s.qdd) + ca.jtimes(jv, s.q, s.qd)
+    return ca.Function("actuator_acc", [s.q, s.qd, s.qdd], [acc], ["q", "qd", "qdd"], ["d_ddot"])
+
+
+@functools.lru_cache(maxsize=16)
+def drive_function(params: Parameters, mode: str, drives: Drives) -> ca.Function:
+    """The drive terms at one force column, one SX graph (mapped over the columns by the transcription).
+
+    ``(q, qd, qdd, F, keep) -> (g, tm2, pm, cu, tm, w)``: the limits ``g <= 0`` (:func:`envelope_terms`
+    stacked), ``(tm / tm_rated)^2`` (4,), the mechanical powers ``tm w`` [W] (4,), the copper losses
+    ``R (tm / kt)^2`` [W] (4,) (zeros without kt and R), the smoothed torques tm [N m] and speeds w [rad/s].
+    """
+    s = symbolic_model(params, mode)
+    F, keep = ca.SX.sym("F", 4), ca.SX.sym("keep")
+    acc = acceleration_function(params, mode)(s.q, s.qd, s.qdd)
+    w = scale_rows(drives.r, ca.mtimes(s.J, s.qd))
+    tm = motor_torque(drives, w, scale_rows(drives.r, acc), F)
+    g = ca.vertcat(*envelope_terms(drives, tm, w, keep))
+    tm2 = scale_rows(1.0 / drives.rated**2, tm * tm)
+    if drives.kt is not None and drives.R is not None:
+        pm, cu = electrical(drives, tm, w)
+    else:
+        pm, cu = tm * w, ca.SX.zeros(4)
+    return ca.Function("drive", [s.q, s.qd, s.qdd, F, keep], [g, tm2, pm, cu, tm, w],
+                       ["q", "qd", "qdd", "F", "keep"], ["g", "tm2", "pm", "cu", "tm", "w"])
+
+
+def rest_split(split: ForceSplit) -> ForceSplit:
+    """``split`` without drives, its box cut to what the drives admit at rest (``|F_i| <= r_i eta_i tm_peak_i``).
+
+    At rest (``w = a = 0``) the drive box is exactly this, so the static checks of the end poses, the warm
+    start and the scaling use it; the motion itself is bounded by the full model. Without drives: ``split``.
+    """
+    dr = split.drives
+    if dr is None:
+        return split
+    box = dr.load_scale * dr.peak
+    return split.replace(fmin=np.maximum(split.lower, -box), fmax=np.minimum(split.upper, box), drives=None)
+
+
+def warm_vmax(split: ForceSplit, vmax: NDArray | None) -> NDArray | None:
+    """The actuator speed bounds of the warm start: ``vmax`` within the drives' ``w_max / r`` (4,)."""
+    dr = split.drives
+    if dr is None:
+        return vmax
+    v = dr.w_max / dr.r
+    return v if vmax is None else np.minimum(vmax, v)
+
+
+@dataclass(frozen=True)
+class DriveExcess:
+    """The largest excess over the drive limits of a resampled motion, each relative (0 where within).
+
+    envelope : of |tm| over the torque-speed envelope, relative to the peak torque
+    speed : of |w| over the maximum speed, relative to it
+    rms : of the RMS torque over the motion over the rated torque, relative to it
+    force : of the forces over fmin..fmax, relative to the range (the split within both boxes)
+    """
+
+    envelope: float
+    speed: float
+    rms: float
+    force: float
+
+    @property
+    def worst(self) -> float:
+        return max(self.envelope, self.speed, self.rms, self.force, 0.0)
+
+
+def _null_vectors(J: NDArray) -> NDArray:
+    """The unit null vectors of ``J^T`` (K, 4) for J (K, 4, 3): the signed cofactors, continuous in J."""
+    JT = np.transpose(J, (0, 2, 1))
+    n = np.stack([(-1) ** i * np.linalg.det(np.delete(JT, i, axis=2)) for i in range(4)], axis=1)
+    return np.asarray(n / np.linalg.norm(n, axis=1, keepdims=True), dtype=float)
+
+
+def forces_between(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[Trajectory, NDArray]:
+    """The optimiser's forces carried between the nodes: ``points + 1`` samples an interval and their forces (K, 4).
+
+    At each sample ``F = F0 + s n`` (``F0 = J (J^T J)^-1 tau`` the least-norm solution of ``J^T F = tau``, n the
+    unit null vector of ``J^T``), the null-space coordinate s linear over each interval between the values of the
+    optimiser's forces at its two ends: the same forces at the ends, ``J^T F = tau`` exactly in between. One mode
+    of three coordinates (n = 3: one redundant actuator).
+    """
+    _, tr = phase.fine(points)
+    st = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched()
+    J, tau = np.asarray(st.J, dtype=float), np.asarray(st.tau, dtype=float)
+    JTJ = np.einsum("kij,kil->kjl", J, J)
+    F0 = np.einsum("kij,kj->ki", J, np.linalg.solve(JTJ, tau[:, :, None])[:, :, 0])
+    n = _null_vectors(J)
+    N, m = phase.intervals, int(points)
+    nk = n.reshape(N, m + 1, 4)
+    s0 = np.sum(nk[:, 0] * phase.F[:N], axis=1)
+    s1 = np.sum(nk[:, -1] * phase.F[N:], axis=1)
+    frac = np.arange(m + 1) / m
+    sv = (s0[:, None] * (1 - frac) + s1[:, None] * frac).reshape(-1)
+    return tr, F0 + sv[:, None] * n
+
+
+def drive_excess(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], split: ForceSplit,
+                 points: int) -> DriveExcess:
+    """The drive limits checked on the exact model between the nodes (see the module docstring).
+
+    phases, mechs : the motion's phases and their mechanisms; split : ForceSplit with drives (the limits that
+    hold, after any reserve); points : samples per interval (``points + 1``, both ends included).
+    """
+    dr = split.drives
+    if dr is None:
+        return DriveExcess(0.0, 0.0, 0.0, 0.0)
+    env = speed = force = 0.0
+    integral, duration = np.zeros(4), 0.0
+    lo, hi = split.lower, split.upper
+    rng = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    for ph, mech in zip(phases, mechs, strict=True):
+        tr, F = forces_between(ph, mech, points)
+        J = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched().J
+        out = drive_outputs(dr, np.einsum("nij,nj->ni", J, tr.qd),
+                            actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd), F=F)
+        env = max(env, float(np.max((np.abs(out.tm) - dr.envelope(out.w)) / dr.peak)))
+        speed = max(speed, float(np.max(np.abs(out.w) / dr.w_max - 1.0)))
+        with np.errstate(invalid="ignore"):
+            fx = np.maximum(np.maximum(F - hi, lo - F), 0.0) / rng
+        force = max(force, float(np.max(np.where(np.isfinite(fx), fx, 0.0))))
+        m = int(points)
+        h = ph.duration / ph.intervals / m
+        sq = (out.tm**2).reshape(ph.intervals, m + 1, 4)
+        integral += h * (0.5 * (sq[:, 0] + sq[:, -1]) + sq[:, 1:-1].sum(axis=1)).sum(axis=0)
+        duration += ph.duration
+    rms = float(np.max(np.sqrt(integral / duration) / dr.rated - 1.0)) if duration > 0 else 0.0
+    out_ = DriveExcess(envelope=max(env, 0.0), speed=max(speed, 0.0), rms=max(rms, 0.0), force=force)
+    LOG.debug("optimize: drive limits between the nodes: %s", out_)
+    return out_
+
