@@ -11,6 +11,7 @@ import numpy as np
 
 from ..description import Mode
 from ..distribution import ForceSplit
+from ..drives import Drives
 from ..errors import InfeasibleError, InputError
 from ..io.atomic import atomic_write_files, write_text
 from ..io.forces_csv import forces_csv_text
@@ -28,6 +29,7 @@ from ..optimal import (
 from ..trajectories import PAPER_POSES
 from .animate_cmd import add_animate_option, animate_output
 from .checks import check_rate, operation_mode
+from .drives_opts import drive_csv_text, drive_sizing_text, load_drive_option, weights_option
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, sample_count
 from .outputs import add_output_options, check_outputs, load_params
@@ -61,7 +63,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--margin", default=f"{DEFAULT_MARGIN * 1e3:g}mm", metavar="D",
                    help="workspace margin: each square root of Eq. (6) stays at least D long "
                         f"(e.g. 5mm; default {DEFAULT_MARGIN * 1e3:g}mm)")
-    p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (positive; default 1,1,1,1)")
+    p.add_argument("--weights", metavar="W1,W2,W3,W4",
+                   help="diagonal of W (positive; default 1,1,1,1), or 'drives' (W from 1/(r eta tm_rated)^2)")
+    p.add_argument("--drives", metavar="FILE",
+                   help="drives file (TOML, see 'rpm-casadi params --drives'): the drive limits hold at and between "
+                        "the nodes (motor speed, torque-speed envelope, RMS torque against the rated torque; "
+                        "--fmin/--fmax optional), energy becomes the electrical energy when kt and R are given, "
+                        "and the CSV gets the drive columns and the sizing table is printed")
+    p.add_argument("--regen", action="store_true",
+                   help="with the electrical energy (--objective energy, --drives with kt and R): braking power is "
+                        "recovered (default: counted as zero)")
+    p.add_argument("--reserve", type=float, default=0.0, metavar="R",
+                   help="fraction in [0, 1) of every bound kept free for feedback: force boxes shrink about their "
+                        "centre, the drives' peak torques are derated (default 0)")
     p.add_argument("--intervals", type=int, default=DEFAULT_INTERVALS, metavar="N",
                    help=f"intervals per phase (default {DEFAULT_INTERVALS})")
     p.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="output samples per second (default 1000)")
@@ -125,6 +139,17 @@ def _summary(motion: OptimalMotion, solutions: Sequence[ForceSolution], what: st
     return "\n".join(lines)
 
 
+def _split(args: argparse.Namespace, drives: Drives | None) -> ForceSplit:
+    """The ForceSplit of --method, --weights, --fmin/--fmax and --drives."""
+    weights = weights_option(args, drives) if drives is not None else (
+        parse_floats(args.weights, 4, "--weights") if args.weights else None)
+    return ForceSplit(
+        args.method, weights=weights,
+        fmin=parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None,
+        fmax=parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None,
+        drives=drives)
+
+
 def run(args: argparse.Namespace) -> int:
     import time
 
@@ -145,29 +170,31 @@ def run(args: argparse.Namespace) -> int:
     if not 2 <= args.intervals <= 100_000:
         raise InputError(f"--intervals must be from 2 to 100000, got {args.intervals}")
     params = load_params(args)
-    split = ForceSplit(
-        args.method, weights=parse_floats(args.weights, 4, "--weights") if args.weights else None,
-        fmin=parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None,
-        fmax=parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None)
+    drives = load_drive_option(args)
+    split = _split(args, drives)
     vmax = parse_floats(args.vmax, 4, "--vmax", allow_single=True, allow_inf=True) if args.vmax else None
     mode, start, end = _poses(args)
     switch = parse_switch(args.switch) if args.switch else None
-    if objective == "time" and not split.finite:
-        raise InputError("--objective time needs finite --fmin and --fmax (else the motion could be arbitrarily fast)")
+    if objective == "time" and not split.finite and drives is None:
+        raise InputError("--objective time needs finite --fmin and --fmax or --drives (else the motion could be "
+                         "arbitrarily fast)")
 
     t0 = time.perf_counter()
     try:
         motion = optimize(mode, start, end, objective=objective, split=split, duration=args.duration, vmax=vmax,
                           margin=margin, params=params, intervals=args.intervals, switch=switch,
-                          ipopt=IpoptOptions(jit=args.jit), progress=True)
+                          ipopt=IpoptOptions(jit=args.jit), regen=args.regen, reserve=args.reserve, progress=True)
     except InfeasibleError as exc:
         print(f"rpm-casadi optimize: infeasible: {' '.join(str(exc).split())}", file=sys.stderr)
         return EXIT_INFEASIBLE
     check_memory(sum(sample_count(p.duration, args.rate) for p in motion.phases), BYTES_PER_SAMPLE["solve"])
-    solutions = solve_trajectories(motion.sample(args.rate), params=params, split=split)
+    solutions = solve_trajectories(motion.sample(args.rate), params=params, split=motion.split)  # (as reserved)
     wall = time.perf_counter() - t0
 
-    items = [(args.out, lambda tmp: write_text(tmp, forces_csv_text(solutions)))]
+    csv_text = forces_csv_text(solutions)
+    if drives is not None:
+        csv_text = drive_csv_text(csv_text, solutions, drives, params)
+    items = [(args.out, lambda tmp: write_text(tmp, csv_text))]
     if fmt is not None:
         from ..plotting.forces import render_forces
         from ..plotting.optimal import render_optimal_path
@@ -185,7 +212,11 @@ def run(args: argparse.Namespace) -> int:
         m = operation_mode(mode)
         what = f"{m.name} ({_pose_text(m, start)}) -> ({_pose_text(m, end)})"
     what += f", {args.intervals} intervals per phase, {args.rate:g} Hz output, forces split by {args.method}"
+    if args.reserve:
+        what += f", {args.reserve:g} of every bound reserved"
     print(_summary(motion, solutions, what, wall))
+    if drives is not None:
+        print(drive_sizing_text(solutions, drives, params))
     print("wrote " + ", ".join(names))
     animate_output(args)
     spans = [(s.mode.name, a, b) for s in solutions for a, b in s.infeasible_spans()]

@@ -43,7 +43,15 @@ power not recovered (counted as zero, a conservative figure: the copper losses w
 counted as drawn from the supply). ``max(0, p)`` is written exactly through an epigraph slack
 ``s >= p / pscale, s >= 0`` whose integral is minimised (``s = max(0, p) / pscale`` at the optimum):
 smooth for IPOPT and without smoothing error. With ``regen=True`` the braking power is
-recovered: the integrand is ``sum_i (tm_i w_i + R_i (tm_i / kt_i)^2)``.
+recovered: the integrand is ``sum_i (tm_i w_i + R_i (tm_i / kt_i)^2)``, with one correction: the
+drive model divides the load power ``P_i = F_i d_i'`` by ``eta_i`` in both directions (conservative
+for the torque), which while braking would *recover* ``|P_i| / eta_i``, more than the load gives;
+with efficiencies that differ between the drives the optimiser would then pump energy out of
+antagonistic internal forces (the redundant actuation's null space does no net work, but
+``sum_i F_i d_i' / eta_i`` is not zero). So the load part of ``tm_i w_i`` is counted as
+``P_i / eta_i`` when driving and ``eta_i P_i`` when braking,
+``eta_i P_i + (1 / eta_i - eta_i) max(0, P_i)`` (the max again through an epigraph slack): what a
+real transmission recovers. Hence the energy with regen is never above the one without.
 """
 
 from __future__ import annotations
@@ -113,25 +121,29 @@ def electrical(drives: Drives, tm: Expr, w: Expr) -> tuple[Expr, Expr]:
     return tm * w, scale_rows(drives.R / drives.kt**2, tm * tm)
 
 
-def envelope_terms(drives: Drives, tm: Expr, w: Expr, keep: Expr) -> list[Expr]:
+def envelope_terms(drives: Drives, tm: Expr, w: Expr, shrink: Expr) -> list[Expr]:
     """The drive limits as expressions that must be ``<= 0``, each (4, K) (the falling line only on the drives that
     have one), scaled to order 1.
 
-    ``keep`` (a scalar, ``1 - shrink``) derates the peak torque and the maximum speed: ``|w| <= keep w_max``,
-    ``|tm| <= keep tm_peak`` and above the corner speed ``|tm| / tm_peak + keep |w| / span <= keep w_max / span``
-    (``span = w_max - w_corner``; for ``keep = 1`` the linear fall of the envelope), the last as its four sign
-    combinations.
+    ``shrink`` (a scalar in [0, 1)) keeps ``shrink tm_peak`` of torque free all along the envelope and derates the
+    maximum speed: ``|w| <= (1 - shrink) w_max``, ``|tm| <= (1 - shrink) tm_peak`` and above the corner speed
+    ``|tm| <= tm_peak ((w_max - |w|) / span - shrink)`` (``span = w_max - w_corner``), the last as the four sign
+    combinations of ``|tm| span / (tm_peak w_max) + |w| / w_max <= 1 - shrink span / w_max``. A margin constant along
+    the falling line (rather than the line scaled) is what a check between the nodes needs near the maximum speed.
     """
     wn = scale_rows(1.0 / drives.w_max, w)
     tn = scale_rows(1.0 / drives.peak, tm)
+    keep = 1 - shrink
     out = [wn - keep, -wn - keep, tn - keep, -tn - keep]
     span = drives.w_max - drives.w_corner
     idx = [int(i) for i in np.flatnonzero(span > 0)]
     if idx:
-        tf = scale_rows(np.where(span > 0, span / drives.w_max, 0.0), tn)
+        ratio = np.where(span > 0, span / drives.w_max, 0.0)
+        tf = scale_rows(ratio, tn)
+        off = ca.DM(ratio[idx])
         for s1 in (1.0, -1.0):
             for s2 in (1.0, -1.0):
-                out.append((s1 * tf + s2 * keep * wn - keep)[idx, :])
+                out.append((s1 * tf + s2 * wn)[idx, :] - 1 + shrink * ca.repmat(off, 1, w.shape[1]))
     return out
 
 
@@ -148,23 +160,25 @@ def acceleration_function(params: Parameters, mode: str) -> ca.Function:
 def drive_function(params: Parameters, mode: str, drives: Drives) -> ca.Function:
     """The drive terms at one force column, one SX graph (mapped over the columns by the transcription).
 
-    ``(q, qd, qdd, F, keep) -> (g, tm2, pm, cu, tm, w)``: the limits ``g <= 0`` (:func:`envelope_terms`
+    ``(q, qd, qdd, F, shrink) -> (g, tm2, pm, cu, pl, tm, w)``: the limits ``g <= 0`` (:func:`envelope_terms`
     stacked), ``(tm / tm_rated)^2`` (4,), the mechanical powers ``tm w`` [W] (4,), the copper losses
-    ``R (tm / kt)^2`` [W] (4,) (zeros without kt and R), the smoothed torques tm [N m] and speeds w [rad/s].
+    ``R (tm / kt)^2`` [W] (4,) (zeros without kt and R), the load powers ``F d'`` [W] (4,), the smoothed torques
+    tm [N m] and speeds w [rad/s].
     """
     s = symbolic_model(params, mode)
-    F, keep = ca.SX.sym("F", 4), ca.SX.sym("keep")
+    F, shrink = ca.SX.sym("F", 4), ca.SX.sym("shrink")
     acc = acceleration_function(params, mode)(s.q, s.qd, s.qdd)
-    w = scale_rows(drives.r, ca.mtimes(s.J, s.qd))
+    v = ca.mtimes(s.J, s.qd)
+    w = scale_rows(drives.r, v)
     tm = motor_torque(drives, w, scale_rows(drives.r, acc), F)
-    g = ca.vertcat(*envelope_terms(drives, tm, w, keep))
+    g = ca.vertcat(*envelope_terms(drives, tm, w, shrink))
     tm2 = scale_rows(1.0 / drives.rated**2, tm * tm)
     if drives.kt is not None and drives.R is not None:
         pm, cu = electrical(drives, tm, w)
     else:
         pm, cu = tm * w, ca.SX.zeros(4)
-    return ca.Function("drive", [s.q, s.qd, s.qdd, F, keep], [g, tm2, pm, cu, tm, w],
-                       ["q", "qd", "qdd", "F", "keep"], ["g", "tm2", "pm", "cu", "tm", "w"])
+    return ca.Function("drive", [s.q, s.qd, s.qdd, F, shrink], [g, tm2, pm, cu, F * v, tm, w],
+                       ["q", "qd", "qdd", "F", "shrink"], ["g", "tm2", "pm", "cu", "pl", "tm", "w"])
 
 
 def rest_split(split: ForceSplit) -> ForceSplit:

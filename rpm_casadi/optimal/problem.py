@@ -49,7 +49,7 @@ from ..description.workspace import LIMIT_NAMES, limit_bounds
 from ..drives.model import Drives
 from ..errors import InputError, SolverError
 from ..model.dynamics import symbolic_model
-from .drive_terms import drive_function
+from .drive_terms import drive_function, scale_rows
 from .objectives import REGULARISATION, is_electrical
 from .options import IpoptOptions
 from .switch import switch_poses
@@ -373,33 +373,38 @@ class Transcription:
         return pscale * (h / 2) * ca.sum1(ca.sum2(pp + pn)), effort_hat
 
     def _drive_limits(self, mode: str, cols: tuple[ca.MX, ca.MX, ca.MX], F: ca.MX,
-                      h: ca.MX) -> tuple[ca.MX, ca.MX]:
+                      h: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
         """The drive limits at the 2N force columns of a phase, its RMS integral noted; returns the mechanical
-        powers and copper losses (4, 2N) [W]."""
+        powers, the copper losses and the load powers (4, 2N) [W]."""
         assert self.drives is not None
         fn = drive_function(self.params, mode, self.drives).map(cols[0].shape[1])
-        g, tm2, pm, cu, _, _ = fn(*cols, F, 1 - self._dshrink)
+        g, tm2, pm, cu, pl, _, _ = fn(*cols, F, self._dshrink)
         self.opti.subject_to(ca.vec(g) <= ca.MX(0.0))
         self._rms.append((h / 2) * ca.sum2(tm2))
-        return pm, cu
+        return pm, cu, pl
 
-    def _electrical_energy(self, ph: _Phase, drive: tuple[ca.MX, ca.MX], h: ca.MX, pscale: float) -> ca.MX:
-        """The electrical energy of a phase [J]: mechanical power (its positive part unless regen) plus copper
-        losses, trapezoidal on the force columns; ``max(0, p)`` through an epigraph slack (:mod:`.drive_terms`)."""
-        assert self.drives is not None
-        mech, copper = drive
-        if self.regen:
-            return (h / 2) * ca.sum1(ca.sum2(mech + copper))
+    def _electrical_energy(self, ph: _Phase, drive: tuple[ca.MX, ca.MX, ca.MX], h: ca.MX, pscale: float) -> ca.MX:
+        """The electrical energy of a phase [J]: mechanical power (its positive part unless regen; with regen the
+        braking load power times eta) plus copper losses, trapezoidal on the force columns; ``max(0, p)`` through
+        an epigraph slack (:mod:`.drive_terms`)."""
+        dr = self.drives
+        assert dr is not None
+        mech, copper, load = drive
         opti = self.opti
+        bounded = load if self.regen else mech  # (the power whose positive part is counted)
         s = opti.variable(4, mech.shape[1])
         opti.subject_to(ca.vec(s) >= 0)
-        opti.subject_to(ca.vec(s - mech / pscale) >= 0)
-        ph.drive_slack, ph.pscale = (s, mech / pscale), pscale
-        return (h / 2) * ca.sum1(ca.sum2(pscale * s + copper))
+        opti.subject_to(ca.vec(s - bounded / pscale) >= 0)
+        ph.drive_slack, ph.pscale = (s, bounded / pscale), pscale
+        if not self.regen:
+            return (h / 2) * ca.sum1(ca.sum2(pscale * s + copper))
+        eta = dr.eta
+        power = mech - scale_rows(1.0 / eta - eta, load) + scale_rows((1.0 / eta - eta) * pscale, s)
+        return (h / 2) * ca.sum1(ca.sum2(power + copper))
 
     def set_drive_shrink(self, shrink: float) -> None:
-        """Derate every drive limit by ``shrink`` in [0, 1): peak torque (the envelope), maximum speed and rated
-        torque times ``1 - shrink`` (the re-solves after a check between the nodes)."""
+        """Tighten every drive limit by ``shrink`` in [0, 1): ``shrink tm_peak`` kept free along the envelope, the
+        maximum speed and the rated torque times ``1 - shrink`` (the re-solves after a check between the nodes)."""
         self.opti.set_value(self._dshrink, float(shrink))
 
     def _ends(self, spec: PhaseSpec, Z: ca.MX, Zd: ca.MX, sw: SwitchPoses | None) -> None:
