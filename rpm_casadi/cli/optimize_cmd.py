@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..description import Mode
+from ..description import Mode, Parameters
 from ..distribution import ForceSplit
 from ..drives import Drives
 from ..errors import InfeasibleError, InputError
@@ -132,6 +132,8 @@ def _summary(motion: OptimalMotion, solutions: Sequence[ForceSolution], what: st
     lines.append(f"IPOPT: {motion.status}, {motion.iterations} iterations in {motion.solves} solve(s), "
                  f"{motion.solve_time:.3f} s (all {wall:.3f} s)")
     extra = f", bounds tightened internally by {motion.shrink:.3g}" if motion.shrink else ""
+    if motion.reserve:
+        lines.append(f"reserved for feedback: {motion.reserve:g} of every bound")
     lines.append(f"largest bound violation between the nodes: {motion.max_violation:.3g} of the range{extra}")
     F = np.vstack([s.F for s in solutions])
     units4 = ("N", "N", "N", "N m")
@@ -150,6 +152,23 @@ def _split(args: argparse.Namespace, drives: Drives | None) -> ForceSplit:
         drives=drives)
 
 
+def _csv_text(solutions: Sequence[ForceSolution], drives: Drives | None, params: Parameters) -> str:
+    text = forces_csv_text(solutions)
+    return text if drives is None else drive_csv_text(text, solutions, drives, params)
+
+
+def _check_args(args: argparse.Namespace) -> tuple[str, float]:
+    """The objective and the margin [m], with --rate and --intervals checked."""
+    objective = check_objective(args.objective, args.duration)
+    check_rate(args.rate)
+    margin = parse_quantity(args.margin, "m", "--margin")
+    if not (math.isfinite(margin) and margin >= 0):
+        raise InputError(f"--margin must be a non-negative length, got {args.margin!r}")
+    if not 2 <= args.intervals <= 100_000:
+        raise InputError(f"--intervals must be from 2 to 100000, got {args.intervals}")
+    return objective, margin
+
+
 def run(args: argparse.Namespace) -> int:
     import time
 
@@ -162,13 +181,7 @@ def run(args: argparse.Namespace) -> int:
         if is_stdout(args.plot):
             raise InputError("--plot -: the optimize figures need file names (forces and path)")
         check_output_paths([("--out", args.out), ("--plot", args.plot), ("--plot (path figure)", path_plot)])
-    objective = check_objective(args.objective, args.duration)
-    check_rate(args.rate)
-    margin = parse_quantity(args.margin, "m", "--margin")
-    if not (math.isfinite(margin) and margin >= 0):
-        raise InputError(f"--margin must be a non-negative length, got {args.margin!r}")
-    if not 2 <= args.intervals <= 100_000:
-        raise InputError(f"--intervals must be from 2 to 100000, got {args.intervals}")
+    objective, margin = _check_args(args)
     params = load_params(args)
     drives = load_drive_option(args)
     split = _split(args, drives)
@@ -191,9 +204,7 @@ def run(args: argparse.Namespace) -> int:
     solutions = solve_trajectories(motion.sample(args.rate), params=params, split=motion.split)  # (as reserved)
     wall = time.perf_counter() - t0
 
-    csv_text = forces_csv_text(solutions)
-    if drives is not None:
-        csv_text = drive_csv_text(csv_text, solutions, drives, params)
+    csv_text = _csv_text(solutions, drives, params)
     items = [(args.out, lambda tmp: write_text(tmp, csv_text))]
     if fmt is not None:
         from ..plotting.forces import render_forces
@@ -212,8 +223,6 @@ def run(args: argparse.Namespace) -> int:
         m = operation_mode(mode)
         what = f"{m.name} ({_pose_text(m, start)}) -> ({_pose_text(m, end)})"
     what += f", {args.intervals} intervals per phase, {args.rate:g} Hz output, forces split by {args.method}"
-    if args.reserve:
-        what += f", {args.reserve:g} of every bound reserved"
     print(_summary(motion, solutions, what, wall))
     if drives is not None:
         print(drive_sizing_text(solutions, drives, params))

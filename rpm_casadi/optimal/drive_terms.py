@@ -36,22 +36,23 @@ tightens every drive limit (peak, speed, rated torque) by the same fraction as t
 bounds and solves again until the excess is within ``Refinement.tolerance``
 (:meth:`Transcription.set_drive_shrink <rpm_casadi.optimal.Transcription.set_drive_shrink>`).
 
-**Electrical energy** (:func:`electrical_power`): with the torque constant and resistance on
-every drive the ``energy`` objective is ``integral of sum_i (max(0, tm_i w_i) + R_i (tm_i /
-kt_i)^2) dt`` [J]: the mechanical power the motors deliver plus the copper losses, braking
-power not recovered (counted as zero, a conservative figure: the copper losses while braking are
-counted as drawn from the supply). ``max(0, p)`` is written exactly through an epigraph slack
-``s >= p / pscale, s >= 0`` whose integral is minimised (``s = max(0, p) / pscale`` at the optimum):
-smooth for IPOPT and without smoothing error. With ``regen=True`` the braking power is
-recovered: the integrand is ``sum_i (tm_i w_i + R_i (tm_i / kt_i)^2)``, with one correction: the
-drive model divides the load power ``P_i = F_i d_i'`` by ``eta_i`` in both directions (conservative
-for the torque), which while braking would *recover* ``|P_i| / eta_i``, more than the load gives;
-with efficiencies that differ between the drives the optimiser would then pump energy out of
-antagonistic internal forces (the redundant actuation's null space does no net work, but
-``sum_i F_i d_i' / eta_i`` is not zero). So the load part of ``tm_i w_i`` is counted as
+**Electrical energy** (:func:`electrical`): with the torque constant and resistance on every
+drive the ``energy`` objective is ``integral of sum_i (max(0, pm_i) + R_i (tm_i / kt_i)^2) dt`` [J]:
+the mechanical power the motors deliver plus the copper losses, braking power not recovered
+(counted as zero; the copper losses while braking are counted as drawn from the supply, a
+conservative figure). With ``regen=True`` the braking power is recovered: the integrand is
+``sum_i (pm_i + R_i (tm_i / kt_i)^2)``. The motor's mechanical power ``pm_i`` is ``tm_i w_i`` with
+one correction: the drive model divides the load power ``P_i = F_i d_i'`` by ``eta_i`` in both
+directions (conservative for the torque), which while braking would *recover* ``|P_i| / eta_i``,
+more than the load gives; with efficiencies that differ between the drives an optimiser would
+then pump energy out of antagonistic internal forces (the null space of the redundant actuation
+does no net work, but ``sum_i F_i d_i' / eta_i`` is not zero). So the load part is counted as
 ``P_i / eta_i`` when driving and ``eta_i P_i`` when braking,
-``eta_i P_i + (1 / eta_i - eta_i) max(0, P_i)`` (the max again through an epigraph slack): what a
-real transmission recovers. Hence the energy with regen is never above the one without.
+``pm_i = tm_i w_i - (1 / eta_i - eta_i) (P_i - max(0, P_i))``: what a real transmission passes.
+Every ``max(0, p)`` is written exactly through an epigraph slack ``s >= p / pscale, s >= 0`` whose
+integral is minimised (``s = max(0, p) / pscale`` at the optimum, the slacks entering with positive
+weights only): smooth for IPOPT and without smoothing error. Since ``p <= max(0, p)`` at every
+instant, the optimal energy with regen is at most the one without.
 """
 
 from __future__ import annotations

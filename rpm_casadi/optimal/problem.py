@@ -197,8 +197,8 @@ class _Phase:
     view: PhaseVariables
     pscale: float = 1.0
     slack: list[ca.MX] = field(default_factory=list)
-    #: The electrical energy's epigraph slack (4, 2N) and the mechanical powers it bounds (scaled), with drives.
-    drive_slack: tuple[ca.MX, ca.MX] | None = None
+    #: The electrical energy's epigraph slacks (4, 2N) and the powers they bound (scaled), in order.
+    drive_slack: list[tuple[ca.MX, ca.MX]] = field(default_factory=list)
 
 
 class Transcription:
@@ -384,23 +384,27 @@ class Transcription:
         return pm, cu, pl
 
     def _electrical_energy(self, ph: _Phase, drive: tuple[ca.MX, ca.MX, ca.MX], h: ca.MX, pscale: float) -> ca.MX:
-        """The electrical energy of a phase [J]: mechanical power (its positive part unless regen; with regen the
-        braking load power times eta) plus copper losses, trapezoidal on the force columns; ``max(0, p)`` through
-        an epigraph slack (:mod:`.drive_terms`)."""
+        """The electrical energy of a phase [J]: the motors' mechanical power (the load power ``P = F d'`` over eta
+        when driving, times eta when braking; positive part only unless regen) plus copper losses, trapezoidal on
+        the force columns; each ``max(0, .)`` through an epigraph slack (:mod:`.drive_terms`)."""
         dr = self.drives
         assert dr is not None
         mech, copper, load = drive
         opti = self.opti
-        bounded = load if self.regen else mech  # (the power whose positive part is counted)
-        s = opti.variable(4, mech.shape[1])
+        u = opti.variable(4, mech.shape[1])  # max(0, P) / pscale
+        opti.subject_to(ca.vec(u) >= 0)
+        opti.subject_to(ca.vec(u - load / pscale) >= 0)
+        k = 1.0 / dr.eta - dr.eta
+        power = mech - scale_rows(k, load) + scale_rows(k * pscale, u)
+        slacks: list[tuple[ca.MX, ca.MX]] = [(u, load / pscale)]
+        if self.regen:
+            ph.drive_slack = slacks
+            return (h / 2) * ca.sum1(ca.sum2(power + copper))
+        s = opti.variable(4, mech.shape[1])  # max(0, motor power) / pscale
         opti.subject_to(ca.vec(s) >= 0)
-        opti.subject_to(ca.vec(s - bounded / pscale) >= 0)
-        ph.drive_slack, ph.pscale = (s, bounded / pscale), pscale
-        if not self.regen:
-            return (h / 2) * ca.sum1(ca.sum2(pscale * s + copper))
-        eta = dr.eta
-        power = mech - scale_rows(1.0 / eta - eta, load) + scale_rows((1.0 / eta - eta) * pscale, s)
-        return (h / 2) * ca.sum1(ca.sum2(power + copper))
+        opti.subject_to(ca.vec(s - power / pscale) >= 0)
+        ph.drive_slack = slacks + [(s, power / pscale)]
+        return (h / 2) * ca.sum1(ca.sum2(pscale * s + copper))
 
     def set_drive_shrink(self, shrink: float) -> None:
         """Tighten every drive limit by ``shrink`` in [0, 1): ``shrink tm_peak`` kept free along the envelope, the
@@ -489,9 +493,8 @@ class Transcription:
         if self.switch_vars is not None and switch is not None:
             opti.set_initial(self.switch_vars[0], switch[0])
             opti.set_initial(self.switch_vars[1], switch[1])
-        for ph in self.phases:  # the electrical energy's slack: the positive part of the guess's powers
-            if ph.drive_slack is not None:
-                slack, power = ph.drive_slack
+        for ph in self.phases:  # the electrical energy's slacks: the positive parts of the guess's powers
+            for slack, power in ph.drive_slack:
                 pv = np.asarray(opti.value(power, opti.initial() + opti.value_parameters()), dtype=float)
                 opti.set_initial(slack, np.maximum(pv, 0.0) + 1e-6)
 
