@@ -192,8 +192,8 @@ def test_cli_optimize_with_drives(tmp_path, capsys) -> None:  # type: ignore[no-
     drives = tmp_path / "drives.toml"
     drives.write_text(EXAMPLE_DRIVES_TOML)
     out = tmp_path / "opt.csv"
-    rc = main(["optimize", "--mode", "1R2T", "--drives", str(drives), "--objective", "energy", "--duration", "0.5",
-               "--intervals", "6", "--rate", "200", "--out", str(out), "--no-plot", "--reserve", "0.1"])
+    rc = main(["optimize", "--mode", "1R2T", "--drives", str(drives), "--objective", "effort", "--duration", "0.5",
+               "--intervals", "5", "--rate", "200", "--out", str(out), "--no-plot", "--reserve", "0.1"])
     assert rc == 0
     text = capsys.readouterr().out
     assert "drive sizing" in text and "reserved for feedback: 0.1" in text
