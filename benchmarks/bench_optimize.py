@@ -1,6 +1,14 @@
 """Optimal motions (rc.optimize, CasADi Opti + IPOPT): iterations and time per objective, against the paper's quintic.
 
-Run: ``python benchmarks/bench_optimize.py [--intervals 100 400] [--bound F] [--sx-intervals 100] [--jit]``
+Run: ``python benchmarks/bench_optimize.py [--intervals 100 400] [--bound F] [--sx-intervals 100] [--jit]
+[--reconfiguration] [--no-baseline]``, or ``python benchmarks/bench_optimize.py --targets`` for issue 19's target 4
+alone (a free-switch reconfiguration at 100 intervals per phase under 3 s; ``effort`` and ``energy`` under 1.5 s
+per phase at 100 intervals; compiled derivatives).
+
+Every row is run twice in the same process: with the defaults, and with the settings before issue 19
+(``BASELINE``: IPOPT's own ``mu_init`` 0.1, no tightening before the first solve, no coarse start); the
+``base`` columns and the ratio (baseline time / new time, CPU) are the baseline's. Both run the same NLP
+(the constraints of the node poses once per node).
 
 For each case (the paper's two poses of Eq. 37 in 1R2T and of Eq. 38 in 2R1T; with
 ``--reconfiguration`` also Eq. 37's start to Eq. 38's end through a free switch
@@ -33,10 +41,14 @@ from common import machine  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
 from rpm_casadi.distribution import ForceSplit  # noqa: E402
-from rpm_casadi.optimal import IpoptOptions, optimize  # noqa: E402
+from rpm_casadi.optimal import IpoptOptions, Refinement, optimize  # noqa: E402
 from rpm_casadi.trajectories import PAPER_DURATION, PAPER_POSES, QuinticMotion  # noqa: E402
 
 OBJECTIVES = (("time", None), ("effort", PAPER_DURATION), ("energy", PAPER_DURATION))
+#: The settings before issue 19's target 4, as optimize() keywords (the baseline of every row).
+BASELINE = {"ipopt": IpoptOptions(mu_init=0.1), "refine": Refinement(start_shrink=0.0), "coarse": 0}
+#: Issue 19 target 4: seconds per phase at 100 intervals (the reconfiguration: in all, two phases).
+TARGETS = {"time": 3.0, "effort": 1.5, "energy": 1.5}
 
 
 def _forces(trajs, bound):
@@ -63,12 +75,49 @@ def _quintic_min_duration(mode, start, end, bound) -> float:
     return hi
 
 
-def _row(label, obj, n, backend, m, wall, cpu, bound):
+def _timed(mode, start, end, obj, duration, split, n, kw):
+    """(motion, wall [s], process CPU [s]) of one optimize() call."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    m = optimize(mode, start, end, objective=obj, duration=duration, split=split, intervals=n, **kw)
+    return m, time.perf_counter() - t0, time.process_time() - c0
+
+
+def _row(label, obj, n, backend, m, wall, cpu, bound, base=None):
     peak, effort, energy, feasible = _forces(m.sample(1000.0 if m.duration > 1 else 1000 / m.duration), bound)
+    if base is None:
+        cmp = ""
+    else:
+        bm, bwall, bcpu = base
+        cmp = (f" {bm.iterations:>6} {bm.solves:>3} {bwall:>8.3f} {bcpu:>8.3f} {bcpu / cpu:>6.2f}x "
+               f"{bm.objective_value:>11.5g}")
     print(f"{label:<16} {obj:<7} {n:>5} {backend:<8} {m.iterations:>6} {m.solves:>3} {wall:>8.3f} {cpu:>8.3f} "
           f"{m.objective_value:>11.5g} {m.duration:>9.5f} {peak:>7.4f} {effort:>10.5g} {energy:>8.4f} "
-          f"{m.max_violation:>8.1e}"
+          f"{m.max_violation:>8.1e}{cmp}"
           f"{'' if feasible else '  (infeasible samples!)'}", flush=True)
+
+
+def targets(split, bound) -> None:
+    """Issue 19 target 4, compiled derivatives, 100 intervals per phase: new against baseline, met or not."""
+    cases = [("reconfiguration", None, PAPER_POSES["1R2T"][0], PAPER_POSES["2R1T"][1], "time", None)]
+    cases += [(f"{m} Eq. {eq}", m, *PAPER_POSES[m], obj, PAPER_DURATION)
+              for obj in ("effort", "energy") for m, eq in (("1R2T", 37), ("2R1T", 38))]
+    print(f"{'case':<16} {'obj':<7} {'target':>7} {'iters':>6} {'wall':>8} {'cpu':>8} {'base it':>7} {'base wall':>9} "
+          f"{'base cpu':>8} {'ratio':>6}  met (wall, cpu)")
+    for label, mode, start, end, obj, duration in cases:
+        target = TARGETS[obj]
+        bm, bwall, bcpu = _timed(mode, start, end, obj, duration, split, 100, BASELINE)
+        m, wall, cpu = _timed(mode, start, end, obj, duration, split, 100, {})
+        assert m.max_violation <= 1e-9 and bm.max_violation <= 1e-9
+        print(f"{label:<16} {obj:<7} {target:>6.1f}s {m.iterations:>6} {wall:>8.3f} {cpu:>8.3f} {bm.iterations:>7} "
+              f"{bwall:>9.3f} {bcpu:>8.3f} {bcpu / cpu:>5.2f}x  {'yes' if wall < target else 'no'}, "
+              f"{'yes' if cpu < target else 'no'}", flush=True)
+
+
+def _baseline_ipopt(kw) -> IpoptOptions:
+    """The baseline's IPOPT options, with the row's jit."""
+    ip = kw.get("ipopt", IpoptOptions())
+    return IpoptOptions(tol=ip.tol, max_iter=ip.max_iter, print_level=ip.print_level, mu_strategy=ip.mu_strategy,
+                        mu_init=0.1, jit=ip.jit, extra=ip.extra)
 
 
 def main() -> None:
@@ -79,20 +128,26 @@ def main() -> None:
     ap.add_argument("--jit", action="store_true", help="add rows with CasADi's jit of the whole NLP")
     ap.add_argument("--reconfiguration", action="store_true", help="add the reconfiguration through a free switch")
     ap.add_argument("--objectives", nargs="+", default=[o for o, _ in OBJECTIVES])
+    ap.add_argument("--no-baseline", action="store_true", help="leave out the baseline run of every row")
+    ap.add_argument("--targets", action="store_true", help="only issue 19's target 4 (new against baseline)")
     args = ap.parse_args()
     bound = args.bound
     print(machine())
+    split = ForceSplit("exact", fmin=-bound, fmax=bound)
+    for m in ("1R2T", "2R1T"):  # build (or load) the compiled derivatives once, outside the timings
+        optimize(m, *PAPER_POSES[m], objective="time", split=split, intervals=4)
+    if args.targets:
+        targets(split, bound)
+        return
     print(f"bounds -{bound:g}..{bound:g} on f1-f4; effort and energy over {PAPER_DURATION:g} s per phase; "
           "wall and CPU times of the whole optimize() call [s]")
     cases = [(f"{m} Eq. {eq}", m, *PAPER_POSES[m]) for m, eq in (("1R2T", 37), ("2R1T", 38))]
     if args.reconfiguration:
         cases.append(("reconfiguration", None, PAPER_POSES["1R2T"][0], PAPER_POSES["2R1T"][1]))
-    split = ForceSplit("exact", fmin=-bound, fmax=bound)
-    # Build (or load) the compiled derivatives once, outside the timings.
-    for m in ("1R2T", "2R1T"):
-        optimize(m, *PAPER_POSES[m], objective="time", split=split, intervals=4)
     head = (f"{'case':<16} {'obj':<7} {'N':>5} {'backend':<8} {'iters':>6} {'sol':>3} {'wall':>8} {'cpu':>8} "
             f"{'objective':>11} {'T [s]':>9} {'|f|max':>7} {'int FtF':>10} {'E [J]':>8} {'viol':>8}")
+    if not args.no_baseline:
+        head += f" {'b.iter':>6} {'sol':>3} {'b.wall':>8} {'b.cpu':>8} {'ratio':>7} {'b.objective':>11}"
     print(head)
     print("-" * len(head))
     objectives = [(o, d) for o, d in OBJECTIVES if o in args.objectives]
@@ -103,9 +158,10 @@ def main() -> None:
             jit = [(args.intervals[0], "jit", {"compiled": False, "ipopt": IpoptOptions(jit=True)})] \
                 if args.jit and obj == "effort" else []
             for n, backend, kw in runs + jit:
-                t0, c0 = time.perf_counter(), time.process_time()
-                m = optimize(mode, start, end, objective=obj, duration=duration, split=split, intervals=n, **kw)
-                _row(label, obj, n, backend, m, time.perf_counter() - t0, time.process_time() - c0, bound)
+                base = None if args.no_baseline else _timed(mode, start, end, obj, duration, split, n,
+                                                            {**kw, **BASELINE, "ipopt": _baseline_ipopt(kw)})
+                m, wall, cpu = _timed(mode, start, end, obj, duration, split, n, kw)
+                _row(label, obj, n, backend, m, wall, cpu, bound, base)
         if mode is None:
             continue
         q = QuinticMotion(mode, start, end, duration=PAPER_DURATION)

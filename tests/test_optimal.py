@@ -244,6 +244,7 @@ def test_check_switch():
     ({"params": dataclasses.replace(rc.DEFAULT_PARAMETERS, g=9.8), "mech": Mechanism("1R2T")}, "its own parameters"),
     ({"mech": "4DOF"}, "1R2T or 2R1T"),
     ({"ipopt": {"max_iter": 3}}, "IpoptOptions"),
+    ({"coarse": 1}, "coarse"), ({"coarse": 100}, "coarse"), ({"coarse": True}, "coarse"),
 ])
 def test_bad_input(kw, match):
     args = {"mech": "1R2T", "objective": "time", "split": SPLIT, **kw}
@@ -255,6 +256,7 @@ def test_bad_input(kw, match):
 @pytest.mark.parametrize("kw, match", [
     ({"tol": 0.0}, "tol"), ({"max_iter": 0}, "max_iter"), ({"max_iter": 2.5}, "max_iter"),
     ({"print_level": 13}, "print_level"), ({"mu_strategy": "fast"}, "mu_strategy"), ({"extra": {1: 2}}, "extra"),
+    ({"mu_init": 0.0}, "mu_init"), ({"mu_init": math.inf}, "mu_init"),
 ])
 def test_bad_ipopt_options(kw, match):
     with pytest.raises(InputError, match=match):
@@ -263,11 +265,26 @@ def test_bad_ipopt_options(kw, match):
 
 @pytest.mark.parametrize("kw, match", [
     ({"max_solves": 0}, "max_solves"), ({"points": 0}, "points"), ({"tolerance": -1.0}, "tolerance"),
-    ({"tolerance": math.nan}, "tolerance"),
+    ({"tolerance": math.nan}, "tolerance"), ({"start_shrink": -1e-9}, "start_shrink"),
+    ({"start_shrink": 0.5}, "start_shrink"),
 ])
 def test_bad_refinement(kw, match):
     with pytest.raises(InputError, match=match):
         Refinement(**kw)
+
+
+def test_coarse_start():
+    """The coarse start (the same problem on 5 intervals first): the result of the 20 intervals is still the
+    verified one (within the bounds between the nodes, through the model's own split), and it is an optimum as good
+    as the one from the quintic's guess (the least effort, recomputed from samples, to 1 %)."""
+    kw = {"objective": "effort", "duration": 1.0, "split": SPLIT, "intervals": 20}
+    m = optimize("2R1T", *PAPER_POSES["2R1T"], coarse=5, **kw)
+    assert m.timings["coarse"] > 0 and m.max_violation <= 1e-9 and m.shrink >= 1e-8
+    traj = m.sample(400.0)[0]
+    assert _exact(traj).all_feasible
+    cold = optimize("2R1T", *PAPER_POSES["2R1T"], coarse=0, **kw)
+    assert cold.timings["coarse"] == 0
+    assert _effort(traj, bounded=True) <= _effort(cold.sample(400.0)[0], bounded=True) * 1.01
 
 
 def test_weights_need_a_split_that_uses_them():

@@ -14,11 +14,16 @@ from typing import Any
 
 from ..errors import InputError
 
-__all__ = ["VIOLATION_TOL", "IpoptOptions", "Refinement"]
+__all__ = ["MU_INIT", "START_SHRINK", "VIOLATION_TOL", "IpoptOptions", "Refinement"]
 
+#: IPOPT's initial barrier parameter per objective (IpoptOptions.mu_init None): the monotone barrier of ``time``
+#: starts near its guess (the time-optimal law along the segment); the adaptive one of the integrals picks its own.
+MU_INIT = {"time": 1e-3, "effort": 0.1, "energy": 0.1}
 #: Largest accepted force (and speed) excess between the nodes, relative to each bound's range: the split's own
 #: feasibility tolerance, so that every output sample counts as feasible (the bounds are tightened until then).
 VIOLATION_TOL = 1e-9
+#: Default Refinement.start_shrink: the bounds' tightening of the first solve, a fraction of their range.
+START_SHRINK = 1e-8
 
 
 def _positive_int(value: object, name: str, low: int, high: int) -> int:
@@ -48,6 +53,11 @@ class IpoptOptions:
     mu_strategy : str or None
         ``monotone`` or ``adaptive``; None (default) picks per objective: monotone for ``time``,
         adaptive (far fewer iterations) for the integral objectives.
+    mu_init : float or None
+        IPOPT's initial barrier parameter (``mu_init``); None (default) picks per objective
+        (:data:`MU_INIT`: 1e-3 for ``time``, whose warm start is close enough to the optimum that
+        IPOPT's own default, 0.1, only spends iterations pushing the guess away from it; 0.1 for
+        the integrals). 0.1 restores IPOPT's default.
     jit : bool
         Compile the whole NLP (functions and derivatives) to C before solving, on every solve
         (CasADi's jit, needs a C compiler); it then starts from the SX graphs rather than the
@@ -61,6 +71,7 @@ class IpoptOptions:
     max_iter: int = 3000
     print_level: int = 0
     mu_strategy: str | None = None
+    mu_init: float | None = None
     jit: bool = False
     extra: Mapping[str, Any] = field(default_factory=dict)
 
@@ -71,6 +82,8 @@ class IpoptOptions:
         if self.mu_strategy not in (None, "monotone", "adaptive"):
             raise InputError(f"IpoptOptions.mu_strategy must be 'monotone', 'adaptive' or None, "
                              f"got {self.mu_strategy!r}")
+        if self.mu_init is not None:
+            object.__setattr__(self, "mu_init", _positive_float(self.mu_init, "IpoptOptions.mu_init"))
         if not isinstance(self.jit, bool):
             raise InputError(f"IpoptOptions.jit must be True or False, got {self.jit!r}")
         if not isinstance(self.extra, Mapping) or not all(isinstance(k, str) for k in self.extra):
@@ -78,14 +91,15 @@ class IpoptOptions:
         object.__setattr__(self, "extra", dict(self.extra))
 
     def __hash__(self) -> int:
-        return hash((self.tol, self.max_iter, self.print_level, self.mu_strategy, self.jit,
+        return hash((self.tol, self.max_iter, self.print_level, self.mu_strategy, self.mu_init, self.jit,
                      tuple(sorted((k, repr(v)) for k, v in self.extra.items()))))
 
     def solver_options(self, objective: str) -> dict[str, Any]:
         """IPOPT's option dictionary for an objective (``time``, ``effort`` or ``energy``)."""
         mu = self.mu_strategy or ("monotone" if objective == "time" else "adaptive")
         opts: dict[str, Any] = {"print_level": self.print_level, "sb": "yes", "max_iter": self.max_iter,
-                                "tol": self.tol, "hessian_approximation": "exact", "mu_strategy": mu}
+                                "tol": self.tol, "hessian_approximation": "exact", "mu_strategy": mu,
+                                "mu_init": MU_INIT[objective] if self.mu_init is None else self.mu_init}
         opts.update(self.extra)
         return opts
 
@@ -107,13 +121,23 @@ class Refinement:
     tolerance : float
         Largest accepted force (or speed) excess between the nodes, relative to each bound's range
         (default 1e-9, the split's own feasibility tolerance).
+    start_shrink : float
+        The force (and speed) bounds are tightened by this fraction of their range from the first
+        solve on (default :data:`START_SHRINK`): IPOPT relaxes every bound by about 1e-8 of its
+        size, which alone breaks ``tolerance`` at the nodes and cost a re-solve. 0 solves with the
+        bounds as given first.
     """
 
     max_solves: int = 6
     points: int = 8
     tolerance: float = VIOLATION_TOL
+    start_shrink: float = START_SHRINK
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "max_solves", _positive_int(self.max_solves, "Refinement.max_solves", 1, 100))
         object.__setattr__(self, "points", _positive_int(self.points, "Refinement.points", 1, 1000))
         object.__setattr__(self, "tolerance", _positive_float(self.tolerance, "Refinement.tolerance"))
+        ss = self.start_shrink
+        if isinstance(ss, bool) or not isinstance(ss, (int, float)) or not (math.isfinite(ss) and 0 <= ss < 0.5):
+            raise InputError(f"Refinement.start_shrink must be a fraction from 0 to below 0.5, got {ss!r}")
+        object.__setattr__(self, "start_shrink", float(ss))

@@ -321,10 +321,14 @@ class Transcription:
         res, rad, proj, v, p, mlim = fn.map(2 * N)(
             ca.horzcat(Q[:, :N], Q[:, 1:]), ca.horzcat(Qd[:, :N], Qd[:, 1:]), ca.horzcat(Qdd, Qdd), F)
         opti.subject_to(ca.vec(res) == 0)
-        opti.subject_to(ca.vec(rad) >= self._rmin)
-        opti.subject_to(ca.vec(proj) >= MIN_PROJECTION)
-        self._range_limits(ca.horzcat(mlim[:, :N], mlim[:, 2 * N - 1]))
-        self._bounds(Fh, v, fmin, fmax, vmax)
+
+        def nodes(x: ca.MX) -> ca.MX:  # (the columns of a quantity of (q, qd) alone at the N + 1 distinct nodes)
+            return ca.horzcat(x[:, :N], x[:, 2 * N - 1])
+
+        opti.subject_to(ca.vec(nodes(rad)) >= self._rmin)
+        opti.subject_to(ca.vec(nodes(proj)) >= MIN_PROJECTION)
+        self._range_limits(nodes(mlim))
+        self._bounds(Fh, nodes(v), fmin, fmax, vmax)
         t0 = sum((p.T for p in self.phases), ca.MX(0.0))
         view = PhaseVariables(mode=spec.mode, intervals=N, q=Q, qd=Qd, qdd=Qdd, F=F, T=T, t0=t0)
         ph = _Phase(spec=spec, n=n, Z=Z, Zd=Zd, U=U, Fh=Fh, T=T, A=A, b=b, view=view)

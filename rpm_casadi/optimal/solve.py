@@ -41,7 +41,7 @@ from .problem import (
 from .result import OptimalMotion, OptimalPhase
 from .switch import PAPER_SWITCH, check_switch, switch_poses, switch_q4
 
-__all__ = ["DEFAULT_INTERVALS", "DEFAULT_MARGIN", "OptimalProblem", "VIOLATION_TOL", "optimize"]
+__all__ = ["DEFAULT_INTERVALS", "DEFAULT_MARGIN", "MIN_COARSE", "OptimalProblem", "VIOLATION_TOL", "optimize"]
 
 LOG = logging.getLogger(__name__)
 
@@ -50,6 +50,8 @@ LOG = logging.getLogger(__name__)
 DEFAULT_MARGIN = 0.01
 #: Default number of intervals per phase.
 DEFAULT_INTERVALS = 100
+#: The fewest intervals per phase of the default coarse start (``coarse=None``: a quarter of the intervals).
+MIN_COARSE = 20
 #: IPOPT options of a re-solve from the previous solution (primal and dual), after the bounds were tightened a little.
 WARM_RESTART = {"warm_start_init_point": "yes", "mu_init": 1e-7, "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
@@ -172,6 +174,24 @@ def _warm_start(mech: Mechanism, motion: Motion | QuinticMotion, N: int, split: 
     return WarmStart(q=q, qd=qd, qdd=qdd, F=F, duration=T)
 
 
+def _refined(phase: OptimalPhase, N: int) -> WarmStart:
+    """A coarse solution on N intervals: the motion at the new nodes (exact: a quadratic piece each), the forces
+    linear in time on each coarse interval between its two force columns (no split: the coarse motion can leave a
+    mechanism limit between its nodes, where the model refuses to split)."""
+    T, Nc = phase.duration, phase.intervals
+    tn = np.linspace(0.0, T, N + 1)
+    mid = 0.5 * (tn[:-1] + tn[1:])
+    q, qd, _ = phase.evaluate(tn + phase.t0)
+    _, _, qdd = phase.evaluate(mid + phase.t0)
+    hc = T / Nc
+    k = np.clip(np.floor(mid / hc).astype(int), 0, Nc - 1)
+    a = np.clip(tn[:-1] / hc - k, 0.0, 1.0)[:, None]
+    b = np.clip(tn[1:] / hc - k, 0.0, 1.0)[:, None]
+    F0, F1 = phase.F[k], phase.F[Nc + k]
+    F = np.vstack([(1 - a) * F0 + a * F1, (1 - b) * F0 + b * F1])
+    return WarmStart(q=q, qd=qd, qdd=qdd, F=F, duration=T)
+
+
 def _scales(mechs: Sequence[Mechanism], warm: list[WarmStart], objective: str,
             split: ForceSplit) -> tuple[NDArray, NDArray, dict[str, float]]:
     """Typical forces (4,) and actuator speeds (4,) of the guess, and its objective and effort values."""
@@ -222,6 +242,19 @@ def _limit_excess(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[ND
         below = np.where(has_lo, np.nanmax(lo - values, axis=0), -np.inf)
         above = np.where(has_hi, np.nanmax(values - hi, axis=0), -np.inf)
     return np.maximum(below, 0.0), np.maximum(above, 0.0)
+
+
+def _coarse_intervals(coarse: object, intervals: int, objective: str) -> int:
+    """The intervals per phase of the coarse start (0: none): ``coarse``, or by default for ``effort`` and ``energy``
+    a quarter of ``intervals`` where that is at least :data:`MIN_COARSE` (``time``, whose barrier starts over on
+    the fine grid, gains nothing from it)."""
+    if coarse is None:
+        return intervals // 4 if intervals // 4 >= MIN_COARSE and objective != "time" else 0
+    if isinstance(coarse, bool) or not isinstance(coarse, (int, np.integer)) or not (
+            coarse == 0 or 2 <= coarse < intervals):
+        raise InputError(f"coarse must be 0 (no coarse start) or an integer from 2 to intervals - 1 = {intervals - 1}, "
+                         f"got {coarse!r}")
+    return int(coarse)
 
 
 def _check_options(name: str, split: ForceSplit, margin: object, intervals: object) -> None:
@@ -347,6 +380,13 @@ class OptimalProblem:
         Tolerance, iterations, print level, barrier strategy, jit, further IPOPT options.
     refine : Refinement, optional
         The check between the nodes after each solve and the re-solves with tightened bounds.
+    coarse : int, optional
+        Start from the optimum of the same problem on this many intervals per phase (solved once when
+        :meth:`solve` runs, not checked between its nodes; its motion at the nodes, its forces and
+        its switch configuration are the guess). None (default): a quarter of ``intervals`` for
+        ``effort`` and ``energy`` where that is at least :data:`MIN_COARSE`, none for ``time``; 0:
+        none. It is skipped once a constraint or cost of your own was added (the coarse problem
+        would not have it).
 
     Attributes
     ----------
@@ -389,11 +429,16 @@ class OptimalProblem:
                  margin: float = DEFAULT_MARGIN, limits: Mapping[str, tuple[float, float]] | None = None,
                  intervals: int = DEFAULT_INTERVALS, switch: SwitchLike | None = None, segment: bool = False,
                  params: Parameters | None = None, compiled: bool | None = None, ipopt: IpoptOptions | None = None,
-                 refine: Refinement | None = None) -> None:
+                 refine: Refinement | None = None, coarse: int | None = None) -> None:
         name = check_objective(objective, duration)
         fs = as_split("exact" if split is None else split)
         vm = _check_vmax(vmax)
         _check_options(name, fs, margin, intervals)
+        self._coarse = _coarse_intervals(coarse, int(intervals), name)
+        self._args: dict[str, Any] = {"start": start, "end": end, "objective": objective, "split": fs,
+                                      "duration": duration, "vmax": vmax, "margin": margin, "limits": limits,
+                                      "switch": switch, "segment": segment, "ipopt": ipopt}
+        self._user_changed = False
         self.ipopt = IpoptOptions() if ipopt is None else ipopt
         self.refine = Refinement() if refine is None else refine
         if not isinstance(self.ipopt, IpoptOptions) or not isinstance(self.refine, Refinement):
@@ -461,6 +506,7 @@ class OptimalProblem:
         except (RuntimeError, NotImplementedError, TypeError) as exc:
             raise InputError(f"subject_to needs a constraint (==, <= or >=) of the problem's variables such as "
                              f"ph.q[2, :] >= 0.2, got {type(constraint).__name__} {str(constraint)[:60]}") from exc
+        self._user_changed = True
 
     def add_cost(self, expr: Any) -> None:
         """Add a scalar expression of the decision variables to the objective, in its units (s, N^2 s or J).
@@ -469,6 +515,7 @@ class OptimalProblem:
         value apart (:attr:`OptimalMotion.added_cost`).
         """
         self._tr.add_cost(expr)
+        self._user_changed = True
 
     def solve(self, *, progress: bool = False) -> OptimalMotion:
         """Solve with IPOPT, check the motion between the nodes, re-solve with tightened bounds until it holds.
@@ -494,6 +541,10 @@ class OptimalProblem:
             IPOPT could not be started (e.g. the jit compile failed).
         """
         tr = self._tr
+        t_coarse = time.perf_counter()
+        if self._coarse and not self._user_changed:
+            self._coarse_start()
+        t_coarse = time.perf_counter() - t_coarse
         with progress_bar(None, desc="optimize", progress=progress, unit="iter") as bar:
             if shows_progress(progress):
                 tr.opti.callback(lambda i: bar.update(1) if i > 0 else None)  # (0: the starting point)
@@ -510,16 +561,41 @@ class OptimalProblem:
             added_cost=tr.added_cost_value(value), switch_pose=None if swv is None else switch_q4(*swv),
             iterations=run.iterations, status=run.status, solve_time=run.solve_time, max_violation=run.violation,
             shrink=run.shrink, solves=run.solves, split=self.split, vmax=self._vm, margin=self.margin,
-            timings={**self._timings, "solve": run.solve_time})
+            timings={**self._timings, "coarse": t_coarse, "solve": run.solve_time})
+
+    def _coarse_start(self) -> None:
+        """Start from the optimum of the same problem on ``self._coarse`` intervals per phase (solved once, not
+        checked between its nodes): its motion sampled at this problem's nodes, the forces split by ``exact`` there,
+        its switch configuration. A coarse solve that fails leaves the default guess."""
+        mechs = self.mechanisms
+        given: dict[str, Any] = {"params": mechs[0].params, "compiled": mechs[0].compiled} if len(mechs) == 2 else {}
+        coarse = OptimalProblem(None if len(mechs) == 2 else mechs[0], intervals=self._coarse, refine=self.refine,
+                                **given, **self._args)
+        tr, fs, vm = coarse._tr, self.split, self._vm
+        if coarse._coarse:
+            coarse._coarse_start()
+        shrink = self.refine.start_shrink
+        lo, hi = _shrunk(fs.lower, fs.upper, shrink)
+        tr.set_bounds(lo, hi, None if vm is None else (1 - shrink) * vm)
+        tr.set_limit_tightening(np.zeros(len(LIMIT_NAMES)), np.zeros(len(LIMIT_NAMES)))
+        tr.configure(self.ipopt)
+        ok, stats, value = tr.solve()
+        LOG.debug("optimize: coarse start on %d intervals: %s after %d iterations", self._coarse,
+                  stats.get("return_status"), int(stats.get("iter_count", 0)))
+        if not ok:
+            return
+        phases = _phases(self._modes, tr.phase_values(value))
+        self._tr.set_initial([_refined(ph, self._tr.N) for ph in phases], tr.switch_value(value))
 
     def _refine(self) -> _Run:
         """Solve, check between the nodes, tighten and solve again (warm) until the motion holds; raise if not."""
         tr, fs, vm, rf = self._tr, self.split, self._vm, self.refine
-        tr.set_bounds(fs.lower, fs.upper, vm)
+        run = _Run(shrink=rf.start_shrink)
+        lo_s, hi_s = _shrunk(fs.lower, fs.upper, run.shrink)
+        tr.set_bounds(lo_s, hi_s, None if vm is None else (1 - run.shrink) * vm)
         tight_lo, tight_hi = np.zeros(len(LIMIT_NAMES)), np.zeros(len(LIMIT_NAMES))
         tr.set_limit_tightening(tight_lo, tight_hi)
         tr.configure(self.ipopt)
-        run = _Run()
         while True:
             t1 = time.perf_counter()
             ok, stats, run.value = tr.solve()
@@ -586,7 +662,7 @@ def optimize(mech: MechanismLike | None, start: PoseLike, end: PoseLike, *, obje
              margin: float = DEFAULT_MARGIN, limits: Mapping[str, tuple[float, float]] | None = None,
              intervals: int = DEFAULT_INTERVALS, switch: SwitchLike | None = None, segment: bool = False,
              params: Parameters | None = None, compiled: bool | None = None, ipopt: IpoptOptions | None = None,
-             refine: Refinement | None = None, progress: bool = False) -> OptimalMotion:
+             refine: Refinement | None = None, progress: bool = False, coarse: int | None = None) -> OptimalMotion:
     """The optimal rest-to-rest motion between two poses, or through the mode switch: build and solve.
 
     ``optimize(mech, start, end, **options)`` is ``OptimalProblem(mech, start, end, **options).solve(progress=...)``;
@@ -601,7 +677,7 @@ def optimize(mech: MechanismLike | None, start: PoseLike, end: PoseLike, *, obje
     """
     problem = OptimalProblem(mech, start, end, objective=objective, split=split, duration=duration, vmax=vmax,
                              margin=margin, limits=limits, intervals=intervals, switch=switch, segment=segment,
-                             params=params, compiled=compiled, ipopt=ipopt, refine=refine)
+                             params=params, compiled=compiled, ipopt=ipopt, refine=refine, coarse=coarse)
     return problem.solve(progress=progress)
 
 def _phases(modes: list[str], raw: list[dict[str, Any]]) -> list[OptimalPhase]:
