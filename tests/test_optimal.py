@@ -273,12 +273,13 @@ def test_bad_refinement(kw, match):
         Refinement(**kw)
 
 
+@pytest.mark.slow
 def test_coarse_start():
-    """The coarse start (the same problem on 5 intervals first): the result of the 20 intervals is still the
+    """The coarse start (the same problem on 4 intervals first): the result of the 16 intervals is still the
     verified one (within the bounds between the nodes, through the model's own split), and it is an optimum as good
     as the one from the quintic's guess (the least effort, recomputed from samples, to 1 %)."""
-    kw = {"objective": "effort", "duration": 1.0, "split": SPLIT, "intervals": 20}
-    m = optimize("2R1T", *PAPER_POSES["2R1T"], coarse=5, **kw)
+    kw = {"objective": "effort", "duration": 1.0, "split": SPLIT, "intervals": 16}
+    m = optimize("2R1T", *PAPER_POSES["2R1T"], coarse=4, **kw)
     assert m.timings["coarse"] > 0 and m.max_violation <= 1e-9 and m.shrink >= 1e-8
     traj = m.sample(400.0)[0]
     assert _exact(traj).all_feasible

@@ -541,10 +541,11 @@ class OptimalProblem:
             IPOPT could not be started (e.g. the jit compile failed).
         """
         tr = self._tr
-        t_coarse = time.perf_counter()
+        t_coarse = 0.0
         if self._coarse and not self._user_changed:
+            t_coarse = time.perf_counter()
             self._coarse_start()
-        t_coarse = time.perf_counter() - t_coarse
+            t_coarse = time.perf_counter() - t_coarse
         with progress_bar(None, desc="optimize", progress=progress, unit="iter") as bar:
             if shows_progress(progress):
                 tr.opti.callback(lambda i: bar.update(1) if i > 0 else None)  # (0: the starting point)
