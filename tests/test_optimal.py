@@ -171,7 +171,9 @@ def test_switch_configuration(reconfiguration):
 
 @pytest.mark.slow
 def test_free_switch_beats_the_papers(reconfiguration):
-    fixed = optimize(None, START, END2, objective="time", split=SPLIT, intervals=20, switch=(0.0, 0.230))
+    # (10 intervals: through the paper's switch the motion takes about 0.205 s, 40 % longer than the free one's 0.148 s
+    # at 20, far more than the 1 % between 10 and 20 intervals)
+    fixed = optimize(None, START, END2, objective="time", split=SPLIT, intervals=10, switch=(0.0, 0.230))
     np.testing.assert_allclose(fixed.switch_pose, [0, 0, 0, 0.23], atol=1e-12)
     np.testing.assert_allclose(fixed.phases[0].q[-1], [0, 0, 0.23], atol=1e-9)
     assert reconfiguration.duration < fixed.duration
