@@ -384,9 +384,9 @@ class OptimalProblem:
         Start from the optimum of the same problem on this many intervals per phase (solved once when
         :meth:`solve` runs, not checked between its nodes; its motion at the nodes, its forces and
         its switch configuration are the guess). None (default): a quarter of ``intervals`` for
-        ``effort`` and ``energy`` where that is at least :data:`MIN_COARSE`, none for ``time``; 0:
-        none. It is skipped once a constraint or cost of your own was added (the coarse problem
-        would not have it).
+        ``effort`` and ``energy`` where that is at least :data:`MIN_COARSE`, none for ``time`` or
+        with ``ipopt.jit`` (it would compile a second NLP); 0: none. It is skipped once a constraint
+        or cost of your own was added (the coarse problem would not have it).
 
     Attributes
     ----------
@@ -443,6 +443,8 @@ class OptimalProblem:
         self.refine = Refinement() if refine is None else refine
         if not isinstance(self.ipopt, IpoptOptions) or not isinstance(self.refine, Refinement):
             raise InputError("ipopt= takes an IpoptOptions and refine= a Refinement")
+        if coarse is None and self.ipopt.jit:  # (a coarse start would compile a second NLP)
+            self._coarse = 0
         if mech is None:
             mechs_given: list[Mechanism] | None = None
             mode = None
