@@ -201,6 +201,12 @@ class _Phase:
     drive_slack: list[tuple[ca.MX, ca.MX]] = field(default_factory=list)
 
 
+
+def _nodes(x: ca.MX, N: int) -> ca.MX:
+    """The columns of a quantity of (q, qd) alone at the N + 1 distinct nodes (of its 2N columns, interval
+    starts then interval ends)."""
+    return ca.horzcat(x[:, :N], x[:, 2 * N - 1])
+
 class Transcription:
     """The NLP of an optimal motion over one or more phases, built on a :class:`casadi.Opti`.
 
@@ -345,10 +351,10 @@ class Transcription:
         res, rad, proj, v, p, mlim = fn.map(2 * N)(
             ca.horzcat(Q[:, :N], Q[:, 1:]), ca.horzcat(Qd[:, :N], Qd[:, 1:]), ca.horzcat(Qdd, Qdd), F)
         opti.subject_to(ca.vec(res) == 0)
-        opti.subject_to(ca.vec(rad) >= self._rmin)
-        opti.subject_to(ca.vec(proj) >= MIN_PROJECTION)
-        self._range_limits(ca.horzcat(mlim[:, :N], mlim[:, 2 * N - 1]))
-        self._bounds(Fh, v, fmin, fmax, vmax)
+        opti.subject_to(ca.vec(_nodes(rad, N)) >= self._rmin)
+        opti.subject_to(ca.vec(_nodes(proj, N)) >= MIN_PROJECTION)
+        self._range_limits(_nodes(mlim, N))
+        self._bounds(Fh, _nodes(v, N), fmin, fmax, vmax)
         drive = None
         if self.drives is not None:
             cols = (ca.horzcat(Q[:, :N], Q[:, 1:]), ca.horzcat(Qd[:, :N], Qd[:, 1:]), ca.horzcat(Qdd, Qdd))
