@@ -44,10 +44,11 @@ from ..description.parameters import Parameters
 from ..distribution.split import assess_function, method_function
 from ..model.dynamics import model_functions
 from .bound import BoundFunction
+from .screen import condition_function, screen_function
 
 __all__ = ["compile_enabled", "set_compile", "wants_compiled", "compiled_loaded", "kinematics_function",
            "split_function", "export_function",
-           "single_functions", "single_functions_key", "one_shot_compiled", "FOREGROUND_SAMPLES"]
+           "single_functions", "single_functions_key", "SingleSet", "one_shot_compiled", "FOREGROUND_SAMPLES"]
 
 #: Samples from which a one-shot command compiles in the foreground: compiling both cores takes
 #: about 20 s and saves some 10 us a sample (SX virtual machine against compiled C), so only
@@ -57,12 +58,15 @@ _announced: list[bool] = []
 _LOG = logging.getLogger(__name__)
 
 _override: bool | None = None
+#: How often :func:`set_compile` was called (part of :func:`single_functions_key`).
+_settings: list[int] = [0]
 
 
 def set_compile(enabled: bool | None) -> None:
     """Force the compiled core on (True) or off (False); None returns to the environment's choice."""
     global _override
     _override = enabled
+    _settings[0] += 1
 
 
 def compile_enabled() -> bool:
@@ -155,37 +159,82 @@ def _ready_without_compiling(params: Parameters) -> bool:
     return False
 
 
-def single_functions_key(compiled: bool | None = None) -> tuple[bool, int]:
-    """What :func:`single_functions` depends on besides its arguments: changes when its answer may (cheap)."""
-    return wants_compiled(compiled), loaded_count()
+def single_functions_key() -> tuple[int, int]:
+    """What :func:`single_functions` depends on besides its arguments: changes when its answer may.
+
+    The number of compiled libraries loaded in this process and of :func:`set_compile` calls:
+    two integers, no environment read (``RPM_CASADI_COMPILE`` is read again when the key changes).
+    """
+    return loaded_count(), _settings[0]
 
 
-def single_functions(params: Parameters, mode: str, compiled: bool | None = None) -> tuple[BoundFunction, ...]:
-    """Bound one-sample Functions of an operation mode: the kinematics (base=False) and the pinv split.
+def single_functions(params: Parameters, mode: str, compiled: bool | None = None) -> SingleSet:
+    """The bound one-sample Functions of an operation mode: kinematics, pinv split and screen.
 
     Compiled when wanted and the compiled cores are loaded or whole in the cache; never
-    compiles (an SX pair until a batch, :meth:`Mechanism.load_compiled` or an earlier run
-    has built them). The kinematics: (q, qd, qdd) -> (radicands, q4, d, J, tau); the split:
-    (J, tau, w, fmin, fmax, J4, tau4, grad_g) -> (F, s, feasible, margin, reaction), whose
-    J and tau inputs are the kinematics' J and tau outputs (run the kinematics first), w
-    ones, fmin and fmax unbounded. The pair of one mode and backend is shared and has one
-    lock (:attr:`BoundFunction.lock`): hold it from writing the inputs to reading the outputs.
+    compiles (the SX graphs until a batch, :meth:`Mechanism.load_compiled` or an earlier run
+    has built them). The set of one mode and backend is shared and has one lock
+    (:attr:`SingleSet.lock`): hold it from writing the inputs to reading the outputs.
     """
-    return _bound_pair(params, get_mode(mode).name, wants_compiled(compiled) and _ready_without_compiling(params))
+    return _bound_set(params, get_mode(mode).name, wants_compiled(compiled) and _ready_without_compiling(params))
+
+
+class SingleSet:
+    """The bound Functions of the one-sample path of one mode and backend, and their shared buffers.
+
+    ``kin`` (q, qd, qdd) -> (radicands, q4, d, J, tau, limits); ``split`` the pinv split, whose
+    J and tau inputs are the kinematics' J and tau outputs (run the kinematics first), w
+    ones, fmin and fmax unbounded; ``screen`` (:func:`~rpm_casadi.backend.screen.screen_function`)
+    reads the kinematics' inputs and outputs and writes :attr:`ok`; ``condition``
+    (:func:`~rpm_casadi.backend.screen.condition_function`) reads J, the split's w and
+    :attr:`threshold` and writes :attr:`conditioned`. No buffer is copied between them.
+
+    Attributes
+    ----------
+    q, qd, qdd : array, shape (3,)
+        The kinematics' input buffers.
+    d, tau : array, shape (4,), (3,)
+        Output buffers of the kinematics; ``J_rows`` the (4, 3) view of J.
+    w, threshold : array, shape (4,), (1,)
+        The split's normalised weights and the screen's condition-number threshold, last
+        written for :attr:`split_of` (a ForceSplit, or None).
+    ok, conditioned : memoryview
+        The screen's flags (ik, jacobian, inverse_dynamics; 1.0 = accepted) and the
+        condition test's (1.0 = within the threshold).
+    F : array, shape (4,)
+        The split's forces.
+    """
+
+    def __init__(self, params: Parameters, mode: str, compiled: bool) -> None:
+        kin = BoundFunction(kinematics_function(params, mode, False, compiled))
+        fn = split_function("pinv", 3, compiled)
+        ins = [kin.outputs[3], kin.outputs[4]] + [np.zeros(fn.nnz_in(i)) for i in range(2, fn.n_in())]
+        split = BoundFunction(fn, ins)
+        split.inputs[2][:] = 1.0  # w
+        split.inputs[3][:] = -np.inf  # fmin, fmax: unbounded
+        split.inputs[4][:] = np.inf
+        self.threshold = np.zeros(1)
+        screen = BoundFunction(screen_function(params, mode), [*kin.inputs, *kin.outputs[:2], *kin.outputs[3:6]])
+        cond = BoundFunction(condition_function(), [kin.outputs[3], split.inputs[2], self.threshold])
+        self.kin, self.split, self.screen, self.condition = kin, split, screen, cond
+        self.run_kin, self.run_split, self.run_screen, self.run_condition = kin.run, split.run, screen.run, cond.run
+        self.q: np.ndarray = kin.inputs[0]
+        self.qd: np.ndarray = kin.inputs[1]
+        self.qdd: np.ndarray = kin.inputs[2]
+        self.d, self.tau = kin.outputs[2], kin.outputs[4]
+        self.J_rows = kin.outputs[3].reshape(3, 4).T  # a view: J (4, 3) of the column-major buffer
+        self.w = split.inputs[2]
+        self.F = split.outputs[0]
+        self.ok = screen.outputs[0].data  # indexing a memoryview gives a float, cheaper than the array's
+        self.conditioned = cond.outputs[0].data
+        self.split_of: object = None
+        self.lock = kin.lock
+        split.lock = screen.lock = cond.lock = kin.lock  # one lock for the set
 
 
 @functools.lru_cache(maxsize=64)
-def _bound_pair(params: Parameters, mode: str, compiled: bool) -> tuple[BoundFunction, BoundFunction]:
-    kin = BoundFunction(kinematics_function(params, mode, False, compiled))
-    fn = split_function("pinv", 3, compiled)
-    # The split reads J and tau where the kinematics writes them: no copy between the two.
-    ins = [kin.outputs[3], kin.outputs[4]] + [np.zeros(fn.nnz_in(i)) for i in range(2, fn.n_in())]
-    split = BoundFunction(fn, ins)
-    split.inputs[2][:] = 1.0  # w
-    split.inputs[3][:] = -np.inf  # fmin, fmax: unbounded
-    split.inputs[4][:] = np.inf
-    split.lock = kin.lock  # one lock for the pair
-    return kin, split
+def _bound_set(params: Parameters, mode: str, compiled: bool) -> SingleSet:
+    return SingleSet(params, mode, compiled)
 
 
 def background_build_enabled() -> bool:

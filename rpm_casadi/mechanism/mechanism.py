@@ -97,8 +97,9 @@ class Mechanism:
         self.params: Parameters = params
         self._fn = model_functions(params, self.mode.name)
         #: The one-sample fast path (None: 4DOF, which has none).
-        self._fast = (SingleSample(params, self.mode.name, compiled=compiled, angles=self._angles)
+        self._fast = (SingleSample(params, self.mode.name, compiled=compiled)
                       if self.mode.name in OPERATION_MODES else None)
+        self._pinv = as_split(None)
 
     def __repr__(self) -> str:
         return f"Mechanism(mode={self.mode.name!r})"
@@ -151,11 +152,12 @@ class Mechanism:
         self._check_reach(arr, single)
         return arr, single
 
-    def _qv(self, name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
+    def _qv(self, name: str, value: ArrayLike, n: int, *, repeat: bool = True) -> NDArray[np.float64]:
+        """``value`` as (n, dof), or (1, dof) for one sample with ``repeat=False``."""
         arr, _ = as_batch(value, self.dof, name)
         if arr.shape[0] != n:
             if arr.shape[0] == 1:
-                return np.repeat(arr, n, axis=0)
+                return np.repeat(arr, n, axis=0) if repeat else arr
             raise InputError(f"{name} has {arr.shape[0]} samples, q has {n}")
         return arr
 
@@ -235,9 +237,9 @@ class Mechanism:
 
     def ik(self, q: ArrayLike) -> NDArray[np.float64]:
         """Actuator values d = (d1, d2, d3, d4): shape (4,) or (N, 4) [m, m, m, rad]."""
-        r = self._fast.kinematics(q, what="ik") if self._fast is not None else None
-        if r is not None:
-            return np.array(r[0])
+        fast = self._fast
+        if fast is not None:
+            return r if (r := fast.ik(q)) is not None else self._kinematics(q).d
         arr, single = self._q(q)
         return self._out(evaluate(self._fn["ik"], len(arr), arr)[0], single)
 
@@ -247,9 +249,9 @@ class Mechanism:
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """Actuator Jacobian J = dd/dq: shape (4, n) or (N, 4, n)."""
-        r = self._fast.kinematics(q, what="jacobian") if self._fast is not None else None
-        if r is not None:
-            return np.array(r[1]).reshape(3, 4).T.copy()
+        fast = self._fast
+        if fast is not None:
+            return r if (r := fast.jacobian(q)) is not None else self._kinematics(q).J
         arr, single = self._q(q)
         return self._out(evaluate(self._fn["jacobian"], len(arr), arr)[0], single)
 
@@ -288,9 +290,9 @@ class Mechanism:
 
         q [rad, m], qd [rad/s, m/s], qdd [rad/s^2, m/s^2]; tau [N m for angles, N for lengths].
         """
-        r = self._fast.kinematics(q, qd, qdd, what="dynamics") if self._fast is not None else None
-        if r is not None:
-            return np.array(r[2])
+        fast = self._fast
+        if fast is not None:
+            return r if (r := fast.inverse_dynamics(q, qd, qdd)) is not None else self.state(q, qd, qdd, base=False).tau
         arr, single = self._q(q)
         v, a = self._qv("qd", qd, len(arr)), self._qv("qdd", qdd, len(arr))
         return self._out(evaluate(self._fn["inverse_dynamics"], len(arr), arr, v, a)[0], single)
@@ -305,6 +307,11 @@ class Mechanism:
         v = self._qv("qd", qd, len(arr))
         T, U = evaluate(self._fn["energy"], len(arr), arr, v)
         return (T[0], U[0]) if single else (T, U)
+
+    def _kinematics(self, q: ArrayLike) -> KinematicState:
+        """:meth:`state` at rest without the base quantities (for d and J): one evaluation of the kinematics."""
+        rest = np.zeros(self.dof)
+        return self.state(q, rest, rest, base=False)
 
     def state(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, base: bool = True) -> KinematicState:
         """q4, d, J and tau (and with ``base`` J4, tau4, grad_g) in one CasADi call.
@@ -324,8 +331,11 @@ class Mechanism:
         """
         arr, single = as_batch(q, self.dof, "q")
         n = len(arr)
-        v, a = self._qv("qd", qd, n), self._qv("qdd", qdd, n)
-        out = evaluate(self._batch_function(base), n, arr, v, a)
+        v, a = self._qv("qd", qd, n, repeat=False), self._qv("qdd", qdd, n, repeat=False)
+        # a velocity or acceleration of one sample is a shared input of the evaluation, not repeated
+        shared = tuple(i for i, x in ((1, v), (2, a)) if len(x) != n)
+        out = evaluate(self._batch_function(base), n, arr, *(x[0] if len(x) != n else x for x in (v, a)),
+                       shared=shared)
         rad, q4, d, J, tau = out[:5]
         # The reach screen (J and tau carry any NaN of the graph: a radicand at 0 or link 3 along y);
         # where it fails, the full check names the limb.
@@ -387,9 +397,8 @@ class Mechanism:
         One sample with ``pinv`` runs on buffers bound once (see :class:`~rpm_casadi.backend.SingleSample`):
         a few microseconds on the compiled core, with the same result and errors as a batch.
         """
-        sp = as_split(split)
-        if sp.method == "pinv" and self._fast is not None:
-            F = self._fast.pinv_forces(q, qd, qdd, w=sp.w, cond_max=sp.cond_max)
-            if F is not None:
-                return F
+        sp = self._pinv if split is None else as_split(split)
+        fast = self._fast
+        if fast is not None and sp.method == "pinv" and (F := fast.pinv_forces(q, qd, qdd, sp)) is not None:
+            return F
         return self.distribute(q, qd, qdd, split=sp).F

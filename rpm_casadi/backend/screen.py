@@ -1,0 +1,132 @@
+"""The acceptance screen of the one-sample fast path, as two small SX Functions.
+
+:class:`~rpm_casadi.backend.SingleSample` runs the kinematics of one sample on bound buffers;
+whether the result may be returned as it is (or the generic, batched path must decide and
+raise its error) is a few dozen comparisons. Written in Python they cost more than the C code
+they guard; here they are CasADi Functions on the SX virtual machine whose inputs are bound
+to the very buffers the kinematics read and write, so a screen is one call and one float read.
+
+:func:`screen_function` takes q, qd, qdd (3,) and the kinematics' outputs radicands (3,), q4
+(4,), J (12, column-major), tau (3,), limits (11,) (order :data:`SCREEN_INPUTS`) and gives
+``ok`` (3,), 1.0 or 0.0 for
+
+0. ``ik``: every radicand >= 0, link 3's projection on the x-z plane at least
+   :data:`MIN_PROJECTION`, the angle coordinates in [-pi, pi], the range limits met (z > z_min
+   strictly, the others closed; d1..d4 are among them), q, radicands, q4 and limits finite;
+1. ``jacobian``: 0 and J finite;
+2. ``inverse_dynamics``: 1 and qd, qdd, tau finite.
+
+:func:`condition_function` adds the pinv split's test: the condition number of
+``J^T W^-1 J`` (closed-form eigenvalues) at most a threshold. Every comparison with a NaN is
+false, so anything undecided screens out (0.0).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from types import ModuleType
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..description.modes import get_mode
+from ..description.parameters import Parameters
+from ..description.workspace import limit_bounds
+
+__all__ = ["MIN_PROJECTION", "SCREEN_INPUTS", "condition_function", "link3_projection", "screen_function",
+           "within_reach"]
+
+#: Shortest accepted projection of link 3 on the x-z plane [m]; below it d4 is undefined.
+MIN_PROJECTION = 1e-12
+
+#: (name, size) of the screen's inputs, in order.
+SCREEN_INPUTS = (("q", 3), ("qd", 3), ("qdd", 3), ("radicands", 3), ("q4", 4), ("J", 12), ("tau", 3),
+                 ("limits", 11))
+
+#: The coordinates that are angles [rad]; they must lie in [-pi, pi].
+_ANGLES = ("theta", "phi")
+
+
+def link3_projection(q4: Any, *, a: float, xp: ModuleType = np) -> Any:
+    """Length of link 3's projection on the x-z plane [m]: |(B3x, B3z)| with B3 = o' + R (0, a, 0).
+
+    ``q4`` is (theta, phi, x, z) [rad, rad, m, m]: four arrays of N samples (e.g. ``q4.T`` of an
+    (N, 4) array) with ``xp = numpy``, four floats with ``xp = math`` or four SX with
+    ``xp = casadi``; ``a`` [m] the platform's attachment radius. R = Ry(theta) Rx(phi) as in
+    :mod:`rpm_casadi.model.kinematics`.
+    """
+    theta, phi, x, z = q4
+    s = a * xp.sin(phi)
+    return xp.hypot(x + s * xp.sin(theta), z + s * xp.cos(theta))
+
+
+def within_reach(min_radicand: float, min_projection: float) -> bool:
+    """The reach screen: every limb's radicand (Eq. 6) non-negative and link 3 not along y.
+
+    ``min_radicand`` is the smallest radicand of the samples, ``min_projection`` the shortest
+    :func:`link3_projection`. NaN fails.
+    """
+    return bool(min_radicand >= 0 and min_projection >= MIN_PROJECTION)
+
+
+def _all(terms: list[ca.SX]) -> ca.SX:
+    """The product of 0/1 terms: 1 when every one holds."""
+    out = terms[0]
+    for x in terms[1:]:
+        out = out * x
+    return out
+
+
+def _finite(*vs: ca.SX) -> ca.SX:
+    """1 when every entry of the vectors is finite: their sum is (an inf or a NaN makes it inf or NaN;
+    a sum that overflows screens out too, which only sends the sample to the generic path)."""
+    return ca.fabs(ca.sum1(ca.vertcat(*vs))) < math.inf
+
+
+def _condition_ok(J: ca.SX, w: ca.SX, threshold: ca.SX) -> ca.SX:
+    """cond(J^T W^-1 J) <= threshold by the closed-form eigenvalues of the symmetric 3x3 matrix."""
+    a, b, c = J[0:4], J[4:8], J[8:12]  # the columns of J (4, 3)
+    va, vb = a / w, b / w
+    g00, g01, g02 = ca.dot(va, a), ca.dot(va, b), ca.dot(va, c)
+    g11, g12, g22 = ca.dot(vb, b), ca.dot(vb, c), ca.dot(c / w, c)
+    q = (g00 + g11 + g22) / 3.0
+    a, b, c = g00 - q, g11 - q, g22 - q
+    p = ca.sqrt((a * a + b * b + c * c + 2.0 * (g01 * g01 + g02 * g02 + g12 * g12)) / 6.0)
+    det = a * (b * c - g12 * g12) - g01 * (g01 * c - g12 * g02) + g02 * (g01 * g12 - b * g02)
+    r = ca.fmax(-1.0, ca.fmin(1.0, det / (2.0 * p * p * p)))  # p = 0 (G = q I): NaN, screened out
+    phi = ca.acos(r) / 3.0
+    hi, lo = q + 2.0 * p * ca.cos(phi), q + 2.0 * p * ca.cos(phi + 2.0 * math.pi / 3.0)
+    return (lo > 0) * (hi <= threshold * lo)
+
+
+@functools.lru_cache(maxsize=64)
+def screen_function(params: Parameters, mode: str) -> ca.Function:
+    """The screen of an operation mode (see the module doc), an SX Function."""
+    m = get_mode(mode)
+    q, qd, qdd, rad, q4, J, tau, lim = (ca.SX.sym(n, k) for n, k in SCREEN_INPUTS)
+    lo, hi = limit_bounds(params)
+    # A limited quantity compared with a finite bound on each side is finite when it passes (NaN fails
+    # every comparison); the others (z above z_min, unbounded ranges) are summed into the finiteness test.
+    both = [k for k in range(len(lo)) if k > 0 and math.isfinite(lo[k]) and math.isfinite(hi[k])]
+    rest = ca.vertcat(*(lim[k] for k in range(len(lo)) if k not in both))
+    ik = [_finite(q, rad, q4, rest), *(rad[i] >= 0 for i in range(3)),
+          link3_projection([q4[i] for i in range(4)], a=params.a, xp=ca) >= MIN_PROJECTION,
+          *(ca.fabs(q[i]) <= math.pi for i, c in enumerate(m.coordinates) if c in _ANGLES),
+          lim[0] > float(lo[0])]
+    ik += [lim[k] >= float(lo[k]) for k in range(1, len(lo)) if math.isfinite(lo[k])]
+    ik += [lim[k] <= float(hi[k]) for k in range(1, len(hi)) if math.isfinite(hi[k])]
+    ok_ik = _all(ik)
+    ok_jac = ok_ik * _finite(J)
+    ok_dyn = ok_jac * _finite(qd, qdd, tau)
+    return ca.Function(f"rpm_screen_{m.slug}", [q, qd, qdd, rad, q4, J, tau, lim], [ca.vertcat(ok_ik, ok_jac, ok_dyn)],
+                       [n for n, _ in SCREEN_INPUTS], ["ok"])
+
+
+@functools.lru_cache(maxsize=1)
+def condition_function() -> ca.Function:
+    """``(J (12,), w (4,), threshold) -> ok``: 1.0 when cond(J^T W^-1 J) <= threshold (see :func:`_condition_ok`)."""
+    J, w, thr = ca.SX.sym("J", 12), ca.SX.sym("w", 4), ca.SX.sym("cond_threshold")
+    return ca.Function("rpm_screen_condition", [J, w, thr], [_condition_ok(J, w, thr)], ["J", "w", "cond_threshold"],
+                       ["ok"])
