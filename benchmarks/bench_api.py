@@ -1,16 +1,20 @@
-"""The Mechanism API per call and per batch sample, against the same work in a C loop, in one run.
+"""The Mechanism API per call and per batch sample, against ForceController and the C loop, in one run.
 
-Run: ``python benchmarks/bench_api.py [--calls N]``
+Run: ``python benchmarks/bench_api.py [--calls N] [--quick]``
 
 - C: ns per call of the exported functions (the generated file compiled with the
   package's flags, linked statically, called in a loop);
 - one sample (1R2T, q = (0.1, -0.02, 0.25)): ``Mechanism.ik``, ``jacobian``,
-  ``inverse_dynamics`` and ``forces`` (pinv) on the generic path (the baseline: the
-  checks and CasADi calls of a batch of one, on the SX graphs), on the fast path with
-  the SX virtual machine, and on the fast path with the compiled core;
-- batches: ``solve_trajectories`` on the paper scenario at 1 kHz, us per sample, SX
-  against compiled, with the C loop's ``rpm_forces`` for scale (which computes less:
-  no base-coordinate forces, no reaction, no checks).
+  ``inverse_dynamics`` and ``forces`` (pinv) on the generic path (the checks and CasADi
+  calls of a batch of one, on the SX graphs), on the fast path with the SX virtual machine,
+  and on the fast path with the compiled core; the ratio to ``ForceController(...)(q, qd,
+  qdd)`` on the compiled core, timed in the same process (issue 19's target: within 5x);
+- batches of 1000 samples: ``Mechanism.inverse_dynamics``, ``ik``, ``forces`` and
+  ``solve_trajectories`` on the paper scenario at 1 kHz, us per sample, against
+  ``ForceController.batch`` per sample (target: within 2x), with the C loop's
+  ``rpm_forces`` for scale (which computes less: no base-coordinate forces, no reaction, no checks).
+
+``--quick`` times fewer calls (for ``benchmarks/run_all.py``).
 """
 
 from __future__ import annotations
@@ -25,9 +29,15 @@ import timeit
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_of, machine  # noqa: E402
+from common import add_quick, best_of, machine, report  # noqa: E402
 
-from rpm_casadi import DEFAULT_PARAMETERS, Mechanism, paper_scenario, solve_trajectories  # noqa: E402
+from rpm_casadi import (  # noqa: E402
+    DEFAULT_PARAMETERS,
+    ForceController,
+    Mechanism,
+    paper_scenario,
+    solve_trajectories,
+)
 from rpm_casadi.codegen.build import CFLAGS, compiler_identity, find_compiler  # noqa: E402
 from rpm_casadi.codegen.source import generate_sources  # noqa: E402
 
@@ -69,21 +79,24 @@ def c_loop(calls: int) -> dict[str, float]:
     return {line.split()[0]: float(line.split()[1]) for line in out.splitlines()}
 
 
-def per_call(fn, number: int) -> float:
-    """Best time of one call [s] (best of 5 repeats of ``number`` calls)."""
+def per_call(fn, number: int, repeat: int = 5) -> float:
+    """Best time of one call [s] (best of ``repeat`` repeats of ``number`` calls)."""
     fn()
-    return min(timeit.repeat(fn, number=number, repeat=5)) / number
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=1_000_000, help="calls of each function in the C loop")
+    add_quick(ap)
     args = ap.parse_args()
+    scale = 0.1 if args.quick else 1.0
+    calls_c = min(args.calls, 100_000) if args.quick else args.calls
     cc = find_compiler()
     print(f"machine: {machine()}")
     print(f"compiler: {compiler_identity(cc)}; flags {' '.join(CFLAGS)}")
     print(f"load average at start: {os.getloadavg()[0]:.2f} (wall times grow with other work on the machine)")
-    c = c_loop(args.calls)
+    c = c_loop(calls_c)
 
     q, qd, qdd = np.array([0.1, -0.02, 0.25]), np.array([0.1, 0.01, 0.0]), np.array([1.0, 0.0, 0.0])
     generic = Mechanism("1R2T", compiled=False)
@@ -93,29 +106,62 @@ def main() -> None:
     fast_c.load_compiled()
     fast_c.forces(np.array([q, q]), np.array([qd, qd]), np.array([qdd, qdd]))  # loads the split core too
     assert fast_c.uses_compiled()
+    ctrl = ForceController(fast_c)
+    assert ctrl.backend == "compiled C"
+    n_ctrl = int(200_000 * scale)
+    t_ctrl = per_call(lambda: ctrl(q, qd, qdd), n_ctrl, 7)
     calls = [("ik", "rpm_ik_1r2t", lambda m: m.ik(q)),
              ("jacobian", "rpm_jacobian_1r2t", lambda m: m.jacobian(q)),
              ("inverse_dynamics", "rpm_inverse_dynamics_1r2t", lambda m: m.inverse_dynamics(q, qd, qdd)),
              ("forces (pinv)", "rpm_forces_1r2t", lambda m: m.forces(q, qd, qdd))]
-    print("\none sample, us per call (ratio: baseline / this); C loop in ns:")
-    print(f"  {'call':<18} {'generic (SX)':>13} {'fast SX':>9} {'ratio':>7} {'fast C':>9} {'ratio':>7} "
-          f"{'C loop':>9} {'fast C / C':>11}")
+    print(f"\none sample, us per call (speed-up: generic / this); ForceController call {t_ctrl * 1e6:.2f} us; "
+          "C loop in ns:")
+    print(f"  {'call':<18} {'generic (SX)':>13} {'fast SX':>9} {'speed-up':>8} {'fast C':>9} {'speed-up':>8} "
+          f"{'/ control':>10} {'C loop':>9} {'fast C / C':>11}")
     for name, cname, f in calls:
-        tg = per_call(lambda f=f: f(generic), 2000)
-        ts = per_call(lambda f=f: f(fast_sx), 20000)
-        tc = per_call(lambda f=f: f(fast_c), 50000)
-        print(f"  {name:<18} {tg * 1e6:13.2f} {ts * 1e6:9.2f} {tg / ts:6.1f}x {tc * 1e6:9.2f} {tg / tc:6.1f}x "
-              f"{c[cname]:7.1f}ns {tc * 1e9 / c[cname]:10.0f}x")
+        tg = per_call(lambda f=f: f(generic), int(2000 * scale))
+        ts = per_call(lambda f=f: f(fast_sx), int(20000 * scale))
+        tc = per_call(lambda f=f: f(fast_c), int(100_000 * scale), 7)
+        print(f"  {name:<18} {tg * 1e6:13.2f} {ts * 1e6:9.2f} {tg / ts:7.1f}x {tc * 1e6:9.2f} {tg / tc:7.1f}x "
+              f"{tc / t_ctrl:9.2f}x {c[cname]:7.1f}ns {tc * 1e9 / c[cname]:10.0f}x")
+        report(f"Mechanism.{name.split()[0]}, one sample, compiled", tc, baseline="ForceController call",
+               baseline_s=t_ctrl, note="target: ratio < 5")
+        report(f"Mechanism.{name.split()[0]}, one sample, generic path (SX)", tg,
+               baseline="the same call on the fast path, compiled", baseline_s=tc)
 
+    rng = np.random.default_rng(0)
+    N = 1000
+    Q = q + 0.01 * rng.standard_normal((N, 3))
+    V, A = np.tile(qd, (N, 1)), np.tile(qdd, (N, 1))
+    rep = 3 if args.quick else 7
+    t_cb = best_of(lambda: ctrl.batch(Q, V, A), rep) / N
     trajs = [m.sample(1000) for m in paper_scenario()]
     n = sum(len(t) for t in trajs)
-    print(f"\nbatches: solve_trajectories, paper scenario at 1 kHz ({n} samples), us per sample:")
-    times = {}
-    for compiled in (False, True):
-        solve_trajectories(trajs, compiled=compiled)
-        times[compiled] = best_of(lambda compiled=compiled: solve_trajectories(trajs, compiled=compiled), 5) / n
-    print(f"  SX virtual machine {times[False] * 1e6:8.3f}   compiled {times[True] * 1e6:8.3f}   "
-          f"({times[False] / times[True]:.1f}x)   C loop rpm_forces_1r2t {c['rpm_forces_1r2t'] / 1e3:8.3f}")
+    batches = [("inverse_dynamics", lambda: fast_c.inverse_dynamics(Q, V, A), N),
+               ("ik", lambda: fast_c.ik(Q), N),
+               ("forces (pinv)", lambda: fast_c.forces(Q, V, A), N),
+               ("solve_trajectories", lambda: solve_trajectories(trajs, compiled=True), n)]
+    print(f"\nbatches on the compiled core, us per sample; ForceController.batch of {N}: {t_cb * 1e6:.3f} us a sample "
+          f"(for solve_trajectories: of each mode on the same samples); C loop rpm_forces_1r2t "
+          f"{c['rpm_forces_1r2t'] / 1e3:.3f}")
+    print(f"  {'call':<38} {'us/sample':>10} {'/ control batch':>16}")
+    # solve_trajectories runs both modes (2R1T's model is the larger): its baseline is ForceController.batch
+    # of each mode on the same samples
+    ctrls = {tr.mode.name: ForceController(Mechanism(tr.mode, compiled=True)) for tr in trajs}
+    t_cb_scenario = best_of(lambda: [ctrls[tr.mode.name].batch(tr.q, tr.qd, tr.qdd) for tr in trajs], rep) / n
+    for name, f, size in batches:
+        f()
+        t = best_of(f, rep) / size
+        base = t_cb_scenario if name == "solve_trajectories" else t_cb
+        label = f"{name}, {size} samples" + (" (paper scenario)" if name == "solve_trajectories" else "")
+        print(f"  {label:<38} {t * 1e6:10.3f} {t / base:15.2f}x")
+        report(f"{name}, batch of {size}, per sample, compiled", t, baseline_s=base, note="target: ratio < 2",
+               baseline="ForceController.batch per sample" + (", same samples" if base is t_cb_scenario else ""))
+    solve_trajectories(trajs, compiled=False)
+    t_sx = best_of(lambda: solve_trajectories(trajs, compiled=False), rep) / n
+    print(f"  solve_trajectories on the SX virtual machine {t_sx * 1e6:8.3f} us a sample")
+    report("solve_trajectories, per sample, SX virtual machine", t_sx, baseline="the same, compiled",
+           baseline_s=best_of(lambda: solve_trajectories(trajs, compiled=True), rep) / n)
 
 
 if __name__ == "__main__":
