@@ -1,14 +1,17 @@
 """Start-up of the command line: ``rpm-casadi --help``, ``solve --no-plot`` and ``solve`` with its figure.
 
-Run: ``python benchmarks/bench_startup.py [--repeat N] [--base CHECKOUT]``
+Run: ``python benchmarks/bench_startup.py [--repeat N] [--base CHECKOUT] [--quick]``
 
 Each command runs as a real subprocess (a fresh interpreter, as the ``rpm-casadi`` script
 runs it: ``from rpm_casadi.cli.main import main``) with this checkout first on the path, in a
 temporary folder; one untimed run first warms the caches (the compiled core), then the
-median wall time of ``--repeat`` runs is printed. Baselines, run the same way: ``python -c
-"import rpm_casadi"`` (the floor every command pays) and, with ``--base``, the same commands
-from another checkout side by side (e.g. ``git worktree add /tmp/base 30604b5``). Prints the
-times, the ratios to the baselines and the targets of issue 19 (0.3 s, 1 s, 1.8 s).
+median wall and CPU time (user + system) of ``--repeat`` runs are printed. Baselines, run the
+same way in the same run: ``python -c pass`` (the interpreter), ``python -c "import casadi"``
+(the floor every command pays) and ``python -c "import rpm_casadi"``, and, with ``--base``, the
+same commands from another checkout side by side (e.g. ``git worktree add /tmp/base 30604b5``).
+Prints the times, the ratios to the baselines and the targets of issue 19 (0.3 s, 1 s, 1.8 s),
+met when the wall time is below them (the CPU time shows what a loaded machine's wait adds).
+``--quick``: 3 runs each, no ``--base``.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import machine  # noqa: E402
+from common import add_quick, machine, report  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -86,7 +89,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5, help="timed runs per command (default 5)")
     ap.add_argument("--base", metavar="CHECKOUT", default="/tmp/base" if os.path.isdir("/tmp/base") else None,
                     help="another checkout to time side by side (default /tmp/base if it exists)")
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:
+        args.repeat, args.base = min(args.repeat, 3), None
     checkouts = [("this", ROOT)] + ([("base", os.path.abspath(args.base))] if args.base else [])
     print(machine())
     print(f"median of {args.repeat} runs each, after one warming run; wall and CPU time of a subprocess (the "
@@ -97,18 +103,27 @@ def main() -> None:
         if not where.startswith(path):
             raise SystemExit(f"{name} checkout {path}: rpm_casadi comes from {where}")
         print(f"  {name}: {path}")
-    floor = median_time(ROOT, "import rpm_casadi", [], args.repeat)
-    print(f"\n{'command':<28} {'wall [s]':>9} {'cpu [s]':>8} {'cpu/import':>10} {'target':>7}" + (
+    floors = [(label, median_time(ROOT, code, [], args.repeat)) for label, code in
+              (("python -c pass", "pass"), ("python -c 'import casadi'", "import casadi"),
+               ("python -c 'import rpm_casadi'", "import rpm_casadi"))]
+    floor = floors[1][1]  # import casadi: what every command pays
+    print(f"\n{'command':<30} {'wall [s]':>9} {'cpu [s]':>8} {'cpu/casadi':>10} {'target':>8}" + (
         f" {'base wall':>10} {'base cpu':>9} {'base/this cpu':>14}" if args.base else ""))
-    print(f"{'python -c import rpm_casadi':<28} {floor[0]:>9.3f} {floor[1]:>8.3f} {1.0:>10.2f}")
+    for label, (wall, cpu) in floors:
+        print(f"{label:<30} {wall:>9.3f} {cpu:>8.3f} {cpu / floor[1]:>10.2f}")
+    report("python -c 'import rpm_casadi', wall", floors[2][1][0], baseline="python -c 'import casadi', wall",
+           baseline_s=floor[0], note=f"python -c pass: {floors[0][1][0]:.3f} s")
     for label, argv, target in COMMANDS:
         wall, cpu = median_time(ROOT, _CLI, argv, args.repeat)
-        mark = ("ok " if min(wall, cpu) <= target else "NO ") + f"{target:g}"
-        row = f"{label:<28} {wall:>9.3f} {cpu:>8.3f} {cpu / floor[1]:>10.2f} {mark:>7}"
+        mark = ("ok " if wall <= target else "NO ") + f"{target:g}"
+        row = f"{label:<30} {wall:>9.3f} {cpu:>8.3f} {cpu / floor[1]:>10.2f} {mark:>8}"
         if args.base:
             bwall, bcpu = median_time(checkouts[1][1], _CLI, argv, args.repeat)
             row += f" {bwall:>10.3f} {bcpu:>9.3f} {bcpu / cpu:>14.2f}"
         print(row)
+        report(f"{label}, wall (median of {args.repeat})", wall, baseline="python -c 'import casadi', wall",
+               baseline_s=floor[0], note=f"target {target:g} s: {'met' if wall <= target else 'missed'}; "
+               f"cpu {cpu:.3f} s")
 
 
 if __name__ == "__main__":
