@@ -32,7 +32,7 @@ import numpy as np
 import qpsolvers
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_of, machine  # noqa: E402
+from common import add_quick, best_of, machine, report  # noqa: E402
 
 from rpm_casadi import DEFAULT_PARAMETERS, ForceSplit  # noqa: E402
 from rpm_casadi.analysis import map_grid  # noqa: E402
@@ -70,7 +70,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--sample", type=int, default=600)
     ap.add_argument("--solver", default="clarabel")
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:  # small maps, few repeats (benchmarks/run_all.py)
+        args.grid, args.repeat, args.sample = min(args.grid, 41), min(args.repeat, 2), min(args.sample, 60)
     warnings.filterwarnings("ignore")  # qpsolvers warns about a zero cost matrix
 
     print(f"machine: {machine()}; load average (1 min) at the start: {os.getloadavg()[0]:.2f}")
@@ -101,6 +104,9 @@ def main() -> None:
         print(f"{mode:<5} {t_vec * 1e3:>16.1f} {t_cas * 1e3:>14.1f} {t_np * 1e3:>13.1f} {t_lp * 1e3:>13.0f} "
               f"{t_vec / n * 1e6:>12.2f} {t_lp / n * 1e6:>11.1f} {t_lp / t_vec:>8.0f}x "
               f"{m.counts()['feasible'] / n:>8.1%} {agree:>3}/{int(clear.sum())}")
+        report(f"capability_map {mode}, grid {args.grid}, per pose", t_vec / n,
+               baseline=f"LP loop ({args.solver}) per pose", baseline_s=t_lp / n,
+               note=f"agree {agree}/{int(clear.sum())}")
     print("(the LP loop answers feasibility only; the vectorised path also gives the exact margin, accel_iso and "
           "the per-coordinate accelerations)")
 

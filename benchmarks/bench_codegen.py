@@ -23,7 +23,7 @@ from functools import partial
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_of, machine  # noqa: E402
+from common import add_quick, best_of, machine, report  # noqa: E402
 
 from rpm_casadi import DEFAULT_PARAMETERS, ForceController, ForceSplit, Mechanism, paper_scenario, solve_trajectories  # noqa: E402  # noqa: E402
 from rpm_casadi.codegen.build import CFLAGS, compiler_identity, find_compiler  # noqa: E402
@@ -76,7 +76,10 @@ def per_call(fn, number=20000) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=1_000_000)
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:  # fewer calls (benchmarks/run_all.py)
+        args.calls = min(args.calls, 100_000)
     cc = find_compiler()
     print(f"machine: {machine()}")
     print(f"compiler: {compiler_identity(cc)}; flags {' '.join(CFLAGS)}")
@@ -107,6 +110,7 @@ def main() -> None:
           "(ratio to the SX call):")
     for name, t in rows:
         print(f"  {name:<44} {t * 1e6:9.3f}   {base / t:8.1f}x")
+        report(f"rpm_forces_1r2t one sample: {name}", t, baseline="SX Function call", baseline_s=base)
 
     trajs = [m.sample(1000) for m in paper_scenario()]
     n = sum(len(t) for t in trajs)
@@ -123,6 +127,8 @@ def main() -> None:
         n1 = len(trajs[0])
         print(f"  {method:<6} SX {n / res[method, False]:10.0f}   compiled {n / res[method, True]:10.0f}   "
               f"({res[method, False] / res[method, True]:.1f}x)   ForceController.batch (1R2T) {n1 / tb:10.0f}")
+        report(f"solve_trajectories {method}, per sample, compiled", res[method, True] / n,
+               baseline="the same on the SX virtual machine", baseline_s=res[method, False] / n)
 
 
 if __name__ == "__main__":

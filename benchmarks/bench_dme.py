@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_of, machine  # noqa: E402
+from common import add_quick, best_of, machine, report  # noqa: E402
 
 from rpm_casadi import DEFAULT_PARAMETERS  # noqa: E402
 from rpm_casadi.analysis import RANK_RTOL, dme_function, dme_map  # noqa: E402
@@ -62,7 +62,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, default=201)
     ap.add_argument("--repeat", type=int, default=5)
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:  # small maps, few repeats (benchmarks/run_all.py)
+        args.grid, args.repeat = min(args.grid, 41), min(args.repeat, 2)
 
     print(f"machine: {machine()}; load average (1 min) at the start: {os.getloadavg()[0]:.2f}")
     print(f"{args.grid} x {args.grid} = {args.grid ** 2} poses per map at z = 230 mm; vectorised: best of "
@@ -85,6 +88,8 @@ def main() -> None:
         n = len(ix.q)
         print(f"{mode:<5} {t_vec * 1e3:>16.1f} {t_cas * 1e3:>14.1f} {t_loop * 1e3:>11.0f} {t_vec / n * 1e6:>12.2f} "
               f"{t_loop / n * 1e6:>13.1f} {t_loop / t_vec:>8.1f}x {err:>14.1e}")
+        report(f"dme_map {mode}, grid {args.grid}, per pose", t_vec / n, baseline="per-pose loop, per pose",
+               baseline_s=t_loop / n, note=f"max rel. diff {err:.1e}")
     print("(max |d omega| is relative, over omega_R, omega_T and the forward-map ratios)")
 
 

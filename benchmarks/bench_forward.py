@@ -21,7 +21,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_of, machine  # noqa: E402
+from common import add_quick, best_of, machine, report  # noqa: E402
 
 from rpm_casadi import ConvergenceError, Mechanism, WorkspaceError, paper_motion, simulate  # noqa: E402
 from rpm_casadi.model import forward_dynamics, forward_kinematics  # noqa: E402
@@ -56,7 +56,9 @@ def fewest_iterations(m, d, guess) -> int:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=2000)
-    n = ap.parse_args().samples
+    add_quick(ap)
+    args = ap.parse_args()
+    n = min(args.samples, 200) if args.quick else args.samples  # --quick: fewer poses (benchmarks/run_all.py)
     print(machine())
     rng = np.random.default_rng(1)
     for mode in ("1R2T", "2R1T"):
@@ -71,6 +73,8 @@ def main() -> None:
         print(f"{mode} fk: {len(q)} poses, max |fk(ik(q)) - q| = {err:.2e}, iterations {k_default} "
               f"(default start) / {k_switch} (switch start), {t_fk * 1e6:.1f} us/sample "
               f"(ik {t_ik * 1e6:.2f} us/sample, ratio {t_fk / t_ik:.0f})")
+        report(f"Mechanism.fk {mode}, batch of {len(q)}, per sample", t_fk, baseline="Mechanism.ik, the same batch",
+               baseline_s=t_ik, note=f"max |fk(ik(q)) - q| {err:.1e}")
         qd, qdd = rng.normal(0, 0.5, q.shape), rng.normal(0, 3.0, q.shape)
         F = m.forces(q, qd, qdd)
         err = np.max(np.abs(forward_dynamics(m, q, qd, F) - qdd))
@@ -78,6 +82,8 @@ def main() -> None:
         t_id = best_of(lambda m=m, q=q, qd=qd, qdd=qdd: m.inverse_dynamics(q, qd, qdd), 3) / len(q)
         print(f"{mode} forward dynamics: max |qdd - qdd_ref| = {err:.2e}, {t_fd * 1e6:.2f} us/sample "
               f"(inverse dynamics {t_id * 1e6:.2f} us/sample)")
+        report(f"forward_dynamics {mode}, batch of {len(q)}, per sample", t_fd,
+               baseline="Mechanism.inverse_dynamics, the same batch", baseline_s=t_id)
         motion = paper_motion(mode, duration=0.5)
 
         def feedforward(t, q_, qd_, m=m, motion=motion):

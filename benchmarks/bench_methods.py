@@ -20,7 +20,7 @@ from functools import partial
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_of, machine  # noqa: E402
+from common import add_quick, best_of, machine, report  # noqa: E402
 
 from rpm_casadi import (  # noqa: E402
     ForceSplit,  # noqa: E402
@@ -44,7 +44,10 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=1000.0)
     ap.add_argument("--single", type=int, default=300, help="samples timed one at a time")
     ap.add_argument("--bound", type=float, default=2.5)
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:  # a coarser scenario, fewer single calls (benchmarks/run_all.py)
+        args.rate, args.single = min(args.rate, 200.0), min(args.single, 40)
     trajs = [m.sample(args.rate) for m in paper_scenario()]
     states = [Mechanism(t.mode).state(t.q, t.qd, t.qdd) for t in trajs]
     n = sum(len(s) for s in states)
@@ -76,6 +79,8 @@ def main() -> None:
     for method, (tv, t1, bad, tc) in rows.items():
         ratio = f"{tv / ex_vec:.1f}x / {t1 / ex_one:.1f}x" if method.startswith("qp:") else ""
         print(f"{method:<14} {tv * 1e6:>13.2f} {tc * 1e6:>19.2f} {t1 * 1e6:>15.1f} {ratio:>15} {bad:>11d}")
+        report(f"distribute_state {method}, per sample, compiled", tc, baseline="exact, SX, per sample",
+               baseline_s=ex_vec, note=f"SX {tv * 1e6:.2f} us; {bad} infeasible")
     print("ratio to exact: SX vectorised / single. single: one distribute() call, SX virtual machine. "
           "qp: the solver runs per sample; 'compiled' affects only its closed-form parts.")
 

@@ -27,7 +27,7 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_of, machine  # noqa: E402
+from common import add_quick, best_of, machine, report  # noqa: E402
 
 
 def main() -> None:
@@ -35,7 +35,10 @@ def main() -> None:
     ap.add_argument("--designs", type=int, default=80, help="designs of the parametric and Dask runs (default 80)")
     ap.add_argument("--rate", type=float, default=1000.0, help="samples per second of the task (default 1000)")
     ap.add_argument("--keep-cache", action="store_true", help="use the user's cache instead of a fresh one")
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:  # few designs, a short task, the user's cache (benchmarks/run_all.py)
+        args.designs, args.rate, args.keep_cache = min(args.designs, 4), min(args.rate, 100.0), True
     tmp = None
     if not args.keep_cache:
         tmp = tempfile.mkdtemp(prefix="rpm-casadi-bench-sweep-")
@@ -103,6 +106,8 @@ def run(args) -> None:
     print("| --- | ---: | ---: | ---: |")
     for name, b, p in rows:
         print(f"| {name} | {b:.2f} | {p:.2f} | {p / b:.2f} |")
+        report(f"batch kinematics4 {name}, parametric core, per sample", p * 1e-6, baseline="baked core",
+               baseline_s=b * 1e-6)
 
     print()
     designs_per_second(args)
@@ -179,6 +184,8 @@ def designs_per_second(args) -> None:
     print("| --- | ---: | ---: | ---: | ---: |")
     for label, n, dt in results:
         print(f"| {label} | {n} | {dt:.1f} | {n / dt:.2f} | {n / dt / base:.0f}x |")
+        report(f"sweep: {label}, per design", dt / n, baseline=results[0][0] + ", per design",
+               baseline_s=results[0][2] / results[0][1])
     print(f"\ncontrol: two pure-Python processes run {parallel_control():.2f}x as fast as one "
           "(the speed-up this machine offers now)")
     if len(startup) == 2:
