@@ -88,33 +88,27 @@ class SingleSample:
 
     def ik(self, q: Any) -> NDArray[np.float64] | None:
         """Actuator values d (4,) [m, m, m, rad] of one pose q (3,), or None."""
-        b = self._bound()
-        with b.lock:
-            if not _put(b.q, q):
-                return None
-            b.run_kin()
-            b.run_screen()
-            return b.d.copy() if b.ok[0] == 1.0 else None
+        return self._kinematics(0, q)
 
     def jacobian(self, q: Any) -> NDArray[np.float64] | None:
         """Actuator Jacobian J (4, 3) of one pose, or None."""
-        b = self._bound()
-        with b.lock:
-            if not _put(b.q, q):
-                return None
-            b.run_kin()
-            b.run_screen()
-            return b.J_rows.copy() if b.ok[1] == 1.0 else None
+        return self._kinematics(1, q)
 
     def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> NDArray[np.float64] | None:
         """Generalised forces tau (3,) of one sample, or None."""
+        return self._kinematics(2, q, qd, qdd)
+
+    def _kinematics(self, what: int, q: Any, qd: Any = None, qdd: Any = None) -> NDArray[np.float64] | None:
+        """A copy of d, J or tau (``what`` 0, 1, 2: the screen's flag) of one sample, or None."""
         b = self._bound()
         with b.lock:
-            if not (_put(b.q, q) and _put(b.qd, qd) and _put(b.qdd, qdd)):
+            if not _put(b.q, q) or (what == 2 and not (_put(b.qd, qd) and _put(b.qdd, qdd))):
                 return None
             b.run_kin()
             b.run_screen()
-            return b.tau.copy() if b.ok[2] == 1.0 else None
+            if b.ok[what] != 1.0:
+                return None
+            return (b.d, b.J_rows, b.tau)[what].copy()
 
     def pinv_forces(self, q: Any, qd: Any, qdd: Any, split: Any) -> NDArray[np.float64] | None:
         """pinv forces F (4,) [N, N, N, N m] of one sample with a pinv ForceSplit ``split``, or None.
