@@ -14,10 +14,12 @@ to the very buffers the kinematics read and write, so a screen is one call and o
    :data:`MIN_PROJECTION`, the angle coordinates in [-pi, pi], the range limits met (z > z_min
    strictly, the others closed; d1..d4 are among them), q, radicands, q4 and limits finite;
 1. ``jacobian``: 0 and J finite;
-2. ``inverse_dynamics``: 1 and qd, qdd, tau finite.
+2. ``inverse_dynamics``: 1 and qd, qdd, tau finite;
 
-:func:`condition_function` adds the pinv split's test: the condition number of
-``J^T W^-1 J`` (closed-form eigenvalues) at most a threshold. Every comparison with a NaN is
+and with ``condition=True`` (inputs w and a threshold added)
+
+3. ``forces`` (pinv): 2 and the condition number of ``J^T W^-1 J`` (closed-form
+   eigenvalues) at most the threshold (:func:`condition_function` alone). Every comparison with a NaN is
 false, so anything undecided screens out (0.0).
 """
 
@@ -101,9 +103,13 @@ def _condition_ok(J: ca.SX, w: ca.SX, threshold: ca.SX) -> ca.SX:
     return (lo > 0) * (hi <= threshold * lo)
 
 
-@functools.lru_cache(maxsize=64)
-def screen_function(params: Parameters, mode: str) -> ca.Function:
-    """The screen of an operation mode (see the module doc), an SX Function."""
+@functools.lru_cache(maxsize=128)
+def screen_function(params: Parameters, mode: str, *, condition: bool = False) -> ca.Function:
+    """The screen of an operation mode (see the module doc), an SX Function.
+
+    With ``condition`` it also takes the pinv split's normalised weights w (4,) and a threshold
+    (1,) and gives a fourth flag, ``forces``: the third and cond(J^T W^-1 J) <= threshold.
+    """
     m = get_mode(mode)
     q, qd, qdd, rad, q4, J, tau, lim = (ca.SX.sym(n, k) for n, k in SCREEN_INPUTS)
     lo, hi = limit_bounds(params)
@@ -120,13 +126,18 @@ def screen_function(params: Parameters, mode: str) -> ca.Function:
     ok_ik = _all(ik)
     ok_jac = ok_ik * _finite(J)
     ok_dyn = ok_jac * _finite(qd, qdd, tau)
-    return ca.Function(f"rpm_screen_{m.slug}", [q, qd, qdd, rad, q4, J, tau, lim], [ca.vertcat(ok_ik, ok_jac, ok_dyn)],
-                       [n for n, _ in SCREEN_INPUTS], ["ok"])
+    ins, names, flags = [q, qd, qdd, rad, q4, J, tau, lim], [n for n, _ in SCREEN_INPUTS], [ok_ik, ok_jac, ok_dyn]
+    if condition:
+        w, thr = ca.SX.sym("w", 4), ca.SX.sym("cond_threshold")
+        ins, names, flags = ins + [w, thr], names + ["w", "cond_threshold"], flags + [ok_dyn * _condition_ok(J, w, thr)]
+    return ca.Function(f"rpm_screen{'_forces' if condition else ''}_{m.slug}", ins, [ca.vertcat(*flags)], names,
+                       ["ok"])
 
 
 @functools.lru_cache(maxsize=1)
 def condition_function() -> ca.Function:
-    """``(J (12,), w (4,), threshold) -> ok``: 1.0 when cond(J^T W^-1 J) <= threshold (see :func:`_condition_ok`)."""
+    """``(J (12,), w (4,), threshold) -> ok``: 1.0 when cond(J^T W^-1 J) <= threshold, the test that
+    ``screen_function(..., condition=True)`` adds."""
     J, w, thr = ca.SX.sym("J", 12), ca.SX.sym("w", 4), ca.SX.sym("cond_threshold")
     return ca.Function("rpm_screen_condition", [J, w, thr], [_condition_ok(J, w, thr)], ["J", "w", "cond_threshold"],
                        ["ok"])

@@ -44,7 +44,7 @@ from ..description.parameters import Parameters
 from ..distribution.split import assess_function, method_function
 from ..model.dynamics import model_functions
 from .bound import BoundFunction
-from .screen import condition_function, screen_function
+from .screen import screen_function
 
 __all__ = ["compile_enabled", "set_compile", "wants_compiled", "compiled_loaded", "kinematics_function",
            "split_function", "export_function",
@@ -185,9 +185,9 @@ class SingleSet:
     ``kin`` (q, qd, qdd) -> (radicands, q4, d, J, tau, limits); ``split`` the pinv split, whose
     J and tau inputs are the kinematics' J and tau outputs (run the kinematics first), w
     ones, fmin and fmax unbounded; ``screen`` (:func:`~rpm_casadi.backend.screen.screen_function`)
-    reads the kinematics' inputs and outputs and writes :attr:`ok`; ``condition``
-    (:func:`~rpm_casadi.backend.screen.condition_function`) reads J, the split's w and
-    :attr:`threshold` and writes :attr:`conditioned`. No buffer is copied between them.
+    reads the kinematics' inputs and outputs and writes :attr:`ok`; ``screen_forces`` (the
+    same with the condition test) also reads the split's w and :attr:`threshold` and writes
+    :attr:`ok_forces`. No buffer is copied between them.
 
     Attributes
     ----------
@@ -198,10 +198,9 @@ class SingleSet:
     w, threshold : array, shape (4,), (1,)
         The split's normalised weights and the screen's condition-number threshold, last
         written for :attr:`split_of` (a ForceSplit, or None).
-    ok, conditioned : memoryview
-        The screen's flags (ik, jacobian, inverse_dynamics; 1.0 = accepted) and the
-        condition test's (1.0 = within the threshold).
-    F : array, shape (4,)
+    ok, ok_forces : memoryview
+        The screens' flags (ik, jacobian, inverse_dynamics[, forces]; 1.0 = accepted).
+    F, F_view : array, shape (4,), and its memoryview
         The split's forces.
     """
 
@@ -215,9 +214,11 @@ class SingleSet:
         split.inputs[4][:] = np.inf
         self.threshold = np.zeros(1)
         screen = BoundFunction(screen_function(params, mode), [*kin.inputs, *kin.outputs[:2], *kin.outputs[3:6]])
-        cond = BoundFunction(condition_function(), [kin.outputs[3], split.inputs[2], self.threshold])
-        self.kin, self.split, self.screen, self.condition = kin, split, screen, cond
-        self.run_kin, self.run_split, self.run_screen, self.run_condition = kin.run, split.run, screen.run, cond.run
+        forces = BoundFunction(screen_function(params, mode, condition=True),
+                               [*screen.inputs, split.inputs[2], self.threshold])
+        self.kin, self.split, self.screen, self.screen_forces = kin, split, screen, forces
+        self.run_kin, self.run_split = kin.run, split.run
+        self.run_screen, self.run_screen_forces = screen.run, forces.run
         self.q: np.ndarray = kin.inputs[0]
         self.qd: np.ndarray = kin.inputs[1]
         self.qdd: np.ndarray = kin.inputs[2]
@@ -225,11 +226,12 @@ class SingleSet:
         self.J_rows = kin.outputs[3].reshape(3, 4).T  # a view: J (4, 3) of the column-major buffer
         self.w = split.inputs[2]
         self.F = split.outputs[0]
+        self.F_view = self.F.data
         self.ok = screen.outputs[0].data  # indexing a memoryview gives a float, cheaper than the array's
-        self.conditioned = cond.outputs[0].data
+        self.ok_forces = forces.outputs[0].data
         self.split_of: object = None
         self.lock = kin.lock
-        split.lock = screen.lock = cond.lock = kin.lock  # one lock for the set
+        split.lock = screen.lock = forces.lock = kin.lock  # one lock for the set
 
 
 @functools.lru_cache(maxsize=64)

@@ -40,20 +40,34 @@ def _put(buf: NDArray[np.float64], value: Any) -> bool:
 
     Finiteness is the screen's to check.
     """
-    t = type(value)
-    if t is np.ndarray:
-        if value.shape != (3,) or value.dtype.kind not in "iuf":
-            return False
-    elif t is list or t is tuple:
-        if len(value) != 3:
-            return False
-        a, b, c = value
-        if type(a) not in _PLAIN or type(b) not in _PLAIN or type(c) not in _PLAIN:
-            return False
-    else:
+    if not _plain3(value):
         return False
     try:
         buf[:] = value
+    except OverflowError:  # an int beyond the float range
+        return False
+    return True
+
+
+def _plain3(value: Any) -> bool:
+    """Whether ``value`` plainly is 3 real numbers (list, tuple, 1-D array)."""
+    t = type(value)
+    if t is np.ndarray:
+        return bool(value.shape == (3,) and value.dtype.kind in "iuf")
+    if t is list or t is tuple:
+        if len(value) != 3:
+            return False
+        a, b, c = value
+        return type(a) in _PLAIN and type(b) in _PLAIN and type(c) in _PLAIN
+    return False
+
+
+def _put3(b: SingleSet, q: Any, qd: Any, qdd: Any) -> bool:
+    """q, qd, qdd into the kinematics' input buffers if each plainly is 3 real numbers; else False."""
+    if not (_plain3(q) and _plain3(qd) and _plain3(qdd)):
+        return False
+    try:
+        b.q[:], b.qd[:], b.qdd[:] = q, qd, qdd
     except OverflowError:  # an int beyond the float range
         return False
     return True
@@ -102,7 +116,7 @@ class SingleSample:
         """A copy of d, J or tau (``what`` 0, 1, 2: the screen's flag) of one sample, or None."""
         b = self._bound()
         with b.lock:
-            if not _put(b.q, q) or (what == 2 and not (_put(b.qd, qd) and _put(b.qdd, qdd))):
+            if not (_put(b.q, q) if what != 2 else _put3(b, q, qd, qdd)):
                 return None
             b.run_kin()
             b.run_screen()
@@ -117,20 +131,17 @@ class SingleSample:
         """
         b = self._bound()
         with b.lock:
-            if not (_put(b.q, q) and _put(b.qd, qd) and _put(b.qdd, qdd)):
+            if not _put3(b, q, qd, qdd):
                 return None
             if split is not b.split_of:  # a ForceSplit is frozen: the same object, the same values
                 b.w[:] = split.w
                 b.threshold[0] = _COND_SAFETY * split.cond_max
                 b.split_of = split
             b.run_kin()
-            b.run_screen()
-            if b.ok[2] != 1.0:
-                return None
-            b.run_condition()
-            if b.conditioned[0] != 1.0:
+            b.run_screen_forces()
+            if b.ok_forces[3] != 1.0:
                 return None
             b.run_split()
-            F = b.F.copy()
-        s = F.sum()
-        return F if s - s == 0.0 else None
+            v = b.F_view
+            s = v[0] + v[1] + v[2] + v[3]
+            return b.F.copy() if s - s == 0.0 else None

@@ -69,7 +69,9 @@ class Mechanism:
     params : Parameters, optional
         Geometry and inertia; default :data:`DEFAULT_PARAMETERS`.
     compiled : bool, optional
-        Evaluate batches (:meth:`state`, :meth:`distribute`) with the compiled C core
+        Evaluate batches (:meth:`state`, :meth:`distribute`, and in the operation modes
+        :meth:`ik`, :meth:`jacobian`, :meth:`inverse_dynamics`, each one evaluation of the
+        kinematics) with the compiled C core
         (built once per parameter set into the user cache, see
         :mod:`rpm_casadi.backend`). Default: on unless ``RPM_CASADI_COMPILE=0``;
         without a C compiler it falls back to the SX virtual machine and warns once.
@@ -77,7 +79,8 @@ class Mechanism:
     The CasADi graphs are built on first use and cached per (parameters, mode), so
     creating many Mechanism objects is cheap. One-sample calls of ``ik``, ``jacobian``,
     ``inverse_dynamics`` and ``forces`` (pinv) run on buffers bound once
-    (:class:`~rpm_casadi.backend.SingleSample`), with the results and errors of a batch.
+    (:class:`~rpm_casadi.backend.SingleSample`: no environment read, no Python loop), with the
+    results and errors of a batch.
 
     Examples
     --------
