@@ -14,8 +14,6 @@ per mode.
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 from collections.abc import Iterable
 from typing import Any
@@ -33,20 +31,23 @@ FORCES_HEADER = ("t", "mode", "theta", "phi", "x", "z", "d1", "d2", "d3", "d4",
 
 
 def forces_csv_text(solutions: Iterable[Any]) -> str:
-    """The CSV text for a list of :class:`~rpm_casadi.mechanism.ForceSolution` (each with ``qd4``, ``qdd4``)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(FORCES_HEADER)
+    """The CSV text for a list of :class:`~rpm_casadi.mechanism.ForceSolution` (each with ``qd4``, ``qdd4``).
+
+    Every number is written as ``repr`` of the float (the shortest text that reads back to the
+    same value); no field needs quoting, so a row is its fields joined by commas.
+    """
+    lines = [",".join(FORCES_HEADER)]
     for sol in solutions:
-        dist = sol
-        block = np.column_stack([sol.t, sol.q4, sol.d, sol.tau, sol.F])
+        n = len(sol.t)
+        head = np.column_stack([sol.t, sol.q4, sol.d, sol.tau, sol.F]).tolist()
+        reaction = sol.reaction if sol.reaction is not None else np.full(n, np.nan)
+        tail = np.column_stack([sol.s, reaction, sol.qd4, sol.qdd4]).tolist()
         name = sol.mode.name
-        reaction = dist.reaction if dist.reaction is not None else np.full(len(block), np.nan)
-        rates = np.column_stack([sol.qd4, sol.qdd4])
-        for row, ok, s, mu, r in zip(block, dist.feasible, dist.s, reaction, rates, strict=True):
-            w.writerow([repr(float(row[0])), name] + [repr(float(v)) for v in row[1:]]
-                       + ["1" if ok else "0", repr(float(s)), repr(float(mu))] + [repr(float(v)) for v in r])
-    return buf.getvalue()
+        flags = np.where(np.asarray(sol.feasible, dtype=bool), "1", "0").tolist()
+        # repr of a list of floats is the repr of each, joined by ", ": one C call a row
+        lines += [f"{h[0]!r},{name},{repr(h[1:])[1:-1]},{ok},{repr(t)[1:-1]}".replace(", ", ",")
+                  for h, ok, t in zip(head, flags, tail, strict=True)]
+    return "\n".join(lines) + "\n"
 
 
 def write_forces_csv(path: str | os.PathLike, solutions: Iterable[Any]) -> None:
