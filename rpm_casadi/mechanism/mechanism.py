@@ -46,6 +46,8 @@ __all__ = ["Mechanism", "KinematicState"]
 
 #: The coordinates that are angles [rad]; they must lie in [-pi, pi].
 _ANGLES = ("theta", "phi")
+#: The default split (``split=None``), resolved once.
+_PINV = as_split(None)
 
 
 def _mode(mode: object) -> Mode:
@@ -102,7 +104,6 @@ class Mechanism:
         #: The one-sample fast path (None: 4DOF, which has none).
         self._fast = (SingleSample(params, self.mode.name, compiled=compiled)
                       if self.mode.name in OPERATION_MODES else None)
-        self._pinv = as_split(None)
 
     def __repr__(self) -> str:
         return f"Mechanism(mode={self.mode.name!r})"
@@ -400,7 +401,7 @@ class Mechanism:
         One sample with ``pinv`` runs on buffers bound once (see :class:`~rpm_casadi.backend.SingleSample`):
         a few microseconds on the compiled core, with the same result and errors as a batch.
         """
-        sp = self._pinv if split is None else as_split(split)
+        sp = _PINV if split is None else as_split(split)
         fast = self._fast
         if fast is not None and sp.method == "pinv" and (F := fast.pinv_forces(q, qd, qdd, sp)) is not None:
             return F
