@@ -85,6 +85,17 @@ def per_call(fn, number: int, repeat: int = 5) -> float:
     return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
 
 
+def interleaved(fn, base, number: int, repeat: int = 9) -> tuple[float, float]:
+    """Best time of one call [s] of ``fn`` and of ``base``, their repeats alternating (a shared machine's
+    load then weighs on both alike)."""
+    fn(), base()
+    a, b = [], []
+    for _ in range(repeat):
+        a.append(timeit.timeit(fn, number=number))
+        b.append(timeit.timeit(base, number=number))
+    return min(a) / number, min(b) / number
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=1_000_000, help="calls of each function in the C loop")
@@ -108,20 +119,19 @@ def main() -> None:
     assert fast_c.uses_compiled()
     ctrl = ForceController(fast_c)
     assert ctrl.backend == "compiled C"
-    n_ctrl = int(200_000 * scale)
-    t_ctrl = per_call(lambda: ctrl(q, qd, qdd), n_ctrl, 7)
+    t_ctrl = per_call(lambda: ctrl(q, qd, qdd), int(200_000 * scale), 7)
     calls = [("ik", "rpm_ik_1r2t", lambda m: m.ik(q)),
              ("jacobian", "rpm_jacobian_1r2t", lambda m: m.jacobian(q)),
              ("inverse_dynamics", "rpm_inverse_dynamics_1r2t", lambda m: m.inverse_dynamics(q, qd, qdd)),
              ("forces (pinv)", "rpm_forces_1r2t", lambda m: m.forces(q, qd, qdd))]
-    print(f"\none sample, us per call (speed-up: generic / this); ForceController call {t_ctrl * 1e6:.2f} us; "
-          "C loop in ns:")
+    print(f"\none sample, us per call (speed-up: generic / this); ForceController call {t_ctrl * 1e6:.2f} us "
+          "(timed again alternately with each fast C call for its ratio); C loop in ns:")
     print(f"  {'call':<18} {'generic (SX)':>13} {'fast SX':>9} {'speed-up':>8} {'fast C':>9} {'speed-up':>8} "
           f"{'/ control':>10} {'C loop':>9} {'fast C / C':>11}")
     for name, cname, f in calls:
         tg = per_call(lambda f=f: f(generic), int(2000 * scale))
         ts = per_call(lambda f=f: f(fast_sx), int(20000 * scale))
-        tc = per_call(lambda f=f: f(fast_c), int(100_000 * scale), 7)
+        tc, t_ctrl = interleaved(lambda f=f: f(fast_c), lambda: ctrl(q, qd, qdd), int(50_000 * scale))
         print(f"  {name:<18} {tg * 1e6:13.2f} {ts * 1e6:9.2f} {tg / ts:7.1f}x {tc * 1e6:9.2f} {tg / tc:7.1f}x "
               f"{tc / t_ctrl:9.2f}x {c[cname]:7.1f}ns {tc * 1e9 / c[cname]:10.0f}x")
         report(f"Mechanism.{name.split()[0]}, one sample, compiled", tc, baseline="ForceController call",
