@@ -89,6 +89,8 @@ def retime_section(calls: int = 500) -> None:
     print(f"retime (1R2T spline, bounds -3..3, from s = 0.3 at 0.9 of the plan's speed; median of {calls} calls)")
     for grid in (200, 1000):
         print(_retime_row(path, mech, split, grid, calls))
+
+
 def _c_library(lib: str | None, package_dir: str) -> str:
     """The compiled package's shared library: ``lib``, or built once into ``package_dir``."""
     if lib:

@@ -106,12 +106,7 @@ def test_cache_concurrent_build_reuse_and_rebuild(tmp_path):
     out, err = p.communicate(timeout=300)
     assert p.returncode == 0 and out.split() == [path, "False"], err
     assert os.stat(path).st_mtime_ns == mtime
-    # Other parameters build another library.
-    toml = tmp_path / "p.toml"
-    Parameters(m_platform=0.5).save(toml)
-    p = _load_in_subprocess(cache, toml)
-    out, err = p.communicate(timeout=300)
-    assert p.returncode == 0 and out.split()[1] == "True" and out.split()[0] != path, err
+    # (That other C, as other parameters give, builds another library: test_core_cache, without a compile here.)
 
 
 def test_without_a_compiler_falls_back_and_warns_once(monkeypatch, capfd, caplog):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -83,10 +85,18 @@ def test_excite_command_feeds_solve(tmp_path):
                  "--no-plot"]) == 0
 
 
+@functools.lru_cache(maxsize=2)
+def _free_excitation(mode):
+    """The unbounded excitation of 3 s, 4 harmonics: one optimisation per mode for the tests below (they run on
+    one xdist worker, group "excitation")."""
+    return excitation(mode, duration=3.0, harmonics=4)
+
+
 @pytest.mark.slow
+@pytest.mark.xdist_group("excitation")
 @pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
 def test_excitation_conditions_better_than_paper_motion(mode):
-    ex = excitation(mode, duration=3.0, harmonics=4)
+    ex = _free_excitation(mode)
     m = ex.motion
     for t in (0.0, m.duration):  # at rest at q0, both ends
         q, qd, qdd = m.evaluate([t])
@@ -109,14 +119,15 @@ def test_excitation_conditions_better_than_paper_motion(mode):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("excitation")
 def test_excitation_within_force_bounds():
     """Bounds tighter than the forces of the unbounded excitation (f1 reaches about -2.6 N there)."""
     lo, hi = np.array([-2.3, -2.6, -2.6, -0.3]), np.array([-1.5, -1.5, -1.5, 0.6])
-    ex = excitation("1R2T", duration=3.0, harmonics=4, fmin=lo, fmax=hi)
+    ex = excitation("1R2T", duration=3.0, harmonics=4, fmin=lo, fmax=hi, samples=40)
     tr = ex.motion.sample(1000.0)
     F = rc.Mechanism("1R2T", compiled=False).forces(tr.q, tr.qd, tr.qdd)  # the pinv split, independently
     assert np.all(F >= lo) and np.all(F <= hi)
-    free = excitation("1R2T", duration=3.0, harmonics=4).motion.sample(1000.0)
+    free = _free_excitation("1R2T").motion.sample(1000.0)
     assert rc.Mechanism("1R2T", compiled=False).forces(free.q, free.qd, free.qdd)[:, 0].min() < lo[0]
 
 
