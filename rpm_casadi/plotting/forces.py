@@ -122,11 +122,14 @@ def _figure(solutions: Sequence[Any], title: str | None, saturated: Saturated | 
     motor = _has_torques(solutions)
     maxes: Sequence[Axes] = ()
     if motor:
-        fig, grid = plt.subplots(4, 2, sharex=True, figsize=(13, 9), constrained_layout=True)
+        fig, grid = plt.subplots(4, 2, sharex=True, figsize=(13, 9))
+        # Fixed margins: the constrained layout measured every text and took half the drawing time.
+        fig.subplots_adjust(left=0.07, right=0.985, bottom=0.06, top=0.93, wspace=0.2, hspace=0.12)
         axes, maxes = grid[:, 0], grid[:, 1]
         _motor_panels(maxes, solutions)
     else:
-        fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9), constrained_layout=True)
+        fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
+        fig.subplots_adjust(left=0.11, right=0.975, bottom=0.06, top=0.93, hspace=0.12)
     seen = set()
     for sol in solutions:
         name = sol.mode.name
