@@ -23,9 +23,9 @@ parametric core, locally or on a Dask cluster),
 ``control``, ``simulation`` (forward simulation under given forces), ``export`` (MJCF and URDF),
 ``verification``, ``plotting``, ``visualization`` (3-D pictures and animations of the mechanism), ``cli``.
 
-The names of the CasADi-based layers (``Mechanism``, ``distribute``, ``dme_map``, ...)
-are imported on first use, so ``import rpm_casadi.trajectories`` (or ``description``,
-``io``, ``errors``) does not import CasADi.
+Every public name but the errors and ``__version__`` is imported on first use (``rc.Mechanism``
+imports CasADi, ``rc.Mode`` numpy), so ``import rpm_casadi`` imports neither, and
+``import rpm_casadi.trajectories`` (or ``description``, ``io``, ``errors``) does not import CasADi.
 """
 
 from __future__ import annotations
@@ -35,8 +35,6 @@ from typing import TYPE_CHECKING, Any
 
 from . import logs as _logs  # noqa: F401  (installs the NullHandler of the package's logger)
 from ._version import __version__
-from .description import DEFAULT_PARAMETERS, MODES, Mode, Parameters, get_mode, load_parameters
-from .drives import Drive, Drives, load_drives
 from .errors import (
     BuildError,
     ConvergenceError,
@@ -48,25 +46,13 @@ from .errors import (
     SolverError,
     WorkspaceError,
 )
-from .trajectories import (
-    Motion,
-    MotionLike,
-    PhasePlaneLaw,
-    QuinticLaw,
-    QuinticMotion,
-    Scenario,
-    SegmentPath,
-    SplinePath,
-    Trajectory,
-    paper_motion,
-    paper_scenario,
-    quintic,
-)
 
 if TYPE_CHECKING:
     from .analysis import DmeIndices, DmeMap, Grid, dme_indices, dme_map
     from .control import ForceController, PlantSetup, TrackingController, TrackResult, track
+    from .description import DEFAULT_PARAMETERS, MODES, Mode, Parameters, get_mode, load_parameters
     from .distribution import ForceSplit
+    from .drives import Drive, Drives, load_drives
     from .export import MujocoSettings, mjcf_state, to_mjcf, to_urdf, urdf_loops
     from .force_capability import Capability, CapabilityMap, capability, capability_map
     from .identification import Excitation, Identification, Measurement, excitation, identify, measurement
@@ -88,11 +74,33 @@ if TYPE_CHECKING:
     from .simulation import SimulatedMotion, simulate
     from .sweep import Execution, SweepOptions, sweep
     from .topp import SmoothTimeOptimalMotion, TimeOptimalMotion, retime, smooth_time_optimal, time_optimal
+    from .trajectories import (
+        Motion,
+        MotionLike,
+        PhasePlaneLaw,
+        QuinticLaw,
+        QuinticMotion,
+        Scenario,
+        SegmentPath,
+        SplinePath,
+        Trajectory,
+        paper_motion,
+        paper_scenario,
+        quintic,
+    )
     from .verification.mujoco_check import verify_mujoco
     from .visualization import animate, plot_pose, pose_points
 
-#: Public names of the CasADi-based layers -> the subpackage that defines them (imported on first use).
+#: Public names -> the subpackage that defines them, imported on first use (``rpm-casadi --help`` and
+#: ``import rpm_casadi`` import neither numpy nor CasADi).
 _LAZY = {
+    "DEFAULT_PARAMETERS": "description", "MODES": "description", "Mode": "description",
+    "Parameters": "description", "get_mode": "description", "load_parameters": "description",
+    "Drive": "drives", "Drives": "drives", "load_drives": "drives",
+    "Motion": "trajectories", "MotionLike": "trajectories", "PhasePlaneLaw": "trajectories",
+    "QuinticLaw": "trajectories", "QuinticMotion": "trajectories", "Scenario": "trajectories",
+    "SegmentPath": "trajectories", "SplinePath": "trajectories", "Trajectory": "trajectories",
+    "paper_motion": "trajectories", "paper_scenario": "trajectories", "quintic": "trajectories",
     "DmeIndices": "analysis", "DmeMap": "analysis", "dme_indices": "analysis", "dme_map": "analysis",
     "Capability": "force_capability", "CapabilityMap": "force_capability", "capability": "force_capability",
     "capability_map": "force_capability",
@@ -117,9 +125,19 @@ _LAZY = {
 }
 
 
+#: The subpackages, imported on first use as attributes too (``rc.drives.example_drives()``).
+_SUBPACKAGES = frozenset({
+    "analysis", "backend", "cli", "codegen", "control", "description", "distribution", "drives", "export",
+    "force_capability", "identification", "io", "mechanism", "model", "optimal", "plotting", "simulation",
+    "sweep", "topp", "trajectories", "verification", "visualization",
+})
+
+
 def __getattr__(name: str) -> Any:
     sub = _LAZY.get(name)
     if sub is None:
+        if name in _SUBPACKAGES:  # importing it binds it in globals()
+            return importlib.import_module(f".{name}", __name__)
         raise AttributeError(f"module 'rpm_casadi' has no attribute {name!r}")
     value = getattr(importlib.import_module(f".{sub}", __name__), name)
     globals()[name] = value
@@ -127,7 +145,7 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | _SUBPACKAGES)
 
 
 __all__ = [

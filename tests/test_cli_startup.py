@@ -16,7 +16,7 @@ cli_main = importlib.import_module("rpm_casadi.cli.main")  # the module (rpm_cas
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: Modules that the top-level --help (and the import of the CLI) must not import.
-HEAVY = ("matplotlib", "casadi", "qpsolvers", "scipy", "rpm_casadi.model", "rpm_casadi.backend",
+HEAVY = ("matplotlib", "casadi", "numpy", "qpsolvers", "scipy", "rpm_casadi.model", "rpm_casadi.backend",
          "rpm_casadi.mechanism", "rpm_casadi.plotting", "rpm_casadi.visualization")
 
 
@@ -33,6 +33,7 @@ def _imported_after(code: str, *, cwd: str) -> dict[str, list[str]]:
     env = {**os.environ, "PYTHONPATH": ROOT + os.pathsep + os.environ.get("PYTHONPATH", "")}
     done = subprocess.run([sys.executable, "-c", probe], cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=120)
+    assert done.returncode == 0, done.stderr
     last = done.stderr.strip().splitlines()[-1]
     return json.loads(last)
 
@@ -125,3 +126,33 @@ def test_solve_help_and_run_without_a_figure_import_no_matplotlib(tmp_path):
     got = _imported_after(_MAIN + f"assert m.main({argv!r}) == 0", cwd=str(tmp_path))
     assert (tmp_path / "f.csv").stat().st_size > 0
     assert not [m for m in got["heavy"] if m.split(".")[0] in ("matplotlib", "qpsolvers")]
+
+
+def test_the_package_and_the_top_level_parser_import_no_numpy(tmp_path):
+    """``import rpm_casadi`` and the parser of ``--help`` (built in full for it) load only light modules:
+    numpy comes with the first name that needs it (``rc.Mode``), CasADi with ``rc.Mechanism``."""
+    code = ("import rpm_casadi as rc, argparse\n"
+            "light = [m for m in ('numpy', 'casadi') if m in sys.modules]\n"
+            "m = __import__('rpm_casadi.cli.main', fromlist=['build_parser'])\n"
+            "m.build_parser(())\n"
+            "light += [m for m in ('numpy', 'casadi') if m in sys.modules]\n"
+            "mode = rc.Mode\n"
+            "assert 'numpy' in sys.modules and 'casadi' not in sys.modules, 'rc.Mode'\n"
+            "import rpm_casadi.description as d, rpm_casadi.drives as dr, rpm_casadi.trajectories as t\n"
+            "assert mode is d.Mode and rc.Drives is dr.Drives and rc.Scenario is t.Scenario\n"
+            "assert rc.drives is dr and 'Trajectory' in dir(rc) and 'io' in dir(rc)\n"
+            "assert light == [], light")
+    got = _imported_after(code, cwd=str(tmp_path))
+    assert [m for m in got["heavy"] if m.split(".")[0] in ("casadi", "matplotlib")] == []
+
+
+def test_the_root_lazy_tables_name_what_exists():
+    import rpm_casadi as rc
+
+    here = os.path.join(ROOT, "rpm_casadi")
+    on_disk = {d for d in os.listdir(here) if os.path.isfile(os.path.join(here, d, "__init__.py"))}
+    assert rc._SUBPACKAGES == on_disk
+    light = {n: s for n, s in rc._LAZY.items() if s in ("description", "drives", "trajectories")}
+    assert len(light) == 21  # the names that were imported eagerly before; the rest need CasADi
+    for name, sub in light.items():
+        assert name in importlib.import_module(f"rpm_casadi.{sub}").__all__, (name, sub)

@@ -210,8 +210,6 @@ def main(argv: list[str] | None = None) -> int:
     descriptor 1 and everything the command prints goes to standard error. The package's log
     messages go to standard error (notes by default, errors only with ``-q``, details with ``-v``).
     """
-    from ..io.targets import is_stdout
-
     command = "rpm-casadi"
     previous = None
     with contextlib.suppress(ValueError):  # not in the main thread: leave SIGTERM alone
@@ -221,6 +219,8 @@ def main(argv: list[str] | None = None) -> int:
         name = command_in(argv)
         args = _parse(build_parser(() if name is None else (name,)), argv)
         command = f"rpm-casadi {args.command}"
+        from ..io.targets import is_stdout  # after parsing: ``--help`` imports no more than the parser needs
+
         outputs = [getattr(args, "out", None)] + ([] if getattr(args, "no_plot", True) else [args.plot])
         report = sys.stderr if any(is_stdout(p) for p in outputs if p) else sys.stdout
         with stderr_messages(log_level(args.verbose, args.quiet)), contextlib.redirect_stdout(report):

@@ -1,14 +1,19 @@
-"""Unit-aware parsing at the command-line edge: ``250mm``, ``10deg``, bare numbers are SI."""
+"""Unit-aware parsing at the command-line edge: ``250mm``, ``10deg``, bare numbers are SI.
+
+Plain Python at import (the top-level parser and its ``--help`` use :func:`bare_length_hint`):
+the checks that need numpy (:func:`parse_weights`, :func:`parse_range`) import it when called.
+"""
 
 from __future__ import annotations
 
 import math
 import re
+from typing import TYPE_CHECKING
 
-from ..description.limits import check_weights
-from ..description.modes import Mode
 from ..errors import InputError
-from .checks import check_range
+
+if TYPE_CHECKING:
+    from ..description.modes import Mode
 
 __all__ = ["bare_length_hint", "is_bare_number", "parse_quantity", "parse_pose", "parse_floats", "parse_range",
            "parse_weights"]
@@ -117,6 +122,8 @@ def parse_floats(text: str, count: int, name: str, *, allow_single: bool = False
 
 def parse_weights(text: str) -> tuple[float, ...]:
     """``--weights W1,W2,W3,W4``: four positive finite numbers (the diagonal of W); messages name the option."""
+    from ..description.limits import check_weights
+
     vals = parse_floats(text, 4, "--weights")
     try:
         check_weights(vals)
@@ -131,6 +138,8 @@ def parse_range(text: str, kind: str, name: str) -> tuple[float, float]:
     ``kind`` is ``"m"`` or ``"rad"`` as for :func:`parse_quantity`; each end must be plausible
     (:func:`~rpm_casadi.cli.checks.check_range`: within 10 m, or one turn, of zero).
     """
+    from .checks import check_range
+
     parts = text.split(",")
     if len(parts) != 2:
         raise InputError(f"{name}: expected two values A,B (e.g. -15deg,15deg), got {text!r}")
