@@ -11,6 +11,12 @@ result beyond the last bit. Built once through the project's compile-and-cache p
 other constraints) and runs the same passes. Arrays are C-contiguous doubles: the upper rows
 ``aU, bU, gU`` (K, mU), the lower rows ``aL, bL, gL`` (K, mL), ``ds`` and ``x_speed`` (K,);
 results ``S`` (K,), ``hi`` and ``x`` (K + 1,). Returns 0.
+
+``rpm_reach_forward`` is the forward pass alone on precomputed lines
+(:func:`rpm_casadi.topp.reachability.forward_lines`): from stage ``start`` on, ``x[k + 1 - start] =
+max(min(hi[k + 1], min_l c0[l] + c1[l] x_k), 0)`` over the lines ``off[k] <= l < off[k + 1]``, in the
+same floating-point operations as :func:`~rpm_casadi.topp.reachability.forward_sweep` (equal to the
+last bit); ``off`` (K + 1,) int64, ``x`` (K - start + 1,). Returns 0.
 """
 
 from __future__ import annotations
@@ -156,5 +162,24 @@ int rpm_reach_force(long K, long m, const double* alpha, const double* beta, con
                   bU + o + half, gU + o + half, aL + o + half, bL + o + half, gL + o + half);
   }
   return rpm_reach_solve(K, n, n, aU, bU, gU, aL, bL, gL, ds, x_speed, x_cap, iterations, x_start, x_end, S, hi, x);
+}
+
+/* The forward pass on precomputed lines (forward_lines) from stage start on: x (K - start + 1). */
+int rpm_reach_forward(long K, long start, const long long* off, const double* c0, const double* c1,
+                      const double* hi, double x_start, double* x) {
+  long k;
+  long long l;
+  double xk = x_start;
+  x[0] = xk;
+  for (k = start; k < K; k++) {
+    double y = hi[k + 1];
+    for (l = off[k]; l < off[k + 1]; l++) {
+      double c = c0[l] + c1[l] * xk;
+      if (c < y) y = c;
+    }
+    xk = y > 0.0 ? y : 0.0;
+    x[k + 1 - start] = xk;
+  }
+  return 0;
 }
 """

@@ -7,6 +7,9 @@ On a path q(s) with ``qd = q' sdot`` and ``qdd = q' sddot + q'' sdot^2``,
 
 since ``C(q, qd) qd`` is quadratic in qd. The three come from one batched model call
 over 3 (K + 1) samples: tau(q, 0, 0) = c, tau(q, 0, q') = a + c, tau(q, q', q'') = b + c.
+:func:`point_dynamics` does the same at one path position through the mechanism's one-sample
+calls (no batch machinery), falling back to :func:`path_dynamics` wherever those leave the
+decision to the generic path.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from ..mechanism.resolve import MechanismLike
 from ..mechanism.resolve import as_mechanism as resolve_mechanism
 from ..trajectories.paths import Path
 
-__all__ = ["PathDynamics", "path_dynamics", "path_mechanism"]
+__all__ = ["PathDynamics", "path_dynamics", "path_mechanism", "point_dynamics"]
 
 
 @dataclass(frozen=True)
@@ -87,3 +90,28 @@ def path_dynamics(path: Path, mechanism: Mechanism, s: ArrayLike) -> PathDynamic
     c = tau[:n]
     return PathDynamics(s=s, q=q, dq=dq, ddq=ddq, a=tau[n:2 * n] - c, b=tau[2 * n:] - c, c=c, J=st.J[:n],
                         eval_time=time.perf_counter() - t0)
+
+
+def point_dynamics(path: Path, mechanism: Mechanism, s: float) -> PathDynamics:
+    """:func:`path_dynamics` at the one path position ``s`` (fields of leading size 1).
+
+    Through the mechanism's one-sample fast path (four one-sample model calls, a few microseconds
+    each on the compiled core); where that path leaves the decision to the generic one (a pose out
+    of reach or limits, a non-finite result, no fast path), :func:`path_dynamics` decides, with the
+    same result or error. The two agree to rounding (the one-sample and the batched Functions are
+    the same graph).
+    """
+    t0 = time.perf_counter()
+    fast = getattr(mechanism, "_fast", None)
+    if fast is not None:
+        q, dq, ddq = (np.asarray(v, dtype=float).reshape(-1) for v in path.derivatives(float(s)))
+        zero = np.zeros(len(q))
+        c = fast.inverse_dynamics(q, zero, zero)
+        ac = fast.inverse_dynamics(q, zero, dq) if c is not None else None
+        bc = fast.inverse_dynamics(q, dq, ddq) if ac is not None else None
+        J = fast.jacobian(q) if bc is not None else None
+        if J is not None:
+            assert c is not None and ac is not None and bc is not None
+            return PathDynamics(s=np.array([float(s)]), q=q[None], dq=dq[None], ddq=ddq[None], a=(ac - c)[None],
+                                b=(bc - c)[None], c=c[None], J=J[None], eval_time=time.perf_counter() - t0)
+    return path_dynamics(path, mechanism, np.array([float(s)]))

@@ -21,9 +21,18 @@ from numpy.typing import NDArray
 from ..backend.library import compiled_source
 from ..backend.select import wants_compiled
 from ..codegen.reach_kernel import REACH_SOURCE
-from .reachability import GeneralRows, StageRows, backward_pass, forward_pass, stage_rows, static_bounds
+from .reachability import (
+    ForwardLines,
+    GeneralRows,
+    StageRows,
+    backward_pass,
+    forward_pass,
+    forward_sweep,
+    stage_rows,
+    static_bounds,
+)
 
-__all__ = ["ReachKernel", "reach_kernel", "solve_force", "solve_stages"]
+__all__ = ["ReachKernel", "forward_from", "reach_kernel", "solve_force", "solve_stages"]
 
 _LOG = logging.getLogger(__name__)
 #: Newton steps of the static bounds before the stages not settled take every pair.
@@ -37,10 +46,11 @@ _I = ctypes.c_int
 
 @dataclass(frozen=True)
 class ReachKernel:
-    """The two entry points of the compiled kernel (ctypes functions)."""
+    """The entry points of the compiled kernel (ctypes functions)."""
 
     solve: Any
     force: Any
+    forward: Any
 
 
 @functools.lru_cache(maxsize=1)
@@ -50,14 +60,15 @@ def _load() -> ReachKernel | None:
         return None
     try:
         lib = ctypes.CDLL(path)
-        solve, force = lib.rpm_reach_solve, lib.rpm_reach_force
+        solve, force, forward = lib.rpm_reach_solve, lib.rpm_reach_force, lib.rpm_reach_forward
     except (OSError, AttributeError) as exc:  # not loadable, or a library without the entry points
         _LOG.warning("the compiled reachability kernel %s cannot be used (%s); using the numpy passes", path, exc)
         return None
     solve.argtypes = [_L, _L, _L, *[_P] * 8, _D, _I, _D, _D, _P, _P, _P]
     force.argtypes = [_L, _L, _P, _P, _P, _I, _P, _P, _D, _I, _D, _D, *[_P] * 9]
-    solve.restype = force.restype = _I
-    return ReachKernel(solve=solve, force=force)
+    forward.argtypes = [_L, _L, _P, _P, _P, _P, _D, _P]
+    solve.restype = force.restype = forward.restype = _I
+    return ReachKernel(solve=solve, force=force, forward=forward)
 
 
 def reach_kernel(compiled: bool | None = None) -> ReachKernel | None:
@@ -114,3 +125,16 @@ def solve_force(force: GeneralRows, ds: NDArray, x_speed: NDArray, *, scheme: st
                xs.ctypes.data, float(x_cap), ITERATIONS, float(x_start), float(x_end),
                *[w.ctypes.data for w in work], S.ctypes.data, hi.ctypes.data, x.ctypes.data)
     return x, hi, S
+
+
+def forward_from(lines: ForwardLines, *, x_start: float, start: int = 0, compiled: bool | None = None) -> NDArray:
+    """The forward pass on precomputed lines from stage ``start`` on (x at gridpoints start..K, (K - start + 1,)):
+    :func:`~.reachability.forward_sweep` on the compiled kernel when ``compiled`` allows, equal to the last bit."""
+    kern = reach_kernel(compiled)
+    if kern is None:
+        return forward_sweep(lines, x_start=x_start, start=start)
+    K = len(lines.off) - 1
+    x = np.empty(K - start + 1)
+    kern.forward(K, start, lines.off.ctypes.data, lines.c0.ctypes.data, lines.c1.ctypes.data, lines.hi.ctypes.data,
+                 float(x_start), x.ctypes.data)
+    return x

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["StageRows", "backward_pass", "forward_pass", "max_velocity_curve", "split_general", "split_rows",
+__all__ = ["ForwardLines", "StageRows", "backward_pass", "forward_lines", "forward_pass", "forward_sweep", "max_velocity_curve", "split_general", "split_rows",
            "stage_rows", "static_bounds"]
 
 #: A pair condition with a coefficient of x below this (relative) counts as not bounding x.
@@ -291,8 +291,24 @@ def backward_pass(rows: StageRows, ds: NDArray, S: NDArray, *, x_end: float = 0.
     return np.array(hi)
 
 
-def forward_pass(rows: StageRows, ds: NDArray, hi: NDArray, *, x_start: float = 0.0) -> NDArray:
-    """The greedy forward pass: x_k (K + 1,), each step the largest u keeping x_{k+1} in K_{k+1}."""
+@dataclass(frozen=True)
+class ForwardLines:
+    """The forward pass's lines of K stages: ``x_{k+1} = min(hi_{k+1}, min_l (c0_l + c1_l x_k))`` over the
+    lines ``l`` in ``[off[k], off[k + 1])`` (the envelope that matters on ``[0, hi_k]``), then at least 0.
+
+    c0, c1 : array, shape (L,)       the kept lines, stage by stage
+    off : array of int64, shape (K + 1,)
+    hi : array, shape (K + 1,)       the controllable sets' upper ends the lines were pruned against
+    """
+
+    c0: NDArray
+    c1: NDArray
+    off: NDArray
+    hi: NDArray
+
+
+def forward_lines(rows: StageRows, ds: NDArray, hi: NDArray) -> ForwardLines:
+    """The lines of :func:`forward_pass` on the stages ``rows`` (K stages) against ``hi`` (K + 1,)."""
     a, b, g = rows.aU, rows.bU, rows.gU
     ok = a > EPS_ALPHA * np.maximum(a.max(axis=1), -rows.aL.min(axis=1))[:, None]
     d2 = 2 * ds[:, None]
@@ -301,19 +317,30 @@ def forward_pass(rows: StageRows, ds: NDArray, hi: NDArray, *, x_start: float = 
     c1 = np.zeros(a.shape)
     np.divide(d2 * b, a, out=c1, where=ok)
     c1 = np.where(ok, 1.0 - c1, 0.0)
-    K = len(ds)
     c0_f, c1_f, off = _envelope(c0, c1, hi[:-1], hi[1:])
-    hi_l = hi.tolist()
-    x = [0.0] * (K + 1)
+    return ForwardLines(np.array(c0_f, dtype=float), np.array(c1_f, dtype=float), np.array(off, dtype=np.int64),
+                        np.ascontiguousarray(hi, dtype=float))
+
+
+def forward_sweep(lines: ForwardLines, *, x_start: float = 0.0, start: int = 0) -> NDArray:
+    """The forward pass on precomputed lines from stage ``start`` on: x at gridpoints start..K, shape (K - start + 1,)."""
+    c0_f, c1_f, off, hi_l = lines.c0.tolist(), lines.c1.tolist(), lines.off.tolist(), lines.hi.tolist()
+    K = len(off) - 1
+    x = [0.0] * (K - start + 1)
     xk = x[0] = float(x_start)
-    for k in range(K):
+    for k in range(start, K):
         y = hi_l[k + 1]
         for j in range(off[k], off[k + 1]):
             c = c0_f[j] + c1_f[j] * xk
             if c < y:
                 y = c
-        x[k + 1] = xk = y if y > 0.0 else 0.0
+        x[k + 1 - start] = xk = y if y > 0.0 else 0.0
     return np.array(x)
+
+
+def forward_pass(rows: StageRows, ds: NDArray, hi: NDArray, *, x_start: float = 0.0) -> NDArray:
+    """The greedy forward pass: x_k (K + 1,), each step the largest u keeping x_{k+1} in K_{k+1}."""
+    return forward_sweep(forward_lines(rows, ds, hi), x_start=x_start)
 
 
 def max_velocity_curve(force: GeneralRows, x_speed: NDArray, *, general: GeneralRows | None = None) -> NDArray:

@@ -24,16 +24,20 @@ covered the plan's.
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..distribution.zonotope import _I, _K, EPS_PARALLEL
 from ..errors import InfeasibleError, InputError
 from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
-from .dynamics import path_dynamics
-from .reachability import EPS_ALPHA, StageRows, backward_pass, forward_pass
+from .constraints import ForceConstraint, ForceRows
+from .dynamics import PathDynamics, point_dynamics
+from .kernel import forward_from
+from .reachability import EPS_ALPHA, ForwardLines, StageRows, backward_pass, forward_lines, forward_pass
 from .solve import END_TOL, X_ZERO, EndSpeedError, TimeOptimalMotion, _pose, check_speed, largest_end
 
 __all__ = ["RetimedMotion", "SNAP", "retime"]
@@ -113,6 +117,50 @@ def _tail(st: StageRows, k: int) -> StageRows:
     return StageRows(st.aU[k:], st.bU[k:], st.gU[k:], st.iU[k:], st.aL[k:], st.bL[k:], st.gL[k:], st.iL[k:])
 
 
+#: The forward pass's lines of each plan's stages (made on its first re-timing).
+_LINES: weakref.WeakKeyDictionary[TimeOptimalMotion, ForwardLines] = weakref.WeakKeyDictionary()
+
+
+def _lines(base: TimeOptimalMotion) -> ForwardLines:
+    lines = _LINES.get(base)
+    if lines is None:
+        data = base.retime_data
+        assert data is not None
+        lines = _LINES[base] = forward_lines(data.stages, data.problem.ds, base.controllable)
+    return lines
+
+
+def point_force_rows(force: ForceConstraint, dyn: PathDynamics) -> ForceRows:
+    """``force.rows(dyn)`` at one path position (``dyn`` of size 1), without the batched code; (1, 12) each.
+
+    The same operations on the one Jacobian; a degenerate zonotope (a parallel generator pair,
+    less than full rank) takes the generic rows.
+    """
+    J = dyn.J[0]
+    G = (force.fmax - force.fmin)[:, None] * J
+    a, b = G[_I], G[_K]
+    X = a[:, [1, 2, 0]] * b[:, [2, 0, 1]] - a[:, [2, 0, 1]] * b[:, [1, 2, 0]]
+    gn = np.sqrt((G * G).sum(axis=1))
+    xn = np.sqrt((X * X).sum(axis=1))
+    tri = (X[[0, 0, 1, 3]] * G[[2, 3, 3, 3]]).sum(axis=1)
+    tref = gn[[0, 0, 0, 1]] * gn[[1, 1, 2, 2]] * gn[[2, 3, 3, 3]]
+    if not (bool(np.all(xn > EPS_PARALLEL * gn[_I] * gn[_K])) and bool(np.any(np.abs(tri) > 1e-10 * tref))):
+        return force.rows(dyn)
+    nrm = X / xn[:, None]
+    M = np.empty((3, 8))
+    M[:, 0], M[:, 1], M[:, 2] = dyn.a[0], dyn.b[0], dyn.c[0]
+    M[:, 3] = J.T @ (0.5 * (force.fmin + force.fmax))
+    M[:, 4:] = G.T
+    P = nrm @ M
+    h = 0.5 * np.abs(P[:, 4:]).sum(axis=1)
+
+    def both(v: NDArray) -> NDArray:
+        return np.concatenate([v, -v])[None]
+
+    return ForceRows(A=np.concatenate([nrm, -nrm])[None], alpha=both(P[:, 0]), beta=both(P[:, 1]),
+                     centre=both(P[:, 3]), half_width=np.concatenate([h, h])[None], static=both(P[:, 2]))
+
+
 def _start(motion: object, t_now: object, s: object, sd: object) -> tuple[TimeOptimalMotion, float, float, float]:
     """The plan, t_now, s and sd checked."""
     base = motion.parent if isinstance(motion, RetimedMotion) else motion
@@ -150,8 +198,8 @@ def _first_stage(base: TimeOptimalMotion, k: int, s0: float, v: float) -> float:
     pb, sh, mech = data.problem, data.shrink, base.mechanism
     x0, j = v * v, k + 1
     d2 = 2.0 * (float(base.gridpoints[j]) - s0)
-    dyn = path_dynamics(base.path, mech, np.array([s0]))
-    f = data.force.rows(dyn)
+    dyn = point_dynamics(base.path, mech, s0)
+    f = point_force_rows(data.force, dyn)
     general = [c.rows(dyn, mech) for c in data.constraints]
     xb, (ga, gb, gc) = pb.point_rows(general)
     hi_next = float(base.controllable[j])
@@ -232,7 +280,7 @@ def retime(motion: TimeOptimalMotion | RetimedMotion, t_now: float, *, s: float,
     else:
         j, xj = k + 1, _first_stage(base, k, s0, v)
         pts = np.concatenate([[s0], grid[j:]])
-    x = forward_pass(_tail(data.stages, j), ds[j:], hi[j:], x_start=xj)
+    x = forward_from(_lines(base), x_start=xj, start=j, compiled=data.problem.compiled)
     if j > k:
         x = np.concatenate([[x0], x])
     x_end = base.sd_end**2
