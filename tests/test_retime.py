@@ -119,3 +119,37 @@ def test_bad_input(plan):
     for motion, t, s, sd, what in cases:
         with pytest.raises(InputError, match=what):
             rc.retime(motion, t, s=s, sd=sd)
+
+
+def test_one_point_dynamics_and_force_rows_equal_the_generic_ones(mech, plan, rng, monkeypatch):
+    """point_dynamics (the one-sample model calls) and point_force_rows (no batch code) against path_dynamics and
+    ForceConstraint.rows (the batched model and zonotope code) at random path positions."""
+    from rpm_casadi.topp.dynamics import PathDynamics, path_dynamics, point_dynamics
+    from rpm_casadi.topp.retime import point_force_rows
+
+    force = plan.retime_data.force
+    fields = ("A", "alpha", "beta", "centre", "half_width", "static")
+    for s in rng.uniform(0.0, 1.0, 12):
+        fast, ref = point_dynamics(PATH, mech, s), path_dynamics(PATH, mech, np.array([s]))
+        for name in ("s", "q", "dq", "ddq", "a", "b", "c", "J"):
+            v, w = getattr(fast, name), getattr(ref, name)
+            assert v.shape == w.shape
+            np.testing.assert_allclose(v, w, rtol=1e-12, atol=1e-12 * np.abs(w).max())
+        rows, gen = point_force_rows(force, fast), force.rows(ref)
+        for name in fields:
+            v, w = getattr(rows, name), getattr(gen, name)
+            assert v.shape == w.shape == ((1, 12, 3) if name == "A" else (1, 12))
+            np.testing.assert_allclose(v, w, rtol=1e-12, atol=1e-12 * np.abs(w).max())
+    # Without the one-sample path the generic one decides (the same result).
+    monkeypatch.setattr(mech, "_fast", None)
+    s = 0.37
+    assert np.array_equal(point_dynamics(PATH, mech, s).a, path_dynamics(PATH, mech, np.array([s])).a)
+    monkeypatch.undo()
+    # A degenerate zonotope (two parallel actuator rows) takes the generic rows.
+    d = point_dynamics(PATH, mech, s)
+    J = d.J.copy()
+    J[0, 1] = 2.0 * J[0, 0]
+    flat = PathDynamics(s=d.s, q=d.q, dq=d.dq, ddq=d.ddq, a=d.a, b=d.b, c=d.c, J=J, eval_time=0.0)
+    rows, gen = point_force_rows(force, flat), force.rows(flat)
+    for name in fields:
+        np.testing.assert_array_equal(getattr(rows, name), getattr(gen, name))

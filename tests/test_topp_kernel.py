@@ -56,6 +56,38 @@ def test_c_kernel_equals_numpy_on_random_stages(rng):
     assert moved > 60  # the random problems do move
 
 
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+def test_c_forward_pass_on_lines_equals_numpy(rng):
+    """rpm_reach_forward (retime's forward pass on the plan's cached lines, from any stage) against the numpy
+    forward pass on the remaining stages: equal to the last bit (1e-15 relative allowed)."""
+    from rpm_casadi.topp.kernel import forward_from
+    from rpm_casadi.topp.reachability import (
+        StageRows,
+        backward_pass,
+        forward_lines,
+        forward_pass,
+        forward_sweep,
+        static_bounds,
+    )
+
+    moved = 0
+    for trial in range(40):
+        force, ds, xs, general = random_problem(rng, trial)
+        st = stage_rows(force, ds, scheme="interpolation" if trial % 4 else "collocation", general=general)
+        hi = backward_pass(st, ds, static_bounds(st, ds, xs, x_cap=1e12), x_end=0.0)
+        lines = forward_lines(st, ds, hi)
+        for j in {0, int(rng.integers(0, len(ds))), len(ds) - 1}:
+            x0 = float(rng.uniform(0.0, 1.0) * hi[j])
+            tail = StageRows(*(v[j:] for v in (st.aU, st.bU, st.gU, st.iU, st.aL, st.bL, st.gL, st.iL)))
+            ref = forward_pass(tail, ds[j:], hi[j:], x_start=x0)
+            assert np.array_equal(forward_sweep(lines, x_start=x0, start=j), ref)
+            out = forward_from(lines, x_start=x0, start=j, compiled=True)
+            assert out.shape == ref.shape
+            np.testing.assert_allclose(out, ref, rtol=1e-15, atol=0.0)
+            moved += ref[1:].max(initial=0.0) > 0
+    assert moved > 40
+
+
 def test_no_kernel_when_compiling_is_off(monkeypatch):
     monkeypatch.setenv("RPM_CASADI_COMPILE", "0")
     assert reach_kernel(None) is None and reach_kernel(False) is None

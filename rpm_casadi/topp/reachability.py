@@ -44,8 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ForwardLines", "StageRows", "backward_pass", "forward_lines", "forward_pass", "forward_sweep", "max_velocity_curve", "split_general", "split_rows",
-           "stage_rows", "static_bounds"]
+__all__ = ["ForwardLines", "StageRows", "backward_pass", "forward_lines", "forward_pass", "forward_sweep",
+           "max_velocity_curve", "split_general", "split_rows", "stage_rows", "static_bounds"]
 
 #: A pair condition with a coefficient of x below this (relative) counts as not bounding x.
 EPS_COEF = 1e-12
@@ -323,7 +323,7 @@ def forward_lines(rows: StageRows, ds: NDArray, hi: NDArray) -> ForwardLines:
 
 
 def forward_sweep(lines: ForwardLines, *, x_start: float = 0.0, start: int = 0) -> NDArray:
-    """The forward pass on precomputed lines from stage ``start`` on: x at gridpoints start..K, shape (K - start + 1,)."""
+    """The forward pass on precomputed lines from stage ``start`` on: x at gridpoints start..K, (K - start + 1,)."""
     c0_f, c1_f, off, hi_l = lines.c0.tolist(), lines.c1.tolist(), lines.off.tolist(), lines.hi.tolist()
     K = len(off) - 1
     x = [0.0] * (K - start + 1)
