@@ -23,13 +23,16 @@ covered the plan's.
 
 from __future__ import annotations
 
+import functools
 import math
 import weakref
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..distribution.zonotope import _I, _K, EPS_PARALLEL
+from ..backend.bound import BoundFunction
+from ..distribution.zonotope import EPS_PARALLEL, PAIRS
 from ..errors import InfeasibleError, InputError
 from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
@@ -130,35 +133,67 @@ def _lines(base: TimeOptimalMotion) -> ForwardLines:
     return lines
 
 
+@functools.lru_cache(maxsize=16)
+def _rows_function(fmin: tuple[float, ...], fmax: tuple[float, ...]) -> BoundFunction:
+    """The force rows at one point as one SX Function on bound buffers, for the bounds ``fmin .. fmax`` (4,).
+
+    Inputs J (12, row by row), a, b, c (3 each); outputs alpha, beta, centre, half_width, static (12 each),
+    A (36, row by row) and a flag (1.0: the zonotope is full-dimensional and no generator pair is parallel,
+    so the rows are the generic ones; else 0.0). The operations are :func:`facet_normals` and
+    :meth:`ForceConstraint.rows` written out on one sample.
+    """
+    Jv, av, bv, cv = ca.SX.sym("J", 12), ca.SX.sym("a", 3), ca.SX.sym("b", 3), ca.SX.sym("c", 3)
+    rng = [hi - lo for lo, hi in zip(fmin, fmax, strict=True)]
+    mid = [0.5 * (lo + hi) for lo, hi in zip(fmin, fmax, strict=True)]
+    G = [[rng[i] * Jv[3 * i + j] for j in range(3)] for i in range(4)]
+    cz = [sum((Jv[3 * i + j] * mid[i] for i in range(1, 4)), Jv[j] * mid[0]) for j in range(3)]
+    cols = [[av[j] for j in range(3)], [bv[j] for j in range(3)], [cv[j] for j in range(3)], cz, *G]
+
+    def norm(v: list[ca.SX]) -> ca.SX:
+        return ca.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+    gn = [norm(g) for g in G]
+    X, ok = [], ca.SX(1.0)
+    for i, k in PAIRS:
+        a, b = G[i], G[k]
+        x = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        X.append(x)
+        ok = ok * (norm(x) > EPS_PARALLEL * gn[i] * gn[k])
+    full = ca.SX(0.0)
+    for p, g, (r1, r2, r3) in ((0, 2, (0, 1, 2)), (0, 3, (0, 1, 3)), (1, 3, (0, 2, 3)), (3, 3, (1, 2, 3))):
+        tri = X[p][0] * G[g][0] + X[p][1] * G[g][1] + X[p][2] * G[g][2]
+        full = ca.fmax(full, ca.fabs(tri) > 1e-10 * (gn[r1] * gn[r2] * gn[r3]))
+    nrm = [[v / norm(x) for v in x] for x in X]
+    P = [[n[0] * col[0] + n[1] * col[1] + n[2] * col[2] for col in cols] for n in nrm]
+    h = [0.5 * ca.sum1(ca.fabs(ca.vertcat(*row[4:]))) for row in P]
+
+    def both(v: list[ca.SX]) -> ca.SX:
+        return ca.vertcat(*v, *[-e for e in v])
+
+    A = ca.vertcat(*[e for n in nrm for e in n], *[-e for n in nrm for e in n])
+    fn = ca.Function("rpm_point_force_rows", [Jv, av, bv, cv],
+                     [both([r[0] for r in P]), both([r[1] for r in P]), both([r[3] for r in P]),
+                      ca.vertcat(*h, *h), both([r[2] for r in P]), A, ok * full])
+    return BoundFunction(fn)
+
+
 def point_force_rows(force: ForceConstraint, dyn: PathDynamics) -> ForceRows:
     """``force.rows(dyn)`` at one path position (``dyn`` of size 1), without the batched code; (1, 12) each.
 
-    The same operations on the one Jacobian; a degenerate zonotope (a parallel generator pair,
-    less than full rank) takes the generic rows.
+    One SX call (:func:`_rows_function`) of the same operations on the one Jacobian; a degenerate
+    zonotope (a parallel generator pair, less than full rank) takes the generic rows.
     """
-    J = dyn.J[0]
-    G = (force.fmax - force.fmin)[:, None] * J
-    a, b = G[_I], G[_K]
-    X = a[:, [1, 2, 0]] * b[:, [2, 0, 1]] - a[:, [2, 0, 1]] * b[:, [1, 2, 0]]
-    gn = np.sqrt((G * G).sum(axis=1))
-    xn = np.sqrt((X * X).sum(axis=1))
-    tri = (X[[0, 0, 1, 3]] * G[[2, 3, 3, 3]]).sum(axis=1)
-    tref = gn[[0, 0, 0, 1]] * gn[[1, 1, 2, 2]] * gn[[2, 3, 3, 3]]
-    if not (bool(np.all(xn > EPS_PARALLEL * gn[_I] * gn[_K])) and bool(np.any(np.abs(tri) > 1e-10 * tref))):
-        return force.rows(dyn)
-    nrm = X / xn[:, None]
-    M = np.empty((3, 8))
-    M[:, 0], M[:, 1], M[:, 2] = dyn.a[0], dyn.b[0], dyn.c[0]
-    M[:, 3] = J.T @ (0.5 * (force.fmin + force.fmax))
-    M[:, 4:] = G.T
-    P = nrm @ M
-    h = 0.5 * np.abs(P[:, 4:]).sum(axis=1)
-
-    def both(v: NDArray) -> NDArray:
-        return np.concatenate([v, -v])[None]
-
-    return ForceRows(A=np.concatenate([nrm, -nrm])[None], alpha=both(P[:, 0]), beta=both(P[:, 1]),
-                     centre=both(P[:, 3]), half_width=np.concatenate([h, h])[None], static=both(P[:, 2]))
+    fn = _rows_function(tuple(force.fmin.tolist()), tuple(force.fmax.tolist()))
+    with fn.lock:
+        ins, outs = fn.inputs, fn.outputs
+        ins[0][:] = dyn.J[0].reshape(-1)
+        ins[1][:], ins[2][:], ins[3][:] = dyn.a[0], dyn.b[0], dyn.c[0]
+        fn.run()
+        if outs[6][0] != 1.0:
+            return force.rows(dyn)
+        alpha, beta, centre, half, static, A = (o.copy() for o in outs[:6])
+    return ForceRows(A=A.reshape(1, 12, 3), alpha=alpha[None], beta=beta[None], centre=centre[None],
+                     half_width=half[None], static=static[None])
 
 
 def _start(motion: object, t_now: object, s: object, sd: object) -> tuple[TimeOptimalMotion, float, float, float]:
