@@ -120,6 +120,7 @@ def _tail(st: StageRows, k: int) -> StageRows:
     return StageRows(st.aU[k:], st.bU[k:], st.gU[k:], st.iU[k:], st.aL[k:], st.bL[k:], st.gL[k:], st.iL[k:])
 
 
+_NO_BOUND, _NO_ROWS = np.full(1, np.inf), np.zeros((1, 0))
 #: The forward pass's lines of each plan's stages (made on its first re-timing).
 _LINES: weakref.WeakKeyDictionary[TimeOptimalMotion, ForwardLines] = weakref.WeakKeyDictionary()
 
@@ -236,7 +237,11 @@ def _first_stage(base: TimeOptimalMotion, k: int, s0: float, v: float) -> float:
     dyn = point_dynamics(base.path, mech, s0)
     f = point_force_rows(data.force, dyn)
     general = [c.rows(dyn, mech) for c in data.constraints]
-    xb, (ga, gb, gc) = pb.point_rows(general)
+    if general:
+        xb, (ga, gb, gc) = pb.point_rows(general)
+    else:  # the split alone: no rows on x alone, no general rows (what point_rows gives, without the numpy calls)
+        xb, ga = _NO_BOUND, _NO_ROWS
+        gb = gc = ga
     hi_next = float(base.controllable[j])
     A = [f.alpha[0], ga[0]]
     B = [np.maximum(f.gamma()[0], 0.0) - f.beta[0] * x0, gc[0] - gb[0] * x0]
