@@ -9,8 +9,13 @@ do not depend on the start. So :func:`retime` only
 
 1. evaluates the path, the model and the constraints' rows at ``s`` itself (one point: the first
    stage runs from ``s`` to the next gridpoint), and one backward step there, which gives the
-   controllable set at ``s``: the largest ``sd`` from which the end speed can still be met;
-2. runs the forward pass on the remaining stages.
+   controllable set at ``s``: the largest ``sd`` from which the end speed can still be met. The
+   model runs through the mechanism's one-sample calls (:func:`~.dynamics.point_dynamics`), the
+   force rows through one SX call (:func:`point_force_rows`), no batch machinery;
+2. runs the forward pass on the remaining stages: on the plan's forward-pass lines
+   (:func:`~.reachability.forward_lines`, made on its first re-timing and kept), in the compiled
+   reachability kernel where there is one (:func:`~.kernel.forward_from`), to the last bit the
+   numpy pass.
 
 **No verification** runs at re-timing. What holds: the continuation meets every bound (the force
 rows of the planned split, every constraint's rows) at ``s`` and at every later gridpoint with the
