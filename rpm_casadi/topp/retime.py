@@ -9,8 +9,13 @@ do not depend on the start. So :func:`retime` only
 
 1. evaluates the path, the model and the constraints' rows at ``s`` itself (one point: the first
    stage runs from ``s`` to the next gridpoint), and one backward step there, which gives the
-   controllable set at ``s``: the largest ``sd`` from which the end speed can still be met;
-2. runs the forward pass on the remaining stages.
+   controllable set at ``s``: the largest ``sd`` from which the end speed can still be met. The
+   model runs through the mechanism's one-sample calls (:func:`~.dynamics.point_dynamics`), the
+   force rows through one SX call (:func:`point_force_rows`), no batch machinery;
+2. runs the forward pass on the remaining stages: on the plan's forward-pass lines
+   (:func:`~.reachability.forward_lines`, made on its first re-timing and kept), in the compiled
+   reachability kernel where there is one (:func:`~.kernel.forward_from`), to the last bit the
+   numpy pass.
 
 **No verification** runs at re-timing. What holds: the continuation meets every bound (the force
 rows of the planned split, every constraint's rows) at ``s`` and at every later gridpoint with the
@@ -23,17 +28,24 @@ covered the plan's.
 
 from __future__ import annotations
 
+import functools
 import math
+import weakref
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..backend.bound import BoundFunction
+from ..distribution.zonotope import EPS_PARALLEL, PAIRS
 from ..errors import InfeasibleError, InputError
 from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
-from .dynamics import path_dynamics
-from .reachability import EPS_ALPHA, StageRows, backward_pass, forward_pass
+from .constraints import ForceConstraint, ForceRows
+from .dynamics import PathDynamics, point_dynamics
+from .kernel import forward_from
+from .reachability import EPS_ALPHA, ForwardLines, StageRows, backward_pass, forward_lines, forward_pass
 from .solve import END_TOL, X_ZERO, EndSpeedError, TimeOptimalMotion, _pose, check_speed, largest_end
 
 __all__ = ["RetimedMotion", "SNAP", "retime"]
@@ -113,6 +125,83 @@ def _tail(st: StageRows, k: int) -> StageRows:
     return StageRows(st.aU[k:], st.bU[k:], st.gU[k:], st.iU[k:], st.aL[k:], st.bL[k:], st.gL[k:], st.iL[k:])
 
 
+_NO_BOUND, _NO_ROWS = np.full(1, np.inf), np.zeros((1, 0))
+#: The forward pass's lines of each plan's stages (made on its first re-timing).
+_LINES: weakref.WeakKeyDictionary[TimeOptimalMotion, ForwardLines] = weakref.WeakKeyDictionary()
+
+
+def _lines(base: TimeOptimalMotion) -> ForwardLines:
+    lines = _LINES.get(base)
+    if lines is None:
+        data = base.retime_data
+        assert data is not None
+        lines = _LINES[base] = forward_lines(data.stages, data.problem.ds, base.controllable)
+    return lines
+
+
+@functools.lru_cache(maxsize=16)
+def _rows_function(fmin: tuple[float, ...], fmax: tuple[float, ...]) -> BoundFunction:
+    """The force rows at one point as one SX Function on bound buffers, for the bounds ``fmin .. fmax`` (4,).
+
+    Inputs J (12, row by row), a, b, c (3 each); outputs alpha, beta, centre, half_width, static (12 each),
+    A (36, row by row) and a flag (1.0: the zonotope is full-dimensional and no generator pair is parallel,
+    so the rows are the generic ones; else 0.0). The operations are :func:`facet_normals` and
+    :meth:`ForceConstraint.rows` written out on one sample.
+    """
+    Jv, av, bv, cv = ca.SX.sym("J", 12), ca.SX.sym("a", 3), ca.SX.sym("b", 3), ca.SX.sym("c", 3)
+    rng = [hi - lo for lo, hi in zip(fmin, fmax, strict=True)]
+    mid = [0.5 * (lo + hi) for lo, hi in zip(fmin, fmax, strict=True)]
+    G = [[rng[i] * Jv[3 * i + j] for j in range(3)] for i in range(4)]
+    cz = [sum((Jv[3 * i + j] * mid[i] for i in range(1, 4)), Jv[j] * mid[0]) for j in range(3)]
+    cols = [[av[j] for j in range(3)], [bv[j] for j in range(3)], [cv[j] for j in range(3)], cz, *G]
+
+    def norm(v: list[ca.SX]) -> ca.SX:
+        return ca.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+    gn = [norm(g) for g in G]
+    X, ok = [], ca.SX(1.0)
+    for i, k in PAIRS:
+        a, b = G[i], G[k]
+        x = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        X.append(x)
+        ok = ok * (norm(x) > EPS_PARALLEL * gn[i] * gn[k])
+    full = ca.SX(0.0)
+    for p, g, (r1, r2, r3) in ((0, 2, (0, 1, 2)), (0, 3, (0, 1, 3)), (1, 3, (0, 2, 3)), (3, 3, (1, 2, 3))):
+        tri = X[p][0] * G[g][0] + X[p][1] * G[g][1] + X[p][2] * G[g][2]
+        full = ca.fmax(full, ca.fabs(tri) > 1e-10 * (gn[r1] * gn[r2] * gn[r3]))
+    nrm = [[v / norm(x) for v in x] for x in X]
+    P = [[n[0] * col[0] + n[1] * col[1] + n[2] * col[2] for col in cols] for n in nrm]
+    h = [0.5 * ca.sum1(ca.fabs(ca.vertcat(*row[4:]))) for row in P]
+
+    def both(v: list[ca.SX]) -> ca.SX:
+        return ca.vertcat(*v, *[-e for e in v])
+
+    A = ca.vertcat(*[e for n in nrm for e in n], *[-e for n in nrm for e in n])
+    fn = ca.Function("rpm_point_force_rows", [Jv, av, bv, cv],
+                     [both([r[0] for r in P]), both([r[1] for r in P]), both([r[3] for r in P]),
+                      ca.vertcat(*h, *h), both([r[2] for r in P]), A, ok * full])
+    return BoundFunction(fn)
+
+
+def point_force_rows(force: ForceConstraint, dyn: PathDynamics) -> ForceRows:
+    """``force.rows(dyn)`` at one path position (``dyn`` of size 1), without the batched code; (1, 12) each.
+
+    One SX call (:func:`_rows_function`) of the same operations on the one Jacobian; a degenerate
+    zonotope (a parallel generator pair, less than full rank) takes the generic rows.
+    """
+    fn = _rows_function(tuple(force.fmin.tolist()), tuple(force.fmax.tolist()))
+    with fn.lock:
+        ins, outs = fn.inputs, fn.outputs
+        ins[0][:] = dyn.J[0].reshape(-1)
+        ins[1][:], ins[2][:], ins[3][:] = dyn.a[0], dyn.b[0], dyn.c[0]
+        fn.run()
+        if outs[6][0] != 1.0:
+            return force.rows(dyn)
+        alpha, beta, centre, half, static, A = (o.copy() for o in outs[:6])
+    return ForceRows(A=A.reshape(1, 12, 3), alpha=alpha[None], beta=beta[None], centre=centre[None],
+                     half_width=half[None], static=static[None])
+
+
 def _start(motion: object, t_now: object, s: object, sd: object) -> tuple[TimeOptimalMotion, float, float, float]:
     """The plan, t_now, s and sd checked."""
     base = motion.parent if isinstance(motion, RetimedMotion) else motion
@@ -150,10 +239,14 @@ def _first_stage(base: TimeOptimalMotion, k: int, s0: float, v: float) -> float:
     pb, sh, mech = data.problem, data.shrink, base.mechanism
     x0, j = v * v, k + 1
     d2 = 2.0 * (float(base.gridpoints[j]) - s0)
-    dyn = path_dynamics(base.path, mech, np.array([s0]))
-    f = data.force.rows(dyn)
+    dyn = point_dynamics(base.path, mech, s0)
+    f = point_force_rows(data.force, dyn)
     general = [c.rows(dyn, mech) for c in data.constraints]
-    xb, (ga, gb, gc) = pb.point_rows(general)
+    if general:
+        xb, (ga, gb, gc) = pb.point_rows(general)
+    else:  # the split alone: no rows on x alone, no general rows (what point_rows gives, without the numpy calls)
+        xb, ga = _NO_BOUND, _NO_ROWS
+        gb = gc = ga
     hi_next = float(base.controllable[j])
     A = [f.alpha[0], ga[0]]
     B = [np.maximum(f.gamma()[0], 0.0) - f.beta[0] * x0, gc[0] - gb[0] * x0]
@@ -232,7 +325,7 @@ def retime(motion: TimeOptimalMotion | RetimedMotion, t_now: float, *, s: float,
     else:
         j, xj = k + 1, _first_stage(base, k, s0, v)
         pts = np.concatenate([[s0], grid[j:]])
-    x = forward_pass(_tail(data.stages, j), ds[j:], hi[j:], x_start=xj)
+    x = forward_from(_lines(base), x_start=xj, start=j, compiled=data.problem.compiled)
     if j > k:
         x = np.concatenate([[x0], x])
     x_end = base.sd_end**2
