@@ -76,14 +76,20 @@ from ..model.dynamics import symbolic_model
 from ..trajectories.trajectory import Trajectory
 from .result import OptimalPhase
 
-__all__ = ["SIGN_EPS", "DriveExcess", "acceleration_function", "drive_excess", "drive_function", "electrical",
-           "envelope_terms", "forces_between", "motor_torque", "rest_split", "scale_rows", "sign_widths",
-           "warm_vmax"]
+__all__ = ["CHECK_RATE", "DriveExcess", "ENERGY_TOLERANCE", "SIGN_EPS", "acceleration_function", "drive_excess",
+           "drive_function", "electrical", "electrical_energy", "energy_check", "envelope_terms", "forces_between",
+           "midpoint_function", "motor_power", "motor_torque", "rest_split", "scale_rows", "sign_widths", "warm_vmax"]
 
 LOG = logging.getLogger(__name__)
 
 #: The width of the smoothed sign, as a fraction of each drive's maximum speed: ``eps_i = SIGN_EPS w_max_i``.
 SIGN_EPS = 1e-3
+
+#: The rate [Hz] of the check of the electrical energy after the solve (:func:`electrical_energy`).
+CHECK_RATE = 20000.0
+#: Relative difference between the optimiser's electrical energy and the resampled exact one above which the solve
+#: logs a warning.
+ENERGY_TOLERANCE = 0.03
 
 #: A CasADi expression (MX, SX or DM): the functions here work on any of them.
 Expr = Any
@@ -182,6 +188,37 @@ def drive_function(params: Parameters, mode: str, drives: Drives) -> ca.Function
                        ["q", "qd", "qdd", "F", "shrink"], ["g", "tm2", "pm", "cu", "pl", "tm", "w"])
 
 
+def _null_vector_sx(J: Expr) -> Expr:
+    """The unit null vector of ``J^T`` (4,) for J (4, 3), the signed cofactors as :func:`_null_vectors`."""
+    JT = J.T
+    n = ca.vertcat(*((-1) ** i * ca.det(JT[:, [j for j in range(4) if j != i]]) for i in range(4)))
+    return n / ca.norm_2(n)
+
+
+@functools.lru_cache(maxsize=16)
+def midpoint_function(params: Parameters, mode: str, drives: Drives) -> ca.Function:
+    """The drive powers at an instant inside an interval, the forces carried there as :func:`forces_between` does.
+
+    ``(q_a, q_b, q, qd, qdd, F_a, F_b) -> (pm, cu, pl)``: ``q_a, q_b`` the poses at the interval's ends (n,),
+    ``q, qd, qdd`` the transcription's motion at the instant (n,), ``F_a, F_b`` the forces at the ends (4,)
+    [N, N, N, N m]. The force there is ``F = F0 + s n`` (``F0 = J (J^T J)^-1 tau`` the least-norm solution of
+    ``J^T F = tau``, n the unit null vector of ``J^T``) with s the mean of ``n_a . F_a`` and ``n_b . F_b``: the
+    null-space coordinate linear over the interval, taken at its midpoint (the only interior instant the energy's
+    Simpson rule uses). Outputs as :func:`drive_function` (4,) each [W].
+    """
+    s = symbolic_model(params, mode)
+    n = s.q.shape[0]
+    jac = ca.Function("jacobian", [s.q], [s.J])
+    qa, qb = ca.SX.sym("q_a", n), ca.SX.sym("q_b", n)
+    Fa, Fb = ca.SX.sym("F_a", 4), ca.SX.sym("F_b", 4)
+    na, nb, nm = (_null_vector_sx(jac(x)) for x in (qa, qb, s.q))
+    F0 = ca.mtimes(s.J, ca.solve(ca.mtimes(s.J.T, s.J), s.tau))
+    F = F0 + 0.5 * (ca.dot(na, Fa) + ca.dot(nb, Fb)) * nm
+    _, _, pm, cu, pl, _, _ = drive_function(params, mode, drives)(s.q, s.qd, s.qdd, F, 0.0)
+    return ca.Function("drive_mid", [qa, qb, s.q, s.qd, s.qdd, Fa, Fb], [pm, cu, pl],
+                       ["q_a", "q_b", "q", "qd", "qdd", "F_a", "F_b"], ["pm", "cu", "pl"])
+
+
 def rest_split(split: ForceSplit) -> ForceSplit:
     """``split`` without drives, its box cut to what the drives admit at rest (``|F_i| <= r_i eta_i tm_peak_i``).
 
@@ -254,6 +291,15 @@ def forces_between(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[T
     return tr, F0 + sv[:, None] * n
 
 
+def _trapezoid(values: NDArray, phase: OptimalPhase, points: int) -> NDArray:
+    """The integral over a phase of ``values`` (K, 4) at its ``points + 1`` samples an interval (:meth:`fine`), the
+    trapezoidal rule on each interval: (4,)."""
+    m = int(points)
+    h = phase.duration / phase.intervals / m
+    v = values.reshape(phase.intervals, m + 1, -1)
+    return np.asarray(h * (0.5 * (v[:, 0] + v[:, -1]) + v[:, 1:-1].sum(axis=1)).sum(axis=0), dtype=float)
+
+
 def drive_excess(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], split: ForceSplit,
                  points: int) -> DriveExcess:
     """The drive limits checked on the exact model between the nodes (see the module docstring).
@@ -278,13 +324,54 @@ def drive_excess(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], spl
         with np.errstate(invalid="ignore"):
             fx = np.maximum(np.maximum(F - hi, lo - F), 0.0) / rng
         force = max(force, float(np.max(np.where(np.isfinite(fx), fx, 0.0))))
-        m = int(points)
-        h = ph.duration / ph.intervals / m
-        sq = (out.tm**2).reshape(ph.intervals, m + 1, 4)
-        integral += h * (0.5 * (sq[:, 0] + sq[:, -1]) + sq[:, 1:-1].sum(axis=1)).sum(axis=0)
+        integral += _trapezoid(out.tm**2, ph, points)
         duration += ph.duration
     rms = float(np.max(np.sqrt(integral / duration) / dr.rated - 1.0)) if duration > 0 else 0.0
     out_ = DriveExcess(envelope=max(env, 0.0), speed=max(speed, 0.0), rms=max(rms, 0.0), force=force)
     LOG.debug("optimize: drive limits between the nodes: %s", out_)
     return out_
 
+
+
+def motor_power(drives: Drives, tm: NDArray, w: NDArray, load: NDArray) -> NDArray:
+    """The motors' mechanical power as the energy objective counts it [W], (K, 4): ``tm w`` with the load power
+    ``P = F d'`` (``load``) over eta when driving and times eta when braking, ``tm w - (1 / eta - eta) min(0, P)``
+    (see the module docstring)."""
+    return np.asarray(tm * w - (1.0 / drives.eta - drives.eta) * np.minimum(load, 0.0), dtype=float)
+
+
+def electrical_energy(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], drives: Drives, *, regen: bool,
+                      rate: float = CHECK_RATE) -> float:
+    """The electrical energy of a motion [J] on the exact model (exact sign), resampled at ``rate`` [Hz].
+
+    Every interval is cut into ``ceil(rate h)`` pieces, the forces carried between the nodes as
+    :func:`forces_between`, and ``sum_i (max(0, pm_i) + R_i (tm_i / kt_i)^2)`` (``pm_i`` without the ``max``
+    with ``regen``; :func:`motor_power`) integrated by the trapezoidal rule: the independent check of the
+    optimiser's quadrature. phases, mechs : the motion's phases and their mechanisms; drives : with kt and R.
+    """
+    if drives.kt is None or drives.R is None:
+        raise ValueError("electrical_energy needs torque_constant and resistance on every drive")
+    total = 0.0
+    for ph, mech in zip(phases, mechs, strict=True):
+        points = max(int(np.ceil(rate * ph.duration / ph.intervals - 1e-9)), 1)
+        tr, F = forces_between(ph, mech, points)
+        J = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched().J
+        v = np.einsum("nij,nj->ni", J, tr.qd)
+        out = drive_outputs(drives, v, actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd), F=F)
+        pm = motor_power(drives, out.tm, out.w, F * v)
+        p = (pm if regen else np.maximum(pm, 0.0)) + drives.R / drives.kt**2 * out.tm**2
+        total += float(np.sum(_trapezoid(p, ph, points)))
+    return total
+
+
+def energy_check(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], drives: Drives, *, regen: bool,
+                 objective: float) -> float:
+    """The resampled exact electrical energy of an optimum [J] (:func:`electrical_energy` at :data:`CHECK_RATE`);
+    logs a warning when it differs from the optimiser's ``objective`` [J] by more than :data:`ENERGY_TOLERANCE`
+    of the larger magnitude (too few intervals for the motion: refine the grid)."""
+    exact = electrical_energy(phases, mechs, drives, regen=regen)
+    diff = abs(exact - objective)
+    if diff > ENERGY_TOLERANCE * max(abs(exact), abs(objective)):
+        LOG.warning("optimize: the electrical energy resampled at %.0f Hz on the exact model is %.6g J, the "
+                    "optimiser's %.6g J (%.3g J apart): use more intervals", CHECK_RATE, exact, objective, diff)
+    return exact

@@ -49,7 +49,7 @@ from ..description.workspace import LIMIT_NAMES, limit_bounds
 from ..drives.model import Drives
 from ..errors import InputError, SolverError
 from ..model.dynamics import symbolic_model
-from .drive_terms import drive_function, scale_rows
+from .drive_terms import drive_function, midpoint_function, scale_rows
 from .objectives import REGULARISATION, is_electrical
 from .options import IpoptOptions
 from .switch import switch_poses
@@ -197,7 +197,8 @@ class _Phase:
     view: PhaseVariables
     pscale: float = 1.0
     slack: list[ca.MX] = field(default_factory=list)
-    #: The electrical energy's epigraph slacks (4, 2N) and the powers they bound (scaled), in order.
+    #: The electrical energy's epigraph slacks (4, 3N: the force columns, then the midpoints) and the powers
+    #: they bound (scaled), in order.
     drive_slack: list[tuple[ca.MX, ca.MX]] = field(default_factory=list)
 
 
@@ -391,11 +392,23 @@ class Transcription:
 
     def _electrical_energy(self, ph: _Phase, drive: tuple[ca.MX, ca.MX, ca.MX], h: ca.MX, pscale: float) -> ca.MX:
         """The electrical energy of a phase [J]: the motors' mechanical power (the load power ``P = F d'`` over eta
-        when driving, times eta when braking; positive part only unless regen) plus copper losses, trapezoidal on
-        the force columns; each ``max(0, .)`` through an epigraph slack (:mod:`.drive_terms`)."""
+        when driving, times eta when braking; positive part only unless regen) plus copper losses, each
+        ``max(0, .)`` through an epigraph slack (:mod:`.drive_terms`).
+
+        Simpson's rule on every interval, ``h / 6 (p_a + 4 p_m + p_b)``: the force columns at its ends and its
+        midpoint, where the motion is the transcription's own (``q + h/2 qd + h^2/8 qdd``) and the forces are
+        carried as the check between the nodes carries them (:func:`~.drive_terms.midpoint_function`), so that no
+        power can hide between the nodes."""
         dr = self.drives
         assert dr is not None
-        mech, copper, load = drive
+        v, N = ph.view, self.N
+        half = h / 2
+        qm = v.q[:, :N] + half * v.qd[:, :N] + (half**2 / 2) * v.qdd
+        qdm = v.qd[:, :N] + half * v.qdd
+        mid = midpoint_function(self.params, ph.spec.mode, dr).map(N)(
+            v.q[:, :N], v.q[:, 1:], qm, qdm, v.qdd, v.F[:, :N], v.F[:, N:])
+        mech, copper, load = (ca.horzcat(e, m) for e, m in zip(drive, mid, strict=True))
+        weights = ca.DM(np.r_[np.full(2 * N, 1.0 / 6.0), np.full(N, 4.0 / 6.0)]).T  # (1, 3N), times h
         opti = self.opti
         u = opti.variable(4, mech.shape[1])  # max(0, P) / pscale
         opti.subject_to(ca.vec(u) >= 0)
@@ -405,12 +418,12 @@ class Transcription:
         slacks: list[tuple[ca.MX, ca.MX]] = [(u, load / pscale)]
         if self.regen:
             ph.drive_slack = slacks
-            return (h / 2) * ca.sum1(ca.sum2(power + copper))
+            return h * ca.sum2(weights * ca.sum1(power + copper))
         s = opti.variable(4, mech.shape[1])  # max(0, motor power) / pscale
         opti.subject_to(ca.vec(s) >= 0)
         opti.subject_to(ca.vec(s - power / pscale) >= 0)
         ph.drive_slack = slacks + [(s, power / pscale)]
-        return (h / 2) * ca.sum1(ca.sum2(pscale * s + copper))
+        return h * ca.sum2(weights * ca.sum1(pscale * s + copper))
 
     def set_drive_shrink(self, shrink: float) -> None:
         """Tighten every drive limit by ``shrink`` in [0, 1): ``shrink tm_peak`` kept free along the envelope, the

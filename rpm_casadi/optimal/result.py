@@ -127,13 +127,19 @@ class OptimalMotion(Scenario):
     vmax : array (4,) or None         actuator speed bounds [m/s, m/s, m/s, rad/s]
     margin : float [m]
     reserve : float                   the fraction of every bound kept free for feedback (``reserve=``)
-    timings : dict                    seconds of the warm start, the NLP set-up and the solves
+    timings : dict                    seconds of the warm start, the NLP set-up and the solves (and of the
+                                      energy check)
+    energy_check : float or None      with the electrical energy objective: the motion's electrical energy [J]
+                                      resampled at 20 kHz on the exact drive model (exact sign, the forces
+                                      carried between the nodes), against which ``objective_value`` is
+                                      checked (a warning beyond 3 %); None for the other objectives
     """
 
     def __init__(self, phases: Sequence[OptimalPhase], *, objective: str, objective_value: float,
                  switch_pose: NDArray | None, iterations: int, status: str, solve_time: float, max_violation: float,
                  shrink: float, solves: int, split: ForceSplit, vmax: NDArray | None, margin: float,
-                 added_cost: float = 0.0, timings: Mapping[str, float] | None = None, reserve: float = 0.0) -> None:
+                 added_cost: float = 0.0, timings: Mapping[str, float] | None = None, reserve: float = 0.0,
+                 energy_check: float | None = None) -> None:
         super().__init__(phases)
         self._optimal_phases = tuple(phases)
         self.objective = objective
@@ -151,6 +157,7 @@ class OptimalMotion(Scenario):
         self.margin = float(margin)
         self.reserve = float(reserve)
         self.timings = dict(timings or {})
+        self.energy_check = None if energy_check is None else float(energy_check)
 
     def __repr__(self) -> str:
         return (f"OptimalMotion({self.objective} {self.objective_value:.6g}, " + ", ".join(

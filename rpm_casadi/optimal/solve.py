@@ -26,7 +26,7 @@ from ..trajectories.motion import Motion
 from ..trajectories.paths import SegmentPath
 from ..trajectories.quintic import QuinticMotion
 from .compiled import optimiser_node_function
-from .drive_terms import drive_excess, rest_split, warm_vmax
+from .drive_terms import drive_excess, energy_check, rest_split, warm_vmax
 from .objectives import check_objective, check_regen
 from .options import VIOLATION_TOL, IpoptOptions, Refinement
 from .problem import (
@@ -576,12 +576,18 @@ class OptimalProblem:
         value = run.value
         assert value is not None  # (_refine returns after a successful solve only)
         swv = tr.switch_value(value) if self._sw is None else self._sw  # (None in one mode only)
+        objective = tr.objective_value(value)
+        check, timings = None, {**self._timings, "coarse": t_coarse, "solve": run.solve_time}
+        if tr.electrical and tr.drives is not None:  # (the electrical energy against its exact resampling)
+            t_check = time.perf_counter()
+            check = energy_check(run.phases, self.mechanisms, tr.drives, regen=tr.regen, objective=objective)
+            timings["energy_check"] = time.perf_counter() - t_check
         return OptimalMotion(
-            run.phases, objective=self.objective, objective_value=tr.objective_value(value),
+            run.phases, objective=self.objective, objective_value=objective, energy_check=check,
             added_cost=tr.added_cost_value(value), switch_pose=None if swv is None else switch_q4(*swv),
             iterations=run.iterations, status=run.status, solve_time=run.solve_time, max_violation=run.violation,
             shrink=run.shrink, solves=run.solves, split=self.split, vmax=self._vm, margin=self.margin,
-            timings={**self._timings, "coarse": t_coarse, "solve": run.solve_time}, reserve=self.reserve)
+            timings=timings, reserve=self.reserve)
 
     def _coarse_start(self) -> None:
         """Start from the optimum of the same problem on ``self._coarse`` intervals per phase (solved once, not
