@@ -126,40 +126,105 @@ def test_drive_limits_hold_at_and_between_the_nodes(fastest: tuple) -> None:  # 
     assert m.max_violation <= 1e-9
 
 
-def _energy_at(motion_phase, drives: Drives, *, regen: bool) -> float:  # type: ignore[no-untyped-def]
-    """The transcription's electrical energy [J] at a given motion (its slacks at max(0, .), as set_initial puts
-    them): no solve."""
-    ph = motion_phase
-    prob = OptimalProblem("1R2T", START, END, objective="energy", duration=ph.duration, intervals=ph.intervals,
-                          split=ForceSplit("exact", drives=drives), compiled=False, regen=regen)
-    tr = prob._tr
-    tr.set_initial([WarmStart(q=ph.q, qd=ph.qd, qdd=ph.qdd, F=ph.F, duration=ph.duration)])
-    return float(tr.opti.value(tr.cost, tr.opti.initial() + tr.opti.value_parameters()))
+def _least_norm(mech: Mechanism, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The least-norm solution of ``J^T F = tau`` (a pseudo-inverse) at K instants (K, 4), and J (K, 4, 3)."""
+    J = mech.jacobian(q)
+    tau = np.asarray(mech.state(q, qd, qdd, base=False).batched().tau, dtype=float)
+    F0 = np.einsum("kij,kj->ki", np.linalg.pinv(np.transpose(J, (0, 2, 1))), tau)
+    return F0, J
+
+
+def _null(J: np.ndarray) -> np.ndarray:
+    """A unit null vector of each J^T (K, 4), from an SVD (its sign arbitrary)."""
+    return np.linalg.svd(np.transpose(J, (0, 2, 1)))[2][:, -1, :]
+
+
+def _reference_energy(mech: Mechanism, D: Drives, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, F: np.ndarray,
+                      T: float, points: int, *, regen: bool, smooth: bool) -> float:
+    """The electrical energy [J] of a node motion (q, qd (N + 1, 3), qdd (N, 3), F (2N, 4) as OptimalPhase) with
+    numpy only: ``points + 1`` samples an interval of the piecewise quadratic, the forces carried between the
+    nodes (least-norm plus ``s n``, n signed like the null vector at the interval's start, s linear between the
+    null-space coordinates of the end forces), the drive model written out (smoothed sign or exact); Simpson's
+    rule for points = 2, else trapezoidal."""
+    N = len(qdd)
+    h = T / N
+    frac = np.arange(points + 1) / points
+    total = 0.0
+    for k in range(N):
+        tau = (h * frac)[:, None]
+        qs = q[k] + tau * qd[k] + 0.5 * tau**2 * qdd[k]
+        qds = qd[k] + tau * qdd[k]
+        qdds = np.repeat(qdd[k][None], points + 1, axis=0)
+        F0, J = _least_norm(mech, qs, qds, qdds)
+        n = _null(J)
+        n *= np.sign(np.sum(n * n[0], axis=1))[:, None]
+        s = (1 - frac) * (n[0] @ F[k]) + frac * (n[-1] @ F[N + k])
+        Fs = F0 + s[:, None] * n
+        v = np.einsum("kij,kj->ki", J, qds)
+        acc = actuator_accelerations(mech, qs, qd=qds, qdd=qdds)
+        w = D.r * v
+        sg = np.tanh(w / (SIGN_EPS * D.w_max)) if smooth else np.sign(w)
+        tm = Fs / (D.r * D.eta) + D.Jm * D.r * acc + D.b * w + D.c * sg
+        P = Fs * v
+        pm = tm * w - (1 / D.eta - D.eta) * np.minimum(P, 0.0)
+        assert D.R is not None and D.kt is not None
+        p = np.sum((pm if regen else np.maximum(pm, 0.0)) + D.R * (tm / D.kt) ** 2, axis=1)
+        if points == 2:
+            total += h / 6 * (p[0] + 4 * p[1] + p[2])
+        else:
+            total += h / points * (0.5 * (p[0] + p[-1]) + p[1:-1].sum())
+    return total
+
+
+def test_electrical_energy_quadrature_against_numpy(rng: np.random.Generator) -> None:
+    """At a known motion (seeded random accelerations, forces J^T F = tau with a random null-space part) the
+    transcription's electrical energy is Simpson's rule with the forces carried to the midpoints, computed here
+    with numpy; with regen it is not above the one without (p <= max(0, p) at every point)."""
+    D, N, T = _drives(), 6, 0.5
+    mech = Mechanism("1R2T", compiled=False)
+    h = T / N
+    qdd = rng.normal(size=(N, 3)) * [0.4, 0.05, 0.05]
+    q, qd = [np.asarray(START, dtype=float)], [np.zeros(3)]
+    for k in range(N):
+        q.append(q[-1] + h * qd[-1] + h**2 / 2 * qdd[k])
+        qd.append(qd[-1] + h * qdd[k])
+    qn, qdn = np.array(q), np.array(qd)
+    cq, cqd, cqdd = np.vstack([qn[:-1], qn[1:]]), np.vstack([qdn[:-1], qdn[1:]]), np.vstack([qdd, qdd])
+    F0, J = _least_norm(mech, cq, cqd, cqdd)
+    F = F0 + rng.normal(size=(2 * N, 1)) * 30.0 * _null(J)
+    values = {}
+    for regen in (False, True):
+        prob = OptimalProblem("1R2T", START, END, objective="energy", duration=T, intervals=N,
+                              split=ForceSplit("exact", drives=D), compiled=False, regen=regen)
+        tr, opti = prob._tr, prob._tr.opti
+        tr.set_initial([WarmStart(q=qn, qd=qdn, qdd=qdd, F=F, duration=T)])
+        for slack, power in tr.phases[0].drive_slack:  # each slack exactly at max(0, .) (set_initial adds 1e-6)
+            opti.set_initial(slack, np.maximum(np.asarray(opti.value(power, opti.initial() + opti.value_parameters())),
+                                               0.0))
+        values[regen] = float(opti.value(tr.cost, opti.initial() + opti.value_parameters()))
+        ref = _reference_energy(mech, D, qn, qdn, qdd, F, T, 2, regen=regen, smooth=True)
+        assert values[regen] == pytest.approx(ref, rel=1e-9, abs=1e-12)
+    assert values[True] < values[False]
 
 
 @pytest.mark.slow
-def test_electrical_energy_with_regen_is_not_above_without(fastest: tuple) -> None:  # type: ignore[type-arg]
-    """At one motion the regen energy is at most the plain one (so is the regen optimum: it is at most its value at
-    the plain optimum); the plain one is the copper losses plus the positive part of the motors' mechanical power
-    of the numpy model at the nodes (trapezoidal, the braking load power times eta)."""
-    m, D = fastest
-    ph = m[0]
-    plain, regen = _energy_at(ph, D, regen=False), _energy_at(ph, D, regen=True)
-    assert regen < plain
-    mech = Mechanism("1R2T", compiled=False)
-    q, qd, qdd = np.vstack([ph.q[:-1], ph.q[1:]]), np.vstack([ph.qd[:-1], ph.qd[1:]]), np.vstack([ph.qdd, ph.qdd])
-    v = np.einsum("nij,nj->ni", mech.jacobian(q), qd)
-    out = drive_outputs(D, v, actuator_accelerations(mech, q, qd=qd, qdd=qdd), F=ph.F)
-    assert out.i is not None and D.R is not None
-    P = ph.F * v
-    pm = out.tm * out.w - (1 / D.eta - D.eta) * np.minimum(P, 0.0)
-    # (the smoothed Coulomb term differs from the exact sign by < c per sample: compare within that)
-    slack = ph.duration / ph.intervals / 2 * float(np.sum(D.c * np.abs(out.w)))
-    h2 = ph.duration / ph.intervals / 2
-    ref = h2 * float(np.sum(np.maximum(pm, 0.0) + D.R * out.i**2))
-    assert abs(plain - ref) <= slack + 1e-9 * ref
-    ref_regen = h2 * float(np.sum(pm + D.R * out.i**2))
-    assert abs(regen - ref_regen) <= slack + 1e-9 * abs(ref_regen)
+def test_regen_optimum_matches_its_exact_resampling(caplog: pytest.LogCaptureFixture) -> None:
+    """At 10 intervals of 0.5 s (the grid where the trapezoidal rule let regen "recover" about 70 J) the optimum's
+    energy is within 2 % of the motion's energy resampled at 20 kHz with the exact model, computed here with
+    numpy; ``energy_check`` is that resampling; a wrong objective logs the warning."""
+    from rpm_casadi.optimal.drive_terms import energy_check
+
+    D = example_drives()
+    m = optimize("1R2T", START, END, objective="energy", duration=0.5, split=ForceSplit("exact", drives=D),
+                 intervals=10, regen=True, compiled=False)
+    ph, mech = m[0], Mechanism("1R2T", compiled=False)
+    ref = _reference_energy(mech, D, ph.q, ph.qd, ph.qdd, ph.F, ph.duration, 1000, regen=True, smooth=False)
+    assert ref > 0  # (raising a mass at rest to rest costs energy)
+    assert m.objective_value == pytest.approx(ref, rel=0.02)
+    assert m.energy_check == pytest.approx(ref, rel=1e-6)
+    with caplog.at_level("WARNING", logger="rpm_casadi"):
+        energy_check(m.phases, [mech], D, regen=True, objective=0.5 * ref)
+    assert "use more intervals" in caplog.text
 
 
 def test_regen_needs_the_electrical_energy() -> None:

@@ -125,6 +125,8 @@ def _summary(motion: OptimalMotion, solutions: Sequence[ForceSolution], what: st
              f"objective {motion.objective}: {motion.objective_value:.6g} {units[motion.objective]}; "
              f"duration {motion.duration:.6g} s (" + ", ".join(
                  f"{p.mode.name} {p.duration:.6g} s" for p in motion.phases) + ")"]
+    if motion.energy_check is not None:
+        lines.append(f"electrical energy resampled at 20 kHz on the exact drive model: {motion.energy_check:.6g} J")
     if motion.switch_pose is not None:
         th, _, x, z = motion.switch_pose
         lines.append(f"switch configuration: theta={math.degrees(th):.4f}deg, phi=0, x={x * 1e3:.3f}mm, "

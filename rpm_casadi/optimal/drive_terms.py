@@ -53,6 +53,13 @@ Every ``max(0, p)`` is written exactly through an epigraph slack ``s >= p / psca
 integral is minimised (``s = max(0, p) / pscale`` at the optimum, the slacks entering with positive
 weights only): smooth for IPOPT and without smoothing error. Since ``p <= max(0, p)`` at every
 instant, the optimal energy with regen is at most the one without.
+
+The energy is integrated by Simpson's rule on every interval (in the transcription): the force
+columns at both ends and the interval's midpoint (:func:`midpoint_function`, the forces carried
+there as :func:`forces_between` carries them), the slacks at the midpoints too; with the ends
+alone (trapezoidal) ``regen`` could put large braking power at the nodes and drive between them.
+After the solve :func:`energy_check` resamples the motion at :data:`CHECK_RATE` with the exact
+model and warns beyond :data:`ENERGY_TOLERANCE`.
 """
 
 from __future__ import annotations

@@ -16,7 +16,9 @@ R_i (tm_i / kt_i)^2) dt`` (recovered); ``max(0, p)`` through an epigraph slack, 
 optimum (:mod:`.drive_terms`). Drives without them keep the mechanical energy above.
 
 The integrals are the trapezoidal rule on every interval of the transcription (the
-forces at both ends of each interval are decision variables).
+forces at both ends of each interval are decision variables), except the electrical energy:
+Simpson's rule with the interval's midpoint as well (the motion and the forces carried there),
+so that no power can hide between the nodes.
 """
 
 from __future__ import annotations
