@@ -283,6 +283,12 @@ def forces_between(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[T
     optimiser's forces at its two ends: the same forces at the ends, ``J^T F = tau`` exactly in between. One mode
     of three coordinates (n = 3: one redundant actuator).
     """
+    tr, F, _ = _carried(phase, mech, points)
+    return tr, F
+
+
+def _carried(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[Trajectory, NDArray, NDArray]:
+    """:func:`forces_between` and the Jacobians J (K, 4, 3) at its samples."""
     _, tr = phase.fine(points)
     st = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched()
     J, tau = np.asarray(st.J, dtype=float), np.asarray(st.tau, dtype=float)
@@ -295,7 +301,7 @@ def forces_between(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[T
     s1 = np.sum(nk[:, -1] * phase.F[N:], axis=1)
     frac = np.arange(m + 1) / m
     sv = (s0[:, None] * (1 - frac) + s1[:, None] * frac).reshape(-1)
-    return tr, F0 + sv[:, None] * n
+    return tr, F0 + sv[:, None] * n, J
 
 
 def _trapezoid(values: NDArray, phase: OptimalPhase, points: int) -> NDArray:
@@ -322,8 +328,7 @@ def drive_excess(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], spl
     lo, hi = split.lower, split.upper
     rng = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     for ph, mech in zip(phases, mechs, strict=True):
-        tr, F = forces_between(ph, mech, points)
-        J = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched().J
+        tr, F, J = _carried(ph, mech, points)
         out = drive_outputs(dr, np.einsum("nij,nj->ni", J, tr.qd),
                             actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd), F=F)
         env = max(env, float(np.max((np.abs(out.tm) - dr.envelope(out.w)) / dr.peak)))
@@ -361,8 +366,7 @@ def electrical_energy(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism]
     total = 0.0
     for ph, mech in zip(phases, mechs, strict=True):
         points = max(int(np.ceil(rate * ph.duration / ph.intervals - 1e-9)), 1)
-        tr, F = forces_between(ph, mech, points)
-        J = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched().J
+        tr, F, J = _carried(ph, mech, points)
         v = np.einsum("nij,nj->ni", J, tr.qd)
         out = drive_outputs(drives, v, actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd), F=F)
         pm = motor_power(drives, out.tm, out.w, F * v)
