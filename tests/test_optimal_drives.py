@@ -209,7 +209,7 @@ def test_electrical_energy_quadrature_against_numpy(rng: np.random.Generator) ->
 
 @pytest.mark.slow
 def test_regen_optimum_matches_its_exact_resampling(caplog: pytest.LogCaptureFixture) -> None:
-    """At 10 intervals of 0.5 s (the grid where the trapezoidal rule let regen "recover" about 70 J) the optimum's
+    """At 10 intervals of 0.5 s (where the trapezoidal rule let regen report a large negative energy) the optimum's
     energy is within 2 % of the motion's energy resampled at 20 kHz with the exact model, computed here with
     numpy; ``energy_check`` is that resampling; a wrong objective logs the warning."""
     from rpm_casadi.optimal.drive_terms import energy_check
