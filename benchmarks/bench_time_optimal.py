@@ -1,6 +1,6 @@
 """Time-optimal path parametrisation: rpm-casadi against its own force batch, toppra and COPP on the same rows.
 
-Run: ``python benchmarks/bench_time_optimal.py [--grids 100 1000] [--repeat 20]``
+Run: ``python benchmarks/bench_time_optimal.py [--grids 100 1000] [--repeat 20] [--quick]``
 
 The problem: the 1R2T segment of ``rc.paper_scenario(0.5)`` (and a 2R1T spline through three
 waypoints), rest to rest, every force split within the bounds (``ForceSplit("exact", -60..60)``;
@@ -22,6 +22,10 @@ Timed, best of ``--repeat`` (wall and process CPU time):
 toppra and COPP solve from rows that are already there; rpm-casadi's times include the path,
 the model and the rows. toppra and copp-py are in the ``bench`` extra (``pip install .[bench]``);
 either missing is said and skipped.
+
+Besides the human table, one ``BENCH`` row (:func:`common.report`) per case, grid and item: verified
+against the batch of 9 (K + 1), unverified against the batch of K + 1, and unverified against toppra
+and COPP on the rows precomputed (ratios of best wall times). ``--quick``: best of 5 (toppra of 1).
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ from collections.abc import Callable
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_cpu, best_of, machine  # noqa: E402
+from common import add_quick, best_cpu, best_of, machine, report  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
 from rpm_casadi.codegen.build import CFLAGS, compiler_identity, find_compiler  # noqa: E402
@@ -147,7 +151,8 @@ def row(label: str, T: float, wall: float, cpu: float, ref: float | None = None,
     print(f"  {label:<40} {T:>11.7f} {wall * 1e3:>9.3f} {cpu * 1e3:>9.3f} {rel:>9}  {note}")
 
 
-def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int], repeat: int) -> None:
+def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int], repeat: int,
+               label: str) -> None:
     mech = rc.Mechanism(mode, compiled=True)
     ctrl = ForceController(mech, split)
     print(f"\n{name}  (backend: {ctrl.backend})")
@@ -177,6 +182,12 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
         b1, c1 = timed(lambda a=(q1, qd1, qdd1): ctrl.batch(*a), repeat)
         print(f"  {f'ForceController.batch, {len(smp.s)} samples':<40} {'':>11} {b9 * 1e3:>9.3f} {c9 * 1e3:>9.3f}")
         print(f"  {f'ForceController.batch, {n} samples':<40} {'':>11} {b1 * 1e3:>9.3f} {c1 * 1e3:>9.3f}")
+        item = f"time_optimal {label}, {n} gridpoints"
+        report(f"{item}, verified, per call", t_ver, baseline=f"ForceController.batch of {len(smp.s)} samples",
+               baseline_s=b9, note=f"target: ratio <= 3; cpu ratio {c_ver / c9:.2f}")
+        report(f"{item}, unverified, per call", t_unv, baseline=f"ForceController.batch of {n} samples",
+               baseline_s=b1, note=f"target: ratio <= 2; cpu ratio {c_unv / c1:.2f}"
+               + ("; target < 0.3 ms" if n == 100 else ""))
         print(f"  ratios: verified / batch of {len(smp.s)}: {verdict(t_ver / b9, c_ver / c9, 3.0)}; unverified / "
               f"batch of {n}: {verdict(t_unv / b1, c_unv / c1, 2.0)}")
         if n == 100:
@@ -190,7 +201,10 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
         else:
             T = tp()
             r = max(1, repeat // 5)
-            row("toppra 0.6 seidel, rows precomputed", T, best_of(tp, r), best_cpu(tp, r), unv.duration)
+            t_tp = best_of(tp, r)
+            row("toppra 0.6 seidel, rows precomputed", T, t_tp, best_cpu(tp, r), unv.duration)
+            report(f"{item}, unverified, per call", t_unv, baseline="toppra 0.6 seidel, rows precomputed",
+                   baseline_s=t_tp, note=f"durations differ by {(T - unv.duration) / unv.duration:+.1e}")
         cp, what = copp_solver(rows, s)
         if cp is None:
             print(f"  {what}: skipped")
@@ -199,6 +213,8 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
             t_cp = best_of(cp, repeat)
             row(f"COPP TOPP2-RA ({what}), rows precomputed", T, t_cp, best_cpu(cp, repeat), unv.duration,
                 f"ours unverified / COPP: {t_unv / t_cp:.2f}")
+            report(f"{item}, unverified, per call", t_unv, baseline=f"COPP TOPP2-RA ({what}), rows precomputed",
+                   baseline_s=t_cp, note=f"durations differ by {(T - unv.duration) / unv.duration:+.1e}")
     conv = {n: rc.time_optimal(path, mech, split=split, grid=n).duration for n in (250, 500, 1000, 2000)}
     print("  grid convergence (verified): " + ", ".join(
         f"{n}: {T:.6f} s ({(T - conv[2000]) / conv[2000]:+.1e})" for n, T in conv.items()))
@@ -208,14 +224,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--grids", type=int, nargs="+", default=[100, 1000])
     ap.add_argument("--repeat", type=int, default=20)
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:
+        args.repeat = min(args.repeat, 5)
     cc = find_compiler()
     print(f"machine: {machine()}")
     print(f"compiler: {compiler_identity(cc) if cc else 'none'}; flags {' '.join(CFLAGS)}; reachability kernel "
           f"{'compiled C' if reach_kernel(True) is not None else 'numpy (no compiler)'}")
     t0 = time.perf_counter()
     for name, (mode, path, split) in cases().items():
-        bench_case(name, mode, path, split, args.grids, args.repeat)
+        bench_case(name, mode, path, split, args.grids, args.repeat, name.split(" of ")[0].split(" (")[0])
     print(f"\n(total {time.perf_counter() - t0:.1f} s)")
 
 
