@@ -1,6 +1,6 @@
 """The tracking controller's step against ForceController's call, same process, compiled core.
 
-Run: ``python benchmarks/bench_control.py [--calls 20000] [--repeat 7]``
+Run: ``python benchmarks/bench_control.py [--calls 20000] [--repeat 7] [--quick]``
 
 Both on the 1R2T paper pose with the bounded ``exact`` split (bounds not active):
 
@@ -25,6 +25,12 @@ speed there (and from the gridpoint before, where the model is not evaluated): t
 time of ``--retime-calls`` calls, against a full ``rc.time_optimal``
 on the same remainder (the retimed motion's path and gridpoints, the same start and end speeds),
 with and without its verification, in the same process.
+
+Besides the human output, one ``BENCH`` row (:func:`common.report`) per item: the tracking steps
+against ForceController.step, the C step against the Python step, retime against the full
+time_optimal of the remainder, the smooth law against TOPP-RA (wall time of one call).
+``--quick``: 2000 calls, best of 3, 50 retime calls, the smooth law on 60 gridpoints and one
+force-rate bound per mode.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import best_cpu, machine  # noqa: E402
+from common import add_quick, best_cpu, machine, report  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
 from rpm_casadi import ForceController, ForceSplit, TrackingController  # noqa: E402
@@ -61,7 +67,7 @@ def _median_cpu(fn, calls: int) -> float:
     return float(np.median(times))
 
 
-def _retime_row(path, mech, split, grid: int, calls: int) -> str:
+def _retime_row(path, mech, split, grid: int, calls: int) -> None:
     plan = rc.time_optimal(path, mech, split=split, grid=grid)
     s = 0.3 + 0.37 / (grid - 1)  # between gridpoints: the model is evaluated at s
     sd = 0.9 * float(np.sqrt(plan.law.at_s(s)[0]))
@@ -75,10 +81,15 @@ def _retime_row(path, mech, split, grid: int, calls: int) -> str:
     n = max(5, calls // 50)
     t_f = _median_cpu(functools.partial(rc.time_optimal, r.path, mech, **kw), n)
     t_nv = _median_cpu(functools.partial(rc.time_optimal, r.path, mech, verify=False, **kw), n)
-    return (f"  {grid:5d} gridpoints ({len(r.gridpoints)} left): retime {t_r * 1e6:8.1f} us (from a gridpoint "
+    print(f"  {grid:5d} gridpoints ({len(r.gridpoints)} left): retime {t_r * 1e6:8.1f} us (from a gridpoint "
             f"{t_g * 1e6:6.1f} us); time_optimal of the "
             f"remainder {t_f * 1e3:7.2f} ms ({t_f / t_r:5.1f} x), without verification {t_nv * 1e3:7.2f} ms "
             f"({t_nv / t_r:5.1f} x); durations {r.duration:.6f} s and {full.duration:.6f} s")
+    what = f"rc.retime 1R2T spline, {grid} gridpoints, from s = 0.3, per call (median CPU)"
+    base = f"time_optimal of the remainder ({len(r.gridpoints)} gridpoints)"
+    report(what, t_r, baseline=base + ", verified", baseline_s=t_f,
+           note=f"from a gridpoint {t_g * 1e6:.1f} us; target < 1 ms at 200")
+    report(what, t_r, baseline=base + ", unverified", baseline_s=t_nv)
 
 
 def retime_section(calls: int = 500) -> None:
@@ -88,7 +99,7 @@ def retime_section(calls: int = 500) -> None:
     mech = rc.Mechanism("1R2T")
     print(f"retime (1R2T spline, bounds -3..3, from s = 0.3 at 0.9 of the plan's speed; median of {calls} calls)")
     for grid in (200, 1000):
-        print(_retime_row(path, mech, split, grid, calls))
+        _retime_row(path, mech, split, grid, calls)
 
 
 def _c_library(lib: str | None, package_dir: str) -> str:
@@ -100,6 +111,7 @@ def _c_library(lib: str | None, package_dir: str) -> str:
     so = os.path.join(package_dir, "librpm_casadi_gen.so")
     if not os.path.exists(so):
         print(f"building the C package in {package_dir} (once; some tens of seconds) ...", flush=True)
+        os.makedirs(os.path.dirname(os.path.abspath(package_dir)), exist_ok=True)
         write_package(package_dir)
         build_package(package_dir)
     return so
@@ -143,6 +155,11 @@ def tracking_c_section(tc: TrackingController, sat: TrackingController, calls: i
           f"{t_tc / out['unsaturated']:.2f})")
     print(f"rpm_1r2t_track_step via ctypes, sat. {out['saturated']:7.2f} us  (Python step / C: "
           f"{t_sat / out['saturated']:.2f})")
+    report("rpm_1r2t_track_step via ctypes, per call", out["unsaturated"] * 1e-6,
+           baseline="TrackingController.step()", baseline_s=t_tc * 1e-6, note="includes ctypes' call overhead")
+    report("rpm_1r2t_track_step via ctypes, saturated, per call", out["saturated"] * 1e-6,
+           baseline="TrackingController.step(), saturated", baseline_s=t_sat * 1e-6,
+           note="includes ctypes' call overhead")
 
 
 def main() -> None:
@@ -156,7 +173,11 @@ def main() -> None:
                                                           "bench-package"),
                     help="where the C package is written and built when --lib is not given")
     ap.add_argument("--no-c", action="store_true", help="skip the exported C step")
+    add_quick(ap)
     a = ap.parse_args()
+    if a.quick:
+        a.calls, a.repeat = min(a.calls, 2000), min(a.repeat, 3)
+        a.retime_calls, a.smooth_grid = min(a.retime_calls, 50), min(a.smooth_grid, 60)
     pose = [0.1, 0.0, 0.25]
     split = ForceSplit("exact", fmin=-3000, fmax=3000)
     fc = ForceController("1R2T", split)
@@ -175,19 +196,24 @@ def main() -> None:
     print(f"ForceController.step()               {t_fc:7.2f} us")
     print(f"TrackingController.step()            {t_tc:7.2f} us  ({t_tc / t_fc:.2f} x)")
     print(f"TrackingController.step(), saturated {t_sat:7.2f} us  (scale {sat.scale:.4f})")
+    report("TrackingController.step(), 1R2T, per call", t_tc * 1e-6, baseline="ForceController.step()",
+           baseline_s=t_fc * 1e-6, note=f"backend {tc.backend}")
+    report("TrackingController.step(), saturated, per call", t_sat * 1e-6, baseline="ForceController.step()",
+           baseline_s=t_fc * 1e-6, note=f"feedback scale {sat.scale:.3f}")
     if not a.no_c:
         tracking_c_section(tc, sat, a.calls, a.repeat, _c_library(a.lib, a.package_dir), t_tc, t_sat)
     retime_section(a.retime_calls)
-    smooth_section(a.smooth_grid)
+    smooth_section(a.smooth_grid, quick=a.quick)
 
 
-def smooth_section(grid: int) -> None:
+def smooth_section(grid: int, *, quick: bool = False) -> None:
     """The smooth time-optimal law against TOPP-RA on the same path (issue 21 item 4).
 
     Per paper segment (bounds 3 N, N m): TOPP-RA on 1000 gridpoints (the bang-bang law; its
     verification included), then ``smooth_time_optimal`` on ``grid`` gridpoints for a few
     force-rate bounds and one jerk bound: wall and CPU time of the whole call (TOPP-RA start,
     IPOPT solves, 20 kHz verification), the durations and their ratio, the solves needed.
+    ``quick``: the force rate 200 N/s alone.
     """
     import time
 
@@ -200,20 +226,27 @@ def smooth_section(grid: int) -> None:
           f"{'solves':>6}")
     cases = (("|dF/dt| <= 50 N/s", {"force_rate": 50.0}), ("|dF/dt| <= 200 N/s", {"force_rate": 200.0}),
              ("|dF/dt| <= 1e5 N/s", {"force_rate": 1e5}), ("|jerk| <= 20 m/s^3", {"jerk": 20.0}))
+    if quick:
+        cases = cases[1:2]
     for mode in ("1R2T", "2R1T"):
         path = SegmentPath(*PAPER_POSES[mode], mode=mode)
         mech = Mechanism(mode)
         time_optimal(path, mech, split=split, grid=100)  # warm: the model's functions built
         w0, c0 = time.perf_counter(), time.process_time()
         bb = time_optimal(path, mech, split=split, grid=1000)
+        t_bb = time.perf_counter() - w0
         print(f"{mode:<6} {'TOPP-RA (bang-bang)':<22} {1e3 * (time.perf_counter() - w0):>10.1f} "
               f"{1e3 * (time.process_time() - c0):>9.1f} {bb.duration:>9.5f} {bb.duration:>9.5f} {1.0:>7.3f} {1:>6}")
         for label, kw in cases:
             w0, c0 = time.perf_counter(), time.process_time()
             m = smooth_time_optimal(path, mech, split=split, grid=grid, **kw)
-            print(f"{mode:<6} {label:<22} {1e3 * (time.perf_counter() - w0):>10.1f} "
+            wall = time.perf_counter() - w0
+            print(f"{mode:<6} {label:<22} {1e3 * wall:>10.1f} "
                   f"{1e3 * (time.process_time() - c0):>9.1f} {m.duration:>9.5f} {m.bang_bang.duration:>9.5f} "
                   f"{m.duration / m.bang_bang.duration:>7.3f} {m.iterations:>6}")
+            report(f"smooth_time_optimal {mode} segment, {grid} gridpoints, {label}, per call", wall,
+                   baseline="time_optimal (TOPP-RA), 1000 gridpoints, verified", baseline_s=t_bb,
+                   note=f"T / T_bang-bang {m.duration / m.bang_bang.duration:.3f}; {m.iterations} solves; one run")
 
 
 if __name__ == "__main__":
