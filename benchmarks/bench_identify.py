@@ -1,6 +1,6 @@
 """Identification at scale: the regressor and the fit for 10^5 samples, in one run.
 
-Run: ``python benchmarks/bench_identify.py [--samples N] [--mode M]``
+Run: ``python benchmarks/bench_identify.py [--samples N] [--mode M] [--quick]``
 
 - ``regressor``: ``Y(q, qd, qdd)``, shape (N, 3, 17), by the mapped CasADi Function (SX virtual machine);
 - ``identify``: the whole fit of :func:`rpm_casadi.identify` on noisy synthetic data (regressor,
@@ -11,6 +11,11 @@ Run: ``python benchmarks/bench_identify.py [--samples N] [--mode M]``
 - ``drive fit``: motor torques of the example drives (rotor inertia and friction changed) from the same
   motion, then ``identify(..., drives=, fit="drives")`` (Jm, b, c with the masses held) and
   ``fit="all"`` (masses, inertias and the drive terms together).
+
+Besides the human output, one ``BENCH`` row (:func:`common.report`) per item, per sample: the
+regressor against one batch of ``Mechanism.inverse_dynamics`` on the same samples (SX virtual
+machine, like the regressor), the fit and the drive fits against the ``solve_trajectory`` that
+made their data. ``--quick``: 10^4 samples.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import machine  # noqa: E402
+from common import add_quick, best_of, machine, report  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
 from rpm_casadi.identification import identify, measurement, regressor  # noqa: E402
@@ -33,7 +38,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=100_000)
     ap.add_argument("--mode", default="1R2T")
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:
+        args.samples = min(args.samples, 10_000)
     N, mode = args.samples, args.mode
     P = rc.DEFAULT_PARAMETERS
     true = P.replace(m_platform=P.m_platform * 1.5, m_links=tuple(np.multiply(P.m_links, (0.6, 1.4, 1.45))))
@@ -44,20 +52,33 @@ def main() -> None:
     q, qd, qdd = centre + amp * np.sin(ph), amp * w * np.cos(ph), -amp * w**2 * np.sin(ph)
     print(machine())
     t0 = time.perf_counter()
-    F = rc.solve_trajectory(mode, rc.Trajectory(mode, t, q, qd=qd, qdd=qdd), params=true, compiled=False).F
+    traj = rc.Trajectory(mode, t, q, qd=qd, qdd=qdd)
+    F = rc.solve_trajectory(mode, traj, params=true, compiled=False).F
     t_data = time.perf_counter() - t0
+    t_solve = best_of(lambda: rc.solve_trajectory(mode, traj, params=true, compiled=False), 1)  # graphs built
     sigma = np.array([0.02, 0.02, 0.02, 0.002])
     data = measurement(mode, t, q, F=F + sigma * np.random.default_rng(0).standard_normal(F.shape), qd=qd, qdd=qdd)
     regressor(mode, q[:10], qd[:10], qdd[:10], params=P)  # build the graph once
     t0 = time.perf_counter()
     Y = regressor(mode, q, qd, qdd, params=P)
     t_reg = time.perf_counter() - t0
+    mech = rc.Mechanism(mode, P, compiled=False)
+    mech.inverse_dynamics(q[:10], qd[:10], qdd[:10])  # build the graph once
+    t_id = best_of(lambda: mech.inverse_dynamics(q, qd, qdd), 1)
     t0 = time.perf_counter()
     res = identify(mode, data)
     t_fit = time.perf_counter() - t0
     print(f"{mode}, {N} samples: regressor {Y.shape} {t_reg:.2f} s ({1e6 * t_reg / N:.1f} us/sample); "
           f"identify {t_fit:.2f} s ({1e6 * t_fit / N:.1f} us/sample); synthetic data (solve_trajectory) "
           f"{t_data:.2f} s")
+    print(f"one batch of Mechanism.inverse_dynamics (SX) on the same samples: {t_id:.2f} s; solve_trajectory "
+          f"again (graphs built) {t_solve:.2f} s")
+    report(f"regressor {mode}, batch of {N}, per sample, SX", t_reg / N,
+           baseline="Mechanism.inverse_dynamics, same batch, per sample, SX", baseline_s=t_id / N,
+           note=f"Y shape {Y.shape}")
+    report(f"identify {mode} (inertial fit), {N} samples, per sample", t_fit / N,
+           baseline="solve_trajectory (SX) of the synthetic data, graphs built, per sample", baseline_s=t_solve / N,
+           note=f"{res.base.count} base parameters")
     print(f"base parameters {res.base.count}, residual RMS {np.array2string(res.fit.residual_rms, precision=4)} "
           f"against noise {np.array2string(res.fit.noise, precision=4)}")
     _drive_fit(mode, true, t, q, qd, qdd)
@@ -88,6 +109,9 @@ def _drive_fit(mode: str, true: rc.Parameters, t: np.ndarray, q: np.ndarray, qd:
         err = np.abs(res.rotor_inertia / truth.Jm - 1).max()
         print(f"drive fit ({fit}), {len(t)} samples: {dt:.2f} s ({1e6 * dt / len(t):.1f} us/sample); "
               f"largest relative Jm error {err:.2g}; torque data (solve_trajectory with drives) {t_data:.2f} s")
+        report(f"identify {mode} fit={fit!r} (motor torques), {len(t)} samples, per sample", dt / len(t),
+               baseline="solve_trajectory (SX, with drives) of the torque data, per sample",
+               baseline_s=t_data / len(t), note=f"largest relative Jm error {err:.2g}")
 
 
 if __name__ == "__main__":
