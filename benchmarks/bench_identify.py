@@ -110,7 +110,7 @@ def _drive_fit(mode: str, true: rc.Parameters, t: np.ndarray, q: np.ndarray, qd:
         print(f"drive fit ({fit}), {len(t)} samples: {dt:.2f} s ({1e6 * dt / len(t):.1f} us/sample); "
               f"largest relative Jm error {err:.2g}; torque data (solve_trajectory with drives) {t_data:.2f} s")
         report(f"identify {mode} fit={fit!r} (motor torques), {len(t)} samples, per sample", dt / len(t),
-               baseline="solve_trajectory (SX, with drives) of the torque data, per sample",
+               baseline="solve_trajectory (SX, with drives, first call) of the torque data, per sample",
                baseline_s=t_data / len(t), note=f"largest relative Jm error {err:.2g}")
 
 

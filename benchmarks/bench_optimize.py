@@ -1,9 +1,9 @@
 """Optimal motions (rc.optimize, CasADi Opti + IPOPT): iterations and time per objective, against the paper's quintic.
 
 Run: ``python benchmarks/bench_optimize.py [--intervals 100 400] [--bound F] [--sx-intervals 100] [--jit]
-[--reconfiguration] [--no-baseline]``, or ``python benchmarks/bench_optimize.py --targets`` for issue 19's target 4
-alone (a free-switch reconfiguration at 100 intervals per phase under 3 s; ``effort`` and ``energy`` under 1.5 s
-per phase at 100 intervals; compiled derivatives).
+[--reconfiguration] [--no-baseline] [--quick]``, or ``python benchmarks/bench_optimize.py --targets`` for issue 19's
+target 4 alone (a free-switch reconfiguration at 100 intervals per phase under 3 s; ``effort`` and ``energy``
+under 1.5 s per phase at 100 intervals; compiled derivatives).
 
 Every row is run twice in the same process: with the defaults, and with the settings before issue 19
 (``BASELINE``: IPOPT's own ``mu_init`` 0.1, no tightening before the first solve, no coarse start); the
@@ -25,6 +25,12 @@ first run compiles them) unless the row says ``sx`` (CasADi's SX virtual machine
 ``--sx-intervals``); ``--jit`` adds one effort row per case at the first interval count
 with CasADi compiling the whole NLP just in time (``jit`` with ``-O1``: the compile time
 is in the row).
+
+Besides the human table, one ``BENCH`` row (:func:`common.report`) per run with a baseline: the
+optimize() call's CPU time against the ``BASELINE`` settings' (the printed ratio is the inverse).
+``--quick``: 50 compiled intervals (``energy``, whose IPOPT runs take hundreds of iterations, 25),
+no ``sx`` rows, the three objectives on the two paper cases (the rows' notes say the interval
+count); with ``--targets``, the targets at 100 intervals as always.
 """
 
 from __future__ import annotations
@@ -37,7 +43,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from common import machine  # noqa: E402
+from common import add_quick, machine, report  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
 from rpm_casadi.distribution import ForceSplit  # noqa: E402
@@ -49,6 +55,8 @@ OBJECTIVES = (("time", None), ("effort", PAPER_DURATION), ("energy", PAPER_DURAT
 BASELINE = {"ipopt": IpoptOptions(mu_init=0.1), "refine": Refinement(start_shrink=0.0), "coarse": 0}
 #: Issue 19 target 4: seconds per phase at 100 intervals (the reconfiguration: in all, two phases).
 TARGETS = {"time": 3.0, "effort": 1.5, "energy": 1.5}
+#: Intervals of the energy rows in ``--quick`` mode (the other objectives: 50).
+QUICK_ENERGY_INTERVALS = 25
 
 
 def _forces(trajs, bound):
@@ -82,7 +90,7 @@ def _timed(mode, start, end, obj, duration, split, n, kw):
     return m, time.perf_counter() - t0, time.process_time() - c0
 
 
-def _row(label, obj, n, backend, m, wall, cpu, bound, base=None):
+def _row(label, obj, n, backend, m, wall, cpu, bound, base=None, note=""):
     peak, effort, energy, feasible = _forces(m.sample(1000.0 if m.duration > 1 else 1000 / m.duration), bound)
     if base is None:
         cmp = ""
@@ -94,6 +102,11 @@ def _row(label, obj, n, backend, m, wall, cpu, bound, base=None):
           f"{m.objective_value:>11.5g} {m.duration:>9.5f} {peak:>7.4f} {effort:>10.5g} {energy:>8.4f} "
           f"{m.max_violation:>8.1e}{cmp}"
           f"{'' if feasible else '  (infeasible samples!)'}", flush=True)
+    if base is not None:
+        report(f"optimize {label}, {obj}, {n} intervals, {backend}, per call (CPU)", cpu,
+               baseline="the same with the settings before issue 19 (BASELINE)", baseline_s=base[2],
+               note=f"{n} intervals{note}; iterations {m.iterations} vs {base[0].iterations}; wall {wall:.2f} s vs "
+                    f"{base[1]:.2f} s")
 
 
 def targets(split, bound) -> None:
@@ -111,6 +124,9 @@ def targets(split, bound) -> None:
         print(f"{label:<16} {obj:<7} {target:>6.1f}s {m.iterations:>6} {wall:>8.3f} {cpu:>8.3f} {bm.iterations:>7} "
               f"{bwall:>9.3f} {bcpu:>8.3f} {bcpu / cpu:>5.2f}x  {'yes' if wall < target else 'no'}, "
               f"{'yes' if cpu < target else 'no'}", flush=True)
+        report(f"optimize {label}, {obj}, 100 intervals, compiled, per call (CPU)", cpu,
+               baseline="the same with the settings before issue 19 (BASELINE)", baseline_s=bcpu,
+               note=f"target < {target:g} s: {'met' if cpu < target else 'missed'}; wall {wall:.2f} s")
 
 
 def _baseline_ipopt(kw) -> IpoptOptions:
@@ -118,6 +134,32 @@ def _baseline_ipopt(kw) -> IpoptOptions:
     ip = kw.get("ipopt", IpoptOptions())
     return IpoptOptions(tol=ip.tol, max_iter=ip.max_iter, print_level=ip.print_level, mu_strategy=ip.mu_strategy,
                         mu_init=0.1, jit=ip.jit, extra=ip.extra)
+
+
+def _case(args, label, mode, start, end, split, objectives) -> None:
+    """Every row of one case (each objective, interval count and backend), then the quintic's."""
+    bound = args.bound
+    runs = [(n, "compiled", {"compiled": True}) for n in args.intervals]
+    runs += [(n, "sx", {"compiled": False}) for n in args.sx_intervals]
+    for obj, duration in objectives:
+        jit = [(args.intervals[0], "jit", {"compiled": False, "ipopt": IpoptOptions(jit=True)})] \
+            if args.jit and obj == "effort" else []
+        for n, backend, kw in runs + jit:
+            if args.quick and obj == "energy":
+                n = min(n, QUICK_ENERGY_INTERVALS)
+            base = None if args.no_baseline else _timed(mode, start, end, obj, duration, split, n,
+                                                        {**kw, **BASELINE, "ipopt": _baseline_ipopt(kw)})
+            m, wall, cpu = _timed(mode, start, end, obj, duration, split, n, kw)
+            quick = (f" (quick mode: energy at {QUICK_ENERGY_INTERVALS}, the others at {args.intervals[0]}; "
+                     "default 100 and 400)") if args.quick else ""
+            _row(label, obj, n, backend, m, wall, cpu, bound, base, quick)
+    if mode is None:
+        return
+    q = QuinticMotion(mode, start, end, duration=PAPER_DURATION)
+    peak, effort, energy, _ = _forces([q.sample(1000.0)], bound)
+    tmin = _quintic_min_duration(mode, start, end, bound)
+    print(f"{label:<16} quintic over {PAPER_DURATION:g} s: |f|max {peak:.4f}, int FtF {effort:.5g}, "
+          f"E {energy:.4f} J; shortest quintic within the bounds {tmin:.5f} s", flush=True)
 
 
 def main() -> None:
@@ -130,7 +172,10 @@ def main() -> None:
     ap.add_argument("--objectives", nargs="+", default=[o for o, _ in OBJECTIVES])
     ap.add_argument("--no-baseline", action="store_true", help="leave out the baseline run of every row")
     ap.add_argument("--targets", action="store_true", help="only issue 19's target 4 (new against baseline)")
+    add_quick(ap)
     args = ap.parse_args()
+    if args.quick:
+        args.intervals, args.sx_intervals = [min(args.intervals[0], 50)], []
     bound = args.bound
     print(machine())
     split = ForceSplit("exact", fmin=-bound, fmax=bound)
@@ -152,23 +197,7 @@ def main() -> None:
     print("-" * len(head))
     objectives = [(o, d) for o, d in OBJECTIVES if o in args.objectives]
     for label, mode, start, end in cases:
-        runs = [(n, "compiled", {"compiled": True}) for n in args.intervals]
-        runs += [(n, "sx", {"compiled": False}) for n in args.sx_intervals]
-        for obj, duration in objectives:
-            jit = [(args.intervals[0], "jit", {"compiled": False, "ipopt": IpoptOptions(jit=True)})] \
-                if args.jit and obj == "effort" else []
-            for n, backend, kw in runs + jit:
-                base = None if args.no_baseline else _timed(mode, start, end, obj, duration, split, n,
-                                                            {**kw, **BASELINE, "ipopt": _baseline_ipopt(kw)})
-                m, wall, cpu = _timed(mode, start, end, obj, duration, split, n, kw)
-                _row(label, obj, n, backend, m, wall, cpu, bound, base)
-        if mode is None:
-            continue
-        q = QuinticMotion(mode, start, end, duration=PAPER_DURATION)
-        peak, effort, energy, _ = _forces([q.sample(1000.0)], bound)
-        tmin = _quintic_min_duration(mode, start, end, bound)
-        print(f"{label:<16} quintic over {PAPER_DURATION:g} s: |f|max {peak:.4f}, int FtF {effort:.5g}, "
-              f"E {energy:.4f} J; shortest quintic within the bounds {tmin:.5f} s", flush=True)
+        _case(args, label, mode, start, end, split, objectives)
 
 
 if __name__ == "__main__":
