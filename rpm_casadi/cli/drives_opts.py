@@ -20,10 +20,11 @@ import numpy as np
 from ..description import Parameters
 from ..drives import DriveOutputs, Drives, drive_outputs, drive_weights, load_drives, sizing
 from ..mechanism import Mechanism
-from ..topp import actuator_accelerations
+from ..mechanism.drive_bounds import actuator_rates
 from .units import parse_weights
 
-__all__ = ["add_drive_options", "drive_csv_text", "drive_sizing_text", "load_drive_option", "weights_option"]
+__all__ = ["add_drive_options", "drive_csv_text", "drive_outputs_of", "drive_sizing_text", "load_drive_option",
+           "weights_option"]
 
 
 def add_drive_options(p: argparse.ArgumentParser) -> None:
@@ -53,27 +54,22 @@ def weights_option(args: argparse.Namespace, drives: Drives | None) -> list[floa
     return list(parse_weights(args.weights))
 
 
-def _rates(solutions: Sequence[Any], params: Parameters | None) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """J (N, 4, 3), the actuator rates and accelerations (N, 4) of each solution."""
+def drive_outputs_of(solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> list[DriveOutputs]:
+    """The drive outputs of each solution (one evaluation of the actuator rates per solution)."""
     out = []
     mechs: dict[str, Mechanism] = {}
     for sol in solutions:
         tr = sol.trajectory
-        name = sol.mode.name
-        mech = mechs.setdefault(name, Mechanism(name, params, compiled=False))
+        mech = mechs.setdefault(sol.mode.name, Mechanism(sol.mode.name, params, compiled=False))
         J = mech.state(tr.q, tr.qd, tr.qdd, base=False).J
-        out.append((J, np.einsum("nij,nj->ni", J, tr.qd), actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd)))
+        v, acc = actuator_rates(mech, J, q=tr.q, qd=tr.qd, qdd=tr.qdd)
+        out.append(drive_outputs(drives, v, acc, F=sol.F))
     return out
 
 
-def _outputs(solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> list[DriveOutputs]:
-    return [drive_outputs(drives, v, acc, F=sol.F)
-            for sol, (_, v, acc) in zip(solutions, _rates(solutions, params), strict=True)]
-
-
-def drive_csv_text(text: str, solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> str:
-    """The force CSV ``text`` of ``solutions`` with the drive columns appended (one row a sample, in order)."""
-    outs = _outputs(solutions, drives, params)
+def drive_csv_text(text: str, outs: Sequence[DriveOutputs]) -> str:
+    """The force CSV ``text`` with the drive columns of ``outs`` (:func:`drive_outputs_of` of its solutions)
+    appended (one row a sample, in order)."""
     cols = ["w1", "w2", "w3", "w4", "tm1", "tm2", "tm3", "tm4"]
     full = all(o.i is not None and o.pe is not None for o in outs)
     if full:
@@ -97,9 +93,9 @@ def drive_csv_text(text: str, solutions: Sequence[Any], drives: Drives, params: 
     return buf.getvalue()
 
 
-def drive_sizing_text(solutions: Sequence[Any], drives: Drives, params: Parameters | None) -> str:
-    """The sizing table of each mode's motion."""
+def drive_sizing_text(solutions: Sequence[Any], drives: Drives, outs: Sequence[DriveOutputs]) -> str:
+    """The sizing table of each mode's motion (``outs``: :func:`drive_outputs_of` of ``solutions``)."""
     parts = []
-    for sol, o in zip(solutions, _outputs(solutions, drives, params), strict=True):
+    for sol, o in zip(solutions, outs, strict=True):
         parts.append(f"{sol.mode.name}: {sizing(drives, sol.t, o)}")
     return "\n".join(parts)

@@ -9,9 +9,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..description import Mode, Parameters
+from ..description import Mode
 from ..distribution import ForceSplit
-from ..drives import Drives
+from ..drives import DriveOutputs, Drives
 from ..errors import InfeasibleError, InputError
 from ..io.atomic import atomic_write_files, write_text
 from ..io.forces_csv import forces_csv_text
@@ -29,7 +29,7 @@ from ..optimal import (
 from ..trajectories import PAPER_POSES
 from .animate_cmd import add_animate_option, animate_output
 from .checks import check_rate, operation_mode
-from .drives_opts import drive_csv_text, drive_sizing_text, load_drive_option, weights_option
+from .drives_opts import drive_csv_text, drive_outputs_of, drive_sizing_text, load_drive_option, weights_option
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, sample_count
 from .outputs import add_output_options, check_outputs, load_params
@@ -154,9 +154,9 @@ def _split(args: argparse.Namespace, drives: Drives | None) -> ForceSplit:
         drives=drives)
 
 
-def _csv_text(solutions: Sequence[ForceSolution], drives: Drives | None, params: Parameters) -> str:
+def _csv_text(solutions: Sequence[ForceSolution], outs: list[DriveOutputs] | None) -> str:
     text = forces_csv_text(solutions)
-    return text if drives is None else drive_csv_text(text, solutions, drives, params)
+    return text if outs is None else drive_csv_text(text, outs)
 
 
 def _check_args(args: argparse.Namespace) -> tuple[str, float]:
@@ -206,7 +206,8 @@ def run(args: argparse.Namespace) -> int:
     solutions = solve_trajectories(motion.sample(args.rate), params=params, split=motion.split)  # (as reserved)
     wall = time.perf_counter() - t0
 
-    csv_text = _csv_text(solutions, drives, params)
+    outs = None if drives is None else drive_outputs_of(solutions, drives, params)
+    csv_text = _csv_text(solutions, outs)
     items = [(args.out, lambda tmp: write_text(tmp, csv_text))]
     if fmt is not None:
         from ..plotting.forces import render_forces
@@ -226,8 +227,8 @@ def run(args: argparse.Namespace) -> int:
         what = f"{m.name} ({_pose_text(m, start)}) -> ({_pose_text(m, end)})"
     what += f", {args.intervals} intervals per phase, {args.rate:g} Hz output, forces split by {args.method}"
     print(_summary(motion, solutions, what, wall))
-    if drives is not None:
-        print(drive_sizing_text(solutions, drives, params))
+    if drives is not None and outs is not None:
+        print(drive_sizing_text(solutions, drives, outs))
     print("wrote " + ", ".join(names))
     animate_output(args)
     spans = [(s.mode.name, a, b) for s in solutions for a, b in s.infeasible_spans()]

@@ -15,6 +15,7 @@ from ..backend import cores_state, load_cores, one_shot_compiled
 from ..description import DEFAULT_PARAMETERS, Mode, Parameters
 from ..distribution.force_split import UNWEIGHTED_METHODS, ForceSplit
 from ..distribution.methods import SX_METHODS
+from ..drives import DriveOutputs
 from ..errors import InfeasibleError, InputError, SingularityError
 from ..io.atomic import atomic_write_text
 from ..io.forces_csv import forces_csv_text
@@ -36,6 +37,7 @@ from .checks import check_duration, check_rate, operation_mode
 from .drives_opts import (
     add_drive_options,
     drive_csv_text,
+    drive_outputs_of,
     drive_sizing_text,
     load_drive_option,
     weights_option,
@@ -409,9 +411,10 @@ def run(args: argparse.Namespace) -> int:
 
         render_forces(solutions, tmp, fmt=f)
 
-    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params), figure, fmt)
+    outs = _drive_outputs(args, solutions, params)
+    wrote = write_outputs(args, lambda: _csv_text(solutions, outs), figure, fmt)
     print(prefix + summary(solutions, _headline(args, what, solutions, split, elapsed)))
-    _print_sizing(args, solutions, params)
+    _print_sizing(args, solutions, outs)
     print(wrote)
     animate_output(args)
     return _infeasible_status(solutions)
@@ -462,7 +465,8 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
 
         render_phase([m.bang_bang for m in motions] if smooth else motions, tmp, fmt=f)
 
-    wrote = write_outputs(args, lambda: _csv_text(args, solutions, params), figure, fmt,
+    outs = _drive_outputs(args, solutions, params)
+    wrote = write_outputs(args, lambda: _csv_text(solutions, outs), figure, fmt,
                           more=[] if fmt is None else [(_phase_plot_path(args.plot), phase_figure)])
     if args.mode is None:
         what = "paper scenario (1R2T then 2R1T), each phase time-optimal"
@@ -475,7 +479,7 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
         what += ", smooth (bounded force rate / jerk; forces: the law's own split)"
     print(smooth_report(motions, seconds) if smooth else time_optimal_report(motions, seconds))
     print(summary(solutions, _headline(args, what, solutions, split, elapsed)))
-    _print_sizing(args, solutions, params)
+    _print_sizing(args, solutions, outs)
     print(wrote)
     animate_output(args)
     return _infeasible_status(solutions)
@@ -488,14 +492,21 @@ def _phase_plot_path(plot: str) -> str:
     return phase_plot_path(plot)
 
 
-def _csv_text(args: argparse.Namespace, solutions: Sequence[ForceSolution], params: Parameters) -> str:
+def _drive_outputs(args: argparse.Namespace, solutions: Sequence[ForceSolution],
+                   params: Parameters) -> list[DriveOutputs] | None:
+    """With ``--drives``: the drive outputs of the solutions, once for the CSV and the sizing table."""
+    return None if args.drive_set is None else drive_outputs_of(solutions, args.drive_set, params)
+
+
+def _csv_text(solutions: Sequence[ForceSolution], outs: list[DriveOutputs] | None) -> str:
     text = forces_csv_text(solutions)
-    return text if args.drive_set is None else drive_csv_text(text, solutions, args.drive_set, params)
+    return text if outs is None else drive_csv_text(text, outs)
 
 
-def _print_sizing(args: argparse.Namespace, solutions: Sequence[ForceSolution], params: Parameters) -> None:
-    if args.drive_set is not None:
-        print(drive_sizing_text(solutions, args.drive_set, params))
+def _print_sizing(args: argparse.Namespace, solutions: Sequence[ForceSolution],
+                  outs: list[DriveOutputs] | None) -> None:
+    if outs is not None:
+        print(drive_sizing_text(solutions, args.drive_set, outs))
 
 
 def _infeasible_status(solutions: Sequence[ForceSolution]) -> int:
