@@ -68,6 +68,18 @@ def _compile_lib(src, so):
     return strict
 
 
+def _parametric_lib(out):
+    """The parametric package (``codegen --parametric``) compiled at -O0 with -Werror; the library's path."""
+    from rpm_casadi.codegen.parametric import write_parametric_package
+
+    write_parametric_package(out)
+    so = out / "librpm_casadi_gen_p.so"
+    r = subprocess.run([CC, *QUICK_CFLAGS.split(), "-Werror", "-fPIC", "-shared", str(out / "rpm_casadi_gen.c"),
+                        "-o", str(so), "-lm"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return str(so)
+
+
 def _per_sample(dm, shape):
     """Map output (nrow, ncol * N) -> (N, nrow * ncol), each row the sample's matrix column-major."""
     a = np.asarray(dm, dtype=float)
@@ -157,6 +169,7 @@ def builds(tmp_path_factory):
         jobs["make"] = pool.submit(_steps, [["make", f"CC={CC}", f"CFLAGS={QUICK_CFLAGS}"], ["./example"]], make_dir)
     jobs["cli"] = pool.submit(_steps, [[sys.executable, "-m", "rpm_casadi", "codegen", "--out", cli_dir, "--build"]],
                               root)
+    jobs["plib"] = pool.submit(_parametric_lib, root / "pgen")
     yield jobs
     pool.shutdown(wait=True)
 
@@ -486,19 +499,65 @@ def test_example_exits_nonzero_when_a_check_fails(builds, tmp_path, value, messa
 
 
 # -- the tracking step: C against Python over a whole tracked motion --------------------------------
-def _track_state_type():
+def _track_state_type(n_params=0):
+    """``rpm_track_state`` of the generated header (the README's layout); the parametric package's
+    struct ends with ``p[n_params]``."""
     import ctypes
 
     d3, d4 = ctypes.c_double * 3, ctypes.c_double * 4
 
     class TrackState(ctypes.Structure):
-        """``rpm_track_state`` of the generated header (the README's layout)."""
-
         _fields_ = [("kp", d3), ("kd", d3), ("ki", d3), ("dt", ctypes.c_double), ("w", d4), ("fmin", d4),
                     ("fmax", d4), ("method", ctypes.c_int), ("integral", d3), ("qdd_cmd", d3),
                     ("scale", ctypes.c_double), ("saturated", ctypes.c_int)]
+        if n_params:
+            _fields_.append(("p", ctypes.c_double * n_params))
 
     return TrackState, d3, d4
+
+
+def _closed_loop(mode, method, spread, widen, params=P):
+    """A Python closed loop (+50 % platform mass, integral action, bounds about the feedforward's range
+    scaled by ``spread`` and widened by ``widen``) with the model of ``params``: (motion, split, ctrl, result)."""
+    from rpm_casadi import ForceSplit, Mechanism, PlantSetup, TrackingController, track
+
+    mech = Mechanism(mode, params=params)
+    motion = paper_motion(mode, 0.3)
+    ff = mech.distribute(*motion.evaluate(np.linspace(0, 0.3, 61)), split=method).F
+    lo, hi = ff.min(axis=0), ff.max(axis=0)
+    centre, half = (lo + hi) / 2, (hi - lo) / 2 * spread + widen
+    split = ForceSplit(method, fmin=centre - half, fmax=centre + half)
+    ctrl = TrackingController(mech, split, ki=[2000.0, 3000.0, 4000.0], dt=2e-3)
+    r = track(mech, motion, controller=ctrl, plant=PlantSetup(payload=0.5 * params.m_platform), rate=500.0,
+              compare=False)
+    return motion, split, ctrl, r
+
+
+def _replay(so, s, mode, method, motion, r):
+    """rpm_<m>_track_step fed the closed loop's states: forces (N, 4), saturated (N,), scale (N,)."""
+    import ctypes
+
+    from rpm_casadi.codegen.track import TRACK_METHODS, track_step_name
+
+    d3, d4 = ctypes.c_double * 3, ctypes.c_double * 4
+    s.method = TRACK_METHODS[method]
+    step = getattr(so, track_step_name(mode))
+    qdd_ref = motion.evaluate(r.t)[2]
+    f = d4()
+    F, sat, scale = np.zeros((len(r.t), 4)), np.zeros(len(r.t), dtype=bool), np.zeros(len(r.t))
+    for k in range(len(r.t)):
+        assert step(ctypes.byref(s), *(d3(*v) for v in (r.q[k], r.qd[k], r.q_ref[k], r.qd_ref[k], qdd_ref[k])),
+                    f) == 0
+        F[k], sat[k], scale[k] = f[:], bool(s.saturated), s.scale
+    return F, sat, scale
+
+
+def _set_controller(so, s, ctrl, split):
+    import ctypes
+
+    so.rpm_track_init(ctypes.byref(s))
+    s.kp[:], s.kd[:], s.ki[:], s.dt = ctrl.kp, ctrl.kd, ctrl.ki, ctrl.dt
+    s.w[:], s.fmin[:], s.fmax[:] = split.w.tolist(), split.lower.tolist(), split.upper.tolist()
 
 
 @pytest.mark.parametrize("mode, method, spread, widen", [("1R2T", "exact", 1.0, 0.0),
@@ -509,32 +568,17 @@ def test_track_step_matches_python_over_a_tracked_motion(lib, mode, method, spre
     Python controller's forces, flags and integral to 1e-12."""
     import ctypes
 
-    from rpm_casadi import ForceSplit, Mechanism, PlantSetup, TrackingController, track
     from rpm_casadi.codegen.track import TRACK_METHODS, track_step_name
 
     state_t, d3, d4 = _track_state_type()
     so = ctypes.CDLL(lib)
-    motion = paper_motion(mode, 0.3)
-    ff = Mechanism(mode).distribute(*motion.evaluate(np.linspace(0, 0.3, 61)), split=method).F
-    lo, hi = ff.min(axis=0), ff.max(axis=0)
-    centre, half = (lo + hi) / 2, (hi - lo) / 2 * spread + widen
-    split = ForceSplit(method, fmin=centre - half, fmax=centre + half)
-    ctrl = TrackingController(mode, split, ki=[2000.0, 3000.0, 4000.0], dt=2e-3)
-    r = track(mode, motion, controller=ctrl, plant=PlantSetup(payload=0.5 * P.m_platform), rate=500.0,
-              compare=False)
+    motion, split, ctrl, r = _closed_loop(mode, method, spread, widen)
     s = state_t()
-    so.rpm_track_init(ctypes.byref(s))
-    s.kp[:], s.kd[:], s.ki[:], s.dt = ctrl.kp, ctrl.kd, ctrl.ki, ctrl.dt
-    s.w[:], s.fmin[:], s.fmax[:] = split.w.tolist(), split.lower.tolist(), split.upper.tolist()
-    s.method = TRACK_METHODS[method]
+    _set_controller(so, s, ctrl, split)
+    F, sat, scale = _replay(so, s, mode, method, motion, r)
     step = getattr(so, track_step_name(mode))
     qdd_ref = motion.evaluate(r.t)[2]
     f = d4()
-    F, sat, scale = np.zeros((len(r.t), 4)), np.zeros(len(r.t), dtype=bool), np.zeros(len(r.t))
-    for k in range(len(r.t)):
-        assert step(ctypes.byref(s), *(d3(*v) for v in (r.q[k], r.qd[k], r.q_ref[k], r.qd_ref[k], qdd_ref[k])),
-                    f) == 0
-        F[k], sat[k], scale[k] = f[:], bool(s.saturated), s.scale
     assert np.all(np.isfinite(r.q))
     _assert_close(F, r.F, f"{mode} {method} track step")
     assert np.array_equal(sat, r.saturated)
@@ -547,3 +591,30 @@ def test_track_step_matches_python_over_a_tracked_motion(lib, mode, method, spre
     s.method = TRACK_METHODS[method]
     far = d3(0.0, 0.0, P.L + OUT_OF_REACH_MARGIN)
     assert step(ctypes.byref(s), far, d3(), far, d3(), d3(), f) == 1
+
+
+def test_parametric_track_step_uses_its_parameters(builds):
+    """The parametric package's step: ``rpm_track_init`` sets p to the nominal parameters; with the
+    fitted set copied into p it gives the Python controller of that model (1e-12), and with the
+    nominal p it does not (so p is really read)."""
+    import ctypes
+    import dataclasses
+
+    from rpm_casadi.model.parametric import parameter_layout, parameter_vector
+
+    so = ctypes.CDLL(builds["plib"].result())
+    n = len(parameter_layout())
+    state_t, _, _ = _track_state_type(n)
+    fitted = dataclasses.replace(P, m_platform=1.4 * P.m_platform, L=P.L * 1.02)
+    motion, split, ctrl, r = _closed_loop("1R2T", "exact", 1.0, 0.0, params=fitted)
+    s = state_t()
+    _set_controller(so, s, ctrl, split)
+    assert np.array_equal(s.p[:], parameter_vector(P))
+    F_nominal, _, _ = _replay(so, s, "1R2T", "exact", motion, r)
+    assert np.max(np.abs(F_nominal - r.F)) > 1e-3
+    _set_controller(so, s, ctrl, split)
+    s.p[:] = parameter_vector(fitted).tolist()
+    F, sat, _ = _replay(so, s, "1R2T", "exact", motion, r)
+    _assert_close(F, r.F, "parametric track step")
+    assert np.array_equal(sat, r.saturated) and sat.any()
+    assert np.allclose(s.integral[:], ctrl.integral, rtol=1e-12, atol=1e-15)

@@ -46,7 +46,7 @@ from ..trajectories.paper import PAPER_DURATION, PAPER_POSES
 from .build import CFLAGS, cflags, compile_object, compile_shared, find_compiler
 from .functions import EXPORT_SPECS, ExportSpec
 from .source import BASENAME, generate_sources
-from .track import track_texts
+from .track import with_track_step
 
 __all__ = ["PACKAGE_FILES", "BUILD_PRODUCTS", "TEMPLATES", "PackageResult", "package_texts", "write_package",
            "write_folder", "build_package", "template_text", "fill_template"]
@@ -154,12 +154,7 @@ def write_folder(out: str, texts: Sequence[tuple[str, str]]) -> tuple[str, ...]:
 
 def package_texts(params: Parameters) -> dict[str, str]:
     """The text of every file of the package, keyed by file name (:data:`PACKAGE_FILES`)."""
-    c_text, h_text = generate_sources(params)
-    track_c, track_h = track_texts(h_text, BASENAME)
-    at = h_text.rfind('#ifdef __cplusplus\n} /* extern "C" */')  # inside CasADi's extern "C" block
-    at = at if at >= 0 else h_text.rindex("#endif /* RPM_CASADI_GEN_H */")
-    h_text = h_text[:at] + track_h.lstrip("\n") + "\n" + h_text[at:]
-    c_text += track_c
+    c_text, h_text = with_track_step(*generate_sources(params), BASENAME)
     return {
         f"{BASENAME}.c": c_text,
         f"{BASENAME}.h": h_text,

@@ -12,7 +12,8 @@ library serves every parameter set:
   :mod:`rpm_casadi.codegen.core`) and loads them;
 - :func:`generate_parametric_sources`: the exported functions of
   :mod:`rpm_casadi.codegen.functions`, each with ``p[np]`` appended, and a header that
-  documents the vector (``rpm-casadi codegen --parametric``).
+  documents the vector, and the tracking step (:mod:`.track`) whose state carries ``p``
+  (``rpm-casadi codegen --parametric``).
 
 The baked-in variant (parameters folded in as constants) stays the default of
 ``rpm-casadi codegen`` and of :class:`~rpm_casadi.mechanism.Mechanism`.
@@ -27,14 +28,16 @@ from collections.abc import Sequence
 import casadi as ca
 
 from ..description.modes import OPERATION_MODES, Mode, get_mode
+from ..description.parameters import Parameters
 from ..errors import InputError
 from ..io.atomic import atomic_path
-from ..model.parametric import parameter_layout, parametric_functions, parametric_model
+from ..model.parametric import parameter_layout, parameter_vector, parametric_functions, parametric_model
 from .build import compile_shared
 from .core import functions_library
 from .functions import EXPORT_SPECS, export_functions_of
 from .package import PackageResult, write_folder
 from .source import BASENAME, c_source_of
+from .track import with_track_step
 
 __all__ = ["PARAMETRIC_FILES", "compile_functions", "generate_parametric_sources",
            "parameter_table",
@@ -98,6 +101,8 @@ def parametric_header_comment(modes: Sequence[str | Mode]) -> str:
         " *   Returns 0 on success.",
         " * Out of reach (a square root of Eq. 6 negative) every output is NaN; check f[0] != f[0].",
         " * At a singular pose the forces are not finite (NaN or inf). No other output is NaN.",
+        " * The tracking step rpm_<m>_track_step (at the end) passes rpm_track_state.p as p;",
+        " * rpm_track_init sets it to the nominal parameters.",
         " */", ""]
     return "\n".join(lines)
 
@@ -112,7 +117,7 @@ def generate_parametric_sources(modes: tuple = OPERATION_MODES) -> tuple[str, st
     c_text, h_text = c_source_of(parametric_export_functions(tuple(modes)), header=True)
     guard = "RPM_CASADI_GEN_H"
     h_text = f"{parametric_header_comment(modes)}#ifndef {guard}\n#define {guard}\n{h_text}\n#endif /* {guard} */\n"
-    return c_text, h_text
+    return with_track_step(c_text, h_text, BASENAME, modes=modes, p0=parameter_vector(Parameters()).tolist())
 
 
 #: Files :func:`write_parametric_package` writes.

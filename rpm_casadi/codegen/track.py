@@ -10,6 +10,10 @@ Every split method of the controller is exported (``RPM_TRACK_PINV``, ``RPM_TRAC
 ``RPM_TRACK_MAX_MARGIN``, ``RPM_TRACK_MIN_MAX``, ``RPM_TRACK_ZERO_REACTION``, the values
 :data:`TRACK_METHODS` gives).
 
+The parametric package (``rpm-casadi codegen --parametric``) has the same step; its splits take the
+parameter vector ``p`` as their last input, so the state struct carries ``p[np]`` as its last field,
+which ``rpm_track_init`` fills with the nominal parameters (a fitted set is copied in after it).
+
 The constants of the law live here (the C package and the Python controller share them).
 """
 
@@ -18,7 +22,7 @@ from __future__ import annotations
 import math
 import re
 import string
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from importlib import resources
 
 from .._version import __version__
@@ -27,7 +31,7 @@ from ..distribution.methods import CLOSED_FORM_METHODS
 from .functions import EXPORT_SPECS
 
 __all__ = ["BISECTIONS", "DEFAULT_WN", "DEFAULT_ZETA", "TRACK_METHODS", "TRACK_STEP_RETURNS", "track_step_name",
-           "track_texts"]
+           "track_texts", "with_track_step"]
 
 #: Default natural frequency [rad/s] (2 pi x 20 Hz) and damping ratio of the error dynamics.
 DEFAULT_WN = 2 * math.pi * 20.0
@@ -48,6 +52,8 @@ _SIGNATURE = ("int {name}(rpm_track_state* s, const casadi_real* q, const casadi
 
 #: Exported split -> whether its second output is ``feasible`` (else the step compares f with the bounds).
 _REPORTS_FEASIBLE = {spec.base: spec.outputs[-1][0] == "feasible" for spec in EXPORT_SPECS}
+#: Exported function -> its number of inputs before ``p`` (the index of ``p`` in the parametric package).
+_INPUTS = {spec.base: len(spec.inputs) for spec in EXPORT_SPECS}
 
 
 def track_step_name(mode: str) -> str:
@@ -73,13 +79,31 @@ def _work_sizes(h_text: str, modes: Iterable[str]) -> dict[str, int]:
     return sizes
 
 
-def track_texts(h_text: str, basename: str, modes: Iterable[str] = OPERATION_MODES) -> tuple[str, str]:
+def _parametric_texts(p0: Sequence[float] | None) -> dict[str, str]:
+    """The template pieces that pass ``s->p`` to the splits of the parametric package (all empty without ``p0``)."""
+    if p0 is None:
+        return {"pin_param": "", "pin_arg": "", "param_arg": "", "param_field": "", "param_init": "",
+                "param_default": ""}
+    n = len(p0)
+    values = ", ".join(repr(float(v)) for v in p0)
+    return {"pin_param": ", int pin", "pin_arg": ", pin", "param_arg": "  arg[pin] = s->p;\n",
+            "param_field": f"  casadi_real p[{n}];        /* the mechanism parameters, the order of p above [SI] */\n",
+            "param_init": (f"  {{\n    static const casadi_real p0[{n}] = {{{values}}};\n"
+                           f"    for (i = 0; i < {n}; ++i) {{\n      s->p[i] = p0[i];\n    }}\n  }}\n"),
+            "param_default": ", p the nominal parameters"}
+
+
+def track_texts(h_text: str, basename: str, modes: Iterable[str] = OPERATION_MODES, *,
+                p0: Sequence[float] | None = None) -> tuple[str, str]:
     """The C source appended to the package's ``.c`` file and the declarations added to its header.
 
     ``h_text`` is the generated header (its work-size macros size the step's stack buffers).
+    ``p0``, shape (np,) [SI]: the parametric package's nominal parameter vector (its splits take
+    ``p`` as their last input, the step passes ``s->p``); None for the baked-in package.
     """
     modes = tuple(modes)
     sizes = _work_sizes(h_text, modes)
+    param = _parametric_texts(p0)
     macros = "\n".join(f"#define {_macro(name)} {k}" for name, k in TRACK_METHODS.items())
     decls, defs = [], []
     for mode in modes:
@@ -91,7 +115,8 @@ def track_texts(h_text: str, basename: str, modes: Iterable[str] = OPERATION_MOD
         cases = []
         for m in CLOSED_FORM_METHODS:
             flag = int(_REPORTS_FEASIBLE[m.export_name])
-            cases.append(f"    case {_macro(m.name)}:\n      return rpm_track_run({m.export_name}_{slug}, {flag}, "
+            pin = f", {_INPUTS[m.export_name]}" if p0 is not None else ""
+            cases.append(f"    case {_macro(m.name)}:\n      return rpm_track_run({m.export_name}_{slug}, {flag}{pin}, "
                          "s, q, qd, q_ref, qd_ref, qdd_ref, f);")
         defs.append(_SIGNATURE.format(name=name) + " {\n  switch (s->method) {\n" + "\n".join(cases)
                     + "\n    default:\n      return RPM_TRACK_BAD_METHOD;\n  }\n}\n")
@@ -99,8 +124,21 @@ def track_texts(h_text: str, basename: str, modes: Iterable[str] = OPERATION_MOD
               "default_wn": f"{DEFAULT_WN:.6g}", "default_zeta": f"{DEFAULT_ZETA:g}",
               "default_wn_c": repr(DEFAULT_WN), "default_zeta_c": repr(DEFAULT_ZETA),
               "sz_arg": sizes["ARG"], "sz_res": sizes["RES"], "sz_iw": sizes["IW"], "sz_w": sizes["W"],
-              "method_macros": macros, "step_declarations": "\n".join(decls), "step_definitions": "\n".join(defs)}
+              "method_macros": macros, "step_declarations": "\n".join(decls), "step_definitions": "\n".join(defs),
+              **param}
     fill = {k: str(v) for k, v in values.items()}
     c_text = string.Template(_template("track_step.c.in")).substitute(fill)
     h_decl = string.Template(_template("track_step.h.in")).substitute(fill)
     return c_text, h_decl
+
+
+def with_track_step(c_text: str, h_text: str, basename: str, *, modes: Iterable[str] = OPERATION_MODES,
+                    p0: Sequence[float] | None = None) -> tuple[str, str]:
+    """The package's C source and header with the tracking step appended (:func:`track_texts`).
+
+    The declarations go inside the header's ``extern "C"`` block (or before its final guard).
+    """
+    track_c, track_h = track_texts(h_text, basename, modes, p0=p0)
+    at = h_text.rfind('#ifdef __cplusplus\n} /* extern "C" */')  # inside CasADi's extern "C" block
+    at = at if at >= 0 else h_text.rindex("#endif /* RPM_CASADI_GEN_H */")
+    return c_text + track_c, h_text[:at] + track_h.lstrip("\n") + "\n" + h_text[at:]
