@@ -70,6 +70,24 @@ def test_natural_gains_and_bad_gains():
         d(([0.1, 0, 0.25], [0, 0, 0]), ([0.1, np.nan, 0.25], [0, 0, 0], [0, 0, 0]))
 
 
+@pytest.mark.parametrize("zeta", [None, 0.7])
+def test_one_gain_given_keeps_the_damping(zeta):
+    """kp alone (or kd alone) completes the pair with the damping ratio: the roots of
+    s^2 + kd s + kp have |Re| / |root| = zeta (a double root at zeta = 1)."""
+    z = 1.0 if zeta is None else zeta
+    for kw in ({"kp": [100.0, 400.0, 2500.0]}, {"kd": [20.0, 5.0, 80.0]}):
+        ctrl = TrackingController("1R2T", **kw, zeta=zeta)
+        for kp, kd in zip(ctrl.kp, ctrl.kd, strict=True):
+            roots = np.roots([1.0, kd, kp])
+            assert np.allclose(-roots.real / np.abs(roots), z, atol=1e-6), (kw, kp, kd, roots)
+        given = next(iter(kw))
+        assert np.array_equal(getattr(ctrl, given), kw[given])
+    with pytest.raises(InputError, match="not both"):
+        TrackingController("1R2T", kp=5.0, wn=100.0)
+    with pytest.raises(InputError, match="zeta"):
+        TrackingController("1R2T", kp=5.0, kd=2.0, zeta=0.5)
+
+
 def test_saturation_keeps_the_feedforward_and_the_bounds():
     mech = rc.Mechanism("1R2T")
     rng = np.random.default_rng(7)
@@ -172,6 +190,8 @@ def test_track_refuses_a_bad_setup():
         track("1R2T", _motion("2R1T"))
     with pytest.raises(InputError, match="reserve"):
         track("1R2T", _motion("1R2T"), reserve=1.0)
+    with pytest.raises(InputError, match="dt=1/rate"):  # the integral would step by 1 ms in a 4 ms loop
+        track("1R2T", _motion("1R2T"), controller=TrackingController("1R2T", ki=10.0, dt=1e-3), rate=250.0)
 
 
 # -- through the switch ----------------------------------------------------------------------------

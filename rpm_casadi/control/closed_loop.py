@@ -460,7 +460,7 @@ def _controllers(m: Mechanism, modes: Sequence[Mode], split: SplitLike,
         ctrls = list(controller)
         if len(ctrls) != len(modes):
             raise InputError(f"controller: {len(ctrls)} controllers for {len(modes)} phases")
-        return ctrls
+        return _check_periods(ctrls, rate)
     out: list[TrackingController] = []
     for mode in modes:
         if controller is not None and controller.mechanism.mode.name == mode.name:
@@ -472,7 +472,17 @@ def _controllers(m: Mechanism, modes: Sequence[Mode], split: SplitLike,
                                           ki=controller.ki, dt=controller.dt))
         else:
             out.append(TrackingController(mk, split, dt=1.0 / rate))
-    return out
+    return _check_periods(out, rate)
+
+
+def _check_periods(ctrls: list[TrackingController], rate: float) -> list[TrackingController]:
+    """Refuse a controller whose integral steps by another period than the loop's ``1 / rate``."""
+    for c in ctrls:
+        if any(k != 0.0 for k in c.ki) and not math.isclose(c.dt * rate, 1.0, rel_tol=1e-9):
+            raise InputError(f"the controller's dt = {c.dt:g} s but the loop runs at rate = {rate:g} Hz "
+                             f"(period {1.0 / rate:g} s): its error integral would step by the wrong period; "
+                             f"build it with dt=1/rate")
+    return ctrls
 
 
 @overload

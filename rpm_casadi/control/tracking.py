@@ -57,6 +57,30 @@ def _gains(value: ArrayLike | None, name: str, n: int) -> list[float] | None:
     return [float(v) for v in arr]
 
 
+def _pd_gains(kp: ArrayLike | None, kd: ArrayLike | None, wn: ArrayLike | None,
+              zeta: ArrayLike | None) -> tuple[list[float], list[float]]:
+    """``(kp, kd)`` per coordinate from the gains given, or ``wn``/``zeta`` (see :class:`TrackingController`)."""
+    if wn is not None and (kp is not None or kd is not None):
+        raise InputError("give the gains as kp/kd or as wn/zeta, not both: wn sets kp = wn^2 and kd = 2 zeta wn")
+    if zeta is not None and kp is not None and kd is not None:
+        raise InputError("zeta does not go with both kp and kd (they set the damping themselves)")
+    zeta_ = _gains(DEFAULT_ZETA if zeta is None else zeta, "zeta", 3)
+    kp_, kd_ = _gains(kp, "kp", 3), _gains(kd, "kd", 3)
+    assert zeta_ is not None
+    if kp_ is None and kd_ is None:
+        wn_ = _gains(DEFAULT_WN if wn is None else wn, "wn", 3)
+        assert wn_ is not None
+        return [w * w for w in wn_], [2 * z * w for z, w in zip(zeta_, wn_, strict=True)]
+    if kd_ is None:
+        assert kp_ is not None
+        return kp_, [2 * z * math.sqrt(k) for z, k in zip(zeta_, kp_, strict=True)]
+    if kp_ is None:
+        if any(z == 0 for z in zeta_):
+            raise InputError("kd alone needs zeta > 0 (kp = (kd / (2 zeta))^2); give kp as well")
+        return [(d / (2 * z)) ** 2 for z, d in zip(zeta_, kd_, strict=True)], kd_
+    return kp_, kd_
+
+
 class TrackingController:
     """Computed-torque tracking with the split of a :class:`~rpm_casadi.ForceSplit`.
 
@@ -67,12 +91,15 @@ class TrackingController:
     split : ForceSplit or str, optional
         A closed-form split (``pinv`` default; ``exact`` with ``fmin``/``fmax`` for bounds).
     kp : float or array, shape (3,) [1/s^2]; kd : [1/s]
-        Proportional and derivative gains per coordinate (given: ``wn``/``zeta`` are not used).
+        Proportional and derivative gains per coordinate. Either may be given alone; the other
+        then follows from ``zeta`` (``kd = 2 zeta sqrt(kp)``, ``kp = (kd / (2 zeta))^2``), so the
+        error dynamics ``e'' + kd e' + kp e = 0`` keep the damping ratio ``zeta``.
     ki : float or array, shape (3,) [1/s^3]
         Integral gain (default 0).
     wn : float or array, shape (3,) [rad/s]; zeta : float or array, shape (3,)
         Natural frequency and damping ratio per coordinate (defaults :data:`DEFAULT_WN`,
-        :data:`DEFAULT_ZETA`), for the gains not given.
+        :data:`DEFAULT_ZETA`): ``kp = wn^2``, ``kd = 2 zeta wn``. ``wn`` does not go with ``kp``
+        or ``kd``, nor ``zeta`` with both (each would contradict the other; an InputError).
     dt : float [s]
         Sample period: the step of the error integral (only used with ``ki``).
 
@@ -97,14 +124,8 @@ class TrackingController:
                  wn: ArrayLike | None = None, zeta: ArrayLike | None = None, dt: float = 1e-3) -> None:
         self._ctrl = ForceController(mech, split)
         self.split = self._ctrl.split
-        n = 3
-        wn_ = _gains(DEFAULT_WN if wn is None else wn, "wn", n)
-        zeta_ = _gains(DEFAULT_ZETA if zeta is None else zeta, "zeta", n)
-        assert wn_ is not None and zeta_ is not None
-        kp_, kd_ = _gains(kp, "kp", n), _gains(kd, "kd", n)
-        self.kp = kp_ if kp_ is not None else [w * w for w in wn_]
-        self.kd = kd_ if kd_ is not None else [2 * z * w for z, w in zip(zeta_, wn_, strict=True)]
-        ki_ = _gains(ki, "ki", n)
+        self.kp, self.kd = _pd_gains(kp, kd, wn, zeta)
+        ki_ = _gains(ki, "ki", 3)
         assert ki_ is not None
         self.ki = ki_
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
