@@ -118,17 +118,32 @@ def test_excitation_conditions_better_than_paper_motion(mode):
     assert ex.cond < 0.3 * cond(paper.q, paper.qd, paper.qdd)
 
 
+def _splittable(mech, tr, lo, hi):
+    """Per sample: whether some F with J^T F = tau lies in [lo, hi] (numpy: F = F0 + n lam, n spanning
+    the null space of J^T, and the interval of lam each bound leaves)."""
+    st = mech.state(tr.q, tr.qd, tr.qdd)
+    ok = np.zeros(len(tr.t), dtype=bool)
+    for k in range(len(tr.t)):
+        Jt = st.J[k].T
+        F0 = np.linalg.lstsq(Jt, st.tau[k], rcond=None)[0]
+        n = np.linalg.svd(Jt)[2][-1]
+        with np.errstate(divide="ignore"):
+            a, b = (lo - F0) / n, (hi - F0) / n
+        ok[k] = np.max(np.minimum(a, b)) <= np.min(np.maximum(a, b)) + 1e-9
+    return ok
+
+
 @pytest.mark.slow
 @pytest.mark.xdist_group("excitation")
 def test_excitation_within_force_bounds():
-    """Bounds tighter than the forces of the unbounded excitation (f1 reaches about -2.6 N there)."""
+    """Bounds tighter than the forces of the unbounded excitation (f1 reaches about -2.6 N there):
+    with the exact split, the forces of the result can be split within them at 1 kHz (a numpy
+    null-space check), those of the free excitation cannot."""
     lo, hi = np.array([-2.3, -2.6, -2.6, -0.3]), np.array([-1.5, -1.5, -1.5, 0.6])
-    ex = excitation("1R2T", duration=3.0, harmonics=4, fmin=lo, fmax=hi, samples=40)
-    tr = ex.motion.sample(1000.0)
-    F = rc.Mechanism("1R2T", compiled=False).forces(tr.q, tr.qd, tr.qdd)  # the pinv split, independently
-    assert np.all(F >= lo) and np.all(F <= hi)
-    free = _free_excitation("1R2T").motion.sample(1000.0)
-    assert rc.Mechanism("1R2T", compiled=False).forces(free.q, free.qd, free.qdd)[:, 0].min() < lo[0]
+    ex = excitation("1R2T", duration=3.0, harmonics=4, split=rc.ForceSplit("exact", fmin=lo, fmax=hi), samples=40)
+    mech = rc.Mechanism("1R2T", compiled=False)
+    assert _splittable(mech, ex.motion.sample(1000.0), lo, hi).all()
+    assert not _splittable(mech, _free_excitation("1R2T").motion.sample(1000.0), lo, hi).all()
 
 
 def test_identify_command_with_drives(tmp_path, rng, capsys):

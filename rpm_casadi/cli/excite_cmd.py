@@ -27,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="samples per second (default 1000)")
     p.add_argument("--seed", type=int, default=0, help="seed of the start coefficients (default 0)")
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
-    p.add_argument("--fmin", metavar="V", help="lower force bound: one number or four (N for f1-f3, N m for f4)")
+    p.add_argument("--fmin", metavar="V", help="lower force bound: one number or four (N for f1-f3, N m for "
+                   "f4); the motion's forces can be split within the bounds (the exact split)")
     p.add_argument("--fmax", metavar="V", help="upper force bound: one number or four")
     p.set_defaults(func=run)
 
@@ -39,8 +40,12 @@ def run(args: argparse.Namespace) -> int:
     check_output_paths([("--out", args.out)])
     lo = parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None
     hi = parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None
+    from ..distribution.force_split import ForceSplit
+
+    # The bounds on some split of the forces (exact), as in solve --time-optimal, track and optimize.
+    split = ForceSplit("exact", fmin=lo, fmax=hi) if lo is not None or hi is not None else None
     res = excitation(mode.name, params=load_params(args), duration=duration, harmonics=args.harmonics,
-                     fmin=lo, fmax=hi, seed=args.seed)
+                     split=split, seed=args.seed)
     tr = res.motion.sample(rate)
     write_trajectory_csv(args.out, tr)
     print(f"excitation {mode.name}, {duration:g} s, {args.harmonics} harmonics: condition number "

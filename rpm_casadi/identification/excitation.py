@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..description.modes import Mode
 from ..description.parameters import Parameters
 from ..description.workspace import limit_bounds
+from ..distribution.force_split import ForceSplit, SplitLike, as_split
 from ..errors import InputError, RpmError, SolverError
 from ..io.atomic import atomic_write_text
 from ..io.table import table_text
@@ -135,13 +136,10 @@ def _log_cond(Y: NDArray[np.float64], cols: list[int]) -> float:
     return float(np.log(s[0] / max(s[-1], 1e-300)))
 
 
-def _bounds(v: ArrayLike | None, what: str) -> NDArray[np.float64] | None:
-    if v is None:
-        return None
-    out = np.broadcast_to(np.asarray(v, dtype=float), (4,)).copy()
-    if np.isnan(out).any():
-        raise InputError(f"{what} must be numbers, got {v!r}")
-    return out
+def _bounded(split: SplitLike) -> ForceSplit | None:
+    """The split whose forces are bounded, or None without finite bounds."""
+    sp = as_split(split)
+    return sp if sp.bounded else None
 
 
 def _check_options(mode: str, duration: float, harmonics: int, samples: int) -> None:
@@ -159,10 +157,12 @@ class _Problem:
     """The optimisation of :func:`excitation`: coefficients x -> motion, objective, constraints."""
 
     def __init__(self, m: Mechanism, centre: NDArray[np.float64], *, duration: float, harmonics: int,
-                 samples: int, margin: float, fmin: NDArray[np.float64] | None,
-                 fmax: NDArray[np.float64] | None, cols: list[int]) -> None:
+                 samples: int, margin: float, split: ForceSplit | None, cols: list[int]) -> None:
         self.m, self.centre, self.duration, self.H, self.samples = m, centre, duration, harmonics, samples
-        self.fmin, self.fmax, self.cols = fmin, fmax, cols
+        self.split, self.cols = split, cols
+        lo, hi = (split.lower, split.upper) if split is not None else (np.full(4, -np.inf), np.full(4, np.inf))
+        self.f_lo, self.f_hi = np.isfinite(lo), np.isfinite(hi)
+        self.fmin, self.fmax = lo[self.f_lo], hi[self.f_hi]
         fn = model_functions(m.params, m.mode.name)
         self.limits, self.reach = fn["limits"].map(samples), fn["reach"].map(samples)
         lo, hi = limit_bounds(m.params)
@@ -189,21 +189,18 @@ class _Problem:
         lo_ok, hi_ok = np.isfinite(self.lo), np.isfinite(self.hi)
         out = [((v - self.lo) / self.span)[:, lo_ok].ravel(), ((self.hi - v) / self.span)[:, hi_ok].ravel(),
                (rad / self.m.params.L**2 - 1e-3).ravel()]
-        if self.fmin is not None or self.fmax is not None:
+        if self.split is not None:
             try:
-                F = np.nan_to_num(np.asarray(self.m.forces(q, qd, qdd)), nan=1e6)
-            except RpmError:  # out of reach: the other constraints push back
+                F = np.nan_to_num(np.asarray(self.m.forces(q, qd, qdd, split=self.split)), nan=1e6)
+            except RpmError:  # out of reach or singular: the other constraints push back
                 F = np.full((len(q), 4), 1e6)
-            if self.fmin is not None:
-                out.append(((F - self.fmin) / (np.abs(self.fmin) + 1.0)).ravel())
-            if self.fmax is not None:
-                out.append(((self.fmax - F) / (np.abs(self.fmax) + 1.0)).ravel())
+            out.append(((F[:, self.f_lo] - self.fmin) / (np.abs(self.fmin) + 1.0)).ravel())
+            out.append(((self.fmax - F[:, self.f_hi]) / (np.abs(self.fmax) + 1.0)).ravel())
         return np.concatenate(out)
 
 
 def excitation(mech: MechanismLike, *, duration: float, params: Parameters | None = None, harmonics: int = 5,
-               q0: ArrayLike | None = None,
-               fmin: ArrayLike | None = None, fmax: ArrayLike | None = None, samples: int = 80,
+               q0: ArrayLike | None = None, split: SplitLike = None, samples: int = 80,
                seed: int = 0, maxiter: int = 60, margin: float = 0.02) -> Excitation:
     """A finite-Fourier-series excitation motion that minimises the condition number of the base regressor.
 
@@ -219,8 +216,11 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
         H, the number of harmonics (at least 2).
     q0 : array, shape (n,), optional
         The centre pose [rad, m]; default :data:`DEFAULT_CENTRES`.
-    fmin, fmax : array, shape (4,), optional
-        Force bounds [N, N, N, N m] on the forces of the default (pinv) split.
+    split : ForceSplit, optional
+        With bounds (``fmin``/``fmax`` [N, N, N, N m]): the forces of its method stay within them at
+        the sampled instants (``ForceSplit("exact", ...)``: some split of the forces exists within
+        the bounds; ``"pinv"``: the weighted minimum-norm split does). A method name or none: no
+        force bounds.
     samples : int
         Instants per period at which the condition number and the limits are evaluated.
     seed : int
@@ -246,7 +246,7 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
     rng = np.random.default_rng(seed)
     base = _structural_base(mode, centre, m.params, rng)
     pb = _Problem(m, centre, duration=float(duration), harmonics=harmonics, samples=samples, margin=margin,
-                  fmin=_bounds(fmin, "fmin"), fmax=_bounds(fmax, "fmax"), cols=list(base.independent))
+                  split=_bounded(split), cols=list(base.independent))
     x0 = 0.1 * rng.standard_normal(n * 2 * (harmonics - 1))
     for _ in range(30):  # shrink the start into the limits
         if np.all(pb.constraints(x0) >= 0):
@@ -261,7 +261,7 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
     # Every limit (and force bound) at 1 kHz without the margin: shrink the motion towards q0 until it holds.
     rate = max(1000.0, 4 * samples / duration)
     dense = _Problem(m, centre, duration=float(duration), harmonics=harmonics,
-                     samples=int(round(duration * rate)) + 1, margin=0.0, fmin=pb.fmin, fmax=pb.fmax, cols=pb.cols)
+                     samples=int(round(duration * rate)) + 1, margin=0.0, split=pb.split, cols=pb.cols)
     dense.t = np.linspace(0.0, duration, dense.samples)
     for _ in range(60):
         if np.all(dense.constraints(x) >= 0):
