@@ -122,8 +122,10 @@ def _inputs(mode, rng):
     # Some bounds absent (infinite), for the methods that allow that.
     fmin_inf = np.where(rng.random((N, 4)) < 0.15, -np.inf, fmin)
     fmax_inf = np.where(rng.random((N, 4)) < 0.15, np.inf, fmax)
+    d = _evaluate(FUNCS[f"rpm_ik_{mode.lower()}"], [q])[0]
+    q0 = q + rng.normal(scale=3e-3, size=q.shape)  # the forward kinematics' start: a nearby pose
     return {"q": q, "qd": qd, "qdd": qdd, "w": w, "fmin": fmin, "fmax": fmax,
-            "fmin_inf": fmin_inf, "fmax_inf": fmax_inf}
+            "fmin_inf": fmin_inf, "fmax_inf": fmax_inf, "d": d, "q0": q0}
 
 
 def _args(name, data):
@@ -354,7 +356,8 @@ def test_out_of_reach_gives_nan_everywhere(lib, mode):
     assert len(q) == 100
     n = len(q)
     data = {"q": q, "qd": rng.normal(size=(n, 3)), "qdd": rng.normal(size=(n, 3)), "w": np.ones((n, 4)),
-            "fmin": -np.full((n, 4), 50.0), "fmax": np.full((n, 4), 50.0)}
+            "fmin": -np.full((n, 4), 50.0), "fmax": np.full((n, 4), 50.0),
+            "q0": q, "d": np.tile(actuators(q4_of(mode, [0.0, 0.0, 0.25]), P.a, P.L), (n, 1))}  # fk from q
     for spec in EXPORT_SPECS:
         name = spec.name(mode)
         for i, o in enumerate(_evaluate(ca.external(name, lib), [data[k] for k, *_ in spec.inputs])):

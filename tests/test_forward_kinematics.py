@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import rpm_casadi as rc
+from reference import actuators, q4_of
 from rpm_casadi import ConvergenceError, InputError, Mechanism, RpmError, WorkspaceError
 from rpm_casadi.model import forward_kinematics
 
@@ -60,6 +61,41 @@ def test_fk_along_the_paper_motion():
         m = Mechanism(mode)
         q = paper_motion(mode).sample(100).q
         assert np.max(np.abs(m.fk(m.ik(q)) - q)) < 1e-10
+
+
+@pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
+def test_exported_fk_in_a_real_time_loop(mode, rng):
+    """rpm_fk_<m> (the C package's forward kinematics, here its SX graph) along the fast paper motion
+    at 1 kHz, each call started from the previous sample's result, as a loop reading encoders would:
+    the poses to 1e-10 with a residual below 1e-12; d moved off every pose (the left null space of J)
+    shows as that residual; from starts far away the residual is honest: d(q) of the result (numpy
+    IK of the package's reference) is within it of d, or it is NaN or inf (not the paper's assembly)."""
+    from rpm_casadi import paper_motion
+    from rpm_casadi.codegen.functions import export_functions
+    from rpm_casadi.description import DEFAULT_PARAMETERS
+
+    fk = next(f for f in export_functions(DEFAULT_PARAMETERS) if f.name() == f"rpm_fk_{mode.lower()}")
+    m = Mechanism(mode)
+    q = paper_motion(mode, duration=0.5).sample(1000.0).q
+    d = m.ik(q)
+    prev, worst, worst_res = q[0] + 2e-3, 0.0, 0.0
+    for k in range(len(q)):
+        qk, res = (np.asarray(v).ravel() for v in fk(d[k], prev))
+        worst, worst_res, prev = max(worst, np.max(np.abs(qk - q[k]))), max(worst_res, float(res[0])), qk
+    assert worst < 1e-10 and worst_res < 1e-12
+    U = np.linalg.svd(m.jacobian(q[100]))[0]
+    _, res = fk(d[100] + 1e-4 * U[:, 3], q[100])
+    assert abs(float(res) - 1e-4 * np.max(np.abs(U[:, 3]))) < 1e-9
+    far = q[::10] + rng.normal(scale=0.1, size=q[::10].shape)
+    qs, res = (np.asarray(v).T for v in fk.map(len(far))(d[::10].T, far.T))
+    res = res.ravel()
+    found = np.isfinite(res)
+    assert 0 < found.sum() < len(res)
+    dq = np.array([actuators(q4_of(mode, qk), DEFAULT_PARAMETERS.a, DEFAULT_PARAMETERS.L)
+                   for qk in qs[found]]) - d[::10][found]
+    dq[:, 3] = np.angle(np.exp(1j * dq[:, 3]))
+    assert np.all(np.max(np.abs(dq), axis=1) <= res[found] + 1e-12)
+    assert np.all(np.abs(qs[found][:, 0]) < np.pi / 2) and np.all(qs[found][:, 2] > 0)
 
 
 def test_inconsistent_d_names_the_residual():

@@ -89,7 +89,8 @@ def test_parametric_exports_equal_baked(rng):
     for f in parametric_export_functions():
         if not f.name().endswith("1r2t"):
             continue
-        args = {"q": q[0], "qd": qd[0], "qdd": qdd[0], "w": w, "fmin": lo, "fmax": hi}
+        d = np.asarray(baked["rpm_ik_1r2t"](q[0])).ravel()
+        args = {"q": q[0], "qd": qd[0], "qdd": qdd[0], "w": w, "fmin": lo, "fmax": hi, "d": d, "q0": q[0] + 2e-3}
         ins = [args[n] for n in f.name_in()[:-1]]
         for a, b in zip(f.call([*ins, parameter_vector(P)]), baked[f.name()].call(ins), strict=True):
             assert rel_err(a, b) < 1e-12, f.name()

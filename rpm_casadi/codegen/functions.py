@@ -13,10 +13,25 @@ function                               inputs                                   
 ``rpm_forces_zero_reaction_<m>``       q[3], qd[3], qdd[3]                                     f[4], tau[3]
 ``rpm_forces_max_margin_<m>``          q[3], qd[3], qdd[3], w[4], fmin[4], fmax[4]             f[4], feasible[1]
 ``rpm_forces_min_max_<m>``             q[3], qd[3], qdd[3], w[4], fmin[4], fmax[4]             f[4], feasible[1]
+``rpm_fk_<m>``                         d[4], q0[3]                                             q[3], residual[1]
 =====================================  =====================================================  =========================
 
 Out of reach (a square root of Eq. 6 negative) every output is NaN; at a singular
 pose the forces are not finite (NaN or inf). No other output is NaN.
+
+``rpm_fk_<m>`` is the forward kinematics for a real-time loop that reads the actuators'
+encoders: :data:`FK_STEPS` Gauss-Newton steps ``q <- q - (J^T J)^-1 J^T (d(q) - d)`` (four
+equations, three unknowns; the angle entry wrapped) from ``q0``, a nearby pose such as the
+previous sample's, with no line search, so its time is fixed; the angles come back wrapped
+to (-pi, pi]. ``residual`` is
+``max |d(q) - d|`` [m or rad] at the result: the step converges quadratically from a guess
+within about 10 mm and 0.01 rad, and a residual above the caller's tolerance means the guess
+was too far or ``d`` is no pose of the mode: NaN when an iterate left the reach, inf when the
+result is of another assembly than the paper's (platform below the base, or an angle beyond
+pi/2). A start far away may also land on another pose with the same ``d`` (the forward
+kinematics of a parallel mechanism has several solutions); the nearest one is the previous
+sample's.
+:meth:`rpm_casadi.Mechanism.fk` is the robust version (line search, every check).
 """
 
 from __future__ import annotations
@@ -33,7 +48,11 @@ from ..distribution.methods import CLOSED_FORM_METHODS
 from ..distribution.split import method_sx
 from ..model.dynamics import Symbolic, symbolic_model
 
-__all__ = ["ExportSpec", "EXPORT_SPECS", "export_functions", "export_functions_of", "export_function_names"]
+__all__ = ["ExportSpec", "EXPORT_SPECS", "FK_STEPS", "export_functions", "export_functions_of",
+           "export_function_names"]
+
+#: Gauss-Newton steps of the exported forward kinematics ``rpm_fk_<m>``.
+FK_STEPS = 6
 
 
 @dataclass(frozen=True)
@@ -58,6 +77,9 @@ _FMAX = ("fmax", (4, 1), "N, N, N, N m", "upper force bounds (may be HUGE_VAL)")
 _F = ("f", (4, 1), "N, N, N, N m", "actuator forces, positive along increasing d_i")
 _TAU = ("tau", (3, 1), "N m / N", "generalised forces in the mode's coordinates")
 _FEAS = ("feasible", (1, 1), "-", "1.0 if f is within the bounds, else 0.0 (then f violates them least)")
+_D = ("d", (4, 1), "m, m, m, rad", "actuator values d1-d4 (measured)")
+_Q0 = ("q0", (3, 1), "rad, m", "start pose of the iteration: a nearby pose, e.g. the previous sample's")
+_RES = ("residual", (1, 1), "m or rad", "max |d(q) - d| at the result (check it against a tolerance)")
 
 EXPORT_SPECS = (
     ExportSpec("rpm_ik", (_Q,), (("d", (4, 1), "m, m, m, rad", "actuator values d1-d4"),),
@@ -75,6 +97,8 @@ EXPORT_SPECS = (
                "max-margin split: largest smallest distance to the bounds, relative to each range"),
     ExportSpec("rpm_forces_min_max", (_Q, _QD, _QDD, _W, _FMIN, _FMAX), (_F, _FEAS),
                "min-max split: min max_i w_i |f_i| within the bounds"),
+    ExportSpec("rpm_fk", (_D, _Q0), (("q", (3, 1), "rad, m", "the pose whose actuator values are d"), _RES),
+               f"forward kinematics: {FK_STEPS} Gauss-Newton steps from q0 (no line search; check residual)"),
 )
 
 #: Exported base name -> distribution method.
@@ -102,6 +126,11 @@ def export_functions_of(s: Symbolic) -> list[ca.Function]:
     extra = [s.p] if s.p.numel() else []
     reach_ok = ca.mmin(s.radicands) >= 0
     for spec in EXPORT_SPECS:
+        if spec.base == "rpm_fk":
+            d, q0 = ca.SX.sym("d", 4), ca.SX.sym("q0", s.q.numel())
+            out.append(ca.Function(spec.name(mode), [d, q0, *extra], _fk_steps(s, d, q0, extra),
+                                   ["d", "q0"] + ["p"] * len(extra), ["q", "residual"]))
+            continue
         ins = [syms[name] for name, *_ in spec.inputs]
         if spec.base == "rpm_ik":
             outs = [s.d]
@@ -121,3 +150,28 @@ def export_functions_of(s: Symbolic) -> list[ca.Function]:
         out.append(ca.Function(spec.name(mode), ins + extra, ca.cse(outs),
                                [n for n, *_ in spec.inputs] + ["p"] * len(extra), [n for n, *_ in spec.outputs]))
     return out
+
+
+def _fk_steps(s: Symbolic, d: ca.SX, q0: ca.SX, extra: list[ca.SX]) -> list[ca.SX]:
+    """``[q, residual]`` after :data:`FK_STEPS` Gauss-Newton steps on ``d(q) = d`` from ``q0``."""
+    dj = ca.Function("fk_dj", [s.q, *extra], [s.d, s.J])
+
+    def residual(q: ca.SX) -> tuple[ca.SX, ca.SX]:
+        dq, J = dj(q, *extra)
+        e = dq - d
+        return ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3]))), J
+
+    q = q0
+    for _ in range(FK_STEPS):
+        r, J = residual(q)
+        q = q - ca.solve(ca.mtimes(J.T, J), ca.mtimes(J.T, r))
+    # The angles wrapped to (-pi, pi]: d(q) is 2 pi periodic in them, so a start a turn away lands a turn away.
+    q = ca.vertcat(*(ca.atan2(ca.sin(q[i]), ca.cos(q[i])) if c in ("theta", "phi") else q[i]
+                     for i, c in enumerate(s.mode.coordinates)))
+    r, _ = residual(q)
+    # The paper's assembly only (platform above the base, not flipped), as Mechanism.fk: else residual inf.
+    angles = [q[i] for i, c in enumerate(s.mode.coordinates) if c in ("theta", "phi")]
+    paper = ca.logic_and(q[s.mode.coordinates.index("z")] > 0, ca.mmax(ca.fabs(ca.vertcat(*angles))) < ca.pi / 2)
+    res = ca.mmax(ca.fabs(r))
+    res = ca.if_else(paper, res, ca.inf + res)  # inf + NaN: NaN stays NaN (out of reach)
+    return [ca.densify(o) for o in ca.cse([q, res])]
