@@ -70,6 +70,29 @@ def test_identify_command(tmp_path, rng, capsys):
     np.testing.assert_allclose(inertial_vector(fitted), res.pi, rtol=1e-9, atol=1e-12)
 
 
+def test_encoder_file_gives_the_poses_by_forward_kinematics(tmp_path, rng, capsys):
+    """A file of t, d1..d4 (a machine's encoders) and f1..f4: the poses are those of the motion
+    (1e-9), the fit equals the fit of the same file with poses, the command takes it, and a line whose
+    d is out of reach is named."""
+    poses, _ = _measured_csv(tmp_path, "held", (0.08, 0.04, 0.015), (2.3, 5.1, 3.7), rng, rates=False, N=400)
+    cols = read_forces_csv(poses)
+    names = ["t", "d1", "d2", "d3", "d4", "f1", "f2", "f3", "f4"]
+    enc = tmp_path / "encoders.csv"
+    enc.write_text(table_text(names, [cols[h] for h in names]))
+    a, b = read_measurement(poses, mode="1R2T"), read_measurement(enc, mode="1R2T")
+    assert np.max(np.abs(a.q - b.q)) < 1e-9 and np.max(np.abs(a.qdd - b.qdd)) < 1e-4
+    ra, rb = identify("1R2T", a, compiled=False), identify("1R2T", b, compiled=False)
+    np.testing.assert_allclose(rb.pi, ra.pi, rtol=1e-5, atol=1e-8)
+    assert main(["identify", str(enc), "--mode", "1R2T", "--out", str(tmp_path / "e.toml")]) == 0
+    with pytest.raises(rc.InputError, match="need the mode"):
+        read_measurement(enc)
+    far = {h: cols[h].copy() for h in names}
+    far["d3"][7] += 1.0
+    (tmp_path / "far.csv").write_text(table_text(names, [far[h] for h in names]))
+    with pytest.raises(rc.RpmError, match="far.csv, line 9"):
+        read_measurement(tmp_path / "far.csv", mode="1R2T")
+
+
 def test_identify_command_errors(tmp_path, capsys):
     bad = tmp_path / "bad.csv"
     bad.write_text("t,theta,x,z\n0,0,0,0.24\n1,0,0,0.24\n")

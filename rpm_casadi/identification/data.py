@@ -3,7 +3,10 @@
 A :class:`Measurement` comes from arrays (:func:`measurement`) or from a CSV in the format of
 ``rpm-casadi solve`` (:func:`read_measurement`): ``t``, the mode's pose columns (a ``mode``
 column optional), the rate columns ``d<name>``, ``dd<name>`` optional, and the measured
-``f1..f4`` [N, N, N, N m]. Missing rates are the derivatives of a smoothing spline of each pose
+``f1..f4`` [N, N, N, N m]. A file of a real machine's encoders may give the actuator values
+``d1..d4`` [m, m, m, rad] instead of the pose columns: the poses are then their forward
+kinematics (:meth:`~rpm_casadi.Mechanism.fk` with the prior parameters; such a file needs the
+mode, from ``mode=`` or a ``mode`` column). Missing rates are the derivatives of a smoothing spline of each pose
 coordinate (:func:`scipy.interpolate.make_smoothing_spline`, its smoothing chosen by generalised
 cross-validation), so that noisy poses do not give noisy accelerations. That spline is natural (its
 second derivative vanishes at both ends), so its accelerations are wrong near the ends: the
@@ -20,16 +23,20 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import make_smoothing_spline
 
 from ..description.modes import OPERATION_MODES, Mode, get_mode
+from ..description.parameters import Parameters
 from ..drives import Drives
-from ..errors import InputError
+from ..errors import InputError, RpmError, WorkspaceError
 from ..io.motion_csv import read_motion_csv
 from ..io.table import read_table
+from ..mechanism.mechanism import Mechanism
 
-__all__ = ["FORCE_COLUMNS", "SPLINE_EDGE", "Measurement", "measurement", "read_measurement", "spline_rates",
-           "torque_forces"]
+__all__ = ["ACTUATOR_COLUMNS", "FORCE_COLUMNS", "SPLINE_EDGE", "Measurement", "measurement", "read_measurement",
+           "spline_rates", "torque_forces"]
 
 #: The measured force columns of a data file.
 FORCE_COLUMNS = ("f1", "f2", "f3", "f4")
+#: The actuator-value (encoder) columns a data file may give instead of the poses [m, m, m, rad].
+ACTUATOR_COLUMNS = ("d1", "d2", "d3", "d4")
 #: Share of the samples dropped at each end when the rates come from the smoothing spline (at least 3).
 SPLINE_EDGE = 0.03
 
@@ -144,30 +151,68 @@ def _measured_torques(cols: dict[str, NDArray[np.float64]], rows: NDArray[np.int
     return None
 
 
-def read_measurement(path: str | os.PathLike, *, mode: str | None = None,
-                     drives: Drives | None = None) -> Measurement:
+def read_measurement(path: str | os.PathLike, *, mode: str | None = None, drives: Drives | None = None,
+                     params: Parameters | None = None) -> Measurement:
     """A measured motion from a CSV in the format of ``rpm-casadi solve`` (see the module text).
 
     With ``drives``, a file without ``f1..f4`` may give the motor torques ``tm1..tm4`` [N m] or the
     currents ``i1..i4`` [A]: :attr:`Measurement.tm` holds them, and :attr:`Measurement.F` the
     forces they stand for (:func:`torque_forces`; friction included, for identification to fit).
+    A file with ``t`` and the actuator values ``d1..d4`` but no pose columns gives the poses by the
+    forward kinematics of ``params`` (default the paper's), the rates by the smoothing spline.
 
-    Raises InputError naming the file for a missing force column or a bad value.
+    Raises InputError naming the file for a missing force column or a bad value; an actuator
+    sample that no pose of the mode produces is named with its line.
     """
     name = os.fspath(path)
     modes = {k: get_mode(k).coordinates for k in OPERATION_MODES}
-    table = read_motion_csv(path, modes, mode=mode, timed=True, option="identify")
     cols = read_table(path)
+    if all(c in cols for c in ACTUATOR_COLUMNS) and not any(all(c in cols for c in co) for co in modes.values()):
+        return _encoder_measurement(name, cols, mode, drives, params)
+    table = read_motion_csv(path, modes, mode=mode, timed=True, option="identify")
+    rows = np.asarray(table.lines, dtype=int) - 2  # line 1 is the header
+    F, tm = _measured_forces(cols, rows, drives, name)
+    assert table.t is not None
+    return measurement(table.mode, table.t, table.q, F=F, qd=table.qd, qdd=table.qdd, source=name, tm=tm)
+
+
+def _measured_forces(cols: dict[str, NDArray[np.float64]], rows: NDArray[np.int_], drives: Drives | None,
+                     name: str) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """``(F, tm)`` of the file's rows: the forces f1..f4, or zeros and the motor torques (with drives)."""
     missing = [c for c in FORCE_COLUMNS if c not in cols]
-    rows0 = np.asarray(table.lines, dtype=int) - 2
-    tm = _measured_torques(cols, rows0, drives, name) if missing else None
+    tm = _measured_torques(cols, rows, drives, name) if missing else None
     if tm is not None:
-        assert table.t is not None
-        return measurement(table.mode, table.t, table.q, F=np.zeros_like(tm), qd=table.qd, qdd=table.qdd,
-                           source=name, tm=tm)
+        return np.zeros_like(tm), tm
     if missing:
         raise InputError(f"{name}: no measured force column {', '.join(missing)} (expected {', '.join(FORCE_COLUMNS)})")
-    rows = np.asarray(table.lines, dtype=int) - 2  # line 1 is the header
-    F = np.column_stack([cols[c][rows] for c in FORCE_COLUMNS])
-    assert table.t is not None
-    return measurement(table.mode, table.t, table.q, F=F, qd=table.qd, qdd=table.qdd, source=name)
+    return np.column_stack([cols[c][rows] for c in FORCE_COLUMNS]), None
+
+
+def _encoder_measurement(name: str, cols: dict[str, NDArray[np.float64]], mode: str | None, drives: Drives | None,
+                         params: Parameters | None) -> Measurement:
+    """A measurement from ``t`` and the actuator values d1..d4: the poses by forward kinematics."""
+    modes_in_file = sorted(set(cols["mode"].tolist())) if "mode" in cols else []
+    if mode is None and len(modes_in_file) != 1:
+        raise InputError(f"{name}: actuator values d1..d4 without pose columns need the mode: give --mode "
+                         "(mode=) or a mode column naming one mode")
+    m = get_mode(mode if mode is not None else modes_in_file[0])
+    if modes_in_file and [get_mode(k).name for k in modes_in_file] != [m.name]:
+        raise InputError(f"{name}: the mode column names {', '.join(modes_in_file)}, expected {m.name}")
+    if "t" not in cols:
+        raise InputError(f"{name}: no time column t")
+    rows = np.arange(len(cols["t"]))
+    D = np.column_stack([cols[c] for c in ACTUATOR_COLUMNS])
+    if not np.isfinite(D).all():
+        raise InputError(f"{name}: the actuator values d1..d4 must be finite")
+    try:
+        q = Mechanism(m, params=params, compiled=False).fk(D)
+    except WorkspaceError as exc:
+        where = f", line {exc.index + 2}" if exc.index is not None else ""
+        raise exc.reworded(f"{name}{where}: the actuator values are no pose of {m.name}: {exc}",
+                           index=exc.index) from None
+    except RpmError as exc:  # did not converge, or singular: the message names the sample
+        k = getattr(exc, "index", None)
+        where = f", line {k + 2}" if isinstance(k, int) else ""
+        raise InputError(f"{name}{where}: the actuator values are no pose of {m.name}: {exc}") from exc
+    F, tm = _measured_forces(cols, rows, drives, name)
+    return measurement(m, cols["t"], q, F=F, source=name, tm=tm)
