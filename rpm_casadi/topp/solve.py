@@ -29,7 +29,7 @@ from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
 from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
-from .dynamics import PathDynamics, path_dynamics, path_mechanism
+from .dynamics import PathDynamics, path_mechanism
 from .kernel import solve_force, solve_stages
 from .reachability import (
     StageRows,
@@ -39,6 +39,7 @@ from .reachability import (
     stage_rows,
     static_bounds,
 )
+from .rows import path_rows
 
 __all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "END_TOL", "EndSpeedError", "MAX_GRID", "MIN_GRID", "RetimeData",
            "TimeOptimalMotion", "check_grid", "check_speed", "time_optimal"]
@@ -799,13 +800,12 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     ds = np.diff(s)
     K = len(ds)
 
-    dyn = path_dynamics(path, mech, s)
     t1 = time.perf_counter()
     force = ForceConstraint(plan.lower, plan.upper)
-    rows = force.rows(dyn)
+    dyn, rows = path_rows(path, mech, s, force)
     general = [c.rows(dyn, mech) for c in cons]
     problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap, compiled=mech.compiled)
-    t_rows = time.perf_counter() - t1
+    t_rows = time.perf_counter() - t1 - dyn.eval_time  # the fused evaluation counts as dynamics
     _check_rest(problem, cons, general, 0.0, dyn, mech)
     if x_start or x_end:
         _check_mvc(problem, v0, v1, dyn, mech)

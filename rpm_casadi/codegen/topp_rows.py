@@ -1,0 +1,67 @@
+"""The time-optimal rows Function of a mode, compiled once into the cache, and a lean runner over a batch.
+
+:func:`rpm_casadi.topp.rows.rows_function` builds the graph (one sample: the path dynamics, the
+Jacobian, the screen and the 12 facet rows); :func:`rows_runner` compiles it with the C loop of
+:mod:`.loop` appended, through the project's one compile-and-cache path
+(:func:`~rpm_casadi.codegen.core.compiled_library`: lock, digest, recovery, fallback), keyed by the
+serialized graph, and returns a :class:`RowsRunner`: one :mod:`ctypes` call a batch, with the
+pointer and step arrays made once and the outputs written into one block of memory.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from .core import compiled_library
+from .loop import LOOP_SOURCE, BatchLoop
+from .source import c_source_of
+
+__all__ = ["RowsRunner", "rows_runner"]
+
+
+class RowsRunner(BatchLoop):
+    """Runs a one-sample Function over n samples in one C call (``rpm_batch_loop``).
+
+    ``shared`` lists the inputs every sample shares (given once); the others are (n, size) arrays,
+    C-contiguous, sample after sample. :meth:`run` returns the outputs as (n, size) C-contiguous
+    views of one block, or None when the generated code reports a failure.
+    """
+
+    def __init__(self, path: str, name: str, fn: ca.Function, shared: tuple[int, ...]) -> None:
+        super().__init__(path, name, fn)
+        self._in_step = (ctypes.c_long * self.n_in)(*[0 if i in shared else s for i, s in enumerate(self.in_size)])
+        self._out_step = (ctypes.c_long * self.n_out)(*self.out_size)
+        self._offsets = np.concatenate([[0], np.cumsum(self.out_size)]).tolist()
+        self._width = int(self._offsets[-1])
+        self._ptrs = ctypes.c_void_p * self.n_in, ctypes.c_void_p * self.n_out
+
+    def run(self, n: int, ins: list[NDArray[np.float64]]) -> list[NDArray[np.float64]] | None:
+        block = np.empty(n * self._width)
+        off, size = self._offsets, self.out_size
+        outs = [block[n * off[i]:n * off[i + 1]].reshape(n, size[i]) for i in range(self.n_out)]
+        in_ptr = self._ptrs[0](*[a.ctypes.data for a in ins])
+        out_ptr = self._ptrs[1](*[n * off[i] * 8 + block.ctypes.data for i in range(self.n_out)])
+        iw, w = np.empty(self.sz_iw, dtype=np.int64), np.empty(self.sz_w)  # per call: ctypes releases the GIL
+        status = self._loop(self._f, ctypes.c_long(n), self.n_in, self.n_out, in_ptr, self._in_step, out_ptr,
+                            self._out_step, ctypes.c_void_p(iw.ctypes.data), ctypes.c_void_p(w.ctypes.data))
+        return None if status else outs
+
+
+@functools.lru_cache(maxsize=16)
+def rows_runner(fn: ca.Function, shared: tuple[int, ...]) -> RowsRunner | None:
+    """``fn`` compiled once into the cache (library ``rpm_topp_*``) and its runner; None without a compiler or a
+    usable cache (after one logged warning, as every compiled core)."""
+    key = hashlib.sha256(fn.serialize().encode()).hexdigest()
+    lib = compiled_library("topp", key, lambda: c_source_of([fn])[0] + LOOP_SOURCE, [fn.name()])
+    if lib is None:
+        return None
+    try:
+        return RowsRunner(lib.path, fn.name(), fn, shared)
+    except (OSError, AttributeError, ValueError):
+        return None
