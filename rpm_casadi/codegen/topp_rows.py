@@ -37,20 +37,24 @@ class RowsRunner(BatchLoop):
         super().__init__(path, name, fn)
         self._in_step = (ctypes.c_long * self.n_in)(*[0 if i in shared else s for i, s in enumerate(self.in_size)])
         self._out_step = (ctypes.c_long * self.n_out)(*self.out_size)
-        self._offsets = np.concatenate([[0], np.cumsum(self.out_size)]).tolist()
-        self._width = int(self._offsets[-1])
-        self._ptrs = ctypes.c_void_p * self.n_in, ctypes.c_void_p * self.n_out
+        offsets = np.concatenate([[0], np.cumsum(self.out_size)]).astype(np.int64)
+        self._slices = [(int(a), int(b), int(b - a)) for a, b in zip(offsets[:-1], offsets[1:], strict=True)]
+        self._out_bytes = 8 * offsets[:-1]  # where each output's block starts, per sample [bytes]
+        self._width = int(offsets[-1])
+        self._in_ptrs = ctypes.c_void_p * self.n_in
+        P = ctypes.c_void_p
+        self._loop.argtypes = [P, ctypes.c_long, ctypes.c_int, ctypes.c_int, P, P, P, P, P, P]
 
     def run(self, n: int, ins: list[NDArray[np.float64]]) -> list[NDArray[np.float64]] | None:
         block = np.empty(n * self._width)
-        off, size = self._offsets, self.out_size
-        outs = [block[n * off[i]:n * off[i + 1]].reshape(n, size[i]) for i in range(self.n_out)]
-        in_ptr = self._ptrs[0](*[a.ctypes.data for a in ins])
-        out_ptr = self._ptrs[1](*[n * off[i] * 8 + block.ctypes.data for i in range(self.n_out)])
+        address = block.ctypes.data
+        out_ptr = self._out_bytes * n + address  # int64 addresses of the outputs' blocks
         iw, w = np.empty(self.sz_iw, dtype=np.int64), np.empty(self.sz_w)  # per call: ctypes releases the GIL
-        status = self._loop(self._f, ctypes.c_long(n), self.n_in, self.n_out, in_ptr, self._in_step, out_ptr,
-                            self._out_step, ctypes.c_void_p(iw.ctypes.data), ctypes.c_void_p(w.ctypes.data))
-        return None if status else outs
+        status = self._loop(self._f, n, self.n_in, self.n_out, self._in_ptrs(*[a.ctypes.data for a in ins]),
+                            self._in_step, out_ptr.ctypes.data, self._out_step, iw.ctypes.data, w.ctypes.data)
+        if status:
+            return None
+        return [block[n * a:n * b].reshape(n, k) for a, b, k in self._slices]
 
 
 @functools.lru_cache(maxsize=16)

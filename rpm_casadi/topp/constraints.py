@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..distribution.force_split import check_reserve
+from ..distribution.force_split import ForceSplit, check_reserve
 from ..distribution.zonotope import PAIRS, facet_normals, finite_bounds
 from ..errors import InputError
 from ..mechanism import Mechanism
@@ -300,6 +300,10 @@ class ForceRows:
     ``alpha = A_j . a``, ``beta = A_j . b``, ``gamma = A_j . c_Z + (1 - shrink) h_j - A_j . c``,
     where c_Z is the zonotope's centre and ``h_j = sum_i |A_j . g_i| / 2`` its half-width
     along A_j. Rows j and j + 6 are opposite facets.
+
+    ``gamma0`` (K + 1, 12) and ``margin0`` (K + 1,), optional, are :meth:`gamma` and
+    :meth:`static_margin` at shrink 0 when already computed with the rows (the fused evaluation
+    of :func:`~rpm_casadi.topp.rows.path_rows`); they are returned as they are (do not modify them).
     """
 
     A: Array
@@ -308,13 +312,19 @@ class ForceRows:
     centre: Array
     half_width: Array
     static: Array
+    gamma0: Array | None = None
+    margin0: Array | None = None
 
     def gamma(self, shrink: float = 0.0) -> Array:
         """Right-hand sides with every force range shrunk about its centre by ``shrink`` (fraction)."""
+        if shrink == 0.0 and self.gamma0 is not None:
+            return self.gamma0
         return self.centre + (1.0 - shrink) * self.half_width - self.static
 
     def static_margin(self, shrink: float = 0.0) -> Array:
         """Facet margin of the static load ``c = G`` at each gridpoint, relative to the zonotope's size (K + 1,)."""
+        if shrink == 0.0 and self.margin0 is not None:
+            return self.margin0
         size = np.maximum(self.half_width.max(axis=1), 1e-300)
         return self.gamma(shrink).min(axis=1) / size
 
@@ -332,6 +342,16 @@ class ForceConstraint:
 
     def __init__(self, fmin: ArrayLike, fmax: ArrayLike) -> None:
         self.fmin, self.fmax = finite_bounds(fmin, fmax)
+
+    @classmethod
+    def of_split(cls, split: ForceSplit) -> ForceConstraint:
+        """The constraint of a ForceSplit's bounds (``split.lower``, ``split.upper``), which the split has
+        validated already; InputError unless they are finite (:attr:`ForceSplit.finite`)."""
+        if not split.finite:
+            return cls(split.lower, split.upper)  # raises the bounds' error
+        out = object.__new__(cls)
+        out.fmin, out.fmax = split.lower, split.upper
+        return out
 
     def __repr__(self) -> str:
         return f"ForceConstraint(fmin={self.fmin.tolist()}, fmax={self.fmax.tolist()})"

@@ -49,7 +49,8 @@ __all__ = ["ROWS_OUTPUTS", "path_rows", "rows_function"]
 
 #: (name, size) of the rows Function's outputs, in order (matrices row-major: J (4, 3), A (12, 3)).
 ROWS_OUTPUTS = (("a", 3), ("b", 3), ("c", 3), ("J", 12), ("alpha", 12), ("beta", 12), ("centre", 12),
-                ("half_width", 12), ("static", 12), ("A", 36), ("ok", 1), ("regular", 1))
+                ("half_width", 12), ("static", 12), ("A", 36), ("gamma", 12), ("margin", 1), ("ok", 1),
+                ("regular", 1))
 #: The inputs every sample shares: fmin, fmax.
 _SHARED = (3, 4)
 
@@ -96,10 +97,13 @@ def rows_function(params: Parameters, mode: str) -> ca.Function:
         return ca.vertcat(v, -v)
 
     hv = ca.vertcat(*h)
+    centre, half_width, static = both(3), ca.vertcat(hv, hv), both(2)
+    gamma = centre + half_width - static  # ForceRows.gamma(0), in its order of operations
+    margin = ca.mmin(gamma) / ca.fmax(ca.mmax(hv), 1e-300)  # ForceRows.static_margin(0)
     A = ca.vertcat(*nrm, *(-n for n in nrm))
-    outs = [a, b, c, ca.vec(J.T), both(0), both(1), both(3), ca.vertcat(hv, hv), both(2), A, ok, regular]
+    outs = [a, b, c, ca.vec(J.T), both(0), both(1), centre, half_width, static, A, gamma, margin, ok, regular]
     return ca.Function(f"rpm_topp_rows_{mode.lower()}", [q, dq, ddq, lo, hi], outs,
-                       ["q", "dq", "ddq", "fmin", "fmax"], [n for n, _ in ROWS_OUTPUTS])
+                       ["q", "dq", "ddq", "fmin", "fmax"], [n for n, _ in ROWS_OUTPUTS], {"cse": True})
 
 
 def _evaluate(mech: Mechanism, q: NDArray, dq: NDArray, ddq: NDArray, lo: NDArray,
@@ -125,18 +129,20 @@ def path_rows(path: Path, mech: Mechanism, s: NDArray, force: ForceConstraint) -
     t0 = time.perf_counter()
     q, dq, ddq = path.derivatives(s)
     out = None if mech.dof != 3 else _evaluate(mech, q, dq, ddq, force.fmin, force.fmax)
-    if out is None or not out[10].all():
+    if out is None or not out[12].all():
         dyn = path_dynamics(path, mech, s)  # the generic path decides (and raises its error)
         return dyn, force.rows(dyn)
-    a, b, c, J, alpha, beta, centre, h, static, A, _, regular = out
+    a, b, c, J, alpha, beta, centre, h, static, A, gamma, margin, _, regular = out
     n = len(s)
     dyn = PathDynamics(s=s, q=q, dq=dq, ddq=ddq, a=a, b=b, c=c, J=J.reshape(n, 4, 3),
                        eval_time=time.perf_counter() - t0)
-    rows = ForceRows(A=A.reshape(n, 12, 3), alpha=alpha, beta=beta, centre=centre, half_width=h, static=static)
+    rows = ForceRows(A=A.reshape(n, 12, 3), alpha=alpha, beta=beta, centre=centre, half_width=h, static=static,
+                     gamma0=gamma, margin0=margin[:, 0])
     odd = np.flatnonzero(regular[:, 0] == 0)
     if odd.size:  # degenerate facets: the numpy rows of those samples
         sub = force.rows(PathDynamics(s=s[odd], q=q[odd], dq=dq[odd], ddq=ddq[odd], a=a[odd], b=b[odd], c=c[odd],
                                       J=dyn.J[odd], eval_time=0.0))
         for f in ("A", "alpha", "beta", "centre", "half_width", "static"):
             getattr(rows, f)[odd] = getattr(sub, f)
+        gamma[odd], margin[odd, 0] = sub.gamma(0.0), sub.static_margin(0.0)
     return dyn, rows

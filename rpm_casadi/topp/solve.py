@@ -389,6 +389,10 @@ class _Problem:
     def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, *, scheme: str, x_cap: float,
                  compiled: bool | None = None) -> None:
         self.force, self.ds, self.scheme, self.x_cap, self.compiled = force, ds, scheme, x_cap, compiled
+        if not general:  # the force rows alone: no bound on x alone, no other rows
+            z = np.zeros((len(ds) + 1, 0))
+            self.pure, self.x_bound, self.general = np.zeros(0, dtype=bool), np.full(len(ds) + 1, np.inf), (z, z, z)
+            return
         a, b, c = _stack(general, len(ds) + 1)
         self.pure = np.all(a == 0, axis=0)
         self.x_bound, self.general = self._split(a, b, c)
@@ -801,7 +805,7 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     K = len(ds)
 
     t1 = time.perf_counter()
-    force = ForceConstraint(plan.lower, plan.upper)
+    force = ForceConstraint.of_split(plan)
     dyn, rows = path_rows(path, mech, s, force)
     general = [c.rows(dyn, mech) for c in cons]
     problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap, compiled=mech.compiled)
