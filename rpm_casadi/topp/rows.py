@@ -82,15 +82,15 @@ def rows_function(params: Parameters, mode: str) -> ca.Function:
     valid = [xn[k] > EPS_PARALLEL * gn[i] * gn[j] for k, (i, j) in enumerate(PAIRS)]
     tri = [ca.dot(X[p], g[r]) for p, r in ((0, 2), (0, 3), (1, 3), (3, 3))]
     tref = [gn[i] * gn[j] * gn[m] for i, j, m in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3))]
-    full = 0
+    full = ca.SX(0)
     for t, r in zip(tri, tref, strict=True):
         full = ca.fmax(full, ca.fabs(t) > 1e-10 * r)
-    regular = full
+    regular: ca.SX = full
     for v in valid:
         regular = regular * v
     nrm = [X[k] / xn[k] for k in range(6)]
     P = [[ca.dot(n, v) for v in (a, b, c, cz)] for n in nrm]
-    h = [0.5 * sum(ca.fabs(ca.dot(n, gi)) for gi in g) for n in nrm]
+    h = [0.5 * ca.sum1(ca.vertcat(*(ca.fabs(ca.dot(n, gi)) for gi in g))) for n in nrm]
 
     def both(k: int) -> ca.SX:
         v = ca.vertcat(*(p[k] for p in P))
