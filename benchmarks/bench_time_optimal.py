@@ -17,15 +17,18 @@ Timed, best of ``--repeat`` (wall and process CPU time):
     9 (K + 1), unverified within 2x the batch of K + 1, and under 0.3 ms at 100 gridpoints;
 (c) toppra 0.6 (seidel) given the same 12 facet rows per gridpoint precomputed (a
     ``LinearConstraint`` returning our rows: algorithm against algorithm);
-(d) COPP's TOPP2-RA (``copp-py``, Rust) on the same rows (``Constraints.add_constraint_2nd``).
+(d) COPP's TOPP2-RA (``copp-py``, Rust) on the same rows (``Constraints.add_constraint_2nd``);
+(e) COPP "with our dynamics included": the rows made as ``time_optimal`` makes them
+    (:func:`rpm_casadi.topp.rows.path_rows`, one fused evaluation of path, model and facet rows)
+    and then COPP's solve, so that ours against it is solver against solver on equal footing.
 
-toppra and COPP solve from rows that are already there; rpm-casadi's times include the path,
-the model and the rows. toppra and copp-py are in the ``bench`` extra (``pip install .[bench]``);
+toppra and COPP in (c), (d) solve from rows that are already there; rpm-casadi's times include
+the path, the model and the rows. toppra and copp-py are in the ``bench`` extra (``pip install .[bench]``);
 either missing is said and skipped.
 
 Besides the human table, one ``BENCH`` row (:func:`common.report`) per case, grid and item: verified
 against the batch of 9 (K + 1), unverified against the batch of K + 1, and unverified against toppra
-and COPP on the rows precomputed (ratios of best wall times). ``--quick``: best of 5 (toppra of 1).
+and COPP on the rows precomputed and against COPP with our dynamics included (ratios of best wall times). ``--quick``: best of 5 (toppra of 1).
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ from rpm_casadi.control.controller import ForceController  # noqa: E402
 from rpm_casadi.topp.constraints import ForceConstraint, ForceRows  # noqa: E402
 from rpm_casadi.topp.dynamics import path_dynamics  # noqa: E402
 from rpm_casadi.topp.kernel import reach_kernel  # noqa: E402
+from rpm_casadi.topp.rows import path_rows  # noqa: E402
 from rpm_casadi.topp.solve import _samples  # noqa: E402
 
 
@@ -113,16 +117,17 @@ def toppra_solver(rows: ForceRows, s: np.ndarray) -> Callable[[], float] | None:
     return solve
 
 
-def copp_solver(rows: ForceRows, s: np.ndarray) -> tuple[Callable[[], float] | None, str]:
-    """COPP's TOPP2-RA on the same rows (``acc_a x + acc_b u <= acc_max``); None and why without it."""
+def copp_solver(rows: ForceRows, s: np.ndarray) -> tuple[Callable[[ForceRows], float] | None, str]:
+    """COPP's TOPP2-RA on given rows (``acc_a x + acc_b u <= acc_max``): a function of the rows (tried once on
+    ``rows``); None and why without it."""
     try:
         import copp_py as copp
     except ImportError:
         return None, "copp-py not installed (pip install .[bench])"
-    gamma = np.ascontiguousarray(np.maximum(rows.gamma(0.0), 0.0))
-    beta, alpha = np.ascontiguousarray(rows.beta), np.ascontiguousarray(rows.alpha)
 
-    def solve() -> float:
+    def solve(r: ForceRows) -> float:
+        gamma = np.ascontiguousarray(np.maximum(r.gamma(0.0), 0.0))
+        beta, alpha = np.ascontiguousarray(r.beta), np.ascontiguousarray(r.alpha)
         c = copp.Constraints(3, capacity=len(s))
         c.append_s(s)
         c.add_constraint_2nd(beta, alpha, gamma, 0)
@@ -130,7 +135,7 @@ def copp_solver(rows: ForceRows, s: np.ndarray) -> tuple[Callable[[], float] | N
         return duration(s, copp.solver.topp2_ra.solve(problem))
 
     try:
-        solve()
+        solve(rows)
     except Exception as exc:  # noqa: BLE001 - any API mismatch of the external package
         return None, f"copp-py could not take the rows ({type(exc).__name__}: {exc})"
     return solve, f"copp-py {getattr(copp, '__version__', '?')}"
@@ -209,12 +214,25 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
         if cp is None:
             print(f"  {what}: skipped")
         else:
-            T = cp()
-            t_cp = best_of(cp, repeat)
-            row(f"COPP TOPP2-RA ({what}), rows precomputed", T, t_cp, best_cpu(cp, repeat), unv.duration,
-                f"ours unverified / COPP: {t_unv / t_cp:.2f}")
+            T = cp(rows)
+            t_cp = best_of(lambda: cp(rows), repeat)
+            row(f"COPP TOPP2-RA ({what}), rows precomputed", T, t_cp, best_cpu(lambda: cp(rows), repeat),
+                unv.duration, f"ours unverified / COPP: {t_unv / t_cp:.2f}")
             report(f"{item}, unverified, per call", t_unv, baseline=f"COPP TOPP2-RA ({what}), rows precomputed",
                    baseline_s=t_cp, note=f"durations differ by {(T - unv.duration) / unv.duration:+.1e}")
+
+            # COPP with our dynamics included: the rows made as time_optimal makes them (one fused evaluation),
+            # then COPP's solve; against ours unverified, which does the same plus the checks and the result.
+            def copp_dyn(n: int = n) -> float:
+                return cp(path_rows(path, mech, s, ForceConstraint.of_split(split))[1])
+
+            t_cd = best_of(copp_dyn, repeat)
+            t_rows = best_of(lambda: path_rows(path, mech, s, ForceConstraint.of_split(split)), repeat)
+            row(f"COPP TOPP2-RA + our rows ({what})", copp_dyn(), t_cd, best_cpu(copp_dyn, repeat), unv.duration,
+                f"our rows alone {t_rows * 1e3:.3f} ms; ours unverified / this: {t_unv / t_cd:.2f}")
+            report(f"{item}, unverified, per call", t_unv,
+                   baseline=f"COPP TOPP2-RA ({what}) with our dynamics included (path_rows + solve)",
+                   baseline_s=t_cd, note=f"our rows alone {t_rows * 1e3:.3f} ms")
     conv = {n: rc.time_optimal(path, mech, split=split, grid=n).duration for n in (250, 500, 1000, 2000)}
     print("  grid convergence (verified): " + ", ".join(
         f"{n}: {T:.6f} s ({(T - conv[2000]) / conv[2000]:+.1e})" for n, T in conv.items()))

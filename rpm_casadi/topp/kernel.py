@@ -118,12 +118,16 @@ def solve_force(force: GeneralRows, ds: NDArray, x_speed: NDArray, *, scheme: st
     K, m = len(ds), alpha.shape[1]
     interp = scheme == "interpolation"
     n = m if interp else m // 2
-    work = [np.empty((K, n)) for _ in range(6)]
+    # One block for the six work arrays (K, n) and the results S (K,), hi, x (K + 1,): one address to take.
+    block = np.empty(6 * K * n + 3 * K + 2)
+    at = block.ctypes.data
+    work = [at + 8 * i * K * n for i in range(6)]
+    at += 8 * 6 * K * n
+    S, hi, x = block[6 * K * n:6 * K * n + K], block[6 * K * n + K:6 * K * n + 2 * K + 1], block[6 * K * n + 2 * K + 1:]
     ds, xs = _c(ds), _c(x_speed)
-    S, hi, x = np.empty(K), np.empty(K + 1), np.empty(K + 1)
     kern.force(K, m, alpha.ctypes.data, beta.ctypes.data, gamma.ctypes.data, int(interp), ds.ctypes.data,
-               xs.ctypes.data, float(x_cap), ITERATIONS, float(x_start), float(x_end),
-               *[w.ctypes.data for w in work], S.ctypes.data, hi.ctypes.data, x.ctypes.data)
+               xs.ctypes.data, float(x_cap), ITERATIONS, float(x_start), float(x_end), *work, at, at + 8 * K,
+               at + 8 * (2 * K + 1))
     return x, hi, S
 
 

@@ -21,7 +21,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.force_split import ForceSplit, SplitLike, as_split, check_reserve
-from ..distribution.zonotope import facet_normals
 from ..errors import InfeasibleError, InputError, SolverError
 from ..logs import progress_bar
 from ..mechanism import Mechanism
@@ -545,17 +544,14 @@ def _quadratic_min(r0: NDArray, rm: NDArray, r1: NDArray) -> NDArray:
     return np.where(inside, np.minimum(vertex, lo), lo)
 
 
-def _midpoints(path: Path, mech: Mechanism, law: PhasePlaneLaw) -> tuple[NDArray, NDArray]:
-    """tau (K, 3) and J (K, 4, 3) of the motion at the midpoint of every grid interval, in one batch."""
-    s = law.gridpoints
-    sm = 0.5 * (s[:-1] + s[1:])
-    x, u = law.at_s(sm, np.arange(len(sm)))
-    q, dq, ddq = path.derivatives(sm)
-    st = mech.state(q, dq * np.sqrt(x)[:, None], dq * u[:, None] + ddq * x[:, None], base=False)
-    return st.tau, st.J
+def _midpoint_rows(path: Path, mech: Mechanism, s: NDArray, split: ForceSplit) -> ForceRows:
+    """The force rows of ``split`` at the midpoints of the grid intervals of ``s`` (K of them), in one evaluation
+    (:func:`~.rows.path_rows`; they depend on the path alone, not on the law)."""
+    return path_rows(path, mech, 0.5 * (s[:-1] + s[1:]), ForceConstraint.of_split(split))[1]
 
 
-def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRows, split: ForceSplit) -> float:
+def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRows, split: ForceSplit, *,
+                  mid: ForceRows | None = None) -> float:
     """Largest excess of tau over the feasible-force zonotope between the gridpoints, relative to the
     half-width of the zonotope along the facet: the fraction by which the force ranges would have to grow
     about their centres for tau to lie within them.
@@ -564,33 +560,33 @@ def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRo
     facet's slack ``gamma - alpha u - beta x`` is a smooth function of s there (the dynamics and the
     facet normals are smooth along the path; the law switches only at gridpoints). Its values at both
     ends come from the gridpoint rows with the interval's own u (no evaluation: the interpolation scheme
-    keeps them >= 0); one batched evaluation at the midpoints gives the third value, and the smallest
-    value of the quadratic through the three is the interval's worst slack, exact to third order in the
-    interval's length (a midpoint check alone misses a violation next to an end that is active).
+    keeps them >= 0); the rows at the midpoints (``mid``, :func:`_midpoint_rows`, made here if not given)
+    with the interval's u and x there give the third value (tau is affine in u and x along the path), and
+    the smallest value of the quadratic through the three is the interval's worst slack, exact to third
+    order in the interval's length (a midpoint check alone misses a violation next to an end that is active).
     """
     u, x, gamma = law.u, law.x, rows.gamma(0.0)
+    s = law.gridpoints
+    if mid is None:
+        mid = _midpoint_rows(path, mech, s, split)
     r0 = _relative_slack(rows, gamma, slice(None, -1), x[:-1], u)
     r1 = _relative_slack(rows, gamma, slice(1, None), x[1:], u)
-    tau, J = _midpoints(path, mech, law)
-    nrm, G, cz = facet_normals(J, split.lower, split.upper)  # (K, 6, 3): facets j; j + 6 are the opposites
-    h6 = 0.5 * np.abs(nrm @ G.transpose(0, 2, 1)).sum(axis=2)
-    p = np.einsum("nfj,nj->nf", nrm, cz - tau)
-    h = np.concatenate([h6, h6], axis=1)
-    rm = (h + np.concatenate([p, -p], axis=1)) / _facet_size(h)
+    xm, um = law.at_s(0.5 * (s[:-1] + s[1:]), np.arange(len(u)))
+    rm = _relative_slack(mid, mid.gamma(0.0), slice(None), xm, um)
     return float(max(-_quadratic_min(r0, rm, r1).min(), 0.0))
 
 
 def _verify(path: Path, mech: Mechanism, law: PhasePlaneLaw, split: ForceSplit, constraints: tuple[Constraint, ...],
-            check: int, bar: Any, rows: ForceRows) -> tuple[float, str]:
+            check: int, bar: Any, rows: ForceRows, mid: ForceRows) -> tuple[float, str]:
     """Largest excess over every bound between the gridpoints (relative to each bound), and whose it is.
 
-    The force bounds: see :func:`_force_excess` (one batched evaluation at the K midpoints). The
+    The force bounds: see :func:`_force_excess` (``mid`` the rows at the K midpoints). The
     constraint objects measure their own excess at ``check + 1`` points of every grid interval (both
     ends included), each with the interval's own acceleration, in chunks of at most
     :data:`VERIFY_CHUNK` samples (sampled only when there are any).
     """
     K = len(law.gridpoints) - 1
-    worst, whose = _force_excess(path, mech, law, rows, split), "force"
+    worst, whose = _force_excess(path, mech, law, rows, split, mid=mid), "force"
     if not constraints:
         bar.update(K)
         return worst, whose
@@ -814,6 +810,7 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     if x_start or x_end:
         _check_mvc(problem, v0, v1, dyn, mech)
     shrink, iterations, excess, whose = 0.0, 0, None, "force"
+    mid: ForceRows | None = None  # the force rows at the midpoints, for the verification (made once)
     t_reach = t_verify = 0.0
     while True:
         iterations += 1
@@ -829,7 +826,9 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
             law = PhasePlaneLaw(s, x)
             if not verify:
                 break
-            excess, whose = _verify(path, mech, law, plan, cons, check, bar, rows)
+            if mid is None:
+                mid = _midpoint_rows(path, mech, s, plan)
+            excess, whose = _verify(path, mech, law, plan, cons, check, bar, rows, mid)
             t_verify += time.perf_counter() - t2
         if excess <= VERIFY_TOL:
             break
