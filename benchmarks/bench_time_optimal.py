@@ -28,7 +28,8 @@ either missing is said and skipped.
 
 Besides the human table, one ``BENCH`` row (:func:`common.report`) per case, grid and item: verified
 against the batch of 9 (K + 1), unverified against the batch of K + 1, and unverified against toppra
-and COPP on the rows precomputed and against COPP with our dynamics included (ratios of best wall times). ``--quick``: best of 5 (toppra of 1).
+and COPP on the rows precomputed and against COPP with our dynamics included (ratios of best wall
+times). ``--quick``: best of 5 (toppra of 1).
 """
 
 from __future__ import annotations
@@ -141,6 +142,32 @@ def copp_solver(rows: ForceRows, s: np.ndarray) -> tuple[Callable[[ForceRows], f
     return solve, f"copp-py {getattr(copp, '__version__', '?')}"
 
 
+def bench_copp(cp: Callable[[ForceRows], float], what: str, path, mech: rc.Mechanism, split: rc.ForceSplit,
+               s: np.ndarray, rows: ForceRows, T_ours: float, t_unv: float, item: str, repeat: int) -> None:
+    """(d) COPP on the rows precomputed and (e) with our dynamics included, against ours unverified."""
+    T = cp(rows)
+    t_cp = best_of(lambda: cp(rows), repeat)
+    row(f"COPP TOPP2-RA ({what}), rows precomputed", T, t_cp, best_cpu(lambda: cp(rows), repeat), T_ours,
+        f"ours unverified / COPP: {t_unv / t_cp:.2f}")
+    report(f"{item}, unverified, per call", t_unv, baseline=f"COPP TOPP2-RA ({what}), rows precomputed",
+           baseline_s=t_cp, note=f"durations differ by {(T - T_ours) / T_ours:+.1e}")
+
+    # The rows made as time_optimal makes them (one fused evaluation), then COPP's solve; ours unverified
+    # does the same plus its checks and the result.
+    def ours_rows() -> ForceRows:
+        return path_rows(path, mech, s, ForceConstraint.of_split(split))[1]
+
+    def copp_dyn() -> float:
+        return cp(ours_rows())
+
+    t_cd, t_rows = best_of(copp_dyn, repeat), best_of(ours_rows, repeat)
+    row(f"COPP TOPP2-RA + our rows ({what})", copp_dyn(), t_cd, best_cpu(copp_dyn, repeat), T_ours,
+        f"our rows alone {t_rows * 1e3:.3f} ms; ours unverified / this: {t_unv / t_cd:.2f}")
+    report(f"{item}, unverified, per call", t_unv,
+           baseline=f"COPP TOPP2-RA ({what}) with our dynamics included (path_rows + solve)",
+           baseline_s=t_cd, note=f"our rows alone {t_rows * 1e3:.3f} ms")
+
+
 def timed(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
     """Best wall and best process CPU time of ``repeat`` calls [s]."""
     return best_of(fn, repeat), best_cpu(fn, repeat)
@@ -214,25 +241,7 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
         if cp is None:
             print(f"  {what}: skipped")
         else:
-            T = cp(rows)
-            t_cp = best_of(lambda: cp(rows), repeat)
-            row(f"COPP TOPP2-RA ({what}), rows precomputed", T, t_cp, best_cpu(lambda: cp(rows), repeat),
-                unv.duration, f"ours unverified / COPP: {t_unv / t_cp:.2f}")
-            report(f"{item}, unverified, per call", t_unv, baseline=f"COPP TOPP2-RA ({what}), rows precomputed",
-                   baseline_s=t_cp, note=f"durations differ by {(T - unv.duration) / unv.duration:+.1e}")
-
-            # COPP with our dynamics included: the rows made as time_optimal makes them (one fused evaluation),
-            # then COPP's solve; against ours unverified, which does the same plus the checks and the result.
-            def copp_dyn(n: int = n) -> float:
-                return cp(path_rows(path, mech, s, ForceConstraint.of_split(split))[1])
-
-            t_cd = best_of(copp_dyn, repeat)
-            t_rows = best_of(lambda: path_rows(path, mech, s, ForceConstraint.of_split(split)), repeat)
-            row(f"COPP TOPP2-RA + our rows ({what})", copp_dyn(), t_cd, best_cpu(copp_dyn, repeat), unv.duration,
-                f"our rows alone {t_rows * 1e3:.3f} ms; ours unverified / this: {t_unv / t_cd:.2f}")
-            report(f"{item}, unverified, per call", t_unv,
-                   baseline=f"COPP TOPP2-RA ({what}) with our dynamics included (path_rows + solve)",
-                   baseline_s=t_cd, note=f"our rows alone {t_rows * 1e3:.3f} ms")
+            bench_copp(cp, what, path, mech, split, s, rows, unv.duration, t_unv, item, repeat)
     conv = {n: rc.time_optimal(path, mech, split=split, grid=n).duration for n in (250, 500, 1000, 2000)}
     print("  grid convergence (verified): " + ", ".join(
         f"{n}: {T:.6f} s ({(T - conv[2000]) / conv[2000]:+.1e})" for n, T in conv.items()))
