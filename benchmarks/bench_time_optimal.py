@@ -10,7 +10,7 @@ the spline ``-4..4`` N, ``-1..1`` N m), the constraints at both ends of every gr
 Timed, best of ``--repeat`` (wall and process CPU time):
 
 (a) ``time_optimal`` verified and unverified at each grid (with a split of one run's time into
-    dynamics, facet rows, reachability and verification);
+    dynamics and facet rows (one fused evaluation), set-up, reachability and verification);
 (b) the baseline in the same process: ``ForceController.batch`` (the checked batch of the exact
     split) for the 9 (K + 1) samples the old verification evaluated (9000 at 1000 gridpoints) and
     for the K + 1 gridpoints, and the ratios issue 19 states: verified within 3x the batch of
@@ -203,7 +203,7 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
         tm = ver.timings
         row("rpm-casadi, verified", ver.duration, t_ver, c_ver, unv.duration,
             f"shrink {ver.shrink:.2g}, {ver.iterations} solve(s)")
-        print(f"  {'':<40} one verified run: dynamics {tm['dynamics'] * 1e3:.3f}, facet rows "
+        print(f"  {'':<40} one verified run: dynamics and facet rows {tm['dynamics'] * 1e3:.3f}, set-up "
               f"{tm['constraints'] * 1e3:.3f}, reachability {tm['reachability'] * 1e3:.3f}, verification "
               f"{tm['verification'] * 1e3:.3f} ms")
         # (b) the baseline: the checked batch of the exact split on the motion's own states

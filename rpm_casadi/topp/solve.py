@@ -217,8 +217,9 @@ class TimeOptimalMotion(Motion):
     iterations : int                           solves done (1 + shrink steps)
     scheme : str                               ``interpolation`` or ``collocation``
     timings : dict [s]
-        ``dynamics`` (path and model along the gridpoints), ``constraints`` (rows),
-        ``reachability`` (all solves), ``verification``.
+        ``dynamics`` (path, model and force rows along the gridpoints: one evaluation, see
+        :mod:`~rpm_casadi.topp.rows`), ``constraints`` (the other constraints' rows and the problem's
+        set-up), ``reachability`` (all solves), ``verification``.
     dynamics : PathDynamics
     retime_data : RetimeData or None
         The precomputed rows and stage bounds :func:`~rpm_casadi.topp.retime` continues from.
