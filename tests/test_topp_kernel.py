@@ -88,6 +88,45 @@ def test_c_forward_pass_on_lines_equals_numpy(rng):
     assert moved > 40
 
 
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+def test_c_force_excess_equals_numpy(rng):
+    """rpm_force_excess (the verification's force excess) against the numpy code of _force_excess on random rows,
+    degenerate facets (tiny half-widths) and violations included: equal to the last bit (1e-15 relative)."""
+    from rpm_casadi.topp.constraints import ForceRows
+    from rpm_casadi.topp.kernel import force_excess
+    from rpm_casadi.topp.solve import _relative_slack
+
+    positive = 0
+    for trial in range(40):
+        K = int(rng.integers(2, 80))
+
+        def rows(n):
+            h = rng.uniform(0.1, 2.0, (n, 6)) * (rng.uniform(size=(n, 6)) > 0.1)
+            a, b, p = rng.normal(size=(n, 6)), rng.normal(size=(n, 6)), rng.normal(size=(n, 6)) * 0.3
+            def two(v):
+                return np.concatenate([v, -v], axis=1)
+
+            return ForceRows(A=np.zeros((n, 12, 3)), alpha=two(a), beta=two(b), centre=two(p),
+                             half_width=np.concatenate([h, h], axis=1), static=np.zeros((n, 12)))
+
+        ends, mids = rows(K + 1), rows(K)
+        x, u = rng.uniform(0.0, 1.0, K + 1) * (trial % 3 > 0), rng.normal(size=K) * 0.5
+        xm = np.maximum(0.5 * (x[:-1] + x[1:]) + rng.normal(size=K) * 0.01, 0.0)
+        um = u
+        g, gm = ends.gamma(0.0), mids.gamma(0.0)
+        r0 = _relative_slack(ends, g, slice(None, -1), x[:-1], u)
+        r1 = _relative_slack(ends, g, slice(1, None), x[1:], u)
+        rm = _relative_slack(mids, gm, slice(None), xm, um)
+        ref = float(max(-_quadratic_min(r0, rm, r1).min(), 0.0))
+        out = force_excess((ends.alpha, ends.beta, g, ends.half_width), (mids.alpha, mids.beta, gm, mids.half_width),
+                           x, u, xm, um, compiled=True)
+        assert out is not None
+        np.testing.assert_allclose(out, ref, rtol=1e-15, atol=0.0)
+        positive += ref > 0
+    assert positive > 20
+    assert force_excess((ends.alpha,), (mids.alpha,), x, u, xm, um, compiled=False) is None
+
+
 def test_no_kernel_when_compiling_is_off(monkeypatch):
     monkeypatch.setenv("RPM_CASADI_COMPILE", "0")
     assert reach_kernel(None) is None and reach_kernel(False) is None

@@ -17,6 +17,12 @@ results ``S`` (K,), ``hi`` and ``x`` (K + 1,). Returns 0.
 max(min(hi[k + 1], min_l c0[l] + c1[l] x_k), 0)`` over the lines ``off[k] <= l < off[k + 1]``, in the
 same floating-point operations as :func:`~rpm_casadi.topp.reachability.forward_sweep` (equal to the
 last bit); ``off`` (K + 1,) int64, ``x`` (K - start + 1,). Returns 0.
+
+``rpm_force_excess`` is the verification's force excess (:func:`rpm_casadi.topp.solve._force_excess`):
+from the gridpoint rows ``alpha, beta, gamma, h`` (K + 1, m) at ``x`` (K + 1,) with each interval's ``u``
+(K,), and the midpoint rows ``ma, mb, mg, mh`` (K, m) at ``xm``, ``um`` (K,), the relative facet slacks
+at both ends and the middle of every interval, the smallest value on it of the quadratic through the
+three, and ``max(-min, 0)`` over all: in the numpy code's floating-point operations (NaN if any is).
 """
 
 from __future__ import annotations
@@ -162,6 +168,49 @@ int rpm_reach_force(long K, long m, const double* alpha, const double* beta, con
                   bU + o + half, gU + o + half, aL + o + half, bL + o + half, gL + o + half);
   }
   return rpm_reach_solve(K, n, n, aU, bU, gU, aL, bL, gL, ds, x_speed, x_cap, iterations, x_start, x_end, S, hi, x);
+}
+
+/* The facet-size floor of one set of rows' half-widths h (m): 1e-12 of the largest (solve._facet_size). */
+static double size_floor(long m, const double* h) {
+  double hmax = -INFINITY;
+  long i;
+  for (i = 0; i < m; i++) if (h[i] > hmax) hmax = h[i];
+  return 1e-12 * (hmax > 1e-300 ? hmax : 1e-300);
+}
+
+/* The slack of row j relative to its facet size (solve._relative_slack). */
+static double rel_slack(long j, const double* a, const double* b, const double* g, const double* h, double floor,
+                        double x, double u) {
+  return ((g[j] - a[j] * u) - b[j] * x) / (h[j] > floor ? h[j] : floor);
+}
+
+/* The verification's force excess: see the module doc (solve._force_excess, _quadratic_min). */
+double rpm_force_excess(long K, long m, const double* alpha, const double* beta, const double* gamma,
+                        const double* h, const double* ma, const double* mb, const double* mg, const double* mh,
+                        const double* x, const double* u, const double* xm, const double* um) {
+  double worst = INFINITY;
+  long k, j;
+  int nan = 0;
+  for (k = 0; k < K; k++) {
+    const double *a0 = alpha + k * m, *b0 = beta + k * m, *g0 = gamma + k * m, *h0 = h + k * m;
+    const double *am = ma + k * m, *bm = mb + k * m, *gm = mg + k * m, *hm = mh + k * m;
+    double f0 = size_floor(m, h0), f1 = size_floor(m, h0 + m), fm = size_floor(m, hm);
+    for (j = 0; j < m; j++) {
+      double r0 = rel_slack(j, a0, b0, g0, h0, f0, x[k], u[k]);
+      double r1 = rel_slack(j, a0 + m, b0 + m, g0 + m, h0 + m, f1, x[k + 1], u[k]);
+      double rm = rel_slack(j, am, bm, gm, hm, fm, xm[k], um[k]);
+      double B = (4.0 * rm - 3.0 * r0) - r1, C = 2.0 * (r0 + r1) - 4.0 * rm;
+      double lo = mn(mn(r0, r1), rm), v = lo;
+      if (r0 != r0 || r1 != r1 || rm != rm) nan = 1;
+      if (C > 0) {
+        double t = -B / (2.0 * C), vertex = r0 - B * B / (4.0 * C);
+        if (t > 0 && t < 1) v = mn(vertex, lo);
+      }
+      if (v < worst) worst = v;
+    }
+  }
+  if (nan) return NAN;
+  return -worst > 0.0 ? -worst : 0.0;
 }
 
 /* The forward pass on precomputed lines (forward_lines) from stage start on: x (K - start + 1). */

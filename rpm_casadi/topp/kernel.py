@@ -32,7 +32,7 @@ from .reachability import (
     static_bounds,
 )
 
-__all__ = ["ReachKernel", "forward_from", "reach_kernel", "solve_force", "solve_stages"]
+__all__ = ["ReachKernel", "force_excess", "forward_from", "reach_kernel", "solve_force", "solve_stages"]
 
 _LOG = logging.getLogger(__name__)
 #: Newton steps of the static bounds before the stages not settled take every pair.
@@ -51,6 +51,7 @@ class ReachKernel:
     solve: Any
     force: Any
     forward: Any
+    excess: Any
 
 
 @functools.lru_cache(maxsize=1)
@@ -61,14 +62,17 @@ def _load() -> ReachKernel | None:
     try:
         lib = ctypes.CDLL(path)
         solve, force, forward = lib.rpm_reach_solve, lib.rpm_reach_force, lib.rpm_reach_forward
+        excess = lib.rpm_force_excess
     except (OSError, AttributeError) as exc:  # not loadable, or a library without the entry points
         _LOG.warning("the compiled reachability kernel %s cannot be used (%s); using the numpy passes", path, exc)
         return None
     solve.argtypes = [_L, _L, _L, *[_P] * 8, _D, _I, _D, _D, _P, _P, _P]
     force.argtypes = [_L, _L, _P, _P, _P, _I, _P, _P, _D, _I, _D, _D, *[_P] * 9]
     forward.argtypes = [_L, _L, _P, _P, _P, _P, _D, _P]
+    excess.argtypes = [_L, _L, *[_P] * 12]
     solve.restype = force.restype = forward.restype = _I
-    return ReachKernel(solve=solve, force=force, forward=forward)
+    excess.restype = _D
+    return ReachKernel(solve=solve, force=force, forward=forward, excess=excess)
 
 
 def reach_kernel(compiled: bool | None = None) -> ReachKernel | None:
@@ -142,3 +146,17 @@ def forward_from(lines: ForwardLines, *, x_start: float, start: int = 0, compile
     kern.forward(K, start, lines.off.ctypes.data, lines.c0.ctypes.data, lines.c1.ctypes.data, lines.hi.ctypes.data,
                  float(x_start), x.ctypes.data)
     return x
+
+
+def force_excess(ends: tuple[NDArray, ...], mids: tuple[NDArray, ...], x: NDArray, u: NDArray, xm: NDArray,
+                 um: NDArray, *, compiled: bool | None = None) -> float | None:
+    """The verification's force excess (:func:`~.solve._force_excess`) on the compiled kernel, None without it.
+
+    ``ends = (alpha, beta, gamma, h)`` the gridpoint rows (K + 1, m) at shrink 0, ``mids`` the same at the K
+    midpoints (K, m); ``x`` (K + 1,), ``u``, ``xm``, ``um`` (K,). In the numpy code's operations (to the last bit).
+    """
+    kern = reach_kernel(compiled)
+    if kern is None:
+        return None
+    arrays = [_c(v) for v in (*ends, *mids, x, u, xm, um)]
+    return float(kern.excess(len(u), arrays[0].shape[1], *[a.ctypes.data for a in arrays]))

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import functools
 import time
+import weakref
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -106,13 +108,23 @@ def rows_function(params: Parameters, mode: str) -> ca.Function:
                        ["q", "dq", "ddq", "fmin", "fmax"], [n for n, _ in ROWS_OUTPUTS], {"cse": True})
 
 
+#: Mechanism -> its rows Function and (once wanted) compiled runner: no hashing of parameters or graphs per call.
+_BY_MECHANISM: weakref.WeakKeyDictionary[Mechanism, list[Any]] = weakref.WeakKeyDictionary()
+_UNSET = object()
+
+
 def _evaluate(mech: Mechanism, q: NDArray, dq: NDArray, ddq: NDArray, lo: NDArray,
               hi: NDArray) -> list[NDArray] | None:
     """The rows Function at the n samples: outputs (n, size) each (None if the compiled code fails)."""
-    fn = rows_function(mech.params, mech.mode.name)
+    entry = _BY_MECHANISM.get(mech)
+    if entry is None:
+        entry = _BY_MECHANISM[mech] = [rows_function(mech.params, mech.mode.name), _UNSET]
+    fn = entry[0]
     n = len(q)
     if wants_compiled(mech.compiled):
-        run = rows_runner(fn, _SHARED)
+        if entry[1] is _UNSET:
+            entry[1] = rows_runner(fn, _SHARED)
+        run = entry[1]
         if run is not None:
             return run.run(n, [np.ascontiguousarray(v, dtype=float) for v in (q, dq, ddq, lo, hi)])
     out = evaluate(fn, n, q, dq, ddq, lo, hi, shared=_SHARED)

@@ -29,7 +29,7 @@ from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
 from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
 from .dynamics import PathDynamics, path_mechanism
-from .kernel import solve_force, solve_stages
+from .kernel import force_excess, solve_force, solve_stages
 from .reachability import (
     StageRows,
     backward_pass,
@@ -570,9 +570,13 @@ def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRo
     s = law.gridpoints
     if mid is None:
         mid = _midpoint_rows(path, mech, s, split)
+    xm, um = law.at_s(0.5 * (s[:-1] + s[1:]), np.arange(len(u)))
+    fast = force_excess((rows.alpha, rows.beta, gamma, rows.half_width),
+                        (mid.alpha, mid.beta, mid.gamma(0.0), mid.half_width), x, u, xm, um, compiled=mech.compiled)
+    if fast is not None:
+        return fast
     r0 = _relative_slack(rows, gamma, slice(None, -1), x[:-1], u)
     r1 = _relative_slack(rows, gamma, slice(1, None), x[1:], u)
-    xm, um = law.at_s(0.5 * (s[:-1] + s[1:]), np.arange(len(u)))
     rm = _relative_slack(mid, mid.gamma(0.0), slice(None), xm, um)
     return float(max(-_quadratic_min(r0, rm, r1).min(), 0.0))
 
