@@ -94,8 +94,8 @@ def rows_function(params: Parameters, mode: str) -> ca.Function:
     P = [[ca.dot(n, v) for v in (a, b, c, cz)] for n in nrm]
     # h = sum_i |n . g_i| / 2 over the two generators off the pair: n is normal to its own two (numpy adds their
     # products too, zero but for rounding, which changes h by rounding only).
-    h = [0.5 * (ca.fabs(ca.dot(n, g[m])) + ca.fabs(ca.dot(n, g[l])))
-         for n, (m, l) in zip(nrm, [tuple(i for i in range(4) if i not in p) for p in PAIRS], strict=True)]
+    h = [0.5 * (ca.fabs(ca.dot(n, g[i])) + ca.fabs(ca.dot(n, g[j])))
+         for n, (i, j) in zip(nrm, [tuple(i for i in range(4) if i not in p) for p in PAIRS], strict=True)]
 
     def both(k: int) -> ca.SX:
         v = ca.vertcat(*(p[k] for p in P))
