@@ -8,7 +8,7 @@ from rpm_casadi.codegen.build import find_compiler
 from rpm_casadi.errors import WorkspaceError
 from rpm_casadi.topp.constraints import ForceConstraint
 from rpm_casadi.topp.dynamics import path_dynamics
-from rpm_casadi.topp.rows import path_rows
+from rpm_casadi.topp.rows import path_rows, path_rows_and_midpoints
 from rpm_casadi.trajectories import SegmentPath, SplinePath
 
 #: Poses the random paths wander about (within reach in each mode).
@@ -58,6 +58,25 @@ def test_fused_rows_equal_numpy_rows_on_random_paths(rng, mode):
         assert np.all(np.abs(rows.gamma(0.0) - g) <= 1e-12 * np.abs(g).max())
         assert np.allclose(rows.static_margin(0.0), ref.static_margin(0.0), rtol=0, atol=1e-12)
         assert np.array_equal(rows.gamma(0.1), rows.centre + 0.9 * rows.half_width - rows.static)
+
+
+def test_rows_and_midpoints_in_one_evaluation(rng):
+    """The gridpoints' and the midpoints' rows of one evaluation are path_rows at each; where a pose fails the
+    screen the gridpoints go alone (their error first) and the midpoints' rows are None."""
+    mech = Mechanism("2R1T")
+    path, force = random_path(rng, "2R1T"), ForceConstraint([-4, -4, -4, -1], [4, 4, 4, 1])
+    s = np.linspace(0.0, 1.0, 9)
+    dyn, rows, mid = path_rows_and_midpoints(path, mech, s, force)
+    ref_dyn, ref = path_rows(path, mech, s, force)
+    assert_same(dyn, ref_dyn, 0.0)
+    assert_same(rows, ref, 0.0)
+    assert_same(mid, path_rows(path, mech, 0.5 * (s[:-1] + s[1:]), force)[1], 0.0)
+    far = SegmentPath(NOMINAL["2R1T"][0], NOMINAL["2R1T"][0] + np.array([0.0, 0.0, 1.0]), mode="2R1T")
+    with pytest.raises(WorkspaceError) as got:
+        path_rows_and_midpoints(far, mech, s, force)
+    with pytest.raises(WorkspaceError) as want:
+        path_dynamics(far, mech, s)
+    assert str(got.value) == str(want.value)
 
 
 def test_degenerate_facets_as_numpy():

@@ -47,7 +47,7 @@ from ..trajectories.paths import Path
 from .constraints import ForceConstraint, ForceRows
 from .dynamics import PathDynamics, path_dynamics
 
-__all__ = ["ROWS_OUTPUTS", "path_rows", "rows_function"]
+__all__ = ["ROWS_OUTPUTS", "path_rows", "path_rows_and_midpoints", "rows_function"]
 
 #: (name, size) of the rows Function's outputs, in order (matrices row-major: J (4, 3), A (12, 3)).
 ROWS_OUTPUTS = (("a", 3), ("b", 3), ("c", 3), ("J", 12), ("alpha", 12), ("beta", 12), ("centre", 12),
@@ -147,6 +147,30 @@ def path_rows(path: Path, mech: Mechanism, s: NDArray, force: ForceConstraint) -
     if out is None or not out[12].all():
         dyn = path_dynamics(path, mech, s)  # the generic path decides (and raises its error)
         return dyn, force.rows(dyn)
+    return _assemble(s, (q, dq, ddq), out, force, t0)
+
+
+def path_rows_and_midpoints(path: Path, mech: Mechanism, s: NDArray,
+                            force: ForceConstraint) -> tuple[PathDynamics, ForceRows, ForceRows | None]:
+    """:func:`path_rows` at the gridpoints ``s`` (K + 1,) and the force rows at the K midpoints of their intervals
+    (for the verification), in one evaluation. Where the screen fails anywhere the gridpoints are done alone (with
+    :func:`path_rows`'s errors) and the midpoints' rows are None (to be made when needed)."""
+    t0 = time.perf_counter()
+    n = len(s)
+    sa = np.concatenate([s, 0.5 * (s[:-1] + s[1:])])
+    qa = path.derivatives(sa)
+    out = None if mech.dof != 3 else _evaluate(mech, *qa, force.fmin, force.fmax)
+    if out is None or not out[12].all():
+        return (*path_rows(path, mech, s, force), None)
+    dyn, rows = _assemble(s, tuple(v[:n] for v in qa), [v[:n] for v in out], force, t0)
+    return dyn, rows, _assemble(sa[n:], tuple(v[n:] for v in qa), [v[n:] for v in out], force, t0)[1]
+
+
+def _assemble(s: NDArray, path_samples: tuple[NDArray, ...], out: list[NDArray], force: ForceConstraint,
+              t0: float) -> tuple[PathDynamics, ForceRows]:
+    """PathDynamics and ForceRows from the rows Function's outputs at the path positions ``s`` (N,); the samples
+    with degenerate facets get the numpy rows."""
+    q, dq, ddq = path_samples
     a, b, c, J, alpha, beta, centre, h, static, A, gamma, margin, _, regular = out
     n = len(s)
     dyn = PathDynamics(s=s, q=q, dq=dq, ddq=ddq, a=a, b=b, c=c, J=J.reshape(n, 4, 3),

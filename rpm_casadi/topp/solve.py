@@ -38,7 +38,7 @@ from .reachability import (
     stage_rows,
     static_bounds,
 )
-from .rows import path_rows
+from .rows import path_rows, path_rows_and_midpoints
 
 __all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "END_TOL", "EndSpeedError", "MAX_GRID", "MIN_GRID", "RetimeData",
            "TimeOptimalMotion", "check_grid", "check_speed", "time_optimal"]
@@ -217,8 +217,8 @@ class TimeOptimalMotion(Motion):
     iterations : int                           solves done (1 + shrink steps)
     scheme : str                               ``interpolation`` or ``collocation``
     timings : dict [s]
-        ``dynamics`` (path, model and force rows along the gridpoints: one evaluation, see
-        :mod:`~rpm_casadi.topp.rows`), ``constraints`` (the other constraints' rows and the problem's
+        ``dynamics`` (path, model and force rows along the gridpoints, and at the midpoints for the
+        verification: one evaluation, see :mod:`~rpm_casadi.topp.rows`), ``constraints`` (the other constraints' rows and the problem's
         set-up), ``reachability`` (all solves), ``verification``.
     dynamics : PathDynamics
     retime_data : RetimeData or None
@@ -807,7 +807,11 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
 
     t1 = time.perf_counter()
     force = ForceConstraint.of_split(plan)
-    dyn, rows = path_rows(path, mech, s, force)
+    mid: ForceRows | None = None  # the force rows at the midpoints, for the verification
+    if verify:
+        dyn, rows, mid = path_rows_and_midpoints(path, mech, s, force)
+    else:
+        dyn, rows = path_rows(path, mech, s, force)
     general = [c.rows(dyn, mech) for c in cons]
     problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap, compiled=mech.compiled)
     t_rows = time.perf_counter() - t1 - dyn.eval_time  # the fused evaluation counts as dynamics
@@ -815,7 +819,6 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     if x_start or x_end:
         _check_mvc(problem, v0, v1, dyn, mech)
     shrink, iterations, excess, whose = 0.0, 0, None, "force"
-    mid: ForceRows | None = None  # the force rows at the midpoints, for the verification (made once)
     t_reach = t_verify = 0.0
     while True:
         iterations += 1
