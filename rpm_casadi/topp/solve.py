@@ -218,8 +218,8 @@ class TimeOptimalMotion(Motion):
     scheme : str                               ``interpolation`` or ``collocation``
     timings : dict [s]
         ``dynamics`` (path, model and force rows along the gridpoints, and at the midpoints for the
-        verification: one evaluation, see :mod:`~rpm_casadi.topp.rows`), ``constraints`` (the other constraints' rows and the problem's
-        set-up), ``reachability`` (all solves), ``verification``.
+        verification: one evaluation, see :mod:`~rpm_casadi.topp.rows`), ``constraints`` (the other
+        constraints' rows and the problem's set-up), ``reachability`` (all solves), ``verification``.
     dynamics : PathDynamics
     retime_data : RetimeData or None
         The precomputed rows and stage bounds :func:`~rpm_casadi.topp.retime` continues from.
