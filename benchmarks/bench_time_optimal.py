@@ -155,7 +155,7 @@ def bench_copp(cp: Callable[[ForceRows], float], what: str, path, mech: rc.Mecha
     # The rows made as time_optimal makes them (one fused evaluation), then COPP's solve; ours unverified
     # does the same plus its checks and the result.
     def ours_rows() -> ForceRows:
-        return path_rows(path, mech, s, ForceConstraint.of_split(split))[1]
+        return path_rows(path, mech, s, force=ForceConstraint.of_split(split))[1]
 
     def copp_dyn() -> float:
         return cp(ours_rows())

@@ -119,12 +119,12 @@ def test_c_force_excess_equals_numpy(rng):
         rm = _relative_slack(mids, gm, slice(None), xm, um)
         ref = float(max(-_quadratic_min(r0, rm, r1).min(), 0.0))
         out = force_excess((ends.alpha, ends.beta, g, ends.half_width), (mids.alpha, mids.beta, gm, mids.half_width),
-                           x, u, xm, um, compiled=True)
+                           x=x, u=u, xm=xm, um=um, compiled=True)
         assert out is not None
         np.testing.assert_allclose(out, ref, rtol=1e-15, atol=0.0)
         positive += ref > 0
     assert positive > 20
-    assert force_excess((ends.alpha,), (mids.alpha,), x, u, xm, um, compiled=False) is None
+    assert force_excess((ends.alpha,), (mids.alpha,), x=x, u=u, xm=xm, um=um, compiled=False) is None
 
 
 def test_no_kernel_when_compiling_is_off(monkeypatch):

@@ -48,7 +48,7 @@ def test_fused_rows_equal_numpy_rows_on_random_paths(rng, mode):
         path, split = random_path(rng, mode), random_split(rng, (0.0, 0.25, 0.6)[trial])
         s = np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0.0, 1.0, 30)]))
         force = ForceConstraint(split.lower, split.upper)
-        dyn, rows = path_rows(path, mech, s, force)
+        dyn, rows = path_rows(path, mech, s, force=force)
         ref_dyn = path_dynamics(path, mech, s)
         ref = force.rows(ref_dyn)
         assert_same(dyn, ref_dyn)
@@ -66,14 +66,14 @@ def test_rows_and_midpoints_in_one_evaluation(rng):
     mech = Mechanism("2R1T")
     path, force = random_path(rng, "2R1T"), ForceConstraint([-4, -4, -4, -1], [4, 4, 4, 1])
     s = np.linspace(0.0, 1.0, 9)
-    dyn, rows, mid = path_rows_and_midpoints(path, mech, s, force)
-    ref_dyn, ref = path_rows(path, mech, s, force)
+    dyn, rows, mid = path_rows_and_midpoints(path, mech, s, force=force)
+    ref_dyn, ref = path_rows(path, mech, s, force=force)
     assert_same(dyn, ref_dyn, 0.0)
     assert_same(rows, ref, 0.0)
-    assert_same(mid, path_rows(path, mech, 0.5 * (s[:-1] + s[1:]), force)[1], 0.0)
+    assert_same(mid, path_rows(path, mech, 0.5 * (s[:-1] + s[1:]), force=force)[1], 0.0)
     far = SegmentPath(NOMINAL["2R1T"][0], NOMINAL["2R1T"][0] + np.array([0.0, 0.0, 1.0]), mode="2R1T")
     with pytest.raises(WorkspaceError) as got:
-        path_rows_and_midpoints(far, mech, s, force)
+        path_rows_and_midpoints(far, mech, s, force=force)
     with pytest.raises(WorkspaceError) as want:
         path_dynamics(far, mech, s)
     assert str(got.value) == str(want.value)
@@ -87,7 +87,7 @@ def test_degenerate_facets_as_numpy():
     path, s = SegmentPath(a, b, mode="1R2T"), np.linspace(0.0, 1.0, 7)
     for lo, hi in (([-50, -50, -50, 0.0], [50, 50, 50, 0.0]), ([-50, 0, -50, -2], [50, 0, 50, 2])):
         force = ForceConstraint(lo, hi)
-        dyn, rows = path_rows(path, mech, s, force)
+        dyn, rows = path_rows(path, mech, s, force=force)
         ref = force.rows(path_dynamics(path, mech, s))
         assert rows.gamma0 is not None  # the fused route, not the generic one
         assert_same(rows, ref)
@@ -103,7 +103,7 @@ def test_out_of_reach_same_error_as_path_dynamics():
     with pytest.raises(WorkspaceError) as want:
         path_dynamics(path, mech, s)
     with pytest.raises(WorkspaceError) as got:
-        path_rows(path, mech, s, ForceConstraint(-60, 60))
+        path_rows(path, mech, s, force=ForceConstraint(-60, 60))
     assert str(got.value) == str(want.value) and "s = " in str(got.value)
     assert got.value.index == want.value.index
 
@@ -115,7 +115,7 @@ def test_compiled_rows_equal_numpy_rows(rng):
     path, split = random_path(rng, "1R2T"), random_split(rng, 0.1)
     s = np.linspace(0.0, 1.0, 40)
     force = ForceConstraint(split.lower, split.upper)
-    dyn, rows = path_rows(path, compiled, s, force)
+    dyn, rows = path_rows(path, compiled, s, force=force)
     assert rows.gamma0 is not None
     ref_dyn = path_dynamics(path, sx, s)
     assert_same(dyn, ref_dyn)

@@ -31,6 +31,7 @@ from .reachability import (
     static_bounds,
 )
 from .retime import RetimedMotion, retime
+from .rows import path_rows, path_rows_and_midpoints
 from .smooth import (
     DEFAULT_SMOOTH_GRID,
     MAX_SMOOTH_GRID,
@@ -58,6 +59,7 @@ __all__ = [
     "JerkLaw", "MAX_GRID", "MAX_SMOOTH_GRID", "MIN_GRID", "PathConstraint", "PathDynamics", "PathSamples",
     "PlatformSpeed", "RetimeData", "RetimedMotion", "Rows", "SmoothBounds", "SmoothCheck", "SmoothTimeOptimalMotion",
     "StageRows", "TimeOptimalMotion", "actuator_accelerations", "backward_pass", "check_grid", "drive_time_optimal",
-    "forward_pass", "max_velocity_curve", "path_dynamics", "path_mechanism", "retime", "smooth_time_optimal",
+    "forward_pass", "max_velocity_curve", "path_dynamics", "path_mechanism", "path_rows", "path_rows_and_midpoints",
+    "retime", "smooth_time_optimal",
     "stage_rows", "static_bounds", "time_optimal",
 ]

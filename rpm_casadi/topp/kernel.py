@@ -148,8 +148,8 @@ def forward_from(lines: ForwardLines, *, x_start: float, start: int = 0, compile
     return x
 
 
-def force_excess(ends: tuple[NDArray, ...], mids: tuple[NDArray, ...], x: NDArray, u: NDArray, xm: NDArray,
-                 um: NDArray, *, compiled: bool | None = None) -> float | None:
+def force_excess(ends: tuple[NDArray, ...], mids: tuple[NDArray, ...], *, x: NDArray, u: NDArray, xm: NDArray,
+                 um: NDArray, compiled: bool | None = None) -> float | None:
     """The verification's force excess (:func:`~.solve._force_excess`) on the compiled kernel, None without it.
 
     ``ends = (alpha, beta, gamma, h)`` the gridpoint rows (K + 1, m) at shrink 0, ``mids`` the same at the K

@@ -134,7 +134,7 @@ def _evaluate(mech: Mechanism, q: NDArray, dq: NDArray, ddq: NDArray, lo: NDArra
     return [v.reshape(n, -1) for v in out]
 
 
-def path_rows(path: Path, mech: Mechanism, s: NDArray, force: ForceConstraint) -> tuple[PathDynamics, ForceRows]:
+def path_rows(path: Path, mech: Mechanism, s: NDArray, *, force: ForceConstraint) -> tuple[PathDynamics, ForceRows]:
     """The path dynamics at the gridpoints ``s`` (K + 1,) and the force rows of ``force`` there, in one evaluation.
 
     Equal to ``(path_dynamics(path, mech, s), force.rows(that))`` to rounding, with the same errors
@@ -150,7 +150,7 @@ def path_rows(path: Path, mech: Mechanism, s: NDArray, force: ForceConstraint) -
     return _assemble(s, (q, dq, ddq), out, force, t0)
 
 
-def path_rows_and_midpoints(path: Path, mech: Mechanism, s: NDArray,
+def path_rows_and_midpoints(path: Path, mech: Mechanism, s: NDArray, *,
                             force: ForceConstraint) -> tuple[PathDynamics, ForceRows, ForceRows | None]:
     """:func:`path_rows` at the gridpoints ``s`` (K + 1,) and the force rows at the K midpoints of their intervals
     (for the verification), in one evaluation. Where the screen fails anywhere the gridpoints are done alone (with
@@ -161,7 +161,7 @@ def path_rows_and_midpoints(path: Path, mech: Mechanism, s: NDArray,
     qa = path.derivatives(sa)
     out = None if mech.dof != 3 else _evaluate(mech, *qa, force.fmin, force.fmax)
     if out is None or not out[12].all():
-        return (*path_rows(path, mech, s, force), None)
+        return (*path_rows(path, mech, s, force=force), None)
     dyn, rows = _assemble(s, tuple(v[:n] for v in qa), [v[:n] for v in out], force, t0)
     return dyn, rows, _assemble(sa[n:], tuple(v[n:] for v in qa), [v[n:] for v in out], force, t0)[1]
 

@@ -548,7 +548,7 @@ def _quadratic_min(r0: NDArray, rm: NDArray, r1: NDArray) -> NDArray:
 def _midpoint_rows(path: Path, mech: Mechanism, s: NDArray, split: ForceSplit) -> ForceRows:
     """The force rows of ``split`` at the midpoints of the grid intervals of ``s`` (K of them), in one evaluation
     (:func:`~.rows.path_rows`; they depend on the path alone, not on the law)."""
-    return path_rows(path, mech, 0.5 * (s[:-1] + s[1:]), ForceConstraint.of_split(split))[1]
+    return path_rows(path, mech, 0.5 * (s[:-1] + s[1:]), force=ForceConstraint.of_split(split))[1]
 
 
 def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRows, split: ForceSplit, *,
@@ -572,7 +572,8 @@ def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRo
         mid = _midpoint_rows(path, mech, s, split)
     xm, um = law.at_s(0.5 * (s[:-1] + s[1:]), np.arange(len(u)))
     fast = force_excess((rows.alpha, rows.beta, gamma, rows.half_width),
-                        (mid.alpha, mid.beta, mid.gamma(0.0), mid.half_width), x, u, xm, um, compiled=mech.compiled)
+                        (mid.alpha, mid.beta, mid.gamma(0.0), mid.half_width), x=x, u=u, xm=xm, um=um,
+                        compiled=mech.compiled)
     if fast is not None:
         return fast
     r0 = _relative_slack(rows, gamma, slice(None, -1), x[:-1], u)
@@ -809,9 +810,9 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     force = ForceConstraint.of_split(plan)
     mid: ForceRows | None = None  # the force rows at the midpoints, for the verification
     if verify:
-        dyn, rows, mid = path_rows_and_midpoints(path, mech, s, force)
+        dyn, rows, mid = path_rows_and_midpoints(path, mech, s, force=force)
     else:
-        dyn, rows = path_rows(path, mech, s, force)
+        dyn, rows = path_rows(path, mech, s, force=force)
     general = [c.rows(dyn, mech) for c in cons]
     problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap, compiled=mech.compiled)
     t_rows = time.perf_counter() - t1 - dyn.eval_time  # the fused evaluation counts as dynamics
