@@ -4,15 +4,14 @@
 Jacobian, the screen and the 12 facet rows); :func:`rows_runner` compiles it with the C loop of
 :mod:`.loop` appended, through the project's one compile-and-cache path
 (:func:`~rpm_casadi.codegen.core.compiled_library`: lock, digest, recovery, fallback), keyed by the
-serialized graph, and returns a :class:`RowsRunner`: one :mod:`ctypes` call a batch, with the
+graph-building sources, and returns a :class:`RowsRunner`: one :mod:`ctypes` call a batch, with the
 pointer and step arrays made once and the outputs written into one block of memory.
 """
 
 from __future__ import annotations
 
 import ctypes
-import functools
-import hashlib
+from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
@@ -57,15 +56,20 @@ class RowsRunner(BatchLoop):
         return [block[n * a:n * b].reshape(n, k) for a, b, k in self._slices]
 
 
-@functools.lru_cache(maxsize=16)
-def rows_runner(fn: ca.Function, shared: tuple[int, ...]) -> RowsRunner | None:
-    """``fn`` compiled once into the cache (library ``rpm_topp_*``) and its runner; None without a compiler or a
-    usable cache (after one logged warning, as every compiled core)."""
-    key = hashlib.sha256(fn.serialize().encode()).hexdigest()
-    lib = compiled_library("topp", key, lambda: c_source_of([fn])[0] + LOOP_SOURCE, [fn.name()])
+def rows_runner(name: str, key_text: str, build: Callable[[], ca.Function], *,
+                shared: tuple[int, ...]) -> RowsRunner | None:
+    """The Function ``name`` compiled once into the cache (library ``rpm_topp_*``) and its runner; None without a
+    compiler or a usable cache (after one logged warning, as every compiled core).
+
+    ``key_text`` names the library's index besides the package's graph-building sources and the toolchain
+    (:func:`~rpm_casadi.codegen.core.compiled_library`): whatever else the graph depends on. ``build`` makes
+    the graph, called only when the index names no library: a process that finds the library in the cache
+    loads it without building the graph.
+    """
+    lib = compiled_library("topp", key_text, lambda: c_source_of([build()])[0] + LOOP_SOURCE, [name])
     if lib is None:
         return None
     try:
-        return RowsRunner(lib.path, fn.name(), fn, shared)
+        return RowsRunner(lib.path, name, lib[name], shared)
     except (OSError, AttributeError, ValueError):
         return None

@@ -27,6 +27,7 @@ generic path's (to rounding) with its errors.
 from __future__ import annotations
 
 import functools
+import hashlib
 import time
 import weakref
 from typing import Any
@@ -35,9 +36,10 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from ..backend import screen as screen_module
 from ..backend.screen import screen_function
 from ..backend.select import wants_compiled
-from ..codegen.topp_rows import rows_runner
+from ..codegen.topp_rows import RowsRunner, rows_runner
 from ..description.parameters import Parameters
 from ..distribution.zonotope import EPS_PARALLEL, PAIRS
 from ..mechanism import Mechanism
@@ -111,7 +113,25 @@ def rows_function(params: Parameters, mode: str) -> ca.Function:
                        ["q", "dq", "ddq", "fmin", "fmax"], [n for n, _ in ROWS_OUTPUTS], {"cse": True})
 
 
-#: Mechanism -> its rows Function and (once wanted) compiled runner: no hashing of parameters or graphs per call.
+@functools.lru_cache(maxsize=1)
+def _graph_digest() -> str:
+    """SHA-256 of the sources of the graph beyond those :mod:`rpm_casadi.codegen.core` fingerprints: this module
+    and the screen's (a key part of the compiled library: any edit of them builds it again)."""
+    h = hashlib.sha256()
+    for f in (__file__, screen_module.__file__):
+        with open(f, "rb") as fh:
+            h.update(fh.read())
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=16)
+def _runner(params: Parameters, mode: str) -> RowsRunner | None:
+    """The compiled rows Function of a mode (built once into the cache; loaded without building the graph)."""
+    key = f"{mode}\0{params!r}\0{_graph_digest()}"
+    return rows_runner(f"rpm_topp_rows_{mode.lower()}", key, lambda: rows_function(params, mode), shared=_SHARED)
+
+
+#: Mechanism -> [its rows Function, its compiled runner] once wanted: no hashing of parameters per call.
 _BY_MECHANISM: weakref.WeakKeyDictionary[Mechanism, list[Any]] = weakref.WeakKeyDictionary()
 _UNSET = object()
 
@@ -121,16 +141,17 @@ def _evaluate(mech: Mechanism, q: NDArray, dq: NDArray, ddq: NDArray, lo: NDArra
     """The rows Function at the n samples: outputs (n, size) each (None if the compiled code fails)."""
     entry = _BY_MECHANISM.get(mech)
     if entry is None:
-        entry = _BY_MECHANISM[mech] = [rows_function(mech.params, mech.mode.name), _UNSET]
-    fn = entry[0]
+        entry = _BY_MECHANISM[mech] = [_UNSET, _UNSET]
     n = len(q)
     if wants_compiled(mech.compiled):
         if entry[1] is _UNSET:
-            entry[1] = rows_runner(fn, _SHARED)
+            entry[1] = _runner(mech.params, mech.mode.name)
         run = entry[1]
         if run is not None:
             return run.run(n, [np.ascontiguousarray(v, dtype=float) for v in (q, dq, ddq, lo, hi)])
-    out = evaluate(fn, n, q, dq, ddq, lo, hi, shared=_SHARED)
+    if entry[0] is _UNSET:
+        entry[0] = rows_function(mech.params, mech.mode.name)
+    out = evaluate(entry[0], n, q, dq, ddq, lo, hi, shared=_SHARED)
     return [v.reshape(n, -1) for v in out]
 
 
