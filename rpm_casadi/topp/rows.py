@@ -7,7 +7,8 @@ reads of the gridpoints: the path dynamics ``a = M q'``, ``b = M q'' + C(q, q') 
 ``tau(q, q', q'') - tau(q, 0, 0)``), the actuator Jacobian J, the 12 facet rows of the force zonotope
 (:class:`~rpm_casadi.topp.ForceRows`: normals ``n_ij = g_i x g_j / |g_i x g_j|`` of the generators
 ``g_i = (fmax_i - fmin_i) J[i, :]``, and the normals against a, b, c, the centre and the
-generators) and two flags:
+generators), the right-hand sides at shrink 0 and the static load's facet margin
+(:meth:`ForceRows.gamma`, :meth:`ForceRows.static_margin`) and two flags:
 
 - ``ok``: the acceptance screen of the mechanism's one-sample path
   (:func:`~rpm_casadi.backend.screen.screen_function`: within reach and the range limits, the
@@ -57,6 +58,8 @@ ROWS_OUTPUTS = (("a", 3), ("b", 3), ("c", 3), ("J", 12), ("alpha", 12), ("beta",
                 ("regular", 1))
 #: The inputs every sample shares: fmin, fmax.
 _SHARED = (3, 4)
+#: Index of the ``ok`` output.
+_OK = [name for name, _ in ROWS_OUTPUTS].index("ok")
 
 
 def _finite(*vs: ca.SX) -> ca.SX:
@@ -165,7 +168,7 @@ def path_rows(path: Path, mech: Mechanism, s: NDArray, *, force: ForceConstraint
     t0 = time.perf_counter()
     q, dq, ddq = path.derivatives(s)
     out = None if mech.dof != 3 else _evaluate(mech, q, dq, ddq, force.fmin, force.fmax)
-    if out is None or not out[12].all():
+    if out is None or not out[_OK].all():
         dyn = path_dynamics(path, mech, s)  # the generic path decides (and raises its error)
         return dyn, force.rows(dyn)
     return _assemble(s, (q, dq, ddq), out, force, t0)
@@ -181,7 +184,7 @@ def path_rows_and_midpoints(path: Path, mech: Mechanism, s: NDArray, *,
     sa = np.concatenate([s, 0.5 * (s[:-1] + s[1:])])
     qa = path.derivatives(sa)
     out = None if mech.dof != 3 else _evaluate(mech, *qa, force.fmin, force.fmax)
-    if out is None or not out[12].all():
+    if out is None or not out[_OK].all():
         return (*path_rows(path, mech, s, force=force), None)
     dyn, rows = _assemble(s, tuple(v[:n] for v in qa), [v[:n] for v in out], force, t0)
     return dyn, rows, _assemble(sa[n:], tuple(v[n:] for v in qa), [v[n:] for v in out], force, t0)[1]
