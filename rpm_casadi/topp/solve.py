@@ -21,7 +21,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..distribution.force_split import ForceSplit, SplitLike, as_split, check_reserve
-from ..distribution.zonotope import facet_normals
 from ..errors import InfeasibleError, InputError, SolverError
 from ..logs import progress_bar
 from ..mechanism import Mechanism
@@ -29,8 +28,8 @@ from ..trajectories.laws import PhasePlaneLaw
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
 from .constraints import ActuatorSpeed, Constraint, ForceConstraint, ForceRows, PathSamples, Rows
-from .dynamics import PathDynamics, path_dynamics, path_mechanism
-from .kernel import solve_force, solve_stages
+from .dynamics import PathDynamics, path_mechanism
+from .kernel import force_excess, solve_force, solve_stages
 from .reachability import (
     StageRows,
     backward_pass,
@@ -39,6 +38,7 @@ from .reachability import (
     stage_rows,
     static_bounds,
 )
+from .rows import path_rows, path_rows_and_midpoints
 
 __all__ = ["BYTES_PER_GRIDPOINT", "DEFAULT_GRID", "END_TOL", "EndSpeedError", "MAX_GRID", "MIN_GRID", "RetimeData",
            "TimeOptimalMotion", "check_grid", "check_speed", "time_optimal"]
@@ -217,8 +217,9 @@ class TimeOptimalMotion(Motion):
     iterations : int                           solves done (1 + shrink steps)
     scheme : str                               ``interpolation`` or ``collocation``
     timings : dict [s]
-        ``dynamics`` (path and model along the gridpoints), ``constraints`` (rows),
-        ``reachability`` (all solves), ``verification``.
+        ``dynamics`` (path, model and force rows along the gridpoints, and at the midpoints for the
+        verification: one evaluation, see :mod:`~rpm_casadi.topp.rows`), ``constraints`` (the other
+        constraints' rows and the problem's set-up), ``reachability`` (all solves), ``verification``.
     dynamics : PathDynamics
     retime_data : RetimeData or None
         The precomputed rows and stage bounds :func:`~rpm_casadi.topp.retime` continues from.
@@ -388,6 +389,10 @@ class _Problem:
     def __init__(self, force: ForceRows, general: Sequence[Rows], ds: NDArray, *, scheme: str, x_cap: float,
                  compiled: bool | None = None) -> None:
         self.force, self.ds, self.scheme, self.x_cap, self.compiled = force, ds, scheme, x_cap, compiled
+        if not general:  # the force rows alone: no bound on x alone, no other rows
+            z = np.zeros((len(ds) + 1, 0))
+            self.pure, self.x_bound, self.general = np.zeros(0, dtype=bool), np.full(len(ds) + 1, np.inf), (z, z, z)
+            return
         a, b, c = _stack(general, len(ds) + 1)
         self.pure = np.all(a == 0, axis=0)
         self.x_bound, self.general = self._split(a, b, c)
@@ -540,17 +545,14 @@ def _quadratic_min(r0: NDArray, rm: NDArray, r1: NDArray) -> NDArray:
     return np.where(inside, np.minimum(vertex, lo), lo)
 
 
-def _midpoints(path: Path, mech: Mechanism, law: PhasePlaneLaw) -> tuple[NDArray, NDArray]:
-    """tau (K, 3) and J (K, 4, 3) of the motion at the midpoint of every grid interval, in one batch."""
-    s = law.gridpoints
-    sm = 0.5 * (s[:-1] + s[1:])
-    x, u = law.at_s(sm, np.arange(len(sm)))
-    q, dq, ddq = path.derivatives(sm)
-    st = mech.state(q, dq * np.sqrt(x)[:, None], dq * u[:, None] + ddq * x[:, None], base=False)
-    return st.tau, st.J
+def _midpoint_rows(path: Path, mech: Mechanism, s: NDArray, split: ForceSplit) -> ForceRows:
+    """The force rows of ``split`` at the midpoints of the grid intervals of ``s`` (K of them), in one evaluation
+    (:func:`~.rows.path_rows`; they depend on the path alone, not on the law)."""
+    return path_rows(path, mech, 0.5 * (s[:-1] + s[1:]), force=ForceConstraint.of_split(split))[1]
 
 
-def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRows, split: ForceSplit) -> float:
+def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRows, split: ForceSplit, *,
+                  mid: ForceRows | None = None) -> float:
     """Largest excess of tau over the feasible-force zonotope between the gridpoints, relative to the
     half-width of the zonotope along the facet: the fraction by which the force ranges would have to grow
     about their centres for tau to lie within them.
@@ -559,33 +561,38 @@ def _force_excess(path: Path, mech: Mechanism, law: PhasePlaneLaw, rows: ForceRo
     facet's slack ``gamma - alpha u - beta x`` is a smooth function of s there (the dynamics and the
     facet normals are smooth along the path; the law switches only at gridpoints). Its values at both
     ends come from the gridpoint rows with the interval's own u (no evaluation: the interpolation scheme
-    keeps them >= 0); one batched evaluation at the midpoints gives the third value, and the smallest
-    value of the quadratic through the three is the interval's worst slack, exact to third order in the
-    interval's length (a midpoint check alone misses a violation next to an end that is active).
+    keeps them >= 0); the rows at the midpoints (``mid``, :func:`_midpoint_rows`, made here if not given)
+    with the interval's u and x there give the third value (tau is affine in u and x along the path), and
+    the smallest value of the quadratic through the three is the interval's worst slack, exact to third
+    order in the interval's length (a midpoint check alone misses a violation next to an end that is active).
     """
     u, x, gamma = law.u, law.x, rows.gamma(0.0)
+    s = law.gridpoints
+    if mid is None:
+        mid = _midpoint_rows(path, mech, s, split)
+    xm, um = law.at_s(0.5 * (s[:-1] + s[1:]), np.arange(len(u)))
+    fast = force_excess((rows.alpha, rows.beta, gamma, rows.half_width),
+                        (mid.alpha, mid.beta, mid.gamma(0.0), mid.half_width), x=x, u=u, xm=xm, um=um,
+                        compiled=mech.compiled)
+    if fast is not None:
+        return fast
     r0 = _relative_slack(rows, gamma, slice(None, -1), x[:-1], u)
     r1 = _relative_slack(rows, gamma, slice(1, None), x[1:], u)
-    tau, J = _midpoints(path, mech, law)
-    nrm, G, cz = facet_normals(J, split.lower, split.upper)  # (K, 6, 3): facets j; j + 6 are the opposites
-    h6 = 0.5 * np.abs(nrm @ G.transpose(0, 2, 1)).sum(axis=2)
-    p = np.einsum("nfj,nj->nf", nrm, cz - tau)
-    h = np.concatenate([h6, h6], axis=1)
-    rm = (h + np.concatenate([p, -p], axis=1)) / _facet_size(h)
+    rm = _relative_slack(mid, mid.gamma(0.0), slice(None), xm, um)
     return float(max(-_quadratic_min(r0, rm, r1).min(), 0.0))
 
 
 def _verify(path: Path, mech: Mechanism, law: PhasePlaneLaw, split: ForceSplit, constraints: tuple[Constraint, ...],
-            check: int, bar: Any, rows: ForceRows) -> tuple[float, str]:
+            check: int, bar: Any, rows: ForceRows, mid: ForceRows) -> tuple[float, str]:
     """Largest excess over every bound between the gridpoints (relative to each bound), and whose it is.
 
-    The force bounds: see :func:`_force_excess` (one batched evaluation at the K midpoints). The
+    The force bounds: see :func:`_force_excess` (``mid`` the rows at the K midpoints). The
     constraint objects measure their own excess at ``check + 1`` points of every grid interval (both
     ends included), each with the interval's own acceleration, in chunks of at most
     :data:`VERIFY_CHUNK` samples (sampled only when there are any).
     """
     K = len(law.gridpoints) - 1
-    worst, whose = _force_excess(path, mech, law, rows, split), "force"
+    worst, whose = _force_excess(path, mech, law, rows, split, mid=mid), "force"
     if not constraints:
         bar.update(K)
         return worst, whose
@@ -799,13 +806,16 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     ds = np.diff(s)
     K = len(ds)
 
-    dyn = path_dynamics(path, mech, s)
     t1 = time.perf_counter()
-    force = ForceConstraint(plan.lower, plan.upper)
-    rows = force.rows(dyn)
+    force = ForceConstraint.of_split(plan)
+    mid: ForceRows | None = None  # the force rows at the midpoints, for the verification
+    if verify:
+        dyn, rows, mid = path_rows_and_midpoints(path, mech, s, force=force)
+    else:
+        dyn, rows = path_rows(path, mech, s, force=force)
     general = [c.rows(dyn, mech) for c in cons]
     problem = _Problem(rows, general, ds, scheme=scheme, x_cap=x_cap, compiled=mech.compiled)
-    t_rows = time.perf_counter() - t1
+    t_rows = time.perf_counter() - t1 - dyn.eval_time  # the fused evaluation counts as dynamics
     _check_rest(problem, cons, general, 0.0, dyn, mech)
     if x_start or x_end:
         _check_mvc(problem, v0, v1, dyn, mech)
@@ -825,7 +835,9 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
             law = PhasePlaneLaw(s, x)
             if not verify:
                 break
-            excess, whose = _verify(path, mech, law, plan, cons, check, bar, rows)
+            if mid is None:
+                mid = _midpoint_rows(path, mech, s, plan)
+            excess, whose = _verify(path, mech, law, plan, cons, check, bar, rows, mid)
             t_verify += time.perf_counter() - t2
         if excess <= VERIFY_TOL:
             break
