@@ -121,3 +121,34 @@ def test_new_trajectory_modules_need_no_casadi():
         mods = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
         mods += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
         assert not any("casadi" in m or m.startswith("model") or ".model" in m for m in mods), (name, mods)
+
+
+@pytest.mark.parametrize("path", [SegmentPath([0.1, -0.01, 0.22], [-0.05, 0.02, 0.27]),
+                                  SplinePath([[0.0, 0.0, 0.23], [0.08, 0.06, 0.24], [0.17, 0.17, 0.25],
+                                              [0.1, 0.1, 0.26]]),
+                                  SplinePath([[0.0, 0.0, 0.23], [0.08, 0.06, 0.24]])])
+def test_derivatives_at_once_equal_scipy_one_order_at_a_time(path, rng):
+    """``derivatives`` (one check of s, Horner on the spline's pieces) against ``derivative`` of each
+    order (scipy's PPoly), at random s, the knots and both ends, for arrays and one float."""
+    s = np.concatenate([rng.uniform(0, 1, 200), getattr(path, "knots", []), [0.0, 1.0]])
+    for got, order in zip(path.derivatives(s), range(3), strict=True):
+        np.testing.assert_allclose(got, path.derivative(s, order), rtol=1e-13, atol=1e-15)
+    for got, order in zip(path.derivatives(0.37), range(3), strict=True):
+        assert got.shape == (3,)
+        np.testing.assert_allclose(got, path.derivative(np.float64(0.37), order), rtol=1e-13, atol=1e-15)
+    for bad, match in ((float("nan"), "finite"), (1.5, r"\[0, 1\]"), (-0.1, r"\[0, 1\]")):
+        with pytest.raises(InputError, match=match):
+            path.derivatives(bad)
+
+
+def test_phase_plane_law_of_profile_equals_the_checked_law(rng):
+    s = np.concatenate([[0.0], np.sort(rng.uniform(0, 1, 50)), [1.0]])
+    x = rng.uniform(0.0, 3.0, s.size)
+    a, b = PhasePlaneLaw(s, x), PhasePlaneLaw.of_profile(s, x)
+    assert a.duration == b.duration and np.array_equal(a.times, b.times) and np.array_equal(a.u, b.u)
+    x[5:7] = 0.0
+    with pytest.raises(InputError, match="consecutive"):
+        PhasePlaneLaw.of_profile(s, x)
+    x[5:7] = [-1e-3, 1.0]
+    with pytest.raises(InputError, match=">= 0"):
+        PhasePlaneLaw.of_profile(s, x)

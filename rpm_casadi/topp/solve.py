@@ -832,7 +832,7 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
             bar.update(2 * K)
             t2 = time.perf_counter()
             t_reach += t2 - t1
-            law = PhasePlaneLaw(s, x)
+            law = PhasePlaneLaw.of_profile(s, x)
             if not verify:
                 break
             if mid is None:

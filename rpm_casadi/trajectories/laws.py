@@ -116,17 +116,35 @@ class PhasePlaneLaw(TimeLaw):
             raise InputError("gridpoints must increase strictly from 0 to 1")
         if np.any(xx < 0):
             raise InputError(f"x = sdot^2 must be >= 0, got {xx.min():g}")
-        v = np.sqrt(xx)
+        self._set(s, xx)
+
+    @classmethod
+    def of_profile(cls, gridpoints: NDArray[np.float64], x: NDArray[np.float64]) -> PhasePlaneLaw:
+        """The law of a profile a planner computed: ``gridpoints`` (K + 1,) already strictly increasing
+        from 0 to 1 and ``x`` (K + 1,) [1/s^2], float arrays the law keeps (not copied). Only x is
+        checked (InputError for a negative or NaN entry, or zeros at two consecutive gridpoints)."""
+        law = cls.__new__(cls)
+        law._set(gridpoints, x)
+        return law
+
+    def _set(self, s: NDArray[np.float64], xx: NDArray[np.float64]) -> None:
+        with np.errstate(invalid="ignore"):
+            v = np.sqrt(xx)
         vs = v[:-1] + v[1:]
-        if np.any(vs <= 0):
-            k = int(np.argmax(vs <= 0))
+        if not (vs > 0).all():  # NaN (a negative x) or zero at two consecutive gridpoints
+            if not (xx >= 0).all():
+                raise InputError(f"x = sdot^2 must be >= 0, got {np.nanmin(xx):g}")
+            k = int(np.argmin(vs))
             raise InputError(f"sdot is zero at two consecutive gridpoints s = {s[k]:g} and {s[k + 1]:g}: "
                              "the motion would never get past them")
         ds = np.diff(s)
         self.gridpoints, self.x, self.sdot_grid = s, xx, v
         self.u = np.diff(xx) / (2 * ds)
-        self.times = np.concatenate([[0.0], np.cumsum(2 * ds / vs)])
-        self.duration = float(self.times[-1])
+        times = np.empty(s.size)
+        times[0] = 0.0
+        np.cumsum(2 * ds / vs, out=times[1:])
+        self.times = times
+        self.duration = float(times[-1])
 
     def __repr__(self) -> str:
         return f"PhasePlaneLaw({self.gridpoints.size} gridpoints, duration={self.duration:.6g} s)"

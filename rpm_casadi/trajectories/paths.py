@@ -69,6 +69,12 @@ class Path:
         raise NotImplementedError
 
     def _s(self, s: ArrayLike) -> tuple[NDArray, bool]:
+        if type(s) is float:  # one sample (re-timing, controllers): the same checks without numpy's overhead
+            if not math.isfinite(s):
+                raise InputError("path position s must be finite")
+            if s < -S_TOL or s > 1 + S_TOL:
+                raise InputError(f"path position s must be in [0, 1], got values in [{s:g}, {s:g}]")
+            return np.array([min(max(s, 0.0), 1.0)]), True
         arr = np.asarray(s, dtype=float)
         single = arr.ndim == 0
         arr = arr.reshape(-1)
@@ -154,6 +160,12 @@ class SegmentPath(Path):
             raise InputError(f"derivative order must be >= 0, got {order}")
         return out[0] if single else out
 
+    def derivatives(self, s: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+        ss, single = self._s(s)  # s checked once for the three
+        step = self.q1 - self.q0
+        q, dq, ddq = self.q0 + ss[:, None] * step, np.tile(step, (ss.size, 1)), np.zeros((ss.size, self.dof))
+        return (q[0], dq[0], ddq[0]) if single else (q, dq, ddq)
+
 
 class SplinePath(Path):
     """A C2 cubic spline through waypoints, parametrised by normalised chord length.
@@ -223,3 +235,15 @@ class SplinePath(Path):
         ss, single = self._s(s)
         out = self._spline(ss, nu=order) if order <= 3 else np.zeros((ss.size, self.dof))
         return out[0] if single else out
+
+    def derivatives(self, s: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+        """q, q', q'' at s: one interval search and Horner's rule on the spline's cubic pieces."""
+        ss, single = self._s(s)
+        x, c = self._spline.x, self._spline.c  # c[j, i] multiplies (s - x_i)^(3 - j) on piece i
+        i = np.searchsorted(x[1:-1], ss, side="right")  # the piece of each s, 0 .. pieces - 1
+        h = (ss - x[i])[:, None]
+        c0, c1, c2, c3 = c[:, i]
+        q = ((c0 * h + c1) * h + c2) * h + c3
+        dq = (3.0 * c0 * h + 2.0 * c1) * h + c2
+        ddq = 6.0 * c0 * h + 2.0 * c1
+        return (q[0], dq[0], ddq[0]) if single else (q, dq, ddq)
