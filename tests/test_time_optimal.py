@@ -428,6 +428,26 @@ def test_numerically_infinite_bounds_are_refused_clearly(mech):
         time_optimal(SEG, mech, split=bounds(-1e300, 1e300), grid=20)
 
 
+@pytest.mark.parametrize("method", ["pinv", "zero-reaction"])
+def test_a_split_that_ignores_its_bounds_is_refused(mech, method):
+    """pinv and zero-reaction forces do not depend on the bounds: a motion planned for some split within
+    them would have forces outside (3.7 N against 3 N on the paper segment, seen before the check)."""
+    with pytest.raises(InputError, match=f"{method}.*ignores the force bounds"):
+        time_optimal(SEG, mech, split=ForceSplit(method, fmin=-3, fmax=3), grid=20)
+
+
+def test_a_split_with_drives_goes_to_the_drive_planner(mech):
+    """time_optimal bounds fmin..fmax only: drives= in the split would be ignored, so it is refused and
+    the message names drive_time_optimal, which honours it."""
+    from rpm_casadi.drives import example_drives
+    from rpm_casadi.topp import drive_time_optimal
+
+    split = ForceSplit("exact", fmin=-1000, fmax=1000, drives=example_drives())
+    with pytest.raises(InputError, match="drive_time_optimal"):
+        time_optimal(SEG, mech, split=split, grid=20)
+    assert drive_time_optimal(SEG, mech, split.drives, split=split, grid=20).motion.duration > 0
+
+
 # -- grids -----------------------------------------------------------------------------------------
 
 def test_grid_range_is_checked_before_work(mech):

@@ -87,6 +87,8 @@ class Constraint:
 
     #: A short name for messages.
     name: str = "constraint"
+    #: Whether the constraint is the drives' limits (then a split with ``drives=`` is honoured).
+    bounds_drives: bool = False
 
     def rows(self, dyn: PathDynamics, mechanism: Mechanism) -> Rows:
         """The rows ``a u + b x <= c`` at the gridpoints of ``dyn``: a, b, c of shape (K + 1, m)."""

@@ -89,6 +89,8 @@ class DriveLimits(Constraint):
 
     name = "drive"
 
+    bounds_drives = True
+
     def __init__(self, drives: Drives, *, x_ref: tuple[ArrayLike, ArrayLike] | None = None) -> None:
         self.drives = _check_drives(drives)
         if x_ref is not None:

@@ -619,8 +619,20 @@ def _constraints(constraints: Iterable[Constraint]) -> tuple[Constraint, ...]:
     return out
 
 
-def _finite_split(split: SplitLike) -> ForceSplit:
+#: Methods whose forces ignore the bounds: a motion planned for some split within them would leave them.
+_UNBOUNDED_METHODS = ("pinv", "zero-reaction")
+
+
+def _finite_split(split: SplitLike, constraints: Sequence[Constraint] = ()) -> ForceSplit:
     fs = as_split(split)
+    if fs.method in _UNBOUNDED_METHODS:
+        raise InputError(f"split method {fs.method!r} ignores the force bounds: the motion is planned for some "
+                         f"split within them, and {fs.method}'s forces would leave them; use "
+                         "ForceSplit('exact', ...) (or max-margin, min-max, qp:<solver>)")
+    if fs.drives is not None and not any(c.bounds_drives for c in constraints):
+        raise InputError("split has drives=, which this planner does not bound (it bounds fmin..fmax only): "
+                         "plan within the drives' torque-speed limits with rpm_casadi.topp.drive_time_optimal(path, "
+                         "mech, drives, split=...), or drop drives= from the split")
     if not fs.finite:
         raise InputError(f"the time-optimal parametrisation needs finite force bounds on every actuator in split= "
                          f"(bounds beyond {ForceSplit.INFINITE:g} in magnitude count as infinite), got "
@@ -794,10 +806,10 @@ def time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         The path leaves the workspace or passes a singular pose.
     """
     _check_options(path, scheme, check, max_iterations, x_cap)
-    fs = _finite_split(split)
+    given = _constraints(constraints)
+    fs = _finite_split(split, given)
     r = check_reserve(reserve)
     plan = fs.reserved(r)
-    given = _constraints(constraints)
     cons = tuple(c.reserved(r) for c in given)
     v0, v1 = check_speed("sd_start", sd_start), check_speed("sd_end", sd_end)
     x_start, x_end = v0 * v0, v1 * v1
