@@ -94,6 +94,10 @@ def test_after_a_disturbance_it_is_feasible_at_20_khz_and_ends_at_the_end_speed(
     again = rc.retime(r, t_s + 0.02, s=0.7, sd=3.0)
     direct = rc.retime(plan, t_s + 0.02, s=0.7, sd=3.0)
     assert np.array_equal(again.x, direct.x) and again.parent is plan
+    # It is split as the plan is: its mechanism and split give the forces within the bounds.
+    assert r.mechanism is plan.mechanism and r.split == plan.split and r.planned_split == plan.planned_split
+    F = r.mechanism.distribute(traj.q, traj.qd, traj.qdd, split=r.split).F
+    assert np.all(F >= r.split.lower - 1e-9) and np.all(F <= r.split.upper + 1e-9)
 
 
 def test_too_fast_raises_with_the_largest_feasible_speed(mech, plan):

@@ -86,6 +86,8 @@ class RetimedMotion(Motion):
     x : array, shape (M + 1,) [1/s^2]    sdot^2 there
     u : array, shape (M,) [1/s^2]        sddot on each interval
     times : array, shape (M + 1,) [s]    time of each gridpoint from t0
+    mechanism, split, planned_split, reserve, constraints : the plan's (:class:`TimeOptimalMotion`),
+        so the continuation is split and checked as the plan is
     """
 
     def __init__(self, parent: TimeOptimalMotion, gridpoints: NDArray, x: NDArray, *, t0: float) -> None:
@@ -98,6 +100,8 @@ class RetimedMotion(Motion):
         self.gridpoints, self.x = gridpoints, x
         self.u = np.diff(x) / (2 * np.diff(gridpoints))
         self.times = law.times
+        self.mechanism, self.split, self.planned_split = parent.mechanism, parent.split, parent.planned_split
+        self.reserve, self.constraints = parent.reserve, parent.constraints
 
     @property
     def sd_start(self) -> float:
