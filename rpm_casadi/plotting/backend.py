@@ -1,13 +1,18 @@
-"""The matplotlib set-up shared by the figures: Agg backend, file format, whole-file output."""
+"""The matplotlib set-up shared by the figures: Agg canvas, file format, whole-file output.
+
+The figures are :class:`matplotlib.figure.Figure` objects on an Agg canvas of their own
+(:func:`new_figure`), not pyplot figures: pyplot's import, backend selection and figure
+registry cost start-up time and nothing here displays a window. :func:`pyplot` remains for
+the drawings that need it (the animations). :data:`FIGURE_FORMATS` lists the formats that
+matplotlib writes, so that an output path is checked before matplotlib is imported.
+"""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable
 from types import ModuleType
-from typing import TYPE_CHECKING
-
-from matplotlib.figure import Figure
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..io.atomic import atomic_path
@@ -15,7 +20,17 @@ from ..io.atomic import atomic_path
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["pyplot", "figure_format", "checked_figure_format", "save_figure", "write_figure"]
+__all__ = ["FIGURE_FORMATS", "pyplot", "new_figure", "figure_format", "checked_figure_format", "save_figure",
+           "write_figure"]
+
+#: The file formats matplotlib writes (``FigureCanvasBase.get_supported_filetypes()``; spelled out
+#: so that checking ``--plot`` imports no matplotlib; tests/test_cli_startup.py checks the two agree).
+FIGURE_FORMATS = ("eps", "jpeg", "jpg", "pdf", "pgf", "png", "ps", "raw", "rgba", "svg", "svgz", "tif", "tiff",
+                  "webp")
+
+#: zlib level of the PNG files: 1 writes a figure of lines several times faster than the default 6,
+#: for a file a little larger.
+PNG_COMPRESS_LEVEL = 1
 
 
 def pyplot() -> ModuleType:
@@ -28,6 +43,16 @@ def pyplot() -> ModuleType:
     return plt
 
 
+def new_figure(**kwargs: Any) -> Figure:
+    """A :class:`~matplotlib.figure.Figure` (``kwargs``: its arguments, e.g. ``figsize``) on an Agg canvas."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def figure_format(path: str | os.PathLike) -> str:
     """The matplotlib format named by a file's extension (default png)."""
     return os.path.splitext(os.fspath(path))[1].lstrip(".").lower() or "png"
@@ -35,23 +60,25 @@ def figure_format(path: str | os.PathLike) -> str:
 
 def checked_figure_format(path: str | os.PathLike, option: str = "--plot") -> str:
     """:func:`figure_format`, raising :class:`InputError` if matplotlib cannot write that format."""
-    from matplotlib.backend_bases import FigureCanvasBase
-
     fmt = figure_format(path)
-    supported = FigureCanvasBase.get_supported_filetypes()
-    if fmt not in supported:
+    if fmt not in FIGURE_FORMATS:
         raise InputError(f"{option}: cannot write figures of format {fmt!r} ({os.fspath(path)!r}); "
-                         f"use one of {', '.join(sorted(supported))}")
+                         f"use one of {', '.join(sorted(FIGURE_FORMATS))}")
     return fmt
 
 
 def save_figure(fig: Figure, path: str, fmt: str = "png", dpi: int = 120) -> None:
-    """Save ``fig`` straight into ``path`` in format ``fmt`` and close it (not atomic)."""
-    plt = pyplot()
+    """Save ``fig`` straight into ``path`` in format ``fmt`` and close it (not atomic).
+
+    A PNG is compressed at :data:`PNG_COMPRESS_LEVEL`. A pyplot figure is closed (taken out of
+    pyplot's registry); one of :func:`new_figure` needs no closing.
+    """
+    extra: dict[str, Any] = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
     try:
-        fig.savefig(path, format=fmt, dpi=dpi)
+        fig.savefig(path, format=fmt, dpi=dpi, **extra)
     finally:
-        plt.close(fig)
+        if getattr(fig.canvas, "manager", None) is not None:
+            pyplot().close(fig)
 
 
 def write_figure(render: Callable[[str, str], None], path: str | os.PathLike) -> None:

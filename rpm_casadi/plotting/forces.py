@@ -17,7 +17,7 @@ import numpy as np
 
 from ..distribution.split import FEAS_TOL
 from ..mechanism.solution import infeasible_spans
-from .backend import figure_format, pyplot, save_figure, write_figure
+from .backend import figure_format, new_figure, save_figure, write_figure
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -28,7 +28,9 @@ __all__ = ["figure_format", "plot_forces", "render_forces"]
 #: Per solution, the (actuator 0..3, t_start, t_end) [s] spans where that actuator is at a force bound.
 Saturated = Sequence[Sequence[tuple[int, float, float]]]
 
-_LABELS = ("$f_1$ [N]", "$f_2$ [N]", "$f_3$ [N]", "$f_4$ [N m]")
+#: Plain text with Unicode subscripts: mathtext (``$f_1$``) would cost its parser's set-up, a tenth of a
+#: second, in every process that draws the figure.
+_LABELS = ("f₁ [N]", "f₂ [N]", "f₃ [N]", "f₄ [N m]")
 _MOTOR_LABELS = tuple(f"$\\tau_{{m{i}}}$ [N m]" for i in range(1, 5))
 
 
@@ -118,17 +120,18 @@ def _motor_panels(axes: Sequence[Axes], solutions: Sequence[Any]) -> None:
 
 
 def _figure(solutions: Sequence[Any], title: str | None, saturated: Saturated | None = None) -> Figure:
-    plt = pyplot()
     motor = _has_torques(solutions)
     maxes: Sequence[Axes] = ()
     if motor:
-        fig, grid = plt.subplots(4, 2, sharex=True, figsize=(13, 9))
+        fig = new_figure(figsize=(13, 9))
+        grid = fig.subplots(4, 2, sharex=True)
         # Fixed margins: the constrained layout measured every text and took half the drawing time.
         fig.subplots_adjust(left=0.07, right=0.985, bottom=0.06, top=0.93, wspace=0.2, hspace=0.12)
         axes, maxes = grid[:, 0], grid[:, 1]
         _motor_panels(maxes, solutions)
     else:
-        fig, axes = plt.subplots(4, 1, sharex=True, figsize=(8, 9))
+        fig = new_figure(figsize=(8, 9))
+        axes = fig.subplots(4, 1, sharex=True)
         fig.subplots_adjust(left=0.11, right=0.975, bottom=0.06, top=0.93, hspace=0.12)
     seen = set()
     for sol in solutions:
