@@ -6,7 +6,6 @@ import argparse
 import time
 
 from ..errors import InputError
-from ..io.targets import check_output_paths, is_stdout
 from .outputs import load_params
 from .view_cmd import VIEW_NAMES, parse_views
 
@@ -55,6 +54,7 @@ def _write(args: argparse.Namespace, motion: str, out: str, prefix: str = "") ->
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..io.targets import check_output_paths
     from ..visualization import check_video_format
 
     check_video_format(args.out, "--out")
@@ -89,6 +89,8 @@ def animate_output(args: argparse.Namespace) -> None:
     out = getattr(args, "animate", None)
     if not out:
         return
+    from ..io.targets import is_stdout
+
     if is_stdout(args.out):
         raise InputError("--animate reads the CSV back from --out: name a file, not standard output")
     print(_write(args, args.out, out, "animate_"))

@@ -11,9 +11,13 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import TYPE_CHECKING
 
-from ..description.modes import OPERATION_MODES, Mode, get_mode
 from ..errors import InputError
+from .names import OPERATION_MODES
+
+if TYPE_CHECKING:
+    from ..description.modes import Mode
 
 __all__ = ["MAX_ANGLE", "MAX_DURATION", "MAX_LENGTH", "MAX_RATE", "MIN_DURATION", "check_duration", "check_range",
            "check_rate", "operation_mode", "output_path"]
@@ -45,6 +49,8 @@ def operation_mode(text: str, option: str = "--mode") -> Mode:
     """The operation mode named by ``text`` (1R2T or 2R1T, any case), else an InputError naming ``option``."""
     if text.strip().upper() not in OPERATION_MODES:
         raise InputError(f"{option} must be one of {', '.join(OPERATION_MODES)}, got {text!r}")
+    from ..description.modes import get_mode
+
     return get_mode(text)
 
 

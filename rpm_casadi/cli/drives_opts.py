@@ -23,16 +23,8 @@ from ..mechanism import Mechanism
 from ..mechanism.drive_bounds import actuator_rates
 from .units import parse_weights
 
-__all__ = ["add_drive_options", "drive_csv_text", "drive_outputs_of", "drive_sizing_text", "load_drive_option",
+__all__ = ["drive_csv_text", "drive_outputs_of", "drive_sizing_text", "load_drive_option",
            "weights_option"]
-
-
-def add_drive_options(p: argparse.ArgumentParser) -> None:
-    """Add ``--drives FILE`` to a command's parser."""
-    p.add_argument("--drives", metavar="FILE",
-                   help="drives file (TOML, see 'rpm-casadi params --drives'): append motor speeds w1..w4 and torques "
-                        "tm1..tm4 (and i1..i4, pe) to the CSV, print the sizing table; allows --weights drives; "
-                        "with --time-optimal the drives bound the motion (--fmin/--fmax optional)")
 
 
 def load_drive_option(args: argparse.Namespace) -> Drives | None:

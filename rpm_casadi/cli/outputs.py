@@ -4,6 +4,9 @@ Every output path is checked before any work (:func:`check_outputs`): the figure
 format, a folder that exists and can be written, and no file named by two options.
 ``--out -`` (or ``/dev/stdout``) writes the CSV to standard output; the command's
 report then goes to standard error (see :func:`rpm_casadi.cli.main.main`).
+
+Light to import (the parsers use :func:`add_motion_options` and :func:`add_output_options`):
+the modules that read parameters and write files are imported by the functions that use them.
 """
 
 from __future__ import annotations
@@ -11,13 +14,14 @@ from __future__ import annotations
 import argparse
 import functools
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
-from ..description.parameters import DEFAULT_PARAMETERS, Parameters, load_parameters
 from ..errors import InputError
-from ..io.atomic import atomic_write_files, write_text
-from ..io.targets import check_output_paths, is_stdout
-from ..trajectories import PAPER_DURATION
 from .checks import output_path
+from .names import PAPER_DURATION
+
+if TYPE_CHECKING:
+    from ..description.parameters import Parameters
 
 __all__ = ["add_motion_options", "add_output_options", "check_outputs", "load_params", "plot_format",
            "write_outputs"]
@@ -44,6 +48,8 @@ def add_output_options(p: argparse.ArgumentParser, *, csv: str, plot: str) -> No
 
 def load_params(args: argparse.Namespace) -> Parameters:
     """The parameters named by ``--params``, or the defaults."""
+    from ..description.parameters import DEFAULT_PARAMETERS, load_parameters
+
     return DEFAULT_PARAMETERS if args.params is None else load_parameters(args.params)
 
 
@@ -51,7 +57,7 @@ def plot_format(args: argparse.Namespace) -> str | None:
     """The figure format of ``--plot`` (checked, so a bad one fails before any work), None with ``--no-plot``."""
     if args.no_plot:
         return None
-    from ..plotting.backend import checked_figure_format  # matplotlib only when a figure is drawn
+    from ..plotting.backend import checked_figure_format  # imports no matplotlib
 
     return checked_figure_format(args.plot)
 
@@ -67,6 +73,8 @@ def check_outputs(args: argparse.Namespace, *, csv: bool = True, plot: bool = Tr
     :class:`~rpm_casadi.errors.InputError` for an unknown figure format, a folder
     that does not exist or cannot be written, or two options naming the same file.
     """
+    from ..io.targets import check_output_paths, is_stdout
+
     outputs = []
     if csv:
         if getattr(args, "out", None) is None:
@@ -96,6 +104,9 @@ def write_outputs(args: argparse.Namespace, csv_text: Callable[[], str], render:
     ``more``: further figures drawn with ``--plot``, pairs ``(path, render)``; each is
     called as ``render(tmp_path, fmt)``. Returns the ``wrote ...`` line for the summary.
     """
+    from ..io.atomic import atomic_write_files, write_text
+    from ..io.targets import is_stdout
+
     items: list[tuple[str, Callable[[str], None]]] = [(args.out, lambda tmp: write_text(tmp, csv_text()))]
     figures = [] if fmt is None else [(args.plot, render), *more]
     for path, draw in figures:

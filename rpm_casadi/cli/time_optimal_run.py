@@ -44,7 +44,7 @@ from .exit_codes import EXIT_INFEASIBLE
 from .limits import BYTES_PER_SAMPLE, MIN_SAMPLES, check_memory, sample_count
 from .units import is_bare_number, parse_floats, parse_quantity
 
-__all__ = ["add_smooth_options", "check_grid_option", "parse_force_rate", "parse_jerk", "parse_vmax",
+__all__ = ["check_grid_option", "parse_force_rate", "parse_jerk", "parse_vmax",
            "saturation_text", "size_time_optimal", "smooth_report", "smooth_requested", "smooth_solutions",
            "solve_time_optimal", "switch_forces", "time_optimal_paths", "time_optimal_report"]
 
@@ -112,17 +112,6 @@ def parse_force_rate(text: str | None) -> np.ndarray | None:
     if np.any(np.isnan(vals)) or np.any(vals <= 0):
         raise InputError(f"--force-rate: rates must be positive (N/s for f1-f3, N m/s for f4), got {text!r}")
     return vals
-
-
-def add_smooth_options(p: argparse.ArgumentParser) -> None:
-    """``--force-rate`` and ``--jerk`` of ``solve --time-optimal``."""
-    p.add_argument("--force-rate", metavar="R",
-                   help="with --time-optimal: the smooth law, |dF_i/dt| <= R (one number or four; N/s for f1-f3, "
-                        "N m/s for f4) and zero acceleration at both ends; the figure shows it beside the bang-bang "
-                        f"law (--grid default {DEFAULT_SMOOTH_GRID} there)")
-    p.add_argument("--jerk", metavar="J",
-                   help="with --time-optimal: the smooth law with |d_i'''| <= J (one number or four; m/s^3 for "
-                        "d1-d3, rad/s^3 for d4, e.g. 5,5,5,90deg/s^3), alone or with --force-rate")
 
 
 def smooth_requested(args: argparse.Namespace) -> bool:

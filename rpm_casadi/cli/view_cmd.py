@@ -6,8 +6,6 @@ import argparse
 import math
 
 from ..errors import InputError, WorkspaceError
-from ..io.targets import check_output_paths, is_stdout
-from ..trajectories import PAPER_POSES
 from .checks import operation_mode
 from .outputs import load_params
 from .units import bare_length_hint, parse_pose
@@ -57,7 +55,9 @@ def parse_views(text: str) -> tuple[str, ...]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..io.targets import check_output_paths, is_stdout
     from ..plotting.backend import checked_figure_format
+    from ..trajectories import PAPER_POSES
     from ..visualization import write_pose
 
     mode = operation_mode(args.mode)

@@ -10,15 +10,17 @@ marked, colour bars with units, and a box with the feasible share and the extrem
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
 from ..force_capability.maps import CapabilityMap
 from ..force_capability.summary import extreme
 from .backend import pyplot, save_figure, write_figure
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_capability", "render_capability"]
 

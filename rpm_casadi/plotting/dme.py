@@ -13,8 +13,6 @@ import os
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
 from ..analysis.maps import DmeMap
 from ..analysis.summary import MAP_FIELDS, mirror_symmetric, symmetry_text

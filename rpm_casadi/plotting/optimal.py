@@ -8,11 +8,12 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .backend import pyplot, save_figure, write_figure
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from ..mechanism.solution import ForceSolution
     from ..optimal.result import OptimalMotion
 

@@ -7,11 +7,12 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .backend import pyplot, save_figure, write_figure
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from ..topp import SmoothTimeOptimalMotion, TimeOptimalMotion
 
 __all__ = ["plot_smooth", "render_smooth"]

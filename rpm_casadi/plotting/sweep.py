@@ -14,11 +14,14 @@ from __future__ import annotations
 import math
 import os
 from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from .backend import pyplot, save_figure, write_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_sweep", "render_sweep"]
 
