@@ -80,8 +80,8 @@ def test_bad_input_and_a_missing_mujoco(monkeypatch):
 
 def test_cli_verify_mujoco(capsys, monkeypatch):
     """--mujoco adds the MuJoCo table and its verdict to verify's (the other checks stubbed: they are slow)."""
-    import rpm_casadi.cli.mujoco_verify as mv
-    import rpm_casadi.cli.verify_cmd as vc
+    import rpm_casadi.verification.harness.report as vc  # the CLI imports these names when it runs
+    import rpm_casadi.verification.mujoco_check as mv
 
     monkeypatch.setattr(vc, "verify_motions", lambda motions, **kw: [SimpleNamespace(passed=True, mode=m.mode)
                                                                      for m in motions])

@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import TYPE_CHECKING
 
-from ..distribution.force_split import ForceSplit
 from ..errors import InputError
-from ..force_capability.maps import capability_map
-from ..force_capability.pose import check_length
-from ..force_capability.summary import capability_summary
-from ..io.capability_csv import capability_csv_text
 from .exit_codes import EXIT_OK
 from .limits import BYTES_PER_CAPABILITY_CELL, check_memory
 from .map_options import add_map_options, map_requests
 from .outputs import add_output_options, check_outputs, load_params, write_outputs
 from .units import parse_floats, parse_quantity
+
+if TYPE_CHECKING:
+    from ..distribution.force_split import ForceSplit
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,6 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _split(args: argparse.Namespace) -> ForceSplit:
     """The bounds of --fmin/--fmax as a ForceSplit (bounds beyond ForceSplit.INFINITE are infinite: refused)."""
+    from ..distribution.force_split import ForceSplit
+
     split = ForceSplit(fmin=parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True),
                        fmax=parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True))
     if not split.finite:
@@ -52,6 +53,11 @@ def _split(args: argparse.Namespace) -> ForceSplit:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..force_capability.maps import capability_map
+    from ..force_capability.pose import check_length
+    from ..force_capability.summary import capability_summary
+    from ..io.capability_csv import capability_csv_text
+
     requests = map_requests(args)
     split = _split(args)
     payload = parse_quantity(args.payload, "kg", "--payload")

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import os
 
-from ..codegen.package import write_package
-from ..codegen.parametric import write_parametric_package
 from ..errors import InputError
 from .checks import output_path
 from .outputs import load_params
@@ -33,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..codegen.package import write_package
+    from ..codegen.parametric import write_parametric_package
+
     _check_folder(args.out, args.force)
     if args.parametric:
         if args.params is not None:

@@ -5,9 +5,6 @@ from __future__ import annotations
 import argparse
 import time
 
-from ..analysis.maps import dme_map
-from ..analysis.summary import summary_text
-from ..io.dme_csv import dme_csv_text
 from .exit_codes import EXIT_OK
 from .limits import BYTES_PER_CELL, check_memory
 from .map_options import add_map_options, map_requests
@@ -29,6 +26,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..analysis.maps import dme_map
+    from ..analysis.summary import summary_text
+    from ..io.dme_csv import dme_csv_text
+
     requests = map_requests(args)
     fmt = check_outputs(args)
     check_memory(sum(g.shape[0] * g.shape[1] for _, g in requests), BYTES_PER_CELL, "cells", "lower --grid")

@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..identification import excitation
-from ..identification.excitation import write_trajectory_csv
-from ..io.targets import check_output_paths
 from .checks import check_duration, check_rate, operation_mode, output_path
 from .outputs import load_params
 from .units import parse_floats
@@ -33,6 +30,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..identification import excitation
+    from ..identification.excitation import write_trajectory_csv
+    from ..io.targets import check_output_paths
+
     mode = operation_mode(args.mode)
     duration = check_duration(args.duration)
     rate = check_rate(args.rate)

@@ -6,11 +6,8 @@ import argparse
 import os
 
 from ..errors import InputError
-from ..export import INTEGRATORS, MujocoSettings, to_mjcf, to_urdf, urdf_loops
-from ..io.atomic import atomic_write_files, write_text
-from ..io.targets import check_output_paths, is_stdout
-from ..mechanism import Mechanism
 from .checks import operation_mode
+from .names import INTEGRATORS
 from .outputs import load_params
 
 __all__ = ["register", "run", "sidecar_path"]
@@ -46,6 +43,11 @@ def sidecar_path(path: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..export import MujocoSettings, to_mjcf, to_urdf, urdf_loops
+    from ..io.atomic import atomic_write_files, write_text
+    from ..io.targets import check_output_paths, is_stdout
+    from ..mechanism import Mechanism
+
     fmt = args.format or ("urdf" if (args.out or "").lower().endswith(".urdf") else "mjcf")
     out = args.out or _DEFAULT_OUT[fmt]
     mode = operation_mode(args.mode)

@@ -5,14 +5,14 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+from typing import TYPE_CHECKING
 
-from ..drives import load_drives
 from ..errors import InputError
-from ..identification import Identification, identify, read_measurement
-from ..io.atomic import atomic_write_files, write_text
-from ..io.targets import check_output_paths
 from .checks import operation_mode, output_path
 from .outputs import load_params
+
+if TYPE_CHECKING:
+    from ..identification import Identification
 
 __all__ = ["drives_out_path", "fitted_toml", "register", "run"]
 
@@ -64,6 +64,11 @@ def drives_out_path(out: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..drives import load_drives
+    from ..identification import identify, read_measurement
+    from ..io.atomic import atomic_write_files, write_text
+    from ..io.targets import check_output_paths
+
     mode = operation_mode(args.mode)
     if args.drives_out and not args.drives:
         raise InputError("--drives-out needs --drives FILE (the drives to fit)")

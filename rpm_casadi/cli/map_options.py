@@ -7,12 +7,17 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from ..analysis.maps import DEFAULT_GRID, MAX_GRID, Grid, map_grid
-from ..description.modes import OPERATION_MODES
 from ..errors import InputError
 from .checks import operation_mode
+from .names import DEFAULT_MAP_GRID as DEFAULT_GRID
+from .names import MAX_MAP_GRID as MAX_GRID
+from .names import OPERATION_MODES
 from .units import parse_quantity, parse_range
+
+if TYPE_CHECKING:
+    from ..analysis.maps import Grid
 
 __all__ = ["add_map_options", "map_requests", "parse_grid"]
 
@@ -43,6 +48,8 @@ def parse_grid(text: str) -> int:
 
 def map_requests(args: argparse.Namespace) -> list[tuple[str, Grid]]:
     """The maps the options ask for: (mode name, its :class:`~rpm_casadi.analysis.Grid`), checked."""
+    from ..analysis.maps import Grid, map_grid
+
     if args.mode is not None:
         modes = [operation_mode(args.mode).name]
     else:

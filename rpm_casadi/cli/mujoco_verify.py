@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import TYPE_CHECKING
 
-from ..description.parameters import Parameters
-from ..verification.mujoco_check import verify_mujoco
 from .checks import operation_mode
+
+if TYPE_CHECKING:
+    from ..description.parameters import Parameters
 
 __all__ = ["add_mujoco_option", "run_mujoco"]
 
@@ -21,6 +23,8 @@ def add_mujoco_option(p: argparse.ArgumentParser) -> None:
 
 def run_mujoco(args: argparse.Namespace, params: Parameters) -> bool:
     """Run the check on the mode (or both) and duration of ``args``; print its table; whether it passed."""
+    from ..verification.mujoco_check import verify_mujoco
+
     t0 = time.perf_counter()
     mode = None if args.mode is None else operation_mode(args.mode).name
     report = verify_mujoco(mode, params=params, duration=args.duration, progress=getattr(args, "progress", False))

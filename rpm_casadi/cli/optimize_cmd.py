@@ -6,34 +6,25 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from ..description import Mode
-from ..distribution import ForceSplit
-from ..drives import DriveOutputs, Drives
 from ..errors import InfeasibleError, InputError
-from ..io.atomic import atomic_write_files, write_text
-from ..io.forces_csv import forces_csv_text
-from ..io.targets import check_output_paths, is_stdout
-from ..mechanism import ForceSolution, solve_trajectories
-from ..optimal import (
-    DEFAULT_INTERVALS,
-    DEFAULT_MARGIN,
-    OBJECTIVES,
-    IpoptOptions,
-    OptimalMotion,
-    check_objective,
-    optimize,
-)
-from ..trajectories import PAPER_POSES
 from .animate_cmd import add_animate_option, animate_output
 from .checks import check_rate, operation_mode
-from .drives_opts import drive_csv_text, drive_outputs_of, drive_sizing_text, load_drive_option, weights_option
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, sample_count
+from .names import OBJECTIVES
+from .names import OPTIMAL_INTERVALS as DEFAULT_INTERVALS
+from .names import OPTIMAL_MARGIN as DEFAULT_MARGIN
 from .outputs import add_output_options, check_outputs, load_params
 from .units import parse_floats, parse_pose, parse_quantity
+
+if TYPE_CHECKING:  # the library is imported when the command runs (the parser stays light)
+    from ..description import Mode
+    from ..distribution import ForceSplit
+    from ..drives import DriveOutputs, Drives
+    from ..mechanism import ForceSolution
+    from ..optimal import OptimalMotion
 
 __all__ = ["register", "run", "parse_switch"]
 
@@ -106,6 +97,8 @@ def _pose_text(mode: Mode, q: Sequence[float]) -> str:
 
 
 def _poses(args: argparse.Namespace) -> tuple[str | None, Sequence[float], Sequence[float]]:
+    from ..trajectories import PAPER_POSES
+
     if args.mode is not None:
         mode = operation_mode(args.mode)
         if args.switch is not None:
@@ -120,6 +113,8 @@ def _poses(args: argparse.Namespace) -> tuple[str | None, Sequence[float], Seque
 
 
 def _summary(motion: OptimalMotion, solutions: Sequence[ForceSolution], what: str, wall: float) -> str:
+    import numpy as np
+
     units = {"time": "s", "effort": "N^2 s", "energy": "J"}
     lines = [what,
              f"objective {motion.objective}: {motion.objective_value:.6g} {units[motion.objective]}; "
@@ -145,6 +140,9 @@ def _summary(motion: OptimalMotion, solutions: Sequence[ForceSolution], what: st
 
 def _split(args: argparse.Namespace, drives: Drives | None) -> ForceSplit:
     """The ForceSplit of --method, --weights, --fmin/--fmax and --drives."""
+    from ..distribution import ForceSplit
+    from .drives_opts import weights_option
+
     weights = weights_option(args, drives) if drives is not None else (
         parse_floats(args.weights, 4, "--weights") if args.weights else None)
     return ForceSplit(
@@ -155,12 +153,17 @@ def _split(args: argparse.Namespace, drives: Drives | None) -> ForceSplit:
 
 
 def _csv_text(solutions: Sequence[ForceSolution], outs: list[DriveOutputs] | None) -> str:
+    from ..io.forces_csv import forces_csv_text
+    from .drives_opts import drive_csv_text
+
     text = forces_csv_text(solutions)
     return text if outs is None else drive_csv_text(text, outs)
 
 
 def _check_args(args: argparse.Namespace) -> tuple[str, float]:
     """The objective and the margin [m], with --rate and --intervals checked."""
+    from ..optimal import check_objective
+
     objective = check_objective(args.objective, args.duration)
     check_rate(args.rate)
     margin = parse_quantity(args.margin, "m", "--margin")
@@ -173,6 +176,12 @@ def _check_args(args: argparse.Namespace) -> tuple[str, float]:
 
 def run(args: argparse.Namespace) -> int:
     import time
+
+    from ..io.atomic import atomic_write_files, write_text
+    from ..io.targets import check_output_paths, is_stdout
+    from ..mechanism import solve_trajectories
+    from ..optimal import IpoptOptions, optimize
+    from .drives_opts import drive_outputs_of, drive_sizing_text, load_drive_option
 
     fmt = check_outputs(args)
     path_plot = None

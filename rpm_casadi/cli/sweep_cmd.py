@@ -5,20 +5,17 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..description.modes import Mode
-from ..description.parameters import Parameters, read_parameter_table
-from ..distribution.force_split import ForceSplit
 from ..errors import InputError
-from ..io.atomic import atomic_path
-from ..io.targets import check_output_paths, is_stdout
-from ..sweep.metrics import METRICS
-from ..sweep.run import Execution, SweepOptions, SweepRun, run_sweep
-from ..sweep.summary import summary_lines
 from .checks import check_duration, check_rate, output_path
 from .exit_codes import EXIT_OK
+from .names import SWEEP_METRICS as METRICS
 from .units import parse_floats, parse_pose, parse_quantity
+
+if TYPE_CHECKING:
+    from ..description.modes import Mode
+    from ..sweep.run import SweepRun
 
 _MASS = {"kg": 1.0, "g": 1e-3}
 
@@ -98,6 +95,8 @@ def _bounds(text: str | None, name: str) -> tuple[float, ...] | None:
 
 def _check(args: argparse.Namespace) -> str | None:
     """Check the options before any work; the figure format (None without a figure)."""
+    from ..io.targets import check_output_paths, is_stdout
+
     check_duration(args.duration)
     check_rate(args.rate)
     if is_stdout(args.out):
@@ -120,6 +119,8 @@ def _check(args: argparse.Namespace) -> str | None:
 
 def _base(args: argparse.Namespace) -> dict[str, Any] | None:
     """The keys of --params (those left out are derived again per design), or None."""
+    from ..description.parameters import Parameters, read_parameter_table
+
     if args.params is None:
         return None
     table = read_parameter_table(args.params)  # read once: a regular file or -, size-capped
@@ -128,6 +129,9 @@ def _base(args: argparse.Namespace) -> dict[str, Any] | None:
 
 
 def _run(args: argparse.Namespace, base: dict[str, Any] | None, workers: int | None) -> SweepRun:
+    from ..distribution.force_split import ForceSplit
+    from ..sweep.run import Execution, SweepOptions, run_sweep
+
     split = ForceSplit(args.method, fmin=_bounds(args.fmin, "--fmin"), fmax=_bounds(args.fmax, "--fmax"))
     options = SweepOptions(base=base, rate=args.rate, duration=args.duration, topp_grid=args.topp_grid,
                            dme_grid=args.dme_grid, samples=args.samples, seed=args.seed)
@@ -137,6 +141,9 @@ def _run(args: argparse.Namespace, base: dict[str, Any] | None, workers: int | N
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..io.atomic import atomic_path
+    from ..sweep.summary import summary_lines
+
     fmt = _check(args)
     if args.resume and not os.path.exists(args.out):
         print(f"rpm-casadi sweep: {args.out} does not exist yet; starting it", file=sys.stderr)

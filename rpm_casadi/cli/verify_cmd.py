@@ -6,13 +6,7 @@ import argparse
 import time
 from typing import cast
 
-from ..distribution.closed_form import DEFAULT_COND_MAX
 from ..errors import InputError, SingularityError
-from ..io.atomic import atomic_write_files
-from ..trajectories import QuinticMotion, paper_motion, paper_scenario
-from ..verification.harness.report import check_sim_steps, format_report, verify_motions
-from ..verification.independent.multibody import METHODS
-from ..verification.independent.pinocchio_check import PINOCCHIO_MISSING, available
 from .checks import check_duration, check_rate, operation_mode, output_path
 from .exit_codes import EXIT_ERROR, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples
@@ -46,6 +40,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..distribution.closed_form import DEFAULT_COND_MAX
+    from ..io.atomic import atomic_write_files
+    from ..trajectories import QuinticMotion, paper_motion, paper_scenario
+    from ..verification.harness.report import check_sim_steps, format_report, verify_motions
+    from ..verification.independent.multibody import METHODS
+    from ..verification.independent.pinocchio_check import PINOCCHIO_MISSING, available
+
     if args.method not in METHODS:
         raise InputError(f"--method {args.method!r} is not available for verification; use one of {', '.join(METHODS)}")
     check_duration(args.duration)
