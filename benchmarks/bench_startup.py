@@ -1,4 +1,4 @@
-"""Start-up of the command line: ``rpm-casadi --help``, ``solve --no-plot`` and ``solve`` with its figure.
+"""Start-up of the command line: ``--help``, ``solve --help``, ``solve --no-plot`` and ``solve`` with its figure.
 
 Run: ``python benchmarks/bench_startup.py [--repeat N] [--base CHECKOUT] [--quick]``
 
@@ -9,7 +9,9 @@ median wall and CPU time (user + system) of ``--repeat`` runs are printed. Basel
 same way in the same run: ``python -c pass`` (the interpreter), ``python -c "import casadi"``
 (the floor every command pays) and ``python -c "import rpm_casadi"``, and, with ``--base``, the
 same commands from another checkout side by side (e.g. ``git worktree add /tmp/base 30604b5``).
-Prints the times, the ratios to the baselines and the targets of issue 19 (0.3 s, 1 s, 1.8 s),
+Prints the times, the ratios to the baselines and the targets of issue 19 (0.3 s, 1 s, 1.8 s; a
+subcommand's ``--help`` is held to the top-level one's 0.3 s), and the figure's cost as the ratio of
+``solve`` to ``solve --no-plot``,
 met when the wall time is below them (the CPU time shows what a loaded machine's wait adds).
 ``--quick``: 3 runs each, no ``--base``.
 """
@@ -33,6 +35,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: (label, argv of rpm-casadi, target [s] of issue 19)
 COMMANDS = [
     ("rpm-casadi --help", ["--help"], 0.3),
+    ("rpm-casadi solve --help", ["solve", "--help"], 0.3),
     ("rpm-casadi solve --no-plot", ["solve", "--no-plot"], 1.0),
     ("rpm-casadi solve (figure)", ["solve"], 1.8),
 ]
@@ -113,8 +116,10 @@ def main() -> None:
         print(f"{label:<30} {wall:>9.3f} {cpu:>8.3f} {cpu / floor[1]:>10.2f}")
     report("python -c 'import rpm_casadi', wall", floors[2][1][0], baseline="python -c 'import casadi', wall",
            baseline_s=floor[0], note=f"python -c pass: {floors[0][1][0]:.3f} s")
+    walls: dict[str, float] = {}
     for label, argv, target in COMMANDS:
         wall, cpu = median_time(ROOT, _CLI, argv, args.repeat)
+        walls[label] = wall
         mark = ("ok " if wall <= target else "NO ") + f"{target:g}"
         row = f"{label:<30} {wall:>9.3f} {cpu:>8.3f} {cpu / floor[1]:>10.2f} {mark:>8}"
         if args.base:
@@ -124,6 +129,10 @@ def main() -> None:
         report(f"{label}, wall (median of {args.repeat})", wall, baseline="python -c 'import casadi', wall",
                baseline_s=floor[0], note=f"target {target:g} s: {'met' if wall <= target else 'missed'}; "
                f"cpu {cpu:.3f} s")
+    fig, bare = walls["rpm-casadi solve (figure)"], walls["rpm-casadi solve --no-plot"]
+    print(f"the figure's cost: solve / solve --no-plot = {fig / bare:.2f} ({fig - bare:+.3f} s)")
+    report(f"rpm-casadi solve (figure), wall (median of {args.repeat})", fig,
+           baseline="rpm-casadi solve --no-plot, wall", baseline_s=bare, note="what the figure adds")
 
 
 if __name__ == "__main__":

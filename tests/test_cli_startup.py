@@ -128,6 +128,49 @@ def test_solve_help_and_run_without_a_figure_import_no_matplotlib(tmp_path):
     assert not [m for m in got["heavy"] if m.split(".")[0] in ("matplotlib", "qpsolvers")]
 
 
+def test_every_commands_help_imports_nothing_heavy(tmp_path):
+    """``rpm-casadi <command> --help``, for every command, in one fresh process: the full parser (every
+    command's module) and each help text load neither numpy nor CasADi nor matplotlib."""
+    code = (_MAIN + "import contextlib, io\n"
+            "m.build_parser()\n"
+            "for name in m.COMMANDS:\n"
+            "    with contextlib.redirect_stdout(io.StringIO()) as out:\n"
+            "        try:\n"
+            "            m.main([name, '--help'])\n"
+            "        except SystemExit as exc:\n"
+            "            assert exc.code == 0, (name, exc.code)\n"
+            "    assert f'usage: rpm-casadi {name}' in out.getvalue(), name\n")
+    got = _imported_after(code, cwd=str(tmp_path))
+    assert got["heavy"] == []
+    assert set(got["commands"]) == {f"rpm_casadi.cli.{m}" for m, _ in cli_main.COMMANDS.values()}
+
+
+def test_the_names_the_parsers_show_are_the_librarys():
+    from rpm_casadi.analysis.maps import DEFAULT_GRID, MAX_GRID
+    from rpm_casadi.cli import names
+    from rpm_casadi.description.modes import OPERATION_MODES
+    from rpm_casadi.export import INTEGRATORS
+    from rpm_casadi.optimal import DEFAULT_INTERVALS, DEFAULT_MARGIN, OBJECTIVES
+    from rpm_casadi.sweep.metrics import METRICS
+    from rpm_casadi.topp import DEFAULT_SMOOTH_GRID
+    from rpm_casadi.trajectories import PAPER_DURATION
+
+    assert names.PAPER_DURATION == PAPER_DURATION and names.OPERATION_MODES == tuple(OPERATION_MODES)
+    assert (names.DEFAULT_MAP_GRID, names.MAX_MAP_GRID) == (DEFAULT_GRID, MAX_GRID)
+    assert (names.OBJECTIVES, names.OPTIMAL_INTERVALS, names.OPTIMAL_MARGIN) == (tuple(OBJECTIVES),
+                                                                                 DEFAULT_INTERVALS, DEFAULT_MARGIN)
+    assert names.INTEGRATORS == tuple(INTEGRATORS) and names.SWEEP_METRICS == tuple(METRICS)
+    assert names.DEFAULT_SMOOTH_GRID == DEFAULT_SMOOTH_GRID
+
+
+def test_figure_formats_are_matplotlibs():
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    from rpm_casadi.plotting.backend import FIGURE_FORMATS
+
+    assert sorted(FIGURE_FORMATS) == sorted(FigureCanvasBase.get_supported_filetypes())
+
+
 def test_the_package_and_the_top_level_parser_import_no_numpy(tmp_path):
     """``import rpm_casadi`` and the parser of ``--help`` (built in full for it) load only light modules:
     numpy comes with the first name that needs it (``rc.Mode``), CasADi with ``rc.Mechanism``."""

@@ -23,10 +23,11 @@ if TYPE_CHECKING:
 __all__ = ["FIGURE_FORMATS", "pyplot", "new_figure", "figure_format", "checked_figure_format", "save_figure",
            "write_figure"]
 
-#: The file formats matplotlib writes (``FigureCanvasBase.get_supported_filetypes()``; spelled out
-#: so that checking ``--plot`` imports no matplotlib; tests/test_cli_startup.py checks the two agree).
-FIGURE_FORMATS = ("eps", "jpeg", "jpg", "pdf", "pgf", "png", "ps", "raw", "rgba", "svg", "svgz", "tif", "tiff",
-                  "webp")
+#: The file formats matplotlib writes (``FigureCanvasBase.get_supported_filetypes()`` of the matplotlib
+#: installed; spelled out so that checking ``--plot`` imports no matplotlib; tests/test_cli_startup.py
+#: checks the two agree).
+FIGURE_FORMATS = ("avif", "eps", "gif", "jpeg", "jpg", "pdf", "pgf", "png", "ps", "raw", "rgba", "svg", "svgz",
+                  "tif", "tiff", "webp")
 
 #: zlib level of the PNG files: 1 writes a figure of lines several times faster than the default 6,
 #: for a file a little larger.
