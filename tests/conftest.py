@@ -36,6 +36,7 @@ def pytest_configure(config):
     lock making concurrent first uses wait for one build, and only the controller removes it.
     """
     os.environ.setdefault("RPM_CASADI_COMPILE", "0")
+    os.environ.setdefault("RPM_CASADI_FIGURE_HELPER", "0")  # figures drawn in-process (rpm_casadi.plotting.helper)
     # The tests that compile the core check its results and its cache, not its speed: -O0 builds it
     # about four times faster than the default -O2 (the C package is still compiled once with the
     # shipped flags and -Werror in test_codegen). Set RPM_CASADI_CFLAGS to test other flags.

@@ -23,14 +23,14 @@ HEAVY = ("matplotlib", "casadi", "numpy", "qpsolvers", "scipy", "rpm_casadi.mode
 _MAIN = "import importlib\nm = importlib.import_module('rpm_casadi.cli.main')\n"
 
 
-def _imported_after(code: str, *, cwd: str) -> dict[str, list[str]]:
+def _imported_after(code: str, *, cwd: str, env: dict[str, str] | None = None) -> dict[str, list[str]]:
     """Run ``code`` in a fresh interpreter; which heavy and which command modules it imported."""
     probe = (f"import sys, json\n{code}\n"
              "mods = sorted(sys.modules)\n"
              f"heavy = [m for m in mods if any(m == h or m.startswith(h + '.') for h in {HEAVY!r})]\n"
              "cmds = [m for m in mods if m.startswith('rpm_casadi.cli.') and m.endswith('_cmd')]\n"
              "print(json.dumps({'heavy': heavy, 'commands': cmds}), file=sys.__stderr__)\n")
-    env = {**os.environ, "PYTHONPATH": ROOT + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env = {**os.environ, "PYTHONPATH": ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""), **(env or {})}
     done = subprocess.run([sys.executable, "-c", probe], cwd=cwd, env=env, capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 0, done.stderr
@@ -143,6 +143,20 @@ def test_every_commands_help_imports_nothing_heavy(tmp_path):
     got = _imported_after(code, cwd=str(tmp_path))
     assert got["heavy"] == []
     assert set(got["commands"]) == {f"rpm_casadi.cli.{m}" for m, _ in cli_main.COMMANDS.values()}
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="the figure helper needs a second CPU")
+def test_solve_draws_its_figure_in_the_helper_process(tmp_path):
+    """A fresh ``rpm-casadi solve`` with its figure: drawn by the helper, so the command's own process
+    never imports matplotlib; the figure is a whole PNG with the forces' panels."""
+    argv = ["solve", "--mode", "1R2T", "--duration", "0.5", "--rate", "100", "--no-compile", "--fmin", "-2",
+            "--fmax", "2"]
+    code = _MAIN + f"assert m.main({argv!r}) in (0, 3)"
+    got = _imported_after(code, cwd=str(tmp_path), env={"RPM_CASADI_FIGURE_HELPER": "1"})
+    assert not [m for m in got["heavy"] if m.split(".")[0] == "matplotlib"]
+    png = (tmp_path / "forces.png").read_bytes()
+    assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 20_000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["forces.csv", "forces.png"]  # no temporary left
 
 
 def test_the_names_the_parsers_show_are_the_librarys():

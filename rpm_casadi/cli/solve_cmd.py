@@ -15,7 +15,7 @@ from .animate_cmd import add_animate_option
 from .names import DEFAULT_SMOOTH_GRID
 from .outputs import add_motion_options, add_output_options
 
-__all__ = ["COMPARE_HEADER", "add_drive_options", "add_smooth_options", "register", "run"]
+__all__ = ["COMPARE_HEADER", "FIGURE_MODULES", "add_drive_options", "add_smooth_options", "register", "run"]
 
 #: Columns of the --compare-methods CSV: peak |f_i| [N, N, N, N m], the largest finite
 #: |reaction| [N m] (nan if none), how many samples have an infinite reaction and how
@@ -97,8 +97,18 @@ def add_drive_options(p: argparse.ArgumentParser) -> None:
                         "with --time-optimal the drives bound the motion (--fmin/--fmax optional)")
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run ``rpm-casadi solve`` (:func:`.solve_run.run`)."""
-    from .solve_run import run as solve
+#: What the figure helper imports ahead: the force figure's module (its data unpickle with numpy alone).
+FIGURE_MODULES = ("rpm_casadi.plotting.forces",)
 
-    return solve(args)
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``rpm-casadi solve`` (:func:`.solve_run.run`), with the figure helper started first when a
+    figure is drawn (``args.figure_helper``: the helper, or None)."""
+    from ..plotting.helper import figure_helper
+
+    drawn = not (args.no_plot or args.compare_methods)
+    with figure_helper(FIGURE_MODULES, enabled=drawn) as helper:
+        args.figure_helper = helper
+        from .solve_run import run as solve
+
+        return solve(args)

@@ -21,6 +21,8 @@ from ..io.atomic import atomic_write_text
 from ..io.forces_csv import forces_csv_text
 from ..io.table import table_text
 from ..mechanism import ForceSolution, MinDuration, available_methods, compare_methods, min_duration, solve_trajectories
+from ..plotting.forces import ForcesFigure, forces_figure
+from ..plotting.helper import draw
 from ..trajectories import (
     PAPER_DURATION,
     Motion,
@@ -348,10 +350,8 @@ def run(args: argparse.Namespace) -> int:
         trajectories, what = trajectories_from_args(args, params)
         solutions = _solve_samples(args, trajectories, params, split)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
-    def figure(tmp: str, f: str) -> None:
-        from ..plotting.forces import render_forces  # matplotlib only when a figure is drawn
-
-        render_forces(solutions, tmp, fmt=f)
+    def figure(tmp: str, f: str) -> None:  # in the figure helper if there is one
+        _draw_forces(args, forces_figure(solutions), tmp, f)
 
     outs = _drive_outputs(args, solutions, params)
     wrote = write_outputs(args, lambda: _csv_text(solutions, outs), figure, fmt)
@@ -398,9 +398,7 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
 
             render_smooth(motions, tmp, fmt=f)
             return
-        from ..plotting.forces import render_forces
-
-        render_forces(solutions, tmp, fmt=f, saturated=saturated)
+        _draw_forces(args, forces_figure(solutions, saturated=saturated), tmp, f)
 
     def phase_figure(tmp: str, f: str) -> None:
         from ..plotting.phase import render_phase
@@ -425,6 +423,11 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     print(wrote)
     animate_output(args)
     return _infeasible_status(solutions)
+
+
+def _draw_forces(args: argparse.Namespace, data: ForcesFigure, tmp: str, fmt: str) -> None:
+    """Draw the force figure into ``tmp``: in the figure helper if :mod:`.solve_cmd` started one."""
+    draw(getattr(args, "figure_helper", None), "rpm_casadi.plotting.forces:render_forces_figure", data, tmp, fmt=fmt)
 
 
 def _phase_plot_path(plot: str) -> str:

@@ -1,0 +1,224 @@
+"""Figures drawn in a helper process that imports matplotlib while the caller works.
+
+A command line run that draws a figure spends about half a second importing matplotlib and
+the figure modules, on one core, while the other core idles. :meth:`FigureHelper.start`
+starts a second interpreter (``python -m rpm_casadi.plotting.helper``) that imports them at
+once, in parallel with the caller's own imports and solve; :meth:`FigureHelper.call` then
+sends it a drawing (a function named ``"module:function"`` and its arguments, pickled) and
+waits for it to finish. The caller keeps the whole-file writes: the helper only writes the
+temporary file it is given (see :mod:`rpm_casadi.io.atomic`).
+
+Robustness:
+
+* the helper ignores SIGINT (Ctrl-C reaches the whole process group): the caller decides. If
+  the wait is interrupted (KeyboardInterrupt, SIGTERM turned into an exception, any error)
+  the helper is killed and reaped *before* the exception leaves :meth:`FigureHelper.call`, so
+  it writes nothing after the caller has removed its temporary files;
+* an error in the drawing is raised in the caller as the same exception (an ``OSError``
+  keeps its errno and file name); one that cannot be pickled becomes a ``RuntimeError``
+  naming it;
+* a helper that cannot start, dies, or is given arguments that cannot be pickled raises
+  :class:`HelperLost`; :func:`draw` then draws in the calling process instead;
+* :meth:`FigureHelper.close` (also on leaving :func:`figure_helper`) kills a helper still
+  running and waits for it: no zombie is left. A helper whose caller dies sees its input
+  close and exits.
+
+It is used only where it can win: with more than one CPU available, when matplotlib is not
+imported yet in the calling process (else drawing there costs no import), and unless the
+environment variable ``RPM_CASADI_FIGURE_HELPER`` is ``0`` (the tests set it, so that the many
+figures they draw in one process do not each start an interpreter).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import os
+import pickle
+import signal
+import struct
+import subprocess
+import sys
+from collections.abc import Iterator, Sequence
+from typing import IO, Any
+
+__all__ = ["ENV", "FigureHelper", "HelperLost", "draw", "figure_helper"]
+
+#: The environment variable that turns the helper off (``0``).
+ENV = "RPM_CASADI_FIGURE_HELPER"
+
+_HEADER = struct.Struct("<Q")
+
+
+class HelperLost(Exception):
+    """The helper process cannot do the drawing (not started, gone, or the arguments do not pickle)."""
+
+
+def _send(stream: IO[bytes], obj: object) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(_HEADER.pack(len(data)) + data)
+    stream.flush()
+
+
+def _receive(stream: IO[bytes]) -> Any:
+    """The next message; EOFError when the other side closed the pipe."""
+    head = stream.read(_HEADER.size)
+    if len(head) < _HEADER.size:
+        raise EOFError("the pipe closed")
+    (size,) = _HEADER.unpack(head)
+    data = stream.read(size)
+    if len(data) < size:
+        raise EOFError("the pipe closed in a message")
+    return pickle.loads(data)
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def wanted() -> bool:
+    """Whether a helper can pay: several CPUs, matplotlib not imported here, not turned off by :data:`ENV`."""
+    return os.environ.get(ENV, "").strip() != "0" and "matplotlib" not in sys.modules and _cpus() > 1
+
+
+class FigureHelper:
+    """A running helper process (see the module's text); make one with :meth:`start`."""
+
+    def __init__(self, process: subprocess.Popen[bytes]) -> None:
+        self._process: subprocess.Popen[bytes] | None = process
+
+    @classmethod
+    def start(cls, preload: Sequence[str] = ()) -> FigureHelper | None:
+        """Start a helper that imports matplotlib and the modules ``preload`` (names, e.g.
+        ``"rpm_casadi.plotting.forces"``: those of the drawing functions and of the classes their
+        arguments unpickle into); None where :func:`wanted` says no or the process cannot start."""
+        if not wanted():
+            return None
+        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)}
+        try:
+            process = subprocess.Popen([sys.executable, "-m", __name__, *preload], stdin=subprocess.PIPE,
+                                       stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env)
+        except (OSError, ValueError):
+            return None
+        return cls(process)
+
+    @property
+    def running(self) -> bool:
+        return self._process is not None and self._process.poll() is None
+
+    def call(self, target: str, *args: Any, **kwargs: Any) -> None:
+        """Run ``target`` (``"module:function"``) on ``args`` and ``kwargs`` in the helper and wait for it.
+
+        Raises the drawing's own exception, or :class:`HelperLost` if the helper cannot do it.
+        """
+        process = self._process
+        if process is None or process.poll() is not None:
+            raise HelperLost("the figure helper is not running")
+        assert process.stdin is not None and process.stdout is not None
+        try:
+            job = pickle.dumps((target, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:
+            raise HelperLost(f"the figure's arguments do not pickle: {exc}") from None
+        try:
+            process.stdin.write(_HEADER.pack(len(job)) + job)
+            process.stdin.flush()
+            status, value = _receive(process.stdout)
+        except (OSError, EOFError, pickle.UnpicklingError, ValueError) as exc:
+            self.close()
+            raise HelperLost(f"the figure helper stopped: {exc}") from None
+        except BaseException:  # interrupted: the helper stops before the caller cleans up
+            self.close()
+            raise
+        if status != "ok":
+            raise value
+
+    def close(self) -> None:
+        """Stop the helper (killed if it still runs) and reap it; closing twice does nothing."""
+        process, self._process = self._process, None
+        if process is None:
+            return
+        for stream in (process.stdin, process.stdout):
+            with contextlib.suppress(OSError):
+                if stream is not None:
+                    stream.close()
+        if process.poll() is None:
+            with contextlib.suppress(OSError):
+                process.kill()
+        process.wait()
+
+
+@contextlib.contextmanager
+def figure_helper(preload: Sequence[str] = (), *, enabled: bool = True) -> Iterator[FigureHelper | None]:
+    """A :class:`FigureHelper` (or None: not ``enabled``, not :func:`wanted`, cannot start) for the block;
+    closed when the block ends, however it ends."""
+    helper = FigureHelper.start(preload) if enabled else None
+    try:
+        yield helper
+    finally:
+        if helper is not None:
+            helper.close()
+
+
+def draw(helper: FigureHelper | None, target: str, *args: Any, **kwargs: Any) -> None:
+    """``target(*args, **kwargs)`` (``target``: ``"module:function"``) in the helper, or here if there is
+    none or it cannot (:class:`HelperLost`)."""
+    if helper is not None:
+        try:
+            helper.call(target, *args, **kwargs)
+            return
+        except HelperLost:
+            pass
+    _function(target)(*args, **kwargs)
+
+
+def _function(target: str) -> Any:
+    module, _, name = target.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _warm_up() -> None:
+    """Draw a small figure once, unseen, so that the fonts are found and cached before the first job."""
+    from .backend import new_figure
+
+    fig = new_figure(figsize=(2, 2))
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
+    ax.set_ylabel("f₁ [N]")
+    ax.legend(loc="best", fontsize=8)
+    fig.suptitle("warm-up")
+    fig.canvas.draw()
+
+
+def _serve(preload: Sequence[str]) -> None:
+    """The helper's loop: import, then run each job read from stdin and write its outcome to stdout."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr  # a print in a drawing must not corrupt the replies
+    for name in preload:
+        with contextlib.suppress(Exception):  # an error shows when a job needs the module
+            importlib.import_module(name)
+    if any(name.startswith(__package__ + ".") for name in preload):  # a figure is coming
+        with contextlib.suppress(Exception):
+            _warm_up()
+    while True:
+        try:
+            target, args, kwargs = _receive(stdin)
+        except EOFError:
+            return
+        try:
+            _function(target)(*args, **kwargs)
+            reply: tuple[str, Any] = ("ok", None)
+        except Exception as exc:
+            reply = ("error", exc)
+        try:
+            _send(stdout, reply)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            _send(stdout, ("error", RuntimeError(f"the figure failed: {type(reply[1]).__name__}: {reply[1]}")))
+
+
+if __name__ == "__main__":  # pragma: no cover (run as the helper process)
+    _serve(sys.argv[1:])
