@@ -106,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
     figure is drawn (``args.figure_helper``: the helper, or None)."""
     from ..plotting.helper import figure_helper
 
-    drawn = not (args.no_plot or args.compare_methods)
+    # One figure, the forces: --time-optimal draws its phase plane here as well, which imports matplotlib anyway.
+    drawn = not (args.no_plot or args.compare_methods or args.time_optimal)
     with figure_helper(FIGURE_MODULES, enabled=drawn) as helper:
         args.figure_helper = helper
         from .solve_run import run as solve
