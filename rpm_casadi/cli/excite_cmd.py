@@ -31,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..distribution.force_split import ForceSplit
     from ..identification import excitation
     from ..identification.excitation import write_trajectory_csv
     from ..io.targets import check_output_paths
@@ -41,8 +42,6 @@ def run(args: argparse.Namespace) -> int:
     check_output_paths([("--out", args.out)])
     lo = parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None
     hi = parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None
-    from ..distribution.force_split import ForceSplit
-
     # The bounds on some split of the forces (exact), as in solve --time-optimal, track and optimize.
     split = ForceSplit("exact", fmin=lo, fmax=hi) if lo is not None or hi is not None else None
     res = excitation(mode.name, params=load_params(args), duration=duration, harmonics=args.harmonics,
