@@ -2,13 +2,14 @@
 
 Spelled out here so that building a command's parser (``rpm-casadi <command> --help``) imports
 neither numpy nor CasADi nor matplotlib: the modules that define them import those.
-tests/test_cli_startup.py checks each against the value it copies.
+tests/test_cli_startup.py checks each against the value it copies. Also the constants that a
+command's parser and its work share (``COMPARE_HEADER``), so that neither imports the other.
 """
 
 from __future__ import annotations
 
-__all__ = ["DEFAULT_MAP_GRID", "DEFAULT_SMOOTH_GRID", "INTEGRATORS", "MAX_MAP_GRID", "OBJECTIVES", "OPERATION_MODES",
-           "OPTIMAL_INTERVALS", "OPTIMAL_MARGIN", "PAPER_DURATION", "SWEEP_METRICS"]
+__all__ = ["COMPARE_HEADER", "DEFAULT_MAP_GRID", "DEFAULT_SMOOTH_GRID", "INTEGRATORS", "MAX_MAP_GRID",
+           "OBJECTIVES", "OPERATION_MODES", "OPTIMAL_INTERVALS", "OPTIMAL_MARGIN", "PAPER_DURATION", "SWEEP_METRICS"]
 
 #: :data:`rpm_casadi.trajectories.PAPER_DURATION`: the paper's motion duration td [s].
 PAPER_DURATION = 5.0
@@ -27,3 +28,9 @@ DEFAULT_SMOOTH_GRID = 150
 INTEGRATORS = ("Euler", "implicit", "implicitfast", "RK4")
 #: The keys of :data:`rpm_casadi.sweep.metrics.METRICS`.
 SWEEP_METRICS = ("peak-force", "time-optimal", "dme", "capability")
+
+#: Columns of the --compare-methods CSV: peak |f_i| [N, N, N, N m], the largest finite
+#: |reaction| [N m] (nan if none), how many samples have an infinite reaction and how
+#: many violate the bounds, and the solve time per sample [us] (inverse dynamics included).
+COMPARE_HEADER = ("method", "peak_f1", "peak_f2", "peak_f3", "peak_f4", "peak_reaction", "reaction_inf",
+                  "infeasible", "us_per_sample")

@@ -12,17 +12,10 @@ from __future__ import annotations
 import argparse
 
 from .animate_cmd import add_animate_option
-from .names import DEFAULT_SMOOTH_GRID
+from .names import COMPARE_HEADER, DEFAULT_SMOOTH_GRID
 from .outputs import add_motion_options, add_output_options
 
-__all__ = ["COMPARE_HEADER", "FIGURE_MODULES", "add_drive_options", "add_smooth_options", "register", "run"]
-
-#: Columns of the --compare-methods CSV: peak |f_i| [N, N, N, N m], the largest finite
-#: |reaction| [N m] (nan if none), how many samples have an infinite reaction and how
-#: many violate the bounds, and the solve time per sample [us] (inverse dynamics included).
-COMPARE_HEADER = ("method", "peak_f1", "peak_f2", "peak_f3", "peak_f4", "peak_reaction", "reaction_inf",
-                  "infeasible", "us_per_sample")
-
+__all__ = ["FIGURE_MODULES", "add_drive_options", "add_smooth_options", "register", "run"]
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(

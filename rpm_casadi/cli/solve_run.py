@@ -46,8 +46,8 @@ from .drives_opts import (
 from .exit_codes import EXIT_INFEASIBLE, EXIT_OK
 from .limits import BYTES_PER_SAMPLE, check_memory, check_samples, sample_count
 from .motion_files import load_path, load_trajectory
+from .names import COMPARE_HEADER
 from .outputs import check_outputs, load_params, write_outputs
-from .solve_cmd import COMPARE_HEADER
 from .time_optimal_run import (
     check_grid_option,
     size_time_optimal,
