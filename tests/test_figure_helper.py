@@ -5,6 +5,7 @@ the drawing to the caller."""
 from __future__ import annotations
 
 import errno
+import os
 import pickle
 import threading
 
@@ -14,7 +15,7 @@ from rpm_casadi.plotting import helper as fh
 
 
 @pytest.fixture
-def started(monkeypatch):
+def helper(monkeypatch):
     monkeypatch.setattr(fh, "wanted", lambda: True)  # the test process has matplotlib imported already
     h = fh.FigureHelper.start()  # nothing preloaded: no matplotlib in the child either
     assert h is not None and h.running
@@ -22,38 +23,41 @@ def started(monkeypatch):
     h.close()
 
 
-def test_a_job_runs_in_the_helper_and_its_error_comes_back(started, tmp_path):
+def test_a_job_runs_in_the_helper_and_its_error_comes_back(helper, tmp_path):
     src, dst = tmp_path / "a.txt", tmp_path / "b.txt"
     src.write_text("whole\n")
-    started.call("shutil:copyfile", str(src), str(dst))
+    assert helper.call("shutil:copyfile", str(src), str(dst)) == str(dst)  # its value comes back
     assert dst.read_text() == "whole\n"
+    wait = fh.started(helper, "os.path:join", "a", "b")  # sent now, waited for when needed
+    assert wait() == os.path.join("a", "b")
     with pytest.raises(FileNotFoundError) as exc:  # the same exception, errno and file name kept
-        started.call("shutil:copyfile", str(tmp_path / "missing"), str(dst))
+        helper.call("shutil:copyfile", str(tmp_path / "missing"), str(dst))
     assert exc.value.errno == errno.ENOENT and exc.value.filename == str(tmp_path / "missing")
-    assert started.running  # an error in a job does not end the helper
+    assert helper.running  # an error in a job does not end the helper
     with pytest.raises(fh.HelperLost, match="do not pickle"):
-        started.call("shutil:copyfile", threading.Lock(), str(dst))
+        helper.call("shutil:copyfile", threading.Lock(), str(dst))
 
 
-def test_an_interrupted_wait_kills_and_reaps_the_helper(started, monkeypatch):
-    process = started._process
+def test_an_interrupted_wait_kills_and_reaps_the_helper(helper, monkeypatch):
+    process = helper._process
 
     def interrupted(stream):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(fh, "_receive", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        started.call("time:sleep", 30)
-    assert process.returncode is not None and not started.running  # killed and waited for: no zombie
-    started.close()  # twice: nothing more to do
+        helper.call("time:sleep", 30)
+    assert process.returncode is not None and not helper.running  # killed and waited for: no zombie
+    helper.close()  # twice: nothing more to do
 
 
-def test_draw_falls_back_to_this_process(started, tmp_path):
+def test_draw_falls_back_to_this_process(helper, tmp_path):
     seen = []
-    started.close()
-    fh.draw(started, f"{__name__}:_record", seen, 1)  # the helper is gone: drawn here
+    helper.close()
+    fh.draw(helper, f"{__name__}:_record", seen, 1)  # the helper is gone: drawn here
     fh.draw(None, f"{__name__}:_record", seen, 2)
-    assert seen == [1, 2]
+    assert fh.started(helper, f"{__name__}:_record", seen, 3)() is None
+    assert seen == [1, 2, 3]
 
 
 def _record(seen: list, value: int) -> None:

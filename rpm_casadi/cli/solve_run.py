@@ -7,7 +7,7 @@ import argparse
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -21,8 +21,8 @@ from ..io.atomic import atomic_write_text
 from ..io.forces_csv import forces_csv_text
 from ..io.table import table_text
 from ..mechanism import ForceSolution, MinDuration, available_methods, compare_methods, min_duration, solve_trajectories
-from ..plotting.forces import ForcesFigure, forces_figure
-from ..plotting.helper import draw
+from ..plotting.forces import ForcesFigure, forces_figure, render_forces
+from ..plotting.helper import started
 from ..trajectories import (
     PAPER_DURATION,
     Motion,
@@ -350,8 +350,11 @@ def run(args: argparse.Namespace) -> int:
         trajectories, what = trajectories_from_args(args, params)
         solutions = _solve_samples(args, trajectories, params, split)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
-    def figure(tmp: str, f: str) -> None:  # in the figure helper if there is one
-        _draw_forces(args, forces_figure(solutions), tmp, f)
+    drawn = None if fmt is None else _forces_started(args, forces_figure(solutions), fmt)
+
+    def figure(tmp: str, f: str) -> None:  # drawn by the figure helper meanwhile, if there is one
+        assert drawn is not None
+        _write_bytes(tmp, drawn())
 
     outs = _drive_outputs(args, solutions, params)
     wrote = write_outputs(args, lambda: _csv_text(solutions, outs), figure, fmt)
@@ -398,7 +401,7 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
 
             render_smooth(motions, tmp, fmt=f)
             return
-        _draw_forces(args, forces_figure(solutions, saturated=saturated), tmp, f)
+        render_forces(solutions, tmp, fmt=f, saturated=saturated)
 
     def phase_figure(tmp: str, f: str) -> None:
         from ..plotting.phase import render_phase
@@ -425,9 +428,16 @@ def _run_time_optimal(args: argparse.Namespace, params: Parameters, split: Force
     return _infeasible_status(solutions)
 
 
-def _draw_forces(args: argparse.Namespace, data: ForcesFigure, tmp: str, fmt: str) -> None:
-    """Draw the force figure into ``tmp``: in the figure helper if :mod:`.solve_cmd` started one."""
-    draw(getattr(args, "figure_helper", None), "rpm_casadi.plotting.forces:render_forces_figure", data, tmp, fmt=fmt)
+def _forces_started(args: argparse.Namespace, data: ForcesFigure, fmt: str) -> Callable[[], bytes]:
+    """Start drawing the force figure (in the figure helper :mod:`.solve_cmd` started, if any, while the
+    CSV is written); the function returned gives the file's bytes."""
+    return started(getattr(args, "figure_helper", None), "rpm_casadi.plotting.forces:render_forces_bytes", data,
+                   fmt=fmt)
+
+
+def _write_bytes(path: str, data: bytes) -> None:
+    with open(path, "wb") as f:
+        f.write(data)
 
 
 def _phase_plot_path(plot: str) -> str:

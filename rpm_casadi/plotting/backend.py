@@ -9,10 +9,11 @@ matplotlib writes, so that an output path is checked before matplotlib is import
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Callable
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 from ..errors import InputError
 from ..io.atomic import atomic_path
@@ -20,8 +21,8 @@ from ..io.atomic import atomic_path
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["FIGURE_FORMATS", "pyplot", "new_figure", "figure_format", "checked_figure_format", "save_figure",
-           "write_figure"]
+__all__ = ["FIGURE_FORMATS", "checked_figure_format", "figure_bytes", "figure_format", "new_figure", "pyplot",
+           "save_figure", "write_figure"]
 
 #: The file formats matplotlib writes (``FigureCanvasBase.get_supported_filetypes()`` of the matplotlib
 #: installed; spelled out so that checking ``--plot`` imports no matplotlib; tests/test_cli_startup.py
@@ -68,8 +69,15 @@ def checked_figure_format(path: str | os.PathLike, option: str = "--plot") -> st
     return fmt
 
 
-def save_figure(fig: Figure, path: str, fmt: str = "png", dpi: int = 120) -> None:
-    """Save ``fig`` straight into ``path`` in format ``fmt`` and close it (not atomic).
+def figure_bytes(fig: Figure, fmt: str = "png", dpi: int = 120) -> bytes:
+    """The file of ``fig`` in format ``fmt``, in memory (see :func:`save_figure`)."""
+    buf = io.BytesIO()
+    save_figure(fig, buf, fmt, dpi)
+    return buf.getvalue()
+
+
+def save_figure(fig: Figure, path: str | BinaryIO, fmt: str = "png", dpi: int = 120) -> None:
+    """Save ``fig`` straight into ``path`` (or a binary file) in format ``fmt`` and close it (not atomic).
 
     A PNG is compressed at :data:`PNG_COMPRESS_LEVEL`. A pyplot figure is closed (taken out of
     pyplot's registry); one of :func:`new_figure` needs no closing.

@@ -20,14 +20,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .backend import figure_format, new_figure, save_figure, write_figure
+from .backend import figure_bytes, figure_format, new_figure, save_figure, write_figure
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["ForcesFigure", "figure_format", "forces_figure", "plot_forces", "render_forces",
-           "render_forces_figure"]
+__all__ = ["ForcesFigure", "ForcesPhase", "figure_format", "forces_figure", "plot_forces", "render_forces",
+           "render_forces_bytes", "render_forces_figure"]
 
 #: Per solution, the (actuator 0..3, t_start, t_end) [s] spans where that actuator is at a force bound.
 Saturated = Sequence[Sequence[tuple[int, float, float]]]
@@ -216,6 +216,11 @@ def _figure(solutions: Sequence[Any], title: str | None, saturated: Saturated | 
 def render_forces_figure(data: ForcesFigure, path: str, *, fmt: str = "png") -> None:
     """Draw ``data`` straight into ``path`` in format ``fmt`` (not atomic)."""
     save_figure(_draw(data), path, fmt)
+
+
+def render_forces_bytes(data: ForcesFigure, *, fmt: str = "png") -> bytes:
+    """The figure of ``data`` as the bytes of a file of format ``fmt``."""
+    return figure_bytes(_draw(data), fmt)
 
 
 def render_forces(solutions: Sequence[Any], path: str, *, fmt: str = "png", title: str | None = None,

@@ -3,30 +3,30 @@
 A command line run that draws a figure spends about half a second importing matplotlib and
 the figure modules, on one core, while the other core idles. :meth:`FigureHelper.start`
 starts a second interpreter (``python -m rpm_casadi.plotting.helper``) that imports them at
-once, in parallel with the caller's own imports and solve; :meth:`FigureHelper.call` then
-sends it a drawing (a function named ``"module:function"`` and its arguments, pickled) and
-waits for it to finish. The caller keeps the whole-file writes: the helper only writes the
-temporary file it is given (see :mod:`rpm_casadi.io.atomic`).
+once, in parallel with the caller's own imports and solve. A job is a function named
+``"module:function"`` and its arguments, pickled: :meth:`FigureHelper.submit` sends it and
+:meth:`FigureHelper.result` waits for its value (:meth:`FigureHelper.call` does both). The CLI
+sends the figure's data as soon as it has it and gets the figure back as bytes
+(:func:`started`), so that the helper draws while the command writes its CSV, and only the
+command writes files (whole, see :mod:`rpm_casadi.io.atomic`).
 
 Robustness:
 
 * the helper ignores SIGINT (Ctrl-C reaches the whole process group): the caller decides. If
-  the wait is interrupted (KeyboardInterrupt, SIGTERM turned into an exception, any error)
-  the helper is killed and reaped *before* the exception leaves :meth:`FigureHelper.call`, so
-  it writes nothing after the caller has removed its temporary files;
-* an error in the drawing is raised in the caller as the same exception (an ``OSError``
-  keeps its errno and file name); one that cannot be pickled becomes a ``RuntimeError``
-  naming it;
+  a wait is interrupted (KeyboardInterrupt, SIGTERM turned into an exception, any error) the
+  helper is killed and reaped before the exception goes on;
+* an error in a job is raised in the caller as the same exception (an ``OSError`` keeps its
+  errno and file name); one that cannot be pickled becomes a ``RuntimeError`` naming it;
 * a helper that cannot start, dies, or is given arguments that cannot be pickled raises
-  :class:`HelperLost`; :func:`draw` then draws in the calling process instead;
+  :class:`HelperLost`; :func:`draw` and :func:`started` then do the job in the calling process;
 * :meth:`FigureHelper.close` (also on leaving :func:`figure_helper`) kills a helper still
   running and waits for it: no zombie is left. A helper whose caller dies sees its input
   close and exits.
 
-It is used only where it can win: with more than one CPU available, when matplotlib is not
-imported yet in the calling process (else drawing there costs no import), and unless the
-environment variable ``RPM_CASADI_FIGURE_HELPER`` is ``0`` (the tests set it, so that the many
-figures they draw in one process do not each start an interpreter).
+It is used only where it can win (:func:`wanted`): with more than one CPU available, when
+matplotlib is not imported yet in the calling process (else drawing there costs no import),
+and unless the environment variable ``RPM_CASADI_FIGURE_HELPER`` is ``0`` (the tests set it, so
+that the many figures they draw in one process do not each start an interpreter).
 """
 
 from __future__ import annotations
@@ -35,14 +35,15 @@ import contextlib
 import importlib
 import os
 import pickle
+import select
 import signal
 import struct
 import subprocess
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import IO, Any
 
-__all__ = ["ENV", "FigureHelper", "HelperLost", "draw", "figure_helper"]
+__all__ = ["ENV", "FigureHelper", "HelperLost", "draw", "figure_helper", "started", "wanted"]
 
 #: The environment variable that turns the helper off (``0``).
 ENV = "RPM_CASADI_FIGURE_HELPER"
@@ -89,6 +90,7 @@ class FigureHelper:
 
     def __init__(self, process: subprocess.Popen[bytes]) -> None:
         self._process: subprocess.Popen[bytes] | None = process
+        self._pending = False
 
     @classmethod
     def start(cls, preload: Sequence[str] = ()) -> FigureHelper | None:
@@ -110,31 +112,55 @@ class FigureHelper:
     def running(self) -> bool:
         return self._process is not None and self._process.poll() is None
 
-    def call(self, target: str, *args: Any, **kwargs: Any) -> None:
-        """Run ``target`` (``"module:function"``) on ``args`` and ``kwargs`` in the helper and wait for it.
-
-        Raises the drawing's own exception, or :class:`HelperLost` if the helper cannot do it.
-        """
+    def submit(self, target: str, *args: Any, **kwargs: Any) -> None:
+        """Send the job ``target(*args, **kwargs)`` (``target``: ``"module:function"``) without waiting;
+        :meth:`result` waits for it. One job at a time. Raises :class:`HelperLost` if the helper cannot take it."""
         process = self._process
         if process is None or process.poll() is not None:
             raise HelperLost("the figure helper is not running")
-        assert process.stdin is not None and process.stdout is not None
+        if self._pending:
+            raise RuntimeError("the figure helper has a job already: wait for its result first")
+        assert process.stdin is not None
         try:
             job = pickle.dumps((target, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
-            raise HelperLost(f"the figure's arguments do not pickle: {exc}") from None
+            raise HelperLost(f"the job's arguments do not pickle: {exc}") from None
         try:
             process.stdin.write(_HEADER.pack(len(job)) + job)
             process.stdin.flush()
-            status, value = _receive(process.stdout)
-        except (OSError, EOFError, pickle.UnpicklingError, ValueError) as exc:
+        except (OSError, ValueError) as exc:
             self.close()
             raise HelperLost(f"the figure helper stopped: {exc}") from None
         except BaseException:  # interrupted: the helper stops before the caller cleans up
             self.close()
             raise
+        self._pending = True
+
+    def result(self) -> Any:
+        """Wait for the job sent last and return what it returned; raises its exception (the same one),
+        or :class:`HelperLost` if the helper stopped. Interrupted (Ctrl-C, any exception), the helper is
+        killed and reaped before the exception goes on."""
+        process = self._process
+        if process is None or not self._pending:
+            raise HelperLost("the figure helper has no job")
+        assert process.stdout is not None
+        try:
+            status, value = _receive(process.stdout)
+        except (OSError, EOFError, pickle.UnpicklingError, ValueError) as exc:
+            self.close()
+            raise HelperLost(f"the figure helper stopped: {exc}") from None
+        except BaseException:
+            self.close()
+            raise
+        self._pending = False
         if status != "ok":
             raise value
+        return value
+
+    def call(self, target: str, *args: Any, **kwargs: Any) -> Any:
+        """:meth:`submit` then :meth:`result`: run ``target`` in the helper and return its value."""
+        self.submit(target, *args, **kwargs)
+        return self.result()
 
     def close(self) -> None:
         """Stop the helper (killed if it still runs) and reap it; closing twice does nothing."""
@@ -175,6 +201,33 @@ def draw(helper: FigureHelper | None, target: str, *args: Any, **kwargs: Any) ->
     _function(target)(*args, **kwargs)
 
 
+def started(helper: FigureHelper | None, target: str, *args: Any, **kwargs: Any) -> Callable[[], Any]:
+    """Start ``target(*args, **kwargs)`` in the helper now; the function returned waits for its value.
+
+    Without a helper, or if it cannot do the job (:class:`HelperLost`, now or while waiting), the
+    returned function computes the value in this process instead. Meant for a drawing returned as
+    bytes (:func:`rpm_casadi.plotting.forces.render_forces_bytes`): the helper draws while the
+    caller writes its other outputs, and writes no file itself.
+    """
+    def here() -> Any:
+        return _function(target)(*args, **kwargs)
+
+    if helper is None:
+        return here
+    try:
+        helper.submit(target, *args, **kwargs)
+    except HelperLost:
+        return here
+
+    def wait() -> Any:
+        try:
+            return helper.result()
+        except HelperLost:
+            return here()
+
+    return wait
+
+
 def _function(target: str) -> Any:
     module, _, name = target.partition(":")
     return getattr(importlib.import_module(module), name)
@@ -193,6 +246,14 @@ def _warm_up() -> None:
     fig.canvas.draw()
 
 
+def _waiting(stream: IO[bytes]) -> bool:
+    """Whether a job can be read from ``stream`` at once (then the warm-up would only delay it)."""
+    try:
+        return bool(select.select([stream], [], [], 0)[0])
+    except (OSError, ValueError):
+        return False
+
+
 def _serve(preload: Sequence[str]) -> None:
     """The helper's loop: import, then run each job read from stdin and write its outcome to stdout."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -201,7 +262,7 @@ def _serve(preload: Sequence[str]) -> None:
     for name in preload:
         with contextlib.suppress(Exception):  # an error shows when a job needs the module
             importlib.import_module(name)
-    if any(name.startswith(__package__ + ".") for name in preload):  # a figure is coming
+    if any(name.startswith(__package__ + ".") for name in preload) and not _waiting(stdin):  # before a figure
         with contextlib.suppress(Exception):
             _warm_up()
     while True:
@@ -210,8 +271,7 @@ def _serve(preload: Sequence[str]) -> None:
         except EOFError:
             return
         try:
-            _function(target)(*args, **kwargs)
-            reply: tuple[str, Any] = ("ok", None)
+            reply: tuple[str, Any] = ("ok", _function(target)(*args, **kwargs))
         except Exception as exc:
             reply = ("error", exc)
         try:
