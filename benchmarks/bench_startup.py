@@ -32,12 +32,14 @@ from common import add_quick, machine, report  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-#: (label, argv of rpm-casadi, target [s] of issue 19)
-COMMANDS = [
-    ("rpm-casadi --help", ["--help"], 0.3),
-    ("rpm-casadi solve --help", ["solve", "--help"], 0.3),
-    ("rpm-casadi solve --no-plot", ["solve", "--no-plot"], 1.0),
-    ("rpm-casadi solve (figure)", ["solve"], 1.8),
+#: (label, argv of rpm-casadi, target [s] of issue 19, environment variables set)
+COMMANDS: list[tuple[str, list[str], float, dict[str, str]]] = [
+    ("rpm-casadi --help", ["--help"], 0.3, {}),
+    ("rpm-casadi solve --help", ["solve", "--help"], 0.3, {}),
+    ("rpm-casadi solve --no-plot", ["solve", "--no-plot"], 1.0, {}),
+    ("rpm-casadi solve (figure)", ["solve"], 1.8, {}),
+    # the same with the figure drawn in the command's own process (no helper process)
+    ("solve (figure, no helper)", ["solve"], 1.8, {"RPM_CASADI_FIGURE_HELPER": "0"}),
 ]
 
 #: Where the children keep their bytecode (PYTHONPYCACHEPREFIX): an installed package has its .pyc
@@ -53,16 +55,19 @@ def _cpu() -> float:
     return use.ru_utime + use.ru_stime
 
 
-def _env(checkout: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+def _env(checkout: str, extra: dict[str, str] | None = None) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "RPM_CASADI_FIGURE_HELPER")}
+    env.update(extra or {})
     env["PYTHONPATH"] = checkout + os.pathsep + os.environ.get("PYTHONPATH", "")
     env["PYTHONPYCACHEPREFIX"] = _PYCACHE
     return env
 
 
-def _run(checkout: str, code: str, argv: list[str], cwd: str) -> tuple[float, float]:
-    """Wall and CPU time [s] of one ``python -c code argv...`` with ``checkout`` first on the path."""
-    env = _env(checkout)
+def _run(checkout: str, code: str, argv: list[str], cwd: str, extra: dict[str, str] | None = None
+         ) -> tuple[float, float]:
+    """Wall and CPU time [s] of one ``python -c code argv...`` with ``checkout`` first on the path (and the
+    environment variables ``extra``); the CPU time includes the children's (the figure helper)."""
+    env = _env(checkout, extra)
     t0, c0 = time.perf_counter(), _cpu()
     done = subprocess.run([sys.executable, "-c", code, *argv], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
                           stderr=subprocess.PIPE, text=True)
@@ -72,11 +77,12 @@ def _run(checkout: str, code: str, argv: list[str], cwd: str) -> tuple[float, fl
     return elapsed, cpu
 
 
-def median_time(checkout: str, code: str, argv: list[str], repeat: int) -> tuple[float, float]:
+def median_time(checkout: str, code: str, argv: list[str], repeat: int, extra: dict[str, str] | None = None
+                ) -> tuple[float, float]:
     """Median wall time and median CPU time [s] of ``repeat`` runs after one untimed (warming) run."""
     with tempfile.TemporaryDirectory() as cwd:
-        _run(checkout, code, argv, cwd)
-        runs = [_run(checkout, code, argv, cwd) for _ in range(repeat)]
+        _run(checkout, code, argv, cwd, extra)
+        runs = [_run(checkout, code, argv, cwd, extra) for _ in range(repeat)]
     return statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
 
 
@@ -117,22 +123,27 @@ def main() -> None:
     report("python -c 'import rpm_casadi', wall", floors[2][1][0], baseline="python -c 'import casadi', wall",
            baseline_s=floor[0], note=f"python -c pass: {floors[0][1][0]:.3f} s")
     walls: dict[str, float] = {}
-    for label, argv, target in COMMANDS:
-        wall, cpu = median_time(ROOT, _CLI, argv, args.repeat)
+    for label, argv, target, extra in COMMANDS:
+        wall, cpu = median_time(ROOT, _CLI, argv, args.repeat, extra)
         walls[label] = wall
         mark = ("ok " if wall <= target else "NO ") + f"{target:g}"
         row = f"{label:<30} {wall:>9.3f} {cpu:>8.3f} {cpu / floor[1]:>10.2f} {mark:>8}"
         if args.base:
-            bwall, bcpu = median_time(checkouts[1][1], _CLI, argv, args.repeat)
+            bwall, bcpu = median_time(checkouts[1][1], _CLI, argv, args.repeat, extra)
             row += f" {bwall:>10.3f} {bcpu:>9.3f} {bcpu / cpu:>14.2f}"
         print(row)
         report(f"{label}, wall (median of {args.repeat})", wall, baseline="python -c 'import casadi', wall",
                baseline_s=floor[0], note=f"target {target:g} s: {'met' if wall <= target else 'missed'}; "
                f"cpu {cpu:.3f} s")
     fig, bare = walls["rpm-casadi solve (figure)"], walls["rpm-casadi solve --no-plot"]
-    print(f"the figure's cost: solve / solve --no-plot = {fig / bare:.2f} ({fig - bare:+.3f} s)")
+    alone = walls["solve (figure, no helper)"]
+    print(f"the figure's cost: solve / solve --no-plot = {fig / bare:.2f} ({fig - bare:+.3f} s); "
+          f"with the helper / without = {fig / alone:.2f}")
     report(f"rpm-casadi solve (figure), wall (median of {args.repeat})", fig,
            baseline="rpm-casadi solve --no-plot, wall", baseline_s=bare, note="what the figure adds")
+    report(f"rpm-casadi solve (figure), wall (median of {args.repeat})", fig,
+           baseline="the same, figure drawn in the command (RPM_CASADI_FIGURE_HELPER=0)", baseline_s=alone,
+           note="what the figure helper saves")
 
 
 if __name__ == "__main__":
