@@ -35,11 +35,12 @@ import contextlib
 import importlib
 import os
 import pickle
-import select
+import queue
 import signal
 import struct
 import subprocess
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import IO, Any
 
@@ -61,8 +62,8 @@ def _send(stream: IO[bytes], obj: object) -> None:
     stream.flush()
 
 
-def _receive(stream: IO[bytes]) -> Any:
-    """The next message; EOFError when the other side closed the pipe."""
+def _read(stream: IO[bytes]) -> bytes:
+    """The next message's bytes; EOFError when the other side closed the pipe."""
     head = stream.read(_HEADER.size)
     if len(head) < _HEADER.size:
         raise EOFError("the pipe closed")
@@ -70,7 +71,12 @@ def _receive(stream: IO[bytes]) -> Any:
     data = stream.read(size)
     if len(data) < size:
         raise EOFError("the pipe closed in a message")
-    return pickle.loads(data)
+    return data
+
+
+def _receive(stream: IO[bytes]) -> Any:
+    """The next message; EOFError when the other side closed the pipe."""
+    return pickle.loads(_read(stream))
 
 
 def _cpus() -> int:
@@ -246,38 +252,39 @@ def _warm_up() -> None:
     fig.canvas.draw()
 
 
-def _waiting(stream: IO[bytes]) -> bool:
-    """Whether a job can be read from ``stream`` at once (then the warm-up would only delay it)."""
+def _reader(stream: IO[bytes], jobs: queue.SimpleQueue[bytes | None]) -> None:
+    """Read the jobs as they come (a thread), so that the caller's write of a large job never waits
+    for this process's imports; None after the last."""
     try:
-        return bool(select.select([stream], [], [], 0)[0])
-    except (OSError, ValueError):
-        return False
+        while True:
+            jobs.put(_read(stream))
+    except (EOFError, OSError, ValueError):
+        jobs.put(None)
 
 
 def _serve(preload: Sequence[str]) -> None:
     """The helper's loop: import, then run each job read from stdin and write its outcome to stdout."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
-    sys.stdout = sys.stderr  # a print in a drawing must not corrupt the replies
+    sys.stdout = sys.stderr  # a print in a job must not corrupt the replies
+    jobs: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+    threading.Thread(target=_reader, args=(stdin, jobs), daemon=True).start()
     for name in preload:
         with contextlib.suppress(Exception):  # an error shows when a job needs the module
             importlib.import_module(name)
-    if any(name.startswith(__package__ + ".") for name in preload) and not _waiting(stdin):  # before a figure
+    if any(name.startswith(__package__ + ".") for name in preload) and jobs.empty():  # before a figure
         with contextlib.suppress(Exception):
             _warm_up()
-    while True:
+    while (data := jobs.get()) is not None:
         try:
-            target, args, kwargs = _receive(stdin)
-        except EOFError:
-            return
-        try:
+            target, args, kwargs = pickle.loads(data)
             reply: tuple[str, Any] = ("ok", _function(target)(*args, **kwargs))
         except Exception as exc:
             reply = ("error", exc)
         try:
             _send(stdout, reply)
         except (pickle.PicklingError, TypeError, AttributeError):
-            _send(stdout, ("error", RuntimeError(f"the figure failed: {type(reply[1]).__name__}: {reply[1]}")))
+            _send(stdout, ("error", RuntimeError(f"the job failed: {type(reply[1]).__name__}: {reply[1]}")))
 
 
 if __name__ == "__main__":  # pragma: no cover (run as the helper process)
