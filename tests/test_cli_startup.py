@@ -145,6 +145,7 @@ def test_every_commands_help_imports_nothing_heavy(tmp_path):
     assert set(got["commands"]) == {f"rpm_casadi.cli.{m}" for m, _ in cli_main.COMMANDS.values()}
 
 
+@pytest.mark.slow  # two fresh interpreters (the command and its helper): about 1.5 s of CPU time
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="the figure helper needs a second CPU")
 def test_solve_draws_its_figure_in_the_helper_process(tmp_path):
     """A fresh ``rpm-casadi solve`` with its figure: drawn by the helper, so the command's own process
