@@ -65,10 +65,18 @@ def _record(seen: list, value: int) -> None:
 
 
 def test_the_helper_is_not_started_where_it_cannot_pay(monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, "matplotlib", None)  # imported here: no helper
+    monkeypatch.setenv(fh.ENV, "1")
+    assert not fh.wanted()
+    monkeypatch.delitem(__import__("sys").modules, "matplotlib")
+    assert fh.wanted()  # forced
     monkeypatch.setenv(fh.ENV, "0")
     assert not fh.wanted() and fh.FigureHelper.start() is None
-    monkeypatch.setenv(fh.ENV, "1")
-    assert fh.wanted() is (fh._cpus() > 1 and "matplotlib" not in __import__("sys").modules)
+    monkeypatch.delenv(fh.ENV)
+    for cpus, others, expected in ((1, 0, False), (2, 0, True), (2, 1, True), (2, 2, False), (2, None, True)):
+        monkeypatch.setattr(fh, "_cpus", lambda c=cpus: c)
+        monkeypatch.setattr(fh, "_others_running", lambda o=others: o)
+        assert fh.wanted() is expected, (cpus, others)
     with fh.figure_helper(enabled=False) as h:
         assert h is None
 

@@ -23,10 +23,12 @@ Robustness:
   running and waits for it: no zombie is left. A helper whose caller dies sees its input
   close and exits.
 
-It is used only where it can win (:func:`wanted`): with more than one CPU available, when
-matplotlib is not imported yet in the calling process (else drawing there costs no import),
-and unless the environment variable ``RPM_CASADI_FIGURE_HELPER`` is ``0`` (the tests set it, so
-that the many figures they draw in one process do not each start an interpreter).
+It is used only where it can win (:func:`wanted`): with a CPU free for it (more than one CPU,
+and fewer other tasks running at that moment than CPUs: on a machine whose cores are all busy
+the helper gains no time and adds the imports it repeats), when matplotlib is not imported yet in the calling process (else drawing
+there costs no import), and unless the environment variable ``RPM_CASADI_FIGURE_HELPER`` is
+``0`` (the tests set it, so that the many figures they draw in one process do not each start an
+interpreter); ``1`` skips the CPU tests.
 """
 
 from __future__ import annotations
@@ -86,9 +88,27 @@ def _cpus() -> int:
         return os.cpu_count() or 1
 
 
+def _others_running() -> int | None:
+    """How many other tasks are runnable now (Linux's ``/proc/loadavg``; None where unknown)."""
+    try:
+        with open("/proc/loadavg", encoding="ascii") as f:
+            return int(f.read().split()[3].split("/")[0]) - 1  # this process is one of them
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def wanted() -> bool:
-    """Whether a helper can pay: several CPUs, matplotlib not imported here, not turned off by :data:`ENV`."""
-    return os.environ.get(ENV, "").strip() != "0" and "matplotlib" not in sys.modules and _cpus() > 1
+    """Whether a helper can pay: not turned off by :data:`ENV` (``0``), matplotlib not imported in this
+    process, and a CPU free for it: more than one, and fewer other tasks running now than CPUs
+    (on a machine whose cores are all busy the helper only adds the imports it repeats).
+    ``RPM_CASADI_FIGURE_HELPER=1`` skips the CPU tests."""
+    setting = os.environ.get(ENV, "").strip()
+    if setting == "0" or "matplotlib" in sys.modules:
+        return False
+    if setting == "1":
+        return True
+    cpus, others = _cpus(), _others_running()
+    return cpus > 1 and (others is None or others < cpus)
 
 
 class FigureHelper:
