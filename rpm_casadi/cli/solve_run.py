@@ -67,9 +67,6 @@ DEFAULT_RATE = 1000.0
 MAX_DURATION = 10_000.0
 
 
-
-
-
 def _given(args: argparse.Namespace, name: str) -> bool:
     return getattr(args, name) not in (None, False)
 

@@ -25,10 +25,10 @@ Robustness:
 
 It is used only where it can win (:func:`wanted`): with a CPU free for it (more than one CPU,
 and fewer other tasks running at that moment than CPUs: on a machine whose cores are all busy
-the helper gains no time and adds the imports it repeats), when matplotlib is not imported yet in the calling process (else drawing
-there costs no import), and unless the environment variable ``RPM_CASADI_FIGURE_HELPER`` is
-``0`` (the tests set it, so that the many figures they draw in one process do not each start an
-interpreter); ``1`` skips the CPU tests.
+the helper gains no time and adds the imports it repeats), when matplotlib is not imported yet
+in the calling process (else drawing there costs no import), and unless the environment
+variable ``RPM_CASADI_FIGURE_HELPER`` is ``0`` (the tests set it, so that the many figures they
+draw in one process do not each start an interpreter); ``1`` skips the CPU tests.
 """
 
 from __future__ import annotations
