@@ -10,9 +10,11 @@ same way in the same run: ``python -c pass`` (the interpreter), ``python -c "imp
 (the floor every command pays) and ``python -c "import rpm_casadi"``, and, with ``--base``, the
 same commands from another checkout side by side (e.g. ``git worktree add /tmp/base 30604b5``).
 Prints the times, the ratios to the baselines and the targets of issue 19 (0.3 s, 1 s, 1.8 s; a
-subcommand's ``--help`` is held to the top-level one's 0.3 s), and the figure's cost as the ratio of
-``solve`` to ``solve --no-plot``,
-met when the wall time is below them (the CPU time shows what a loaded machine's wait adds).
+subcommand's ``--help`` is held to the top-level one's 0.3 s), met when the wall time is below them
+(the CPU time, the figure helper's included, shows what a loaded machine's wait adds). ``solve`` is
+timed twice with its figure: as it runs (the figure helper decides by the CPUs free at its start)
+and with ``RPM_CASADI_FIGURE_HELPER=0`` (drawn in the command); the last rows give the figure's cost,
+``solve`` against ``solve --no-plot``, and the helper's gain, the two against each other.
 ``--quick``: 3 runs each, no ``--base``.
 """
 
