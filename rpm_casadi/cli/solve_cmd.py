@@ -17,6 +17,7 @@ from .outputs import add_motion_options, add_output_options
 
 __all__ = ["FIGURE_MODULES", "add_drive_options", "add_smooth_options", "register", "run"]
 
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "solve", help="solve the actuator forces along a motion",
