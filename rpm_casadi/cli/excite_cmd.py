@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from ..identification import excitation
-from ..identification.excitation import write_trajectory_csv
-from ..io.targets import check_output_paths
 from .checks import check_duration, check_rate, operation_mode, output_path
 from .outputs import load_params
 from .units import parse_floats
@@ -34,14 +31,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..distribution.force_split import ForceSplit
+    from ..identification import excitation
+    from ..identification.excitation import write_trajectory_csv
+    from ..io.targets import check_output_paths
+
     mode = operation_mode(args.mode)
     duration = check_duration(args.duration)
     rate = check_rate(args.rate)
     check_output_paths([("--out", args.out)])
     lo = parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None
     hi = parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None
-    from ..distribution.force_split import ForceSplit
-
     # The bounds on some split of the forces (exact), as in solve --time-optimal, track and optimize.
     split = ForceSplit("exact", fmin=lo, fmax=hi) if lo is not None or hi is not None else None
     res = excitation(mode.name, params=load_params(args), duration=duration, harmonics=args.harmonics,
