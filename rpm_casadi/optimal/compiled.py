@@ -19,9 +19,11 @@ import casadi as ca
 
 from ..backend import compiled_functions, wants_compiled
 from ..description.parameters import Parameters
+from .drive_terms import midpoint_power_function
 from .problem import node_function
 
-__all__ = ["compiled_node_function", "optimiser_node_function"]
+__all__ = ["compiled_midpoint_function", "compiled_node_function", "optimiser_midpoint_function",
+           "optimiser_node_function"]
 
 
 def _derivatives(f: ca.Function) -> list[ca.Function]:
@@ -43,3 +45,20 @@ def optimiser_node_function(params: Parameters, mode: str, compiled: bool | None
         if f is not None:
             return f
     return node_function(params, mode)
+
+
+@functools.lru_cache(maxsize=16)
+def compiled_midpoint_function(params: Parameters, mode: str) -> ca.Function | None:
+    """The mechanical energy's midpoint powers (:func:`~.drive_terms.midpoint_power_function`) as a compiled external
+    with its derivatives, as the node function; None without a C compiler."""
+    lib = compiled_functions("optimal_mid", _derivatives(midpoint_power_function(params, mode)), compiled=True)
+    return None if lib is None else lib["power_mid"]
+
+
+def optimiser_midpoint_function(params: Parameters, mode: str, compiled: bool | None = None) -> ca.Function:
+    """The midpoint powers the NLP uses: compiled (cached) when wanted and possible, else the SX graph."""
+    if wants_compiled(compiled):
+        f = compiled_midpoint_function(params, mode)
+        if f is not None:
+            return f
+    return midpoint_power_function(params, mode)

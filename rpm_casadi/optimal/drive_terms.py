@@ -85,6 +85,7 @@ from .result import OptimalPhase
 
 __all__ = ["CHECK_RATE", "DriveExcess", "ENERGY_TOLERANCE", "SIGN_EPS", "acceleration_function", "drive_excess",
            "drive_function", "electrical", "electrical_energy", "energy_check", "envelope_terms", "forces_between",
+           "mechanical_energy", "midpoint_power_function",
            "midpoint_function", "motor_power", "motor_torque", "rest_split", "scale_rows", "sign_widths", "warm_vmax"]
 
 LOG = logging.getLogger(__name__)
@@ -213,6 +214,18 @@ def midpoint_function(params: Parameters, mode: str, drives: Drives) -> ca.Funct
     null-space coordinate linear over the interval, taken at its midpoint (the only interior instant the energy's
     Simpson rule uses). Outputs as :func:`drive_function` (4,) each [W].
     """
+    s, inputs, F = _midpoint_force(params, mode)
+    _, _, pm, cu, pl, _, _ = drive_function(params, mode, drives)(s.q, s.qd, s.qdd, F, 0.0)
+    return ca.Function("drive_mid", inputs, [pm, cu, pl], _MIDPOINT_INPUTS, ["pm", "cu", "pl"])
+
+
+#: The input names of the midpoint functions.
+_MIDPOINT_INPUTS = ["q_a", "q_b", "q", "qd", "qdd", "F_a", "F_b"]
+
+
+def _midpoint_force(params: Parameters, mode: str) -> tuple[Any, list[Expr], Expr]:
+    """The symbolic model, the midpoint functions' inputs (``_MIDPOINT_INPUTS``) and the force carried to the
+    instant, ``F0 + s n`` (see :func:`midpoint_function`)."""
     s = symbolic_model(params, mode)
     n = s.q.shape[0]
     jac = ca.Function("jacobian", [s.q], [s.J])
@@ -220,10 +233,15 @@ def midpoint_function(params: Parameters, mode: str, drives: Drives) -> ca.Funct
     Fa, Fb = ca.SX.sym("F_a", 4), ca.SX.sym("F_b", 4)
     na, nb, nm = (_null_vector_sx(jac(x)) for x in (qa, qb, s.q))
     F0 = ca.mtimes(s.J, ca.solve(ca.mtimes(s.J.T, s.J), s.tau))
-    F = F0 + 0.5 * (ca.dot(na, Fa) + ca.dot(nb, Fb)) * nm
-    _, _, pm, cu, pl, _, _ = drive_function(params, mode, drives)(s.q, s.qd, s.qdd, F, 0.0)
-    return ca.Function("drive_mid", [qa, qb, s.q, s.qd, s.qdd, Fa, Fb], [pm, cu, pl],
-                       ["q_a", "q_b", "q", "qd", "qdd", "F_a", "F_b"], ["pm", "cu", "pl"])
+    return s, [qa, qb, s.q, s.qd, s.qdd, Fa, Fb], F0 + 0.5 * (ca.dot(na, Fa) + ca.dot(nb, Fb)) * nm
+
+
+@functools.lru_cache(maxsize=16)
+def midpoint_power_function(params: Parameters, mode: str) -> ca.Function:
+    """The actuator powers ``F * (J qd)`` [W] (4,) at an instant inside an interval, the forces carried there as
+    :func:`midpoint_function` carries them (the same inputs): the mechanical energy's Simpson rule."""
+    s, inputs, F = _midpoint_force(params, mode)
+    return ca.Function("power_mid", inputs, [F * ca.mtimes(s.J, s.qd)], _MIDPOINT_INPUTS, ["power"])
 
 
 def rest_split(split: ForceSplit) -> ForceSplit:
@@ -375,14 +393,30 @@ def electrical_energy(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism]
     return total
 
 
-def energy_check(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], drives: Drives, *, regen: bool,
+def mechanical_energy(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], *,
+                      rate: float = CHECK_RATE) -> float:
+    """The mechanical energy ``integral of sum_i |F_i d_i'| dt`` of a motion [J] on the exact model, resampled at
+    ``rate`` [Hz] as :func:`electrical_energy` (the forces carried between the nodes, the trapezoidal rule)."""
+    total = 0.0
+    for ph, mech in zip(phases, mechs, strict=True):
+        points = max(int(np.ceil(rate * ph.duration / ph.intervals - 1e-9)), 1)
+        tr, F, J = _carried(ph, mech, points)
+        total += float(np.sum(_trapezoid(np.abs(F * np.einsum("nij,nj->ni", J, tr.qd)), ph, points)))
+    return total
+
+
+def energy_check(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], drives: Drives | None, *, regen: bool,
                  objective: float) -> float:
-    """The resampled exact electrical energy of an optimum [J] (:func:`electrical_energy` at :data:`CHECK_RATE`);
-    logs a warning when it differs from the optimiser's ``objective`` [J] by more than :data:`ENERGY_TOLERANCE`
-    of the larger magnitude (too few intervals for the motion: refine the grid)."""
-    exact = electrical_energy(phases, mechs, drives, regen=regen)
+    """The resampled exact energy of an optimum [J] at :data:`CHECK_RATE`: :func:`electrical_energy` with drives that
+    have kt and R, else :func:`mechanical_energy`; logs a warning when it differs from the optimiser's ``objective``
+    [J] by more than :data:`ENERGY_TOLERANCE` of the larger magnitude (too few intervals for the motion: refine the
+    grid)."""
+    elec = drives is not None and drives.kt is not None and drives.R is not None
+    exact = electrical_energy(phases, mechs, drives, regen=regen) if elec and drives is not None else \
+        mechanical_energy(phases, mechs)
     diff = abs(exact - objective)
     if diff > ENERGY_TOLERANCE * max(abs(exact), abs(objective)):
-        LOG.warning("optimize: the electrical energy resampled at %.0f Hz on the exact model is %.6g J, the "
-                    "optimiser's %.6g J (%.3g J apart): use more intervals", CHECK_RATE, exact, objective, diff)
+        LOG.warning("optimize: the %s energy resampled at %.0f Hz on the exact model is %.6g J, the "
+                    "optimiser's %.6g J (%.3g J apart): use more intervals", "electrical" if elec else "mechanical",
+                    CHECK_RATE, exact, objective, diff)
     return exact

@@ -49,7 +49,7 @@ from ..description.workspace import LIMIT_NAMES, limit_bounds
 from ..drives.model import Drives
 from ..errors import InputError, SolverError
 from ..model.dynamics import symbolic_model
-from .drive_terms import drive_function, midpoint_function, scale_rows
+from .drive_terms import drive_function, midpoint_function, midpoint_power_function, scale_rows
 from .objectives import REGULARISATION, is_electrical
 from .options import IpoptOptions
 from .switch import switch_poses
@@ -75,6 +75,11 @@ _NATURAL = ((-math.inf, math.inf),) * 4 + ((-math.pi, math.pi),) + ((-math.pi / 
 #: the platform above the sliders and away from folded assemblies.
 DEFAULT_LIMITS = {"theta": (-math.pi / 6, math.pi / 6), "phi": (-math.pi / 6, math.pi / 6), "x": (-0.1, 0.1),
                   "z": (0.15, 0.30)}
+
+#: The formulation of the mechanical energy (an internal switch; the benchmark's baseline sets the one before issue 19):
+#: ``slacks`` 1 (``|p| = p + 2 s``, ``s >= max(0, -p)``) or 2 (``p = p+ - p-``, integrand ``p+ + p-``); ``simpson``
+#: Simpson's rule with the midpoints (one slack only) or the trapezoidal rule on the force columns.
+ENERGY_FORM: dict[str, Any] = {"slacks": 1, "simpson": True}
 
 #: The value of an expression at the final iterate (``OptiSol.value``): a float for a scalar, else an array.
 Value = Callable[[ca.MX], "float | NDArray"]
@@ -241,6 +246,8 @@ class Transcription:
         with torque constants and resistances the ``energy`` objective is the electrical energy.
     regen : bool
         With the electrical energy: braking power recovered (else counted as zero).
+    midpoint_functions : dict, optional
+        Mode -> the mechanical energy's midpoint power Function (e.g. compiled); default the SX graph.
     """
 
     def __init__(self, phases: Sequence[PhaseSpec], *, objective: str, params: Parameters, intervals: int,
@@ -248,8 +255,9 @@ class Transcription:
                  switch: tuple[float, float] | None, fscale: NDArray, vscale: NDArray,
                  scales: dict[str, float], limits: Mapping[str, tuple[float, float]] | None = None,
                  node_functions: dict[str, ca.Function] | None = None, drives: Drives | None = None,
-                 regen: bool = False) -> None:
+                 regen: bool = False, midpoint_functions: dict[str, ca.Function] | None = None) -> None:
         self.opti = opti = ca.Opti()
+        self._midpoint_functions = dict(midpoint_functions or {})
         self.params = params
         self.drives = drives
         self.regen = bool(regen)
@@ -372,12 +380,45 @@ class Transcription:
         pscale = float(np.max(self.fscale * self.vscale))
         if self.electrical and drive is not None:
             return self._electrical_energy(ph, drive, h, pscale), effort_hat
-        pp, pn = opti.variable(4, 2 * N), opti.variable(4, 2 * N)
-        opti.subject_to(ca.vec(pp) >= 0)
-        opti.subject_to(ca.vec(pn) >= 0)
-        opti.subject_to(ca.vec(p / pscale - pp + pn) == 0)
-        ph.slack, ph.pscale = [pp, pn], pscale
-        return pscale * (h / 2) * ca.sum1(ca.sum2(pp + pn)), effort_hat
+        return self._mechanical_energy(ph, p, h, pscale), effort_hat
+
+    def _mechanical_energy(self, ph: _Phase, p: ca.MX, h: ca.MX, pscale: float) -> ca.MX:
+        """The mechanical energy of a phase [J], ``integral of sum_i |p_i| dt`` with ``|p| = p + 2 max(0, -p)`` and
+        ``max(0, -p)`` an epigraph slack (``s >= -p / pscale``, ``s >= 0``, minimised); ``p`` (4, 2N) the powers at
+        the force columns [W].
+
+        Simpson's rule on every interval as the electrical energy (:meth:`_electrical_energy`): the force columns at
+        its ends and its midpoint, the transcription's own motion there and the forces carried as the check between
+        the nodes carries them (:func:`~.drive_terms.midpoint_power_function`). ``sum_i p_i = tau^T qd`` whatever the
+        split (``J^T F = tau`` at every column, the midpoints included), so only the slacks see the split."""
+        if ENERGY_FORM["slacks"] == 2:  # (the formulation before issue 19: p = p+ - p-, integrand p+ + p-)
+            pp, pn = self.opti.variable(4, 2 * self.N), self.opti.variable(4, 2 * self.N)
+            self.opti.subject_to(ca.vec(pp) >= 0)
+            self.opti.subject_to(ca.vec(pn) >= 0)
+            self.opti.subject_to(ca.vec(p / pscale - pp + pn) == 0)
+            ph.slack, ph.pscale = [pp, pn], pscale
+            return pscale * (h / 2) * ca.sum1(ca.sum2(pp + pn))
+        if not ENERGY_FORM["simpson"]:  # (the trapezoidal rule on the force columns alone)
+            s = self.opti.variable(4, 2 * self.N)  # max(0, -p) / pscale: |p| = p + 2 max(0, -p)
+            self.opti.subject_to(ca.vec(s) >= 0)
+            self.opti.subject_to(ca.vec(s + p / pscale) >= 0)
+            ph.slack, ph.pscale = [s], pscale
+            return (h / 2) * ca.sum1(ca.sum2(p + 2 * pscale * s))
+        v, N = ph.view, self.N
+        half = h / 2
+        qm = v.q[:, :N] + half * v.qd[:, :N] + (half**2 / 2) * v.qdd
+        qdm = v.qd[:, :N] + half * v.qdd
+        fn = self._midpoint_functions.get(ph.spec.mode) or midpoint_power_function(self.params, ph.spec.mode)
+        pmid = fn.map(N)(
+            v.q[:, :N], v.q[:, 1:], qm, qdm, v.qdd, v.F[:, :N], v.F[:, N:])
+        power = ca.horzcat(p, pmid)  # (4, 3N): the force columns, then the midpoints
+        weights = ca.DM(np.r_[np.full(2 * N, 1.0 / 6.0), np.full(N, 4.0 / 6.0)]).T  # (1, 3N), times h
+        opti = self.opti
+        s = opti.variable(4, 3 * N)
+        opti.subject_to(ca.vec(s) >= 0)
+        opti.subject_to(ca.vec(s + power / pscale) >= 0)
+        ph.drive_slack, ph.pscale = [(s, -power / pscale)], pscale
+        return h * ca.sum2(weights * ca.sum1(power + 2 * pscale * s))
 
     def _drive_limits(self, mode: str, cols: tuple[ca.MX, ca.MX, ca.MX], F: ca.MX,
                       h: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX]:
@@ -507,8 +548,11 @@ class Transcription:
                 qn = np.vstack([ws.q[:-1], ws.q[1:]]).T
                 qdn = np.vstack([ws.qd[:-1], ws.qd[1:]]).T
                 p = np.asarray(fn(qn, qdn, np.vstack([ws.qdd, ws.qdd]).T, ws.F.T)[4]) / ph.pscale
-                opti.set_initial(ph.slack[0], np.maximum(p, 0.0) + 1e-6)
-                opti.set_initial(ph.slack[1], np.maximum(-p, 0.0) + 1e-6)
+                if len(ph.slack) == 2:
+                    opti.set_initial(ph.slack[0], np.maximum(p, 0.0) + 1e-6)
+                    opti.set_initial(ph.slack[1], np.maximum(-p, 0.0) + 1e-6)
+                else:
+                    opti.set_initial(ph.slack[0], np.maximum(-p, 0.0) + 1e-6)
         if self.switch_vars is not None and switch is not None:
             opti.set_initial(self.switch_vars[0], switch[0])
             opti.set_initial(self.switch_vars[1], switch[1])

@@ -129,7 +129,7 @@ class OptimalMotion(Scenario):
     reserve : float                   the fraction of every bound kept free for feedback (``reserve=``)
     timings : dict                    seconds of the warm start, the NLP set-up and the solves (and of the
                                       energy check)
-    energy_check : float or None      with the electrical energy objective: the motion's electrical energy [J]
+    energy_check : float or None      with the energy objective: the motion's energy (electrical or mechanical) [J]
                                       resampled at 20 kHz on the exact drive model (exact sign, the forces
                                       carried between the nodes), against which ``objective_value`` is
                                       checked (a warning beyond 3 %); None for the other objectives

@@ -25,9 +25,9 @@ from ..topp import ActuatorSpeed, time_optimal
 from ..trajectories.motion import Motion
 from ..trajectories.paths import SegmentPath
 from ..trajectories.quintic import QuinticMotion
-from .compiled import optimiser_node_function
+from .compiled import optimiser_midpoint_function, optimiser_node_function
 from .drive_terms import drive_excess, energy_check, rest_split, warm_vmax
-from .objectives import check_objective, check_regen
+from .objectives import check_objective, check_regen, is_electrical
 from .options import VIOLATION_TOL, IpoptOptions, Refinement
 from .problem import (
     DEFAULT_LIMITS,
@@ -489,9 +489,12 @@ class OptimalProblem:
         jit = self.ipopt.jit
         nodes = {mn: optimiser_node_function(p, mn, False if jit else mc.compiled)
                  for mn, mc in zip(modes, mechs, strict=True)}
+        mechanical = name == "energy" and not is_electrical(name, fs.drives)
+        mids = {mn: optimiser_midpoint_function(p, mn, False if jit else mc.compiled)
+                for mn, mc in zip(modes, mechs, strict=True)} if mechanical else {}
         tr = Transcription(specs, objective=name, params=p, intervals=N, fmin=fs.lower, fmax=fs.upper, vmax=vm,
                            margin=margin, weights=fs.w, switch=sw, fscale=fscale, vscale=vscale, scales=scales,
-                           limits=limits, node_functions=nodes, drives=fs.drives, regen=rg)
+                           limits=limits, node_functions=nodes, drives=fs.drives, regen=rg, midpoint_functions=mids)
         tr.set_initial(warm, sw if sw is not None else PAPER_SWITCH)
         self._tr, self._sw, self._vm, self._poses, self._modes = tr, sw, vm, poses, modes
         self._timings = {"warm_start": t_warm, "build": time.perf_counter() - t1}
@@ -578,7 +581,7 @@ class OptimalProblem:
         swv = tr.switch_value(value) if self._sw is None else self._sw  # (None in one mode only)
         objective = tr.objective_value(value)
         check, timings = None, {**self._timings, "coarse": t_coarse, "solve": run.solve_time}
-        if tr.electrical and tr.drives is not None:  # (the electrical energy against its exact resampling)
+        if self.objective == "energy":  # (the energy against its exact resampling)
             t_check = time.perf_counter()
             check = energy_check(run.phases, self.mechanisms, tr.drives, regen=tr.regen, objective=objective)
             timings["energy_check"] = time.perf_counter() - t_check
