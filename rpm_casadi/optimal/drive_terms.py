@@ -85,7 +85,7 @@ from .result import OptimalPhase
 
 __all__ = ["CHECK_RATE", "DriveExcess", "ENERGY_TOLERANCE", "SIGN_EPS", "acceleration_function", "drive_excess",
            "drive_function", "electrical", "electrical_energy", "energy_check", "envelope_terms", "forces_between",
-           "mechanical_energy", "midpoint_power_function",
+           "mechanical_energy", "midpoint_power_function", "projected_between", "projected_force",
            "midpoint_function", "motor_power", "motor_torque", "rest_split", "scale_rows", "sign_widths", "warm_vmax"]
 
 LOG = logging.getLogger(__name__)
@@ -238,10 +238,25 @@ def _midpoint_force(params: Parameters, mode: str) -> tuple[Any, list[Expr], Exp
 
 @functools.lru_cache(maxsize=16)
 def midpoint_power_function(params: Parameters, mode: str) -> ca.Function:
-    """The actuator powers ``F * (J qd)`` [W] (4,) at an instant inside an interval, the forces carried there as
-    :func:`midpoint_function` carries them (the same inputs): the mechanical energy's Simpson rule."""
-    s, inputs, F = _midpoint_force(params, mode)
-    return ca.Function("power_mid", inputs, [F * ca.mtimes(s.J, s.qd)], _MIDPOINT_INPUTS, ["power"])
+    """The actuator powers ``F * (J qd)`` [W] (4,) at the midpoint of an interval: the mechanical energy's Simpson
+    rule.
+
+    ``(q, qd, qdd, F_a, F_b) -> power``: the transcription's motion at the midpoint (n,) each and the forces at the
+    interval's ends (4,) [N, N, N, N m]. The force there is the mean of the end forces projected onto
+    ``J^T F = tau`` (:func:`projected_force`), cheaper than the null-space coordinate of :func:`midpoint_function`
+    (no null vectors at the ends) and the same force history :func:`mechanical_energy` checks.
+    """
+    s = symbolic_model(params, mode)
+    Fa, Fb = ca.SX.sym("F_a", 4), ca.SX.sym("F_b", 4)
+    F = projected_force(s.J, s.tau, 0.5 * (Fa + Fb))
+    return ca.Function("power_mid", [s.q, s.qd, s.qdd, Fa, Fb], [F * ca.mtimes(s.J, s.qd)],
+                       ["q", "qd", "qdd", "F_a", "F_b"], ["power"])
+
+
+def projected_force(J: Expr, tau: Expr, F: Expr) -> Expr:
+    """``F`` (4,) moved onto ``J^T F = tau`` by the least-norm correction, ``F + J (J^T J)^-1 (tau - J^T F)``
+    (J (4, n), tau (n,)): its null-space coordinate kept, ``J^T F = tau`` exact."""
+    return F + ca.mtimes(J, ca.solve(ca.mtimes(J.T, J), tau - ca.mtimes(J.T, F)))
 
 
 def rest_split(split: ForceSplit) -> ForceSplit:
@@ -393,14 +408,32 @@ def electrical_energy(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism]
     return total
 
 
+def projected_between(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[Trajectory, NDArray, NDArray]:
+    """The optimiser's forces carried between the nodes as the mechanical energy carries them: ``points + 1`` samples
+    an interval (:meth:`~.result.OptimalPhase.fine`), at each the end forces interpolated linearly in time and
+    projected onto ``J^T F = tau`` (:func:`projected_force`); returns the samples, their forces (K, 4) and
+    Jacobians (K, 4, 3). The end forces themselves at both ends."""
+    _, tr = phase.fine(points)
+    st = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched()
+    J, tau = np.asarray(st.J, dtype=float), np.asarray(st.tau, dtype=float)
+    N, m = phase.intervals, int(points)
+    frac = np.arange(m + 1) / m
+    Fl = (phase.F[:N, None, :] * (1 - frac)[None, :, None] + phase.F[N:, None, :] * frac[None, :, None]).reshape(-1, 4)
+    JTJ = np.einsum("kij,kil->kjl", J, J)
+    r = tau - np.einsum("kij,ki->kj", J, Fl)
+    F = Fl + np.einsum("kij,kj->ki", J, np.linalg.solve(JTJ, r[:, :, None])[:, :, 0])
+    return tr, F, J
+
+
 def mechanical_energy(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], *,
                       rate: float = CHECK_RATE) -> float:
     """The mechanical energy ``integral of sum_i |F_i d_i'| dt`` of a motion [J] on the exact model, resampled at
-    ``rate`` [Hz] as :func:`electrical_energy` (the forces carried between the nodes, the trapezoidal rule)."""
+    ``rate`` [Hz]: every interval cut into ``ceil(rate h)`` pieces, the forces carried as
+    :func:`projected_between`, the trapezoidal rule (the independent check of the optimiser's Simpson rule)."""
     total = 0.0
     for ph, mech in zip(phases, mechs, strict=True):
         points = max(int(np.ceil(rate * ph.duration / ph.intervals - 1e-9)), 1)
-        tr, F, J = _carried(ph, mech, points)
+        tr, F, J = projected_between(ph, mech, points)
         total += float(np.sum(_trapezoid(np.abs(F * np.einsum("nij,nj->ni", J, tr.qd)), ph, points)))
     return total
 

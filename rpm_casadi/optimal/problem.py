@@ -387,10 +387,11 @@ class Transcription:
         ``max(0, -p)`` an epigraph slack (``s >= -p / pscale``, ``s >= 0``, minimised); ``p`` (4, 2N) the powers at
         the force columns [W].
 
-        Simpson's rule on every interval as the electrical energy (:meth:`_electrical_energy`): the force columns at
-        its ends and its midpoint, the transcription's own motion there and the forces carried as the check between
-        the nodes carries them (:func:`~.drive_terms.midpoint_power_function`). ``sum_i p_i = tau^T qd`` whatever the
-        split (``J^T F = tau`` at every column, the midpoints included), so only the slacks see the split."""
+        Simpson's rule on every interval as the electrical energy (:meth:`_electrical_energy`): the force columns
+        at its ends and its midpoint, the transcription's own motion there and the mean of the end forces projected
+        onto ``J^T F = tau`` (:func:`~.drive_terms.midpoint_power_function`), as the energy check carries them.
+        ``sum_i p_i = tau^T qd`` whatever the split (``J^T F = tau`` at every column, the midpoints included), so
+        only the slacks see the split."""
         if ENERGY_FORM["slacks"] == 2:  # (the formulation before issue 19: p = p+ - p-, integrand p+ + p-)
             pp, pn = self.opti.variable(4, 2 * self.N), self.opti.variable(4, 2 * self.N)
             self.opti.subject_to(ca.vec(pp) >= 0)
@@ -409,8 +410,7 @@ class Transcription:
         qm = v.q[:, :N] + half * v.qd[:, :N] + (half**2 / 2) * v.qdd
         qdm = v.qd[:, :N] + half * v.qdd
         fn = self._midpoint_functions.get(ph.spec.mode) or midpoint_power_function(self.params, ph.spec.mode)
-        pmid = fn.map(N)(
-            v.q[:, :N], v.q[:, 1:], qm, qdm, v.qdd, v.F[:, :N], v.F[:, N:])
+        pmid = fn.map(N)(qm, qdm, v.qdd, v.F[:, :N], v.F[:, N:])
         power = ca.horzcat(p, pmid)  # (4, 3N): the force columns, then the midpoints
         weights = ca.DM(np.r_[np.full(2 * N, 1.0 / 6.0), np.full(N, 4.0 / 6.0)]).T  # (1, 3N), times h
         opti = self.opti
