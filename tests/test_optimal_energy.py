@@ -1,7 +1,7 @@
 """The mechanical energy objective of ``optimize`` (Simpson's rule with the midpoints, one slack per power), checked
-with independent code: the motion resampled at 20 kHz with the forces carried between the nodes (least-norm solution
-plus the null-space coordinate, by SVD here), its energy against the optimiser's, against the formulation before
-issue 19 (two slacks, the trapezoidal rule), and the bounds between the nodes."""
+with independent code: the motion resampled at 20 kHz with the forces carried between the nodes (the end forces
+interpolated and corrected onto J^T F = tau, by pinv here), its energy against the optimiser's and against the
+formulation before issue 19 (two slacks, the trapezoidal rule), and the bounds between the nodes."""
 
 from __future__ import annotations
 
@@ -29,9 +29,9 @@ def motion() -> Iterator[OptimalMotion]:
 
 
 def _reference_energy(m: OptimalMotion, rate: float = 20000.0) -> float:
-    """``integral of sum_i |F_i d_i'| dt`` [J] of the motion resampled at ``rate``: at every sample the least-norm
-    solution of ``J^T F = tau`` (lstsq) plus ``s n`` (n the null vector of J^T by SVD, its sign kept along each
-    interval), s linear over the interval between the optimiser's end forces' coordinates; trapezoidal rule."""
+    """``integral of sum_i |F_i d_i'| dt`` [J] of the motion resampled at ``rate``: at every sample the optimiser's end
+    forces interpolated linearly in time and moved onto ``J^T F = tau`` by the least-norm correction (pinv);
+    trapezoidal rule."""
     ph = m[0]
     mech = rc.Mechanism("1R2T")
     N, h = ph.intervals, ph.duration / ph.intervals
@@ -43,12 +43,10 @@ def _reference_energy(m: OptimalMotion, rate: float = 20000.0) -> float:
         qd = ph.qd[i] + tau_s[:, None] * ph.qdd[i]
         st = mech.state(q, qd, np.repeat(ph.qdd[i][None], k + 1, axis=0), base=False).batched()
         J, tau = np.asarray(st.J), np.asarray(st.tau)
+        a = (tau_s / h)[:, None]
+        Fl = (1 - a) * ph.F[i] + a * ph.F[N + i]
         JT = np.transpose(J, (0, 2, 1))
-        F0 = np.einsum("kij,kj->ki", np.linalg.pinv(JT), tau)
-        n = np.linalg.svd(JT)[2][:, -1]
-        n *= np.sign(n @ n[0])[:, None]  # one orientation along the interval
-        s0, s1 = n[0] @ ph.F[i], n[-1] @ ph.F[N + i]
-        F = F0 + ((1 - tau_s / h) * s0 + tau_s / h * s1)[:, None] * n
+        F = Fl + np.einsum("kij,kj->ki", np.linalg.pinv(JT), tau - np.einsum("kij,kj->ki", JT, Fl))
         p = np.abs(F * np.einsum("kij,kj->ki", J, qd)).sum(axis=1)
         total += float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(tau_s)))
     return total
