@@ -6,7 +6,9 @@ target 4 alone (a free-switch reconfiguration at 100 intervals per phase under 3
 under 1.5 s per phase at 100 intervals; compiled derivatives).
 
 Every row is run twice in the same process: with the defaults, and with the settings before issue 19
-(``BASELINE``: IPOPT's own ``mu_init`` 0.1, no tightening before the first solve, no coarse start); the
+(``BASELINE``: IPOPT's own ``mu_init`` 0.1, no tightening before the first solve, no coarse start, and for
+``energy`` the formulation then: two slacks per power and the trapezoidal rule; the energy rows also print both
+motions' energy resampled at 20 kHz, ``energy_check``); the
 ``base`` columns and the ratio (baseline time / new time, CPU) are the baseline's. Both run the same NLP
 (the constraints of the node poses once per node).
 
@@ -46,13 +48,21 @@ sys.path.insert(0, os.path.dirname(__file__))
 from common import add_quick, machine, report  # noqa: E402
 
 import rpm_casadi as rc  # noqa: E402
+import rpm_casadi.optimal.options as options  # noqa: E402
+import rpm_casadi.optimal.problem as problem  # noqa: E402
 from rpm_casadi.distribution import ForceSplit  # noqa: E402
 from rpm_casadi.optimal import IpoptOptions, Refinement, optimize  # noqa: E402
 from rpm_casadi.trajectories import PAPER_DURATION, PAPER_POSES, QuinticMotion  # noqa: E402
 
 OBJECTIVES = (("time", None), ("effort", PAPER_DURATION), ("energy", PAPER_DURATION))
-#: The settings before issue 19's target 4, as optimize() keywords (the baseline of every row).
-BASELINE = {"ipopt": IpoptOptions(mu_init=0.1), "refine": Refinement(start_shrink=0.0), "coarse": 0}
+#: The mechanical energy's formulation before issue 19 (two slacks per power, the trapezoidal rule on the force
+#: columns), set through the transcription's internal switch ``problem.ENERGY_FORM``.
+OLD_ENERGY_FORM = {"slacks": 2, "simpson": False}
+#: The settings before issue 19's target 4, as optimize() keywords (the baseline of every row), and the energy's
+#: formulation then (``energy_form``, not a keyword: :func:`_timed` sets it around the call, and drops the energy's
+#: ``options.OBJECTIVE_OPTIONS`` then).
+BASELINE = {"ipopt": IpoptOptions(mu_init=0.1), "refine": Refinement(start_shrink=0.0), "coarse": 0,
+            "energy_form": OLD_ENERGY_FORM}
 #: Issue 19 target 4: seconds per phase at 100 intervals (the reconfiguration: in all, two phases).
 TARGETS = {"time": 3.0, "effort": 1.5, "energy": 1.5}
 #: Intervals of the energy rows in ``--quick`` mode (the other objectives: 50).
@@ -85,9 +95,30 @@ def _quintic_min_duration(mode, start, end, bound) -> float:
 
 def _timed(mode, start, end, obj, duration, split, n, kw):
     """(motion, wall [s], process CPU [s]) of one optimize() call."""
-    t0, c0 = time.perf_counter(), time.process_time()
-    m = optimize(mode, start, end, objective=obj, duration=duration, split=split, intervals=n, **kw)
-    return m, time.perf_counter() - t0, time.process_time() - c0
+    kw = dict(kw)
+    form = kw.pop("energy_form", None)
+    saved, saved_opts = dict(problem.ENERGY_FORM), options.OBJECTIVE_OPTIONS.get("energy")
+    if form is not None:
+        problem.ENERGY_FORM.update(form)
+        options.OBJECTIVE_OPTIONS.pop("energy", None)
+    try:
+        t0, c0 = time.perf_counter(), time.process_time()
+        m = optimize(mode, start, end, objective=obj, duration=duration, split=split, intervals=n, **kw)
+        return m, time.perf_counter() - t0, time.process_time() - c0
+    finally:
+        problem.ENERGY_FORM.update(saved)
+        if saved_opts is not None:
+            options.OBJECTIVE_OPTIONS["energy"] = saved_opts
+
+
+def _checks(m, base) -> str:
+    """The energy rows' 20 kHz checks (the motion's true energy, :attr:`OptimalMotion.energy_check`)."""
+    if m.energy_check is None:
+        return ""
+    text = f"  check {m.energy_check:.5g} J"
+    if base is not None and base[0].energy_check is not None:
+        text += f", baseline's {base[0].energy_check:.5g} J"
+    return text
 
 
 def _row(label, obj, n, backend, m, wall, cpu, bound, base=None, note=""):
@@ -101,7 +132,7 @@ def _row(label, obj, n, backend, m, wall, cpu, bound, base=None, note=""):
     print(f"{label:<16} {obj:<7} {n:>5} {backend:<8} {m.iterations:>6} {m.solves:>3} {wall:>8.3f} {cpu:>8.3f} "
           f"{m.objective_value:>11.5g} {m.duration:>9.5f} {peak:>7.4f} {effort:>10.5g} {energy:>8.4f} "
           f"{m.max_violation:>8.1e}{cmp}"
-          f"{'' if feasible else '  (infeasible samples!)'}", flush=True)
+          f"{'' if feasible else '  (infeasible samples!)'}{_checks(m, base)}", flush=True)
     if base is not None:
         report(f"optimize {label}, {obj}, {n} intervals, {backend}, per call (CPU)", cpu,
                baseline="the same with the settings before issue 19 (BASELINE)", baseline_s=base[2],
@@ -121,9 +152,12 @@ def targets(split, bound) -> None:
         bm, bwall, bcpu = _timed(mode, start, end, obj, duration, split, 100, BASELINE)
         m, wall, cpu = _timed(mode, start, end, obj, duration, split, 100, {})
         assert m.max_violation <= 1e-9 and bm.max_violation <= 1e-9
+        energies = "" if m.energy_check is None or bm.energy_check is None else (
+            f"  E {m.objective_value:.5g} J (20 kHz check {m.energy_check:.5g}), baseline {bm.objective_value:.5g} J "
+            f"(check {bm.energy_check:.5g})")
         print(f"{label:<16} {obj:<7} {target:>6.1f}s {m.iterations:>6} {wall:>8.3f} {cpu:>8.3f} {bm.iterations:>7} "
               f"{bwall:>9.3f} {bcpu:>8.3f} {bcpu / cpu:>5.2f}x  {'yes' if wall < target else 'no'}, "
-              f"{'yes' if cpu < target else 'no'}", flush=True)
+              f"{'yes' if cpu < target else 'no'}{energies}", flush=True)
         report(f"optimize {label}, {obj}, 100 intervals, compiled, per call (CPU)", cpu,
                baseline="the same with the settings before issue 19 (BASELINE)", baseline_s=bcpu,
                note=f"target < {target:g} s: {'met' if cpu < target else 'missed'}; wall {wall:.2f} s")

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import rpm_casadi as rc
+import rpm_casadi.optimal.options as options
 import rpm_casadi.optimal.problem as problem
 from rpm_casadi.optimal import OptimalMotion, optimize
 from rpm_casadi.trajectories import PAPER_POSES
@@ -73,6 +74,7 @@ def test_energy_no_larger_than_the_previous_formulation(motion: OptimalMotion, m
     motion's energy, the new one does not."""
     monkeypatch.setitem(problem.ENERGY_FORM, "slacks", 2)
     monkeypatch.setitem(problem.ENERGY_FORM, "simpson", False)
+    monkeypatch.delitem(options.OBJECTIVE_OPTIONS, "energy")
     old = optimize("1R2T", START, END, **CASE)
     assert old.energy_check is not None and motion.energy_check is not None
     assert motion.energy_check <= old.energy_check * (1 + 1e-3)

@@ -14,11 +14,16 @@ from typing import Any
 
 from ..errors import InputError
 
-__all__ = ["MU_INIT", "START_SHRINK", "VIOLATION_TOL", "IpoptOptions", "Refinement"]
+__all__ = ["MU_INIT", "OBJECTIVE_OPTIONS", "START_SHRINK", "VIOLATION_TOL", "IpoptOptions", "Refinement"]
 
 #: IPOPT's initial barrier parameter per objective (IpoptOptions.mu_init None): the monotone barrier of ``time``
 #: starts near its guess (the time-optimal law along the segment); the adaptive one of the integrals picks its own.
 MU_INIT = {"time": 1e-3, "effort": 0.1, "energy": 0.1}
+#: Further IPOPT options per objective (``IpoptOptions.extra`` wins over them). ``energy``: the dual step of the
+#: equality multipliers is the one that minimises the dual infeasibility (``alpha_for_y``), not the primal step: the
+#: slacks of ``|p|`` keep the primal steps short near the optimum, and the multipliers then lag behind (at 100
+#: intervals 112 instead of 139 iterations in 1R2T, 162 instead of 266 in 2R1T, the same optimum).
+OBJECTIVE_OPTIONS: dict[str, dict[str, Any]] = {"energy": {"alpha_for_y": "min-dual-infeas"}}
 #: Largest accepted force (and speed) excess between the nodes, relative to each bound's range: the split's own
 #: feasibility tolerance, so that every output sample counts as feasible (the bounds are tightened until then).
 VIOLATION_TOL = 1e-9
@@ -99,7 +104,8 @@ class IpoptOptions:
         mu = self.mu_strategy or ("monotone" if objective == "time" else "adaptive")
         opts: dict[str, Any] = {"print_level": self.print_level, "sb": "yes", "max_iter": self.max_iter,
                                 "tol": self.tol, "hessian_approximation": "exact", "mu_strategy": mu,
-                                "mu_init": MU_INIT[objective] if self.mu_init is None else self.mu_init}
+                                "mu_init": MU_INIT[objective] if self.mu_init is None else self.mu_init,
+                                **OBJECTIVE_OPTIONS.get(objective, {})}
         opts.update(self.extra)
         return opts
 
