@@ -16,8 +16,6 @@ import rpm_casadi.optimal.problem as problem
 from rpm_casadi.optimal import OptimalMotion, optimize
 from rpm_casadi.trajectories import PAPER_POSES
 
-pytestmark = pytest.mark.slow  # (one SX solve of 2.5 s, shared)
-
 START, END = PAPER_POSES["1R2T"]
 SPLIT = rc.ForceSplit("exact", fmin=-5, fmax=5)
 #: A small case: 10 intervals of 0.05 s.

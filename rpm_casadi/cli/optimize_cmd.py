@@ -126,7 +126,9 @@ def _summary(motion: OptimalMotion, solutions: Sequence[ForceSolution], what: st
              f"duration {motion.duration:.6g} s (" + ", ".join(
                  f"{p.mode.name} {p.duration:.6g} s" for p in motion.phases) + ")"]
     if motion.energy_check is not None:
-        lines.append(f"electrical energy resampled at 20 kHz on the exact drive model: {motion.energy_check:.6g} J")
+        dr = motion.split.drives
+        kind = "electrical" if dr is not None and dr.kt is not None and dr.R is not None else "mechanical"
+        lines.append(f"{kind} energy resampled at 20 kHz on the exact model: {motion.energy_check:.6g} J")
     if motion.switch_pose is not None:
         th, _, x, z = motion.switch_pose
         lines.append(f"switch configuration: theta={math.degrees(th):.4f}deg, phi=0, x={x * 1e3:.3f}mm, "

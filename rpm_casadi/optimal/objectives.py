@@ -4,10 +4,10 @@
 - ``effort``: ``integral of F^T W F dt`` over a given duration per phase [N^2 s].
 - ``energy``: ``integral of sum_i |f_i d_i'| dt`` over a given duration per phase [J], the
   mechanical work the actuators do, counting braking as work too. ``|p|`` is not smooth at
-  ``p = 0``, so each power ``p_i = f_i d_i'`` is split exactly into a positive and a
-  negative part, ``p_i = p_i^+ - p_i^-`` with slack variables ``p_i^+, p_i^- >= 0``, and
-  the integrand is ``p_i^+ + p_i^-`` (equal to ``|p_i|`` at the optimum, where one of
-  the two is zero): no smoothing error, and IPOPT sees smooth functions only.
+  ``p = 0``, so each power ``p_i = f_i d_i'`` is written ``|p_i| = p_i + 2 s_i`` with one slack
+  variable ``s_i >= max(0, -p_i)`` (``s_i >= 0``, ``s_i >= -p_i``, minimised: equal at the optimum):
+  no smoothing error, and IPOPT sees smooth functions only. ``sum_i p_i = tau^T qd`` whatever the
+  split, so only the slacks see it.
 
 With drives that have torque constants and resistances (``ForceSplit(..., drives=D)``) ``energy``
 is the electrical energy instead, ``integral of sum_i (max(0, tm_i w_i) + R_i (tm_i / kt_i)^2) dt``
@@ -15,10 +15,10 @@ is the electrical energy instead, ``integral of sum_i (max(0, tm_i w_i) + R_i (t
 R_i (tm_i / kt_i)^2) dt`` (recovered); ``max(0, p)`` through an epigraph slack, exact at the
 optimum (:mod:`.drive_terms`). Drives without them keep the mechanical energy above.
 
-The integrals are the trapezoidal rule on every interval of the transcription (the
-forces at both ends of each interval are decision variables), except the electrical energy:
-Simpson's rule with the interval's midpoint as well (the motion and the forces carried there),
-so that no power can hide between the nodes.
+The effort (and the RMS torque) is the trapezoidal rule on every interval of the transcription (the
+forces at both ends of each interval are decision variables); both energies are Simpson's rule with
+the interval's midpoint as well (the motion and the forces carried there), so that no power can
+hide between the nodes.
 """
 
 from __future__ import annotations
