@@ -14,6 +14,7 @@ serialised Functions, the CasADi version and the compiler; later starts load it.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
 import casadi as ca
 
@@ -31,34 +32,44 @@ def _derivatives(f: ca.Function) -> list[ca.Function]:
     return [f, adj, f.forward(1), f.jacobian(), adj.jacobian()]
 
 
-@functools.lru_cache(maxsize=16)
+#: The functions the NLP can take compiled: (library kind, the SX graph's builder) by name.
+_FUNCTIONS: dict[str, tuple[str, Callable[[Parameters, str], ca.Function]]] = {
+    "node": ("optimal", node_function), "power_mid": ("optimal_mid", midpoint_power_function)}
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled(name: str, params: Parameters, mode: str) -> ca.Function | None:
+    """The function ``name`` (:data:`_FUNCTIONS`) as a compiled external with its derivatives, or None."""
+    kind, build = _FUNCTIONS[name]
+    lib = compiled_functions(kind, _derivatives(build(params, mode)), compiled=True)
+    return None if lib is None else lib[name]
+
+
+def _optimiser(name: str, params: Parameters, mode: str, compiled: bool | None) -> ca.Function:
+    """The function ``name`` the NLP uses: compiled (cached) when wanted and possible, else the SX graph."""
+    if wants_compiled(compiled):
+        f = _compiled(name, params, mode)
+        if f is not None:
+            return f
+    return _FUNCTIONS[name][1](params, mode)
+
+
 def compiled_node_function(params: Parameters, mode: str) -> ca.Function | None:
     """The node function as a compiled external with its derivatives, or None without a C compiler."""
-    lib = compiled_functions("optimal", _derivatives(node_function(params, mode)), compiled=True)
-    return None if lib is None else lib["node"]
+    return _compiled("node", params, mode)
 
 
 def optimiser_node_function(params: Parameters, mode: str, compiled: bool | None = None) -> ca.Function:
     """The node function the NLP uses: compiled (cached) when wanted and possible, else the SX graph."""
-    if wants_compiled(compiled):
-        f = compiled_node_function(params, mode)
-        if f is not None:
-            return f
-    return node_function(params, mode)
+    return _optimiser("node", params, mode, compiled)
 
 
-@functools.lru_cache(maxsize=16)
 def compiled_midpoint_function(params: Parameters, mode: str) -> ca.Function | None:
     """The mechanical energy's midpoint powers (:func:`~.drive_terms.midpoint_power_function`) as a compiled external
     with its derivatives, as the node function; None without a C compiler."""
-    lib = compiled_functions("optimal_mid", _derivatives(midpoint_power_function(params, mode)), compiled=True)
-    return None if lib is None else lib["power_mid"]
+    return _compiled("power_mid", params, mode)
 
 
 def optimiser_midpoint_function(params: Parameters, mode: str, compiled: bool | None = None) -> ca.Function:
     """The midpoint powers the NLP uses: compiled (cached) when wanted and possible, else the SX graph."""
-    if wants_compiled(compiled):
-        f = compiled_midpoint_function(params, mode)
-        if f is not None:
-            return f
-    return midpoint_power_function(params, mode)
+    return _optimiser("power_mid", params, mode, compiled)
