@@ -304,3 +304,36 @@ def test_very_wide_bounds_advise_what_can_be_changed(tmp_path):
     r = run(["solve", "--time-optimal", "--mode", "1R2T", "--fmin", "-1e6", "--fmax", "1e6", "--grid", "30",
              "--rate", str(need), "--no-plot"], tmp_path)
     assert r.returncode == 0, r.stderr
+
+
+def test_reserve_keeps_a_share_of_the_bounds_free(tmp_path):
+    """--reserve 0.25 with bounds of 6: a slower motion whose generalised forces can be split within 0.75 of
+    the box (a numpy null-space check on the CSV's motion), while the CSV's forces are split within the full
+    bounds."""
+    from rpm_casadi import Mechanism
+
+    WIDE = ["--fmin", "-6", "--fmax", "6"]
+
+    plain = run(["solve", "--time-optimal", "--mode", "1R2T", *WIDE, *FAST, "--no-plot", "--out", "a.csv"], tmp_path)
+    r = run(["solve", "--time-optimal", "--mode", "1R2T", *WIDE, *FAST, "--reserve", "0.25", "--no-plot",
+             "--out", "b.csv"], tmp_path)
+    assert plain.returncode == 0 and r.returncode == 0, r.stderr
+    assert "planned with 0.25 of every bound kept free" in r.stdout
+    assert durations(r.stdout)[0]["1R2T"] > 1.05 * durations(plain.stdout)[0]["1R2T"]
+    c = read_forces_csv(tmp_path / "b.csv")
+    F = np.column_stack([c[f"f{i}"] for i in range(1, 5)])
+    assert np.all(np.abs(F) <= 6 * (1 + ROUND))
+    q = np.column_stack([c[k] for k in ("theta", "x", "z")])
+    qd = np.column_stack([c[k] for k in ("dtheta", "dx", "dz")])
+    qdd = np.column_stack([c[k] for k in ("ddtheta", "ddx", "ddz")])
+    st = Mechanism("1R2T", compiled=False).state(q, qd, qdd)
+    lo, hi = -0.75 * 6, 0.75 * 6
+    for J, tau in zip(st.J, st.tau, strict=True):
+        F0 = np.linalg.lstsq(J.T, tau, rcond=None)[0]
+        n = np.linalg.svd(J.T)[2][-1]
+        with np.errstate(divide="ignore"):
+            a, b = (lo - F0) / n, (hi - F0) / n
+        assert np.max(np.minimum(a, b)) <= np.min(np.maximum(a, b)) + 1e-6
+    one_line_error(run(["solve", "--reserve", "0.2", "--no-plot"], tmp_path), 2, "--reserve needs --time-optimal")
+    one_line_error(run(["solve", "--time-optimal", *BOUNDS, "--reserve", "1", "--no-plot"], tmp_path), 2,
+                   "--reserve", "[0, 1)")

@@ -15,7 +15,8 @@ from scipy.optimize import linprog
 
 import rpm_casadi as rc
 from rpm_casadi.cli.main import main
-from rpm_casadi.control import PlantSetup, TrackingController, track
+from rpm_casadi.cli.motion_files import load_trajectory
+from rpm_casadi.control import PlantSetup, TrackingController, sampled_motion, track
 from rpm_casadi.errors import InputError
 
 POSES = {"1R2T": np.array([0.1, 0.0, 0.25]), "2R1T": np.array([0.05, 0.05, 0.25])}
@@ -350,6 +351,30 @@ def test_cli_track(tmp_path, capsys):
     err = max(abs(float(r["z"]) - float(r["z_ref"])) for r in rows)
     assert err < 1e-3
     assert all(abs(float(r[f"f{i}"])) <= 3 for r in rows for i in (1, 2, 3, 4))
+
+
+def test_cli_track_gains_units_and_weights(tmp_path, capsys):
+    """--payload with a unit, --kp alone (kd from zeta = 1), --weights; the controller the command builds is the
+    one the library builds from the same numbers (its CSV forces equal rc.track's)."""
+    ref = tmp_path / "ref.csv"
+    assert main(["solve", "--mode", "1R2T", "--duration", "0.3", "--rate", "200", "--no-plot", "--out", str(ref)]) == 0
+    out = tmp_path / "t.csv"
+    assert main(["track", str(ref), "--rate", "200", "--payload", "127g", "--kp", "900", "--weights", "1,2,1,1",
+                 "--no-plot", "--out", str(out)]) == 0
+    assert "payload 0.127 kg" in capsys.readouterr().out
+    rows = list(csv.DictReader(out.open()))
+    F = np.array([[float(r[f"f{i}"]) for i in range(1, 5)] for r in rows])
+    mech = rc.Mechanism("1R2T")
+    split = rc.ForceSplit("pinv", weights=[1, 2, 1, 1])
+    motion = sampled_motion(load_trajectory(str(ref), None, rc.DEFAULT_PARAMETERS)[0])
+    ctrl = TrackingController(mech, split, kp=900.0, dt=1 / 200)
+    assert ctrl.kd == [60.0, 60.0, 60.0]
+    r = track(mech, motion, split=split, controller=ctrl, plant=PlantSetup(payload=0.127), rate=200.0)
+    np.testing.assert_allclose(F, r.F, rtol=1e-9, atol=1e-9)
+    for bad, text in ((["--noise", "0.01mm"], "one bare SI number"), (["--kp", "5", "--wn", "20"], "not both"),
+                      (["--payload", "3m"], "not a unit of mass")):
+        assert main(["track", str(ref), *bad, "--no-plot", "--out", str(out)]) == 2
+        assert text in capsys.readouterr().err
 
 
 def test_cli_track_follows_a_scenario_file(tmp_path, capsys):

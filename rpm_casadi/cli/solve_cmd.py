@@ -47,6 +47,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "for d4) or four, e.g. 0.2,0.2,0.2,90deg/s")
     p.add_argument("--grid", type=int, metavar="N", help="with --time-optimal: gridpoints along each path "
                                                          "(default 1000; 3 to 200000)")
+    p.add_argument("--reserve", type=float, metavar="R",
+                   help="with --time-optimal: the fraction of every bound kept free for feedback, in [0, 1) "
+                        "(the force box shrinks about its centre, drives derate their peak torque; default 0); "
+                        "the CSV's forces are split within the full bounds, so 'rpm-casadi track --reserve R' "
+                        "reports the share a controller used")
     add_smooth_options(p)
     p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of W (positive; default 1,1,1,1)")
     p.add_argument("--method", metavar="NAME",

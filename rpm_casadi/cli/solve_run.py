@@ -93,7 +93,7 @@ def check_options(args: argparse.Namespace) -> None:
     if args.trajectory is not None and args.rate is not None:
         raise InputError("--trajectory is solved at the file's own sample times; --rate does not apply "
                          "(resample the file to change them)")
-    for name in ("vmax", "grid", "force_rate", "jerk"):
+    for name in ("vmax", "grid", "force_rate", "jerk", "reserve"):
         if _given(args, name) and not args.time_optimal:
             raise InputError(f"--{name} needs --time-optimal")
     if args.time_optimal and (args.fmin is None or args.fmax is None) and args.drives is None:
@@ -330,11 +330,11 @@ def run(args: argparse.Namespace) -> int:
     if args.time_optimal:
         return _run_time_optimal(args, params, split, fmt)
 
-    t0 = time.perf_counter()
     prefix = ""
     if args.min_duration:
         if args.fmin is None and args.fmax is None:
             raise InputError("--min-duration needs --fmin and/or --fmax")
+        t0 = time.perf_counter()
         try:
             found, what = _min_duration(args, params, split)
         except InfeasibleError as exc:
@@ -345,6 +345,7 @@ def run(args: argparse.Namespace) -> int:
         prefix = f"minimum duration td = {td:.3f} s (to 1 ms; feasible there, {below})\n"
     else:
         trajectories, what = trajectories_from_args(args, params)
+        t0 = time.perf_counter()  # the solve alone: reading a --trajectory file is not timed
         solutions = _solve_samples(args, trajectories, params, split)
     elapsed = time.perf_counter() - t0 - _core_seconds(args)  # the compile or load is reported apart
     drawn = None if fmt is None else _forces_started(args, forces_figure(solutions), fmt)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..description.parameters import Parameters
-from ..distribution.force_split import ForceSplit
+from ..distribution.force_split import ForceSplit, check_reserve
 from ..distribution.split import FEAS_TOL
 from ..errors import InfeasibleError, InputError
 from ..mechanism import ForceSolution
@@ -192,6 +192,10 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
     vmax = parse_vmax(args.vmax)
     constraints = [ActuatorSpeed(vmax)] if vmax is not None else []
     grid = check_grid_option(args, len(paths))
+    try:
+        reserve = 0.0 if args.reserve is None else check_reserve(args.reserve)
+    except InputError as exc:
+        raise InputError(f"--reserve: {exc}") from None
     motions: list[Any] = []
     t0 = 0.0
     start = time.perf_counter()
@@ -203,13 +207,14 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
                 ends = (switch if k == 1 else None, switch if k == 0 else None)
                 m = smooth_time_optimal(path, path.mode or "", split=split, constraints=constraints,
                                         force_rate=rates[0], jerk=rates[1], grid=grid, end_forces=ends, t0=t0,
-                                        params=params, compiled=compiled, progress=True)
+                                        params=params, compiled=compiled, reserve=reserve, progress=True)
             elif drives is not None:
                 m = drive_time_optimal(path, path.mode or "", drives, split=split, constraints=constraints,
-                                       grid=grid, t0=t0, params=params, compiled=compiled, progress=True).motion
+                                       grid=grid, t0=t0, params=params, compiled=compiled, reserve=reserve,
+                                       progress=True).motion
             else:
                 m = time_optimal(path, path.mode or "", split=split, constraints=constraints, grid=grid, t0=t0,
-                                 params=params, compiled=compiled, progress=True)
+                                 params=params, compiled=compiled, reserve=reserve, progress=True)
         except InfeasibleError as exc:
             where = "" if len(paths) == 1 else f"{path.mode} phase: "
             print(f"rpm-casadi solve: infeasible: {where}{' '.join(str(exc).split())}", file=sys.stderr)
@@ -271,10 +276,14 @@ def time_optimal_report(motions: Sequence[TimeOptimalMotion], seconds: float) ->
                  f"split between gridpoints {tm['verification']:.1f} ms; the rest is setting up the model")
     for m in motions:
         name = m.mechanism.mode.name
+        if m.reserve:
+            lines.append(f"{name}: planned with {m.reserve:g} of every bound kept free for feedback (the CSV's "
+                         "forces are split within the full bounds)")
         if m.shrink > 0:
+            speed = " (and vmax^2 by as much)" if m.vmax is not None else ""
             lines.append(f"{name}: force ranges shrunk internally by {m.shrink:.3g} of their width about their "
-                         f"centres (and vmax^2 by as much; {m.iterations} solves) so that the motion between "
-                         "gridpoints stays within the bounds")
+                         f"centres{speed} in {m.iterations} solves so that the motion between gridpoints stays "
+                         "within the bounds")
         lines.append(f"{name}: at a force bound: {saturation_text(m)}")
         if m.vmax is not None:
             lines.append(f"{name}: at a speed bound: {saturation_text(m, speed=True)}")

@@ -24,9 +24,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plant-drives", metavar="FILE",
                    help="the plant's drives (TOML, see 'rpm-casadi params --drives'): friction, rotor inertia and "
                         "torque limits the controller's model lacks; adds w1..w4, tm1..tm4 to the CSV")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG", help="mass added to the platform [kg]")
-    p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
-                   help="measurement noise std on q [m, rad] and qd [m/s, rad/s] (SI; default 0)")
+    p.add_argument("--payload", default="0", metavar="KG", help="mass added to the platform (kg, or e.g. 500g)")
+    p.add_argument("--noise", default="0", metavar="SIGMA",
+                   help="measurement noise std on q [m, rad] and qd [m/s, rad/s]: one bare SI number for every "
+                        "coordinate (default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
     p.add_argument("--delay", type=int, default=0, metavar="STEPS", help="measurement delay [controller samples]")
     p.add_argument("--rate", type=float, default=1000.0, metavar="HZ", help="controller rate (default 1000)")
@@ -37,6 +38,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", default=None, metavar="NAME",
                    help="the controller's split: pinv (default; exact with --fmin/--fmax), exact, max-margin, "
                         "min-max, zero-reaction")
+    p.add_argument("--weights", metavar="W1,W2,W3,W4", help="diagonal of the split's W (positive; default 1,1,1,1)")
+    p.add_argument("--wn", metavar="RAD/S", help="natural frequency of the error dynamics, one number or three "
+                   "(rad/s; default 2 pi 20 Hz): kp = wn^2, kd = 2 zeta wn")
+    p.add_argument("--zeta", metavar="Z", help="damping ratio, one number or three (default 1)")
+    p.add_argument("--kp", metavar="KP", help="proportional gains [1/s^2], one number or three (instead of --wn; "
+                   "without --kd, kd = 2 zeta sqrt(kp))")
+    p.add_argument("--kd", metavar="KD", help="derivative gains [1/s], one number or three")
+    p.add_argument("--ki", metavar="KI", help="integral gains [1/s^3], one number or three (default 0)")
     p.add_argument("--reserve", type=float, default=0.0, metavar="R",
                    help="the fraction of the bounds the reference was planned to keep free (for the share used)")
     p.add_argument("--open-loop", action="store_true", help="simulate the feedforward alone (the closed loop "

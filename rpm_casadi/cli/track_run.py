@@ -12,7 +12,15 @@ import tempfile
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..control import PlantSetup, ScenarioTrackResult, TrackFigures, TrackResult, sampled_motion, track
+from ..control import (
+    PlantSetup,
+    ScenarioTrackResult,
+    TrackFigures,
+    TrackingController,
+    TrackResult,
+    sampled_motion,
+    track,
+)
 from ..description.modes import Q4_NAMES
 from ..description.parameters import Parameters, load_parameters
 from ..distribution.force_split import ForceSplit
@@ -26,7 +34,7 @@ from ..trajectories.trajectory import Trajectory
 from .checks import check_rate
 from .motion_files import load_trajectory
 from .outputs import check_outputs, load_params, write_outputs
-from .units import parse_floats
+from .units import is_bare_number, parse_floats, parse_quantity, parse_weights
 
 __all__ = ["run", "track_csv_text"]
 
@@ -164,24 +172,33 @@ def run(args: argparse.Namespace) -> int:
     params = load_params(args)
     plant_params = load_parameters(args.plant_params) if args.plant_params else None
     drives = load_drives(args.plant_drives) if args.plant_drives else None
-    setup = PlantSetup(params=plant_params, payload=args.payload, drives=drives, noise=args.noise,
+    payload = parse_quantity(args.payload, "kg", "--payload")
+    if not is_bare_number(args.noise):
+        raise InputError(f"--noise is one bare SI number for every coordinate (m and rad alike, m/s and rad/s for "
+                         f"the rates), got {args.noise!r}")
+    noise = float(args.noise)
+    setup = PlantSetup(params=plant_params, payload=payload, drives=drives, noise=noise,
                        delay=args.delay, substeps=args.substeps, seed=args.seed)
     motion = _reference(args.trajectory, params)
     fmin = parse_floats(args.fmin, 4, "--fmin", allow_single=True, allow_inf=True) if args.fmin else None
     fmax = parse_floats(args.fmax, 4, "--fmax", allow_single=True, allow_inf=True) if args.fmax else None
     method = args.method or ("exact" if (fmin or fmax) else "pinv")
-    split = ForceSplit(method, fmin=fmin, fmax=fmax)
+    weights = parse_weights(args.weights) if args.weights else None
+    split = ForceSplit(method, weights=weights, fmin=fmin, fmax=fmax)
     first = motion[0] if isinstance(motion, Scenario) else motion
     if first.mode is None:
         raise InputError(f"{args.trajectory}: the trajectory has no mode")
     mech = Mechanism(first.mode, params)
-    r = track(mech, motion, split=split, plant=setup, rate=args.rate, closed_loop=not args.open_loop,
-              reserve=args.reserve, progress=True)
+    gains = {k: parse_floats(getattr(args, k), 3, f"--{k}", allow_single=True)
+             for k in ("wn", "zeta", "kp", "kd", "ki") if getattr(args, k) is not None}
+    controller = TrackingController(mech, split, dt=1.0 / args.rate, **gains) if gains else None
+    r = track(mech, motion, split=split, controller=controller, plant=setup, rate=args.rate,
+              closed_loop=not args.open_loop, reserve=args.reserve, progress=True)
     wrote = write_outputs(args, lambda: track_csv_text(r), lambda p, f: _render(r, p, f), fmt)
     phases = r.phases if isinstance(r, ScenarioTrackResult) else (r,)
     loops = ("closed loop", "open loop") if phases[0].closed_loop else ("open loop", "closed loop")
     lines = [f"{' -> '.join(p.mode.name for p in phases)}, {sum(len(p.t) for p in phases)} samples at "
-             f"{args.rate:g} Hz, payload {args.payload:g} kg, noise {args.noise:g}, delay {args.delay}, "
+             f"{args.rate:g} Hz, payload {payload:g} kg, noise {noise:g}, delay {args.delay}, "
              f"split {split.method}" + (", plant drives" if drives is not None else "")]
     for p in phases:
         pre = f"{p.mode.name} " if len(phases) > 1 else ""
