@@ -84,6 +84,9 @@ def test_encoder_file_gives_the_poses_by_forward_kinematics(tmp_path, rng, capsy
     ra, rb = identify("1R2T", a, compiled=False), identify("1R2T", b, compiled=False)
     np.testing.assert_allclose(rb.pi, ra.pi, rtol=1e-5, atol=1e-8)
     assert main(["identify", str(enc), "--mode", "1R2T", "--out", str(tmp_path / "e.toml")]) == 0
+    assert main(["identify", str(poses), "--out", str(tmp_path / "p.toml")]) == 0  # the mode from the header
+    assert main(["identify", str(enc), "--out", str(tmp_path / "n.toml")]) == 2  # d1..d4 alone: no mode
+    assert "need the mode" in capsys.readouterr().err
     with pytest.raises(rc.InputError, match="need the mode"):
         read_measurement(enc)
     far = {h: cols[h].copy() for h in names}

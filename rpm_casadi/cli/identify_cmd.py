@@ -26,7 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "identify, and the residual RMS per actuator against the noise estimated from the data. "
         "Writes a parameter file that --params loads back.")
     p.add_argument("data", nargs="+", metavar="DATA.csv", help="measured motions (one mode)")
-    p.add_argument("--mode", required=True, help="1R2T or 2R1T (any case)")
+    p.add_argument("--mode", help="1R2T or 2R1T (any case); default the mode the first file names (its pose "
+                   "columns or its mode column)")
     p.add_argument("--params", metavar="FILE",
                    help="prior parameters: geometry, g, and the values of what the data cannot identify")
     p.add_argument("--out", type=output_path, required=True, metavar="FILE", help="fitted parameters (TOML)")
@@ -69,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from ..io.atomic import atomic_write_files, write_text
     from ..io.targets import check_output_paths
 
-    mode = operation_mode(args.mode)
+    asked = operation_mode(args.mode).name if args.mode is not None else None
     if args.drives_out and not args.drives:
         raise InputError("--drives-out needs --drives FILE (the drives to fit)")
     if args.fit == "drives" and not args.drives:
@@ -89,8 +90,10 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{f} is both an input and an output")
     prior = load_params(args)
     drives = load_drives(args.drives) if args.drives else None
-    data = [read_measurement(f, mode=mode.name, drives=drives) for f in args.data]
-    held = [read_measurement(f, mode=mode.name, drives=drives) for f in args.validate]
+    data = [read_measurement(args.data[0], mode=asked, drives=drives, params=prior)]
+    mode = data[0].mode  # given, or the first file's: the others must be in it
+    data += [read_measurement(f, mode=mode.name, drives=drives, params=prior) for f in args.data[1:]]
+    held = [read_measurement(f, mode=mode.name, drives=drives, params=prior) for f in args.validate]
     result = identify(mode.name, data, params=prior, validate=held or None, friction=args.friction, drives=drives,
                       fit=args.fit)
     items = [(args.out, lambda tmp: write_text(tmp, fitted_toml(result, list(args.data))))]

@@ -54,10 +54,11 @@ def is_bare_number(text: str) -> bool:
     return bool(_BARE.match(t)) or t in ("inf", "+inf", "-inf")
 
 
-def parse_pose(text: str, mode: Mode) -> tuple[float, ...]:
+def parse_pose(text: str, mode: Mode, *, per: str = "") -> tuple[float, ...]:
     """Parse ``theta=10deg,x=-30mm,z=250mm`` into the mode's coordinates (SI).
 
-    Every coordinate of the mode must be given exactly once.
+    Every coordinate of the mode must be given exactly once. ``per`` (``"/s"``, ``"/s^2"``): the
+    values are rates, and each unit may carry that suffix (``theta=10deg/s``), which is dropped.
     """
     values: dict[str, float] = {}
     for part in filter(None, (p.strip() for p in text.split(","))):
@@ -70,6 +71,8 @@ def parse_pose(text: str, mode: Mode) -> tuple[float, ...]:
         if key in values:
             raise InputError(f"pose {text!r}: {key} given twice")
         kind = "rad" if key in ("theta", "phi") else "m"
+        if per and val.replace(" ", "").endswith(per):
+            val = val.replace(" ", "")[:-len(per)]
         values[key] = parse_quantity(val, kind, key)
     missing = [c for c in mode.coordinates if c not in values]
     if missing:

@@ -31,10 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "default the paper motion's pose away from the switch configuration (1R2T: its start, "
                         "2R1T: its end)")
     p.add_argument("--forces", action="store_true", help="draw the actuator forces (default split) as arrows")
-    p.add_argument("--qd", metavar="RATES", help="with --forces: the velocity, e.g. theta=10deg,x=5mm,z=0 "
-                                                 "(units per second; default 0)")
-    p.add_argument("--qdd", metavar="RATES", help="with --forces: the acceleration, units per second squared "
-                                                  "(default 0)")
+    p.add_argument("--qd", metavar="RATES", help="with --forces: the velocity, e.g. "
+                   "theta=10deg/s,x=5mm/s,z=0 (SI: rad/s, m/s; the /s may be left out; default 0)")
+    p.add_argument("--qdd", metavar="RATES", help="with --forces: the acceleration, e.g. "
+                   "theta=50deg/s^2,x=0,z=0 (SI: rad/s^2, m/s^2; the /s^2 may be left out; default 0)")
     p.add_argument("--views", default="4", metavar="V",
                    help=f"2, 4, or view names separated by commas ({', '.join(VIEW_NAMES)}); default 4")
     p.add_argument("--params", metavar="FILE", help="mechanism parameters (TOML, see `rpm-casadi params`)")
@@ -70,8 +70,8 @@ def run(args: argparse.Namespace) -> int:
     q = parse_pose(args.pose, mode) if args.pose else PAPER_POSES[mode.name][0 if mode.name == "1R2T" else 1]
     if (args.qd or args.qdd) and not args.forces:
         raise InputError("--qd and --qdd go with --forces")
-    qd = parse_pose(args.qd, mode) if args.qd else None
-    qdd = parse_pose(args.qdd, mode) if args.qdd else None
+    qd = parse_pose(args.qd, mode, per="/s") if args.qd else None
+    qdd = parse_pose(args.qdd, mode, per="/s^2") if args.qdd else None
     try:
         write_pose(mode, q, args.out, forces=True if args.forces else None, qd=qd, qdd=qdd, views=views,
                    params=params, dpi=args.dpi)

@@ -240,7 +240,7 @@ class Identification:
 
     def _data(self, data: DataLike) -> list[Measurement]:
         mech = Mechanism(self.mode, params=self.params, compiled=False)
-        return _with_forces(mech, _measurements(data, self.mode), self.fitted_drives or self.drives)
+        return _with_forces(mech, _measurements(data, self.mode, self.prior), self.fitted_drives or self.drives)
 
     def check(self, data: DataLike) -> Check:
         """Residuals of the fitted parameters on other measurements (of the same mode)."""
@@ -259,11 +259,12 @@ def _check_lines(what: str, c: Check) -> list[str]:
     return out
 
 
-def _measurements(data: DataLike, mode: str) -> list[Measurement]:
+def _measurements(data: DataLike, mode: str, params: Parameters) -> list[Measurement]:
+    """The measurements of ``data``; files are read with ``params`` (the forward kinematics of encoder files)."""
     items = [data] if isinstance(data, (Measurement, str)) else list(data)
     if not items:
         raise InputError("identify needs at least one measurement")
-    out = [d if isinstance(d, Measurement) else read_measurement(d, mode=mode) for d in items]
+    out = [d if isinstance(d, Measurement) else read_measurement(d, mode=mode, params=params) for d in items]
     for d in out:
         if not isinstance(d, Measurement):
             raise InputError(f"expected a Measurement or a file name, got {type(d).__name__}")
@@ -492,7 +493,7 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     m = as_mechanism(mech, params=params, compiled=compiled)
     mode = m.mode.name
     prior = m.params
-    raw = _measurements(data, mode)
+    raw = _measurements(data, mode, prior)
     rotors = drives is not None and any(d.tm is not None for d in raw)  # fit Jm: torques see the rotors
     meas = _with_forces(m, raw, None if drives is None else _without_rotors(drives) if rotors else drives)
     friction = friction or drives is not None
@@ -551,7 +552,7 @@ def identify(mech: MechanismLike, data: DataLike, *, params: Parameters | None =
     if rotors:  # the forces of the torques with the fitted Jm, for the residuals
         meas = _with_forces(m, raw, fitted_drives)
     check = _check(fitted, meas, m.compiled, theta, fitted_drives)
-    val = (_check(fitted, _with_forces(m, _measurements(validate, mode), fitted_drives or drives), m.compiled,
+    val = (_check(fitted, _with_forces(m, _measurements(validate, mode, prior), fitted_drives or drives), m.compiled,
                   theta, fitted_drives) if validate is not None else None)
     return Identification(params=fitted, prior=prior, base=base, beta=beta, beta_std=np.sqrt(np.diag(cov)),
                           pi=pi[:ni], friction=theta, motor_friction=None if drive_fit is None else drive_fit[1],
@@ -611,7 +612,7 @@ def _fit_drives(m: Mechanism, raw: list[Measurement], meas: list[Measurement], d
     fitted_drives, motor, motor_std, Jm, Jm_std = _drive_fit(drives, x, x_std, True)
     theta = x[:8]
     check = _check(prior, _with_forces(m, raw, fitted_drives), m.compiled, theta, fitted_drives)
-    val = (_check(prior, _with_forces(m, _measurements(validate, m.mode.name), fitted_drives), m.compiled, theta,
+    val = (_check(prior, _with_forces(m, _measurements(validate, m.mode.name, prior), fitted_drives), m.compiled, theta,
                   fitted_drives) if validate is not None else None)
     return Identification(params=prior, prior=prior, base=base, beta=beta, beta_std=np.sqrt(np.diag(cov)),
                           pi=pi_prior, friction=theta, motor_friction=motor, sigma=sig, fit=check, validation=val,
