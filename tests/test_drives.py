@@ -154,6 +154,10 @@ def test_sizing_by_hand() -> None:
     text = str(table)
     ends = [ln.split()[-1] for ln in text.splitlines()[2:6]]
     assert ends == ["pass", "pass", "FAIL", "FAIL"]
+    assert "beyond the peak torque-speed envelope" in text
+    # Within the envelope but above the rated torque in RMS: the thermal rating alone fails, and says so.
+    hot = sizing(dr, t, DriveOutputs(w=0 * w, tm=np.full_like(tm, 1.9), i=None, pe=None))
+    assert not hot.passes and all(r.envelope_ratio <= 1 for r in hot.rows) and "only the RMS torque" in str(hot)
 
 
 def test_drive_weights_by_hand() -> None:

@@ -58,8 +58,16 @@ class SizingTable:
             lines.append(f"{r.actuator:>5} {r.peak_torque:>13.4g} {r.t_peak:>9.4g} {r.envelope_ratio:>7.3f} "
                          f"{r.rms_torque:>11.4g} {r.rms_ratio:>7.3f} {r.peak_speed:>14.4g} {r.speed_ratio:>6.3f} "
                          f"{r.worst_time:>10.4g} {'pass' if r.passes else 'FAIL':>4}")
-        lines.append("all drives pass" if self.passes else "some drive FAILS")
+        lines.append("all drives pass" if self.passes else "some drive FAILS" + self._why())
         return "\n".join(lines)
+
+    def _why(self) -> str:
+        """What fails: the peak envelope and speed (the motion cannot run) or only the RMS (thermal rating)."""
+        tol = 1.0 + 1e-9
+        if all(r.envelope_ratio <= tol and r.speed_ratio <= tol for r in self.rows):
+            return (": only the RMS torque, against the rated (continuous) torque: within the peak envelope, but "
+                    "run back to back over this duration the motion would overheat it")
+        return ": beyond the peak torque-speed envelope or the speed limit (the drive cannot run this motion)"
 
 
 def sizing(drives: Drives, t: ArrayLike, out: DriveOutputs) -> SizingTable:
