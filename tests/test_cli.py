@@ -296,6 +296,10 @@ def test_messages_name_the_input(tmp_path):
     assert "did you mean 250mm?" in e and "bare numbers are SI" in e
     e = _err(run([*base, "--start", "theta=0,x=0,z=250mm", "--end", "theta=0,x=0,z=0.9"], tmp_path), 1)
     assert "did you mean" not in e  # 0.9 is a plausible length in m
+    assert "convert the file to metres" not in e  # 0.57 m short: not a unit mix-up
+    (tmp_path / "mm.csv").write_text("theta,x,z\n0.1,-30,250\n0,0,230\n")  # millimetres in a file
+    e = _err(run([*base, "--path", "mm.csv"], tmp_path), 1)
+    assert "line 2" in e and "convert the file to metres" in e
     e = _err(run([*base, "--weights", "1,1,1,-1"], tmp_path), 2)
     assert e.startswith("rpm-casadi solve: error: --weights: ") and "positive" in e
     # Issue 18.16: weights with a method that ignores them were accepted and echoed.

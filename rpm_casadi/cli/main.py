@@ -254,6 +254,8 @@ def _run(args: argparse.Namespace, command: str) -> int:
         hint = None
         if isinstance(exc, WorkspaceError):  # z=250 given for 250 mm
             hint = bare_length_hint(getattr(args, "start", None), getattr(args, "end", None))
+            if hint is None and (exc.shortfall or 0.0) > 1.0:  # metres short: a file's millimetres read as metres
+                hint = "lengths are SI (m): a value such as z = 250 in a file is 250 m; convert the file to metres"
         print(f"{command}: error: {_one_line(exc)}" + ("" if hint is None else f"; {hint}"), file=sys.stderr)
         return EXIT_ERROR
     except BrokenPipeError:
