@@ -221,7 +221,8 @@ def test_scenario_zero_reaction_through_the_switch_on_an_exact_plant():
     plant = rc.Mechanism("2R1T")
     res = _residual4(plant, two.q[0], two.qd[0], two.F[0])
     assert np.linalg.norm(res) < 1e-9
-    p = track("1R2T", sc, split="pinv", rate=250.0, compare=False)
+    p = track(None, sc, split="pinv", rate=250.0, compare=False)  # None: the first phase's mode
+    assert [ph.mode.name for ph in p.phases] == ["1R2T", "2R1T"]
     assert np.isinf(p.switches[0].reaction_at) and abs(p.switches[0].reaction_before) > 100.0
     assert np.linalg.norm(_residual4(plant, p.phases[1].q[0], p.phases[1].qd[0], p.phases[1].F[0])) > 1e-3
 

@@ -486,7 +486,7 @@ def _check_periods(ctrls: list[TrackingController], rate: float) -> list[Trackin
 
 
 @overload
-def track(mech: MechanismLike, motion: Scenario, *, split: SplitLike = None,
+def track(mech: MechanismLike | None, motion: Scenario, *, split: SplitLike = None,
           controller: TrackingController | Sequence[TrackingController] | None = None,
           plant: PlantSetup | None = None, rate: float = 1000.0, closed_loop: bool = True, compare: bool = True,
           reserve: float | None = None, params: Parameters | None = None,
@@ -494,14 +494,14 @@ def track(mech: MechanismLike, motion: Scenario, *, split: SplitLike = None,
 
 
 @overload
-def track(mech: MechanismLike, motion: MotionLike | Trajectory, *, split: SplitLike = None,
+def track(mech: MechanismLike | None, motion: MotionLike | Trajectory, *, split: SplitLike = None,
           controller: TrackingController | Sequence[TrackingController] | None = None,
           plant: PlantSetup | None = None, rate: float = 1000.0, closed_loop: bool = True, compare: bool = True,
           reserve: float | None = None, params: Parameters | None = None,
           progress: bool = False) -> TrackResult: ...
 
 
-def track(mech: MechanismLike, motion: MotionLike | Trajectory | Scenario, *, split: SplitLike = None,
+def track(mech: MechanismLike | None, motion: MotionLike | Trajectory | Scenario, *, split: SplitLike = None,
           controller: TrackingController | Sequence[TrackingController] | None = None,
           plant: PlantSetup | None = None, rate: float = 1000.0, closed_loop: bool = True, compare: bool = True,
           reserve: float | None = None, params: Parameters | None = None,
@@ -510,9 +510,10 @@ def track(mech: MechanismLike, motion: MotionLike | Trajectory | Scenario, *, sp
 
     Parameters
     ----------
-    mech : Mechanism or str
+    mech : Mechanism, str or None
         The controller's model (a mode name: built with ``params``). For a Scenario it gives the
-        parameters and the backend; each phase is controlled in its own mode.
+        parameters and the backend; each phase is controlled in its own mode. None: the mode of the
+        motion (of a Scenario's first phase), with ``params``, as ``optimize(None, ...)`` does.
     motion : MotionLike, Trajectory or Scenario
         The reference: one motion of the mechanism's mode, or a :class:`~rpm_casadi.Scenario`
         (e.g. :func:`~rpm_casadi.paper_scenario`: 1R2T, at rest at the switch, 2R1T), followed
@@ -550,6 +551,12 @@ def track(mech: MechanismLike, motion: MotionLike | Trajectory | Scenario, *, sp
     SolverError
         The closed loop left the workspace.
     """
+    if mech is None:
+        lead = motion[0] if isinstance(motion, Scenario) else motion
+        lead_mode = getattr(lead, "mode", None)
+        if lead_mode is None:
+            raise InputError("mech=None takes the motion's mode, but the motion has none: give the mode")
+        mech = get_mode(lead_mode).name
     m = as_mechanism(mech, params=params)
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise InputError(f"rate must be a positive number [Hz], got {rate!r}")
