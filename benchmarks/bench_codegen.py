@@ -50,6 +50,19 @@ int main(int argc, char** argv) {
   double lo[4] = {-2.45, -2.45, -2.45, -2.45}, hi[4] = {2.45, 2.45, 2.45, 2.45}, f[4], aux[4], q0 = 0.1;
   BENCH(rpm_forces_1r2t, 4); BENCH(rpm_forces_bounded_1r2t, 6); BENCH(rpm_forces_zero_reaction_1r2t, 3);
   q[1] = 0.1; BENCH(rpm_forces_2r1t, 4); BENCH(rpm_forces_bounded_2r1t, 6); BENCH(rpm_inverse_dynamics_2r1t, 3);
+  { /* forward kinematics from encoders: d of a pose, started 1 mm / 1 mrad away (the previous sample) */
+    casadi_int iw[64]; static casadi_real w[8192]; double d[4], p[3] = {0.1, -0.02, 0.25}, g[3], out[3], r, t0;
+    double acc = 0; long k; const casadi_real* ai[1] = {p}; casadi_real* ri[1] = {d};
+    const casadi_real* af[2] = {d, g}; casadi_real* rf[2] = {out, &r};
+    rpm_ik_1r2t(ai, ri, iw, w, 0);
+    g[0] = p[0] + 1e-3; g[1] = p[1] + 1e-3; g[2] = p[2] - 1e-3;
+    t0 = now();
+    for (k = 0; k < N; k++) { rpm_ik_1r2t(ai, ri, iw, w, 0); acc += d[0]; }
+    printf("rpm_ik_1r2t %.1f %g\n", (now() - t0) / N * 1e9, acc);
+    t0 = now();
+    for (k = 0; k < N; k++) { g[0] = p[0] + 1e-3 + 1e-9 * (k % 64); rpm_fk_1r2t(af, rf, iw, w, 0); acc += out[0]; }
+    printf("rpm_fk_1r2t %.1f %g\n", (now() - t0) / N * 1e9, acc + r);
+  }
   return 0;
 }
 """
@@ -84,8 +97,19 @@ def main() -> None:
     print(f"machine: {machine()}")
     print(f"compiler: {compiler_identity(cc)}; flags {' '.join(CFLAGS)}")
     print("\nC loop (static link), ns per call:")
-    for name, ns in c_loop(args.calls).items():
+    loop = c_loop(args.calls)
+    for name, ns in loop.items():
         print(f"  {name:<32} {ns:8.1f}")
+    mech = Mechanism("1R2T", compiled=True)
+    d0 = mech.ik(np.array([0.1, -0.02, 0.25]))
+    guess = np.array([0.101, -0.019, 0.249])
+    t_fk = per_call(lambda: mech.fk(d0, guess), 200)
+    print(f"  Mechanism.fk one sample (Python, line search, every check): {t_fk * 1e6:.1f} us; rpm_fk_1r2t in C is "
+          f"{t_fk / (loop['rpm_fk_1r2t'] * 1e-9):.0f}x faster, {loop['rpm_fk_1r2t'] / loop['rpm_ik_1r2t']:.1f}x "
+          "rpm_ik_1r2t")
+    report("rpm_fk_1r2t in a C loop (6 Gauss-Newton steps), per call", loop["rpm_fk_1r2t"] * 1e-9,
+           baseline="Mechanism.fk, one sample", baseline_s=t_fk,
+           note=f"rpm_ik_1r2t {loop['rpm_ik_1r2t']:.0f} ns")
 
     q, qd, qdd, w = np.array([0.1, -0.02, 0.25]), np.array([0.1, 0.01, 0]), np.array([1.0, 0, 0]), np.ones(4)
     sx = next(f for f in export_functions(DEFAULT_PARAMETERS) if f.name() == "rpm_forces_1r2t")
