@@ -59,7 +59,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..distribution.force_split import ForceSplit, SplitLike, check_reserve
+from ..distribution.force_split import ForceSplit, SplitLike, as_split, check_reserve
+from ..drives.model import Drives, drive_outputs
 from ..errors import InputError, SolverError
 from ..logs import progress_bar
 from ..mechanism import Mechanism
@@ -68,6 +69,7 @@ from ..trajectories.laws import TimeLaw, _times
 from ..trajectories.motion import Motion
 from ..trajectories.paths import Path
 from .constraints import Constraint, PathSamples, Rows
+from .drive_limits import UNBOUNDED_FORCE, DriveLimits, drive_time_optimal
 from .dynamics import PathDynamics, path_dynamics, path_mechanism
 from .solve import (
     DEFAULT_GRID,
@@ -210,6 +212,10 @@ class SmoothCheck:
     max_force_rate : array, shape (4,)              largest |dF_i/dt| [N/s, N m/s for f4]
     max_jerk : array, shape (4,)                    largest |d_i'''| [m/s^3, rad/s^3 for d4]
     samples : int
+    drive : float                                   with drives: the largest excess of a motor torque
+                                                    over the envelope (relative to the peak torque) or
+                                                    of a motor speed over w_max (relative to it); else 0
+    max_torque : array, shape (4,) or None          with drives: largest |tm_i| [N m]
     """
 
     force: float
@@ -219,10 +225,12 @@ class SmoothCheck:
     max_force_rate: NDArray
     max_jerk: NDArray
     samples: int
+    drive: float = 0.0
+    max_torque: NDArray | None = None
 
     @property
     def second_order(self) -> float:
-        return max(self.force, self.constraints)
+        return max(self.force, self.constraints, self.drive)
 
     @property
     def third_order(self) -> float:
@@ -239,15 +247,18 @@ class SmoothTimeOptimalMotion(Motion):
     Attributes
     ----------
     mechanism : Mechanism
-    split : ForceSplit                  its bounds are the force condition (with the reserve taken off)
+    split : ForceSplit                  its bounds are the force condition (with the reserve taken off;
+                                        with drives, infinite fmin/fmax stand as +-UNBOUNDED_FORCE and
+                                        ``split.drives`` are the drives with their peaks derated)
     constraints : tuple of Constraint
     bounds : SmoothBounds               the third-order bounds kept (those asked for, less the reserve)
-    bang_bang : TimeOptimalMotion       the TOPP-RA law on the same grid (the start)
+    bang_bang : TimeOptimalMotion       the TOPP-RA law (the start; with drives, drive_time_optimal's law)
     gridpoints : array, shape (K + 1,)
     sdot_grid, sddot_grid : array, shape (K + 1,) [1/s, 1/s^2]
     times : array, shape (K + 1,) [s]   from t0
     sigma : array, shape (K + 1,) [N]   null-space coordinate of the split at the gridpoints
-    shrink : float                      fraction the force ranges (and the constraints' c) were tightened by
+    shrink : float                      fraction the force ranges (and the constraints' c, the drives'
+                                        envelopes and speed limits) were tightened by
     rate_shrink : float                 fraction the third-order bounds were tightened by
     check : SmoothCheck                 the verification at 20 kHz
     iterations : int                    NLP solves
@@ -342,8 +353,15 @@ def _verify(m: SmoothTimeOptimalMotion) -> SmoothCheck:
     rate, max_rate = _relative(np.gradient(F, t, axis=0), m.bounds.force_rate)
     acc = actuator_accelerations(m.mechanism, q, qd=qd, qdd=qdd)
     jerk, max_jerk = _relative(np.gradient(acc, t, axis=0), m.bounds.jerk)
+    drive, max_tm = 0.0, None
+    dr = m.split.drives
+    if dr is not None:  # the drive model's own numpy functions, not the NLP's rows
+        out = drive_outputs(dr, np.einsum("nij,nj->ni", st.J, qd), acc, F=F)
+        E = dr.envelope(out.w)
+        max_tm = np.max(np.abs(out.tm), axis=0)
+        drive = float(max(np.max((np.abs(out.tm) - E) / dr.peak), np.max((np.abs(out.w) - dr.w_max) / dr.w_max)))
     return SmoothCheck(force=force, constraints=float(cons), force_rate=rate, jerk=jerk, max_force_rate=max_rate,
-                       max_jerk=max_jerk, samples=n)
+                       max_jerk=max_jerk, samples=n, drive=drive, max_torque=max_tm)
 
 
 class _Program:
@@ -360,6 +378,13 @@ class _Program:
         d1 = np.einsum("nij,nj->ni", dyn.J, dyn.dq)
         d2 = actuator_accelerations(mech, dyn.q, qd=dyn.dq, qdd=dyn.ddq)
         self.d = (d1, d2, np.gradient(d2, s, axis=0, edge_order=2))
+        self.drives: Drives | None = split.drives
+        lo, hi = split.lower, split.upper
+        if self.drives is not None:  # the forces the drives admit at rest bound the box (for scales, the start)
+            cap = self.drives.load_scale * self.drives.peak
+            lo, hi = np.clip(lo, -cap, cap), np.clip(hi, -cap, cap)
+        #: centre and half-width of the forces' range (the box, within the drives' static forces)
+        self.centre, self.half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         #: sigma fixed at gridpoints (the ends), by index: forces given at rest there.
         self.fixed: dict[int, float] = {}
 
@@ -418,6 +443,50 @@ class _Program:
                              (1.0 - shrink) * rc / sc)
         return F
 
+    def _drive_rows(self, law: tuple[ca.SX, ca.SX, ca.SX, ca.SX], shrink: float, rows: _RowList) -> None:
+        """Appends the drives' rows (docs/drives.md) at the gridpoints and the middle of every interval.
+
+        ``tm_i = F_i / (r_i eta_i) + Jm_i a_i + b_i w_i + c_i sign(w_i)`` with ``w_i = r_i d'_i v``,
+        ``a_i = r_i (d'_i u + d''_i v^2)`` and ``sign(w_i) = sign(d'_i)`` while moving;
+        ``|tm_i| <= E_i(|w_i|) - shrink peak_i`` as the rows ``|tm_i| <= (1 - shrink) peak_i`` and, above
+        a corner speed below w_max, ``|tm_i| + slope_i |w_i| <= lambda_i - shrink peak_i`` (the falling
+        line; a margin of the peak, not a fraction of E, which vanishes at w_max); ``|w_i| <= (1 - shrink)
+        w_max_i``. At the ends (at rest) also without the Coulomb term (sign(0) = 0). In the middle of
+        an interval (in time) the coefficients of its ends are averaged, as for the constraints' rows.
+        """
+        dr = self.drives
+        assert dr is not None
+        v, a, g, h = law
+        d1, d2, _ = self.d
+        N = len(self.dyn.s)
+        keep = 1.0 - shrink
+        v_mid = v[:-1] + h * (3 * a[:-1] + a[1:]) / 8
+
+        def avg(z: NDArray) -> NDArray:
+            return 0.5 * (z[:-1] + z[1:])
+
+        coef = (self.fa, self.fb, self.fc, self.n, d1, d2)
+        # The gridpoints, the middles, and the ends again at rest (without Coulomb).
+        at = [(coef, a, v, g, np.ones(N)), (tuple(avg(z) for z in coef), avg(a), v_mid, avg(g), np.ones(N - 1)),
+              (tuple(z[[0, -1]] for z in coef), a[[0, N - 1]], v[[0, N - 1]], g[[0, N - 1]], np.zeros(2))]
+        span = dr.w_max - dr.w_corner
+        for i in range(4):
+            rho, r = float(dr.load_scale[i]), float(dr.r[i])
+            pk, wm = float(dr.peak[i]), float(dr.w_max[i])
+            for (fa, fb, fc, nn, e1, e2), u, sd, gg, coul in at:
+                w = ca.DM(r * e1[:, i]) * sd
+                tm = ((ca.DM(fa[:, i]) * u + ca.DM(fb[:, i]) * sd * sd + ca.DM(fc[:, i]) + ca.DM(nn[:, i]) * gg) / rho
+                      + ca.DM(dr.Jm[i] * r * e1[:, i]) * u + ca.DM(dr.Jm[i] * r * e2[:, i]) * sd * sd
+                      + dr.b[i] * w + ca.DM(dr.c[i] * np.sign(e1[:, i]) * coul))
+                m = tm.shape[0]
+                rows.add(tm / pk, np.full(m, -keep), np.full(m, keep))
+                aw = ca.DM(r * np.abs(e1[:, i])) * sd  # |w_i| (v >= 0)
+                if span[i] > 0:
+                    slope, lam = pk / span[i], pk * wm / span[i]
+                    for sign in (1.0, -1.0):
+                        rows.upper((sign * tm + slope * aw - lam + shrink * pk) / pk, m)
+                rows.upper(aw / wm - keep, m)
+
     def _third_order(self, F: list[ca.SX], v: ca.SX, a: ca.SX, h: ca.SX, rate_shrink: float, hs: float,
                      rows: _RowList) -> None:
         """Appends the force-rate rows of every interval and the jerk rows at both its ends."""
@@ -444,7 +513,7 @@ class _Program:
         vs = max(float(v0.max()), 1e-12)
         as_ = max(float(np.abs(a0).max()), vs * vs)
         hs = float(h0.mean())
-        gs = float(0.5 * (self.split.upper - self.split.lower).max())
+        gs = float(self.half.max())
         zv, za, zg, zh = (ca.SX.sym(nm, m) for nm, m in (("v", N), ("a", N), ("g", N), ("h", K)))
         v, a, g, h = vs * zv, as_ * za, gs * zg, hs * zh
         rows = _RowList()
@@ -453,6 +522,8 @@ class _Program:
         rows.add((v[1:] - v[:-1] - h * (a[:-1] + a[1:]) / 2) / vs, np.zeros(K), np.zeros(K))
         rows.add((v[:-1] * h + h * h * (2 * a[:-1] + a[1:]) / 6 - ds) / ds, np.zeros(K), np.zeros(K))
         F = self._second_order((v, a, g, h), shrink, (as_, vs), rows)
+        if self.drives is not None:
+            self._drive_rows((v, a, g, h), shrink, rows)
         self._third_order(F, v, a, h, rate_shrink, hs, rows)
         lbz = np.concatenate([np.zeros(N), np.full(2 * N, -np.inf), np.full(K, 1e-6)])
         ubz = np.full(3 * N + K, np.inf)
@@ -504,9 +575,10 @@ def time_grid(bb: TimeOptimalMotion, n: int) -> NDArray:
     return s
 
 
-def _start(bb: TimeOptimalMotion, dyn: PathDynamics, P: NDArray, n: NDArray,
+def _start(bb: TimeOptimalMotion, dyn: PathDynamics, P: NDArray, n: NDArray, centre: NDArray,
            ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """The TOPP-RA law slowed by :data:`WARM_SCALE` as (v, a, sigma, h) at the gridpoints of ``dyn``."""
+    """The TOPP-RA law slowed by :data:`WARM_SCALE` as (v, a, sigma, h) at the gridpoints of ``dyn``;
+    sigma gives the split nearest ``centre`` (4,) [N, N, N, N m]."""
     lam = WARM_SCALE
     s = dyn.s
     x, u = bb.law.at_s(s)
@@ -518,7 +590,6 @@ def _start(bb: TimeOptimalMotion, dyn: PathDynamics, P: NDArray, n: NDArray,
     h = 2 * ds / np.maximum(v[:-1] + v[1:], 1e-9 * max(float(v.max()), 1e-12))
     tau = dyn.a * a[:, None] + dyn.b * (v * v)[:, None] + dyn.c
     F0 = np.einsum("nij,nj->ni", P, tau)
-    centre = 0.5 * (bb.fmin + bb.fmax)
     sigma = np.einsum("ni,ni->n", centre[None, :] - F0, n)  # the split nearest the bounds' centre
     return v, a, sigma, h
 
@@ -577,7 +648,7 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         Bad bounds or grid, as :func:`time_optimal`.
     """
     _check_options(path, "interpolation", 8, max_iterations, 1e12)
-    fs = _finite_split(split).reserved(reserve)
+    fs = _smooth_split(split).reserved(reserve)
     cons = _constraints(constraints)
     keep = 1.0 - check_reserve(reserve)
     rate, jrk = (_rates(force_rate, "force_rate", "N/s for f1-f3, N m/s for f4"),
@@ -588,7 +659,11 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
     _check_smooth_grid(grid)
     mech = path_mechanism(mech, path, params=params, compiled=compiled)
     tb = time.perf_counter()
-    bb = time_optimal(path, mech, split=fs, constraints=cons, grid=bang_bang_grid, t0=t0)
+    if fs.drives is None:
+        bb = time_optimal(path, mech, split=fs, constraints=cons, grid=bang_bang_grid, t0=t0)
+    else:  # the bang-bang law within the drives' limits (fs is reserved already)
+        bb = drive_time_optimal(path, mech, fs.drives, split=fs, constraints=cons, grid=bang_bang_grid,
+                                t0=t0).motion
     t_bb = time.perf_counter() - tb
     s = time_grid(bb, int(grid)) if isinstance(grid, (int, np.integer)) else _check_smooth_grid(check_grid(grid))
     dyn = path_dynamics(path, mech, s)
@@ -606,7 +681,18 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
             iterations=iterations, timings={"bang_bang": t_bb})
 
     with progress_bar(max_iterations, desc="smooth time-optimal", progress=progress, unit="solve") as bar:
-        return _solve_verified(prog, _start(bb, dyn, prog.P, prog.n), build, max_iterations, bar)
+        return _solve_verified(prog, _start(bb, dyn, prog.P, prog.n, prog.centre), build, max_iterations, bar)
+
+
+def _smooth_split(split: SplitLike) -> ForceSplit:
+    """The split checked as :func:`time_optimal` checks it; with drives, infinite fmin/fmax stand as
+    +-:data:`~rpm_casadi.topp.drive_limits.UNBOUNDED_FORCE` (the drives bound the motion)."""
+    fs = as_split(split)
+    if fs.drives is None:
+        return _finite_split(fs)
+    big = UNBOUNDED_FORCE
+    fs = fs.replace(fmin=np.clip(fs.lower, -big, big), fmax=np.clip(fs.upper, -big, big))
+    return _finite_split(fs, (DriveLimits(fs.drives),))
 
 
 def _check_smooth_grid(grid: Any) -> Any:
