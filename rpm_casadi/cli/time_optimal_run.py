@@ -23,6 +23,7 @@ from ..distribution.force_split import ForceSplit, check_reserve
 from ..distribution.split import FEAS_TOL
 from ..errors import InfeasibleError, InputError
 from ..mechanism import ForceSolution
+from ..mechanism.drive_bounds import actuator_accelerations
 from ..topp import (
     BYTES_PER_GRIDPOINT,
     DEFAULT_GRID,
@@ -184,8 +185,6 @@ def solve_time_optimal(args: argparse.Namespace, paths: list[Path], *, params: P
     """
     drives = getattr(args, "drive_set", None)
     smooth = smooth_requested(args)
-    if smooth and drives is not None:
-        raise InputError("--force-rate/--jerk do not go with --drives yet: give the force bounds as --fmin/--fmax")
     rates = (parse_force_rate(args.force_rate), parse_jerk(args.jerk)) if smooth else (None, None)
     if drives is None:  # with --drives the bounds may be infinite: the drives bound the motion (issue 20)
         split = _finite_split(split)
@@ -239,6 +238,9 @@ def switch_forces(paths: Sequence[Path], split: ForceSplit, *, params: Parameter
     zero = np.zeros_like(q)
     F = distribute_state(mech.state(q, zero, zero), split=ForceSplit("zero-reaction"), compiled=compiled).F[0]
     lo, hi = split.lower, split.upper
+    if split.drives is not None:  # at rest the drives hold |F_i| <= r_i eta_i tm_peak_i (no Coulomb)
+        cap = split.drives.load_scale * split.drives.peak
+        lo, hi = np.maximum(lo, -cap), np.minimum(hi, cap)
     return F if np.all(F >= lo) and np.all(F <= hi) else None
 
 
@@ -335,6 +337,9 @@ def smooth_solutions(motions: Sequence[SmoothTimeOptimalMotion], solutions: Sequ
         F = m.forces(tr.t)
         st = m.mechanism.state(tr.q, tr.qd, tr.qdd)
         lo, hi = m.split.lower, m.split.upper
+        if m.split.drives is not None:  # the drive envelope's box at each sample as well
+            lo, hi = m.split.bounds_at(np.einsum("nij,nj->ni", st.J, tr.qd),
+                                       actuator_accelerations(m.mechanism, tr.q, qd=tr.qd, qdd=tr.qdd))
         tol = FEAS_TOL * (1 + np.abs(F))
         feasible = np.all((F >= lo - tol) & (F <= hi + tol), axis=1)
         margin = np.min(np.minimum(F - lo, hi - F), axis=1)

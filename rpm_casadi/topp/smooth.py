@@ -397,7 +397,7 @@ class _Program:
             ff = np.asarray(f, dtype=float).reshape(4)
         except (TypeError, ValueError):
             raise InputError(f"{what} must be four forces [N, N, N, N m], got {f!r}") from None
-        lo, hi = self.split.lower, self.split.upper
+        lo, hi = self.centre - self.half, self.centre + self.half  # with drives: within their forces at rest
         if not np.all(np.isfinite(ff)) or np.any(ff < lo - 1e-9 * (hi - lo)) or np.any(ff > hi + 1e-9 * (hi - lo)):
             raise InputError(f"{what} {ff.tolist()} must be finite and within the bounds {lo.tolist()} .. "
                              f"{hi.tolist()}")
