@@ -462,13 +462,15 @@ class _Program:
         keep = 1.0 - shrink
         v_mid = v[:-1] + h * (3 * a[:-1] + a[1:]) / 8
 
-        def avg(z: NDArray) -> NDArray:
+        def avg(z: Any) -> Any:
             return 0.5 * (z[:-1] + z[1:])
 
         coef = (self.fa, self.fb, self.fc, self.n, d1, d2)
         # The gridpoints, the middles, and the ends again at rest (without Coulomb).
-        at = [(coef, a, v, g, np.ones(N)), (tuple(avg(z) for z in coef), avg(a), v_mid, avg(g), np.ones(N - 1)),
-              (tuple(z[[0, -1]] for z in coef), a[[0, N - 1]], v[[0, N - 1]], g[[0, N - 1]], np.zeros(2))]
+        at: list[tuple[tuple[NDArray, ...], Any, Any, Any, NDArray]] = [
+            (coef, a, v, g, np.ones(N)),
+            (tuple(avg(z) for z in coef), avg(a), v_mid, avg(g), np.ones(N - 1)),
+            (tuple(z[[0, -1]] for z in coef), a[[0, N - 1]], v[[0, N - 1]], g[[0, N - 1]], np.zeros(2))]
         span = dr.w_max - dr.w_corner
         for i in range(4):
             rho, r = float(dr.load_scale[i]), float(dr.r[i])
@@ -688,11 +690,12 @@ def _smooth_split(split: SplitLike) -> ForceSplit:
     """The split checked as :func:`time_optimal` checks it; with drives, infinite fmin/fmax stand as
     +-:data:`~rpm_casadi.topp.drive_limits.UNBOUNDED_FORCE` (the drives bound the motion)."""
     fs = as_split(split)
-    if fs.drives is None:
+    drives = fs.drives
+    if drives is None:
         return _finite_split(fs)
     big = UNBOUNDED_FORCE
     fs = fs.replace(fmin=np.clip(fs.lower, -big, big), fmax=np.clip(fs.upper, -big, big))
-    return _finite_split(fs, (DriveLimits(fs.drives),))
+    return _finite_split(fs, (DriveLimits(drives),))  # the drives are bounded here
 
 
 def _check_smooth_grid(grid: Any) -> Any:
