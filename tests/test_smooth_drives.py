@@ -34,7 +34,7 @@ def smooth():
     path = SegmentPath(*PAPER_POSES["1R2T"], mode="1R2T")
     mech = rc.Mechanism("1R2T", compiled=False)
     split = rc.ForceSplit("exact", drives=rc.drives.example_drives())  # no fmin/fmax: the drives bound it
-    return rc.smooth_time_optimal(path, mech, split=split, force_rate=FORCE_RATE, grid=30, bang_bang_grid=200,
+    return rc.smooth_time_optimal(path, mech, split=split, force_rate=FORCE_RATE, grid=20, bang_bang_grid=100,
                                   reserve=RESERVE)
 
 
@@ -88,7 +88,7 @@ def test_infinite_bounds_only_with_drives():
 def test_cli_force_rate_with_drives(tmp_path):
     drives = tmp_path / "d.toml"
     drives.write_text(rc.drives.EXAMPLE_DRIVES_TOML)
-    r = run(["solve", "--mode", "1R2T", "--time-optimal", "--force-rate", "1e4", "--drives", drives, "--grid", "30",
+    r = run(["solve", "--mode", "1R2T", "--time-optimal", "--force-rate", "1e4", "--drives", drives, "--grid", "20",
              "--rate", "20000", "--out", "t.csv", "--no-plot"], tmp_path)
     assert r.returncode == 0, r.stderr + r.stdout
     assert "smooth time-optimal duration" in r.stdout and "drive sizing" in r.stdout

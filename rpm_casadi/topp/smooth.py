@@ -31,6 +31,16 @@ differences along the interval: ``|F_{k+1} - F_k| <= force_rate h_k``, and the a
 ``d_s''`` exact, ``d_s'''`` by differences of ``d_s''`` along s). The gridpoints are uniform in
 the time of the TOPP-RA law (:func:`time_grid`), which, slowed by :data:`WARM_SCALE`, is the start.
 
+**Drives.** With ``split.drives`` (docs/drives.md) the rows of the drive model join the
+second-order ones at every gridpoint and interval middle: the motor torque of the split's own
+forces, ``tm_i = F_i / (r_i eta_i) + Jm_i a_i + b_i w_i + c_i sign(w_i)`` (``w_i = r_i d'_i v``,
+``a_i = r_i (d'_i u + d''_i v^2)``, ``sign(w_i) = sign(d'_i)`` while moving, and at the ends also
+without the Coulomb term) within the envelope (the peak and the falling line, each side linear
+in tm), and ``|w_i| <= w_max_i``; infinite fmin/fmax stand as a box of
+:data:`~rpm_casadi.topp.drive_limits.UNBOUNDED_FORCE`, and the start is
+:func:`~rpm_casadi.topp.drive_time_optimal`'s law. The verification computes tm and the
+envelope with :func:`rpm_casadi.drives.drive_outputs` and :meth:`Drives.envelope`.
+
 **Verification.** The result is resampled at :data:`VERIFY_RATE` (20 kHz): the forces
 ``F(t) = P(t) tau(t) + sigma(t) n(t)`` (sigma linear in time between gridpoints) within the
 bounds, every constraint, the force rates and the actuator jerks by differences of the
@@ -612,8 +622,13 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
 
     Parameters
     ----------
-    path, mech, split, constraints, t0, params, compiled :
+    path, mech, constraints, t0, params, compiled :
         As for :func:`time_optimal`.
+    split : ForceSplit or method name
+        As for :func:`time_optimal`; with ``drives=`` the motor torques of the motion's split stay
+        within the drives' torque-speed envelopes and the motor speeds within their maxima (see
+        the module docstring); fmin/fmax may then be infinite, and the start is
+        :func:`~rpm_casadi.topp.drive_time_optimal`'s law (``.bang_bang``).
     force_rate : float or array, shape (4,), optional
         Bounds on ``|dF_i/dt|`` [N/s for f1-f3, N m/s for f4]; positive, inf leaves one free.
     jerk : float or array, shape (4,), optional
@@ -631,8 +646,8 @@ def smooth_time_optimal(path: Path, mech: Mechanism | str, *, split: SplitLike,
         be within the bounds and give ``J^T f`` = the static load there (else InputError).
     reserve : float
         Fraction in [0, 1) of every bound kept free for feedback (:meth:`ForceSplit.reserved`:
-        the force box shrinks about its centre); the force-rate and jerk bounds are scaled by
-        ``1 - reserve`` as well.
+        the force box shrinks about its centre, the drives' peak torques are derated by as much);
+        the force-rate and jerk bounds are scaled by ``1 - reserve`` as well.
 
     Returns
     -------
