@@ -77,3 +77,22 @@ def test_energy_no_larger_than_the_previous_formulation(motion: OptimalMotion, m
     assert old.energy_check is not None and motion.energy_check is not None
     assert motion.energy_check <= old.energy_check * (1 + 1e-3)
     assert abs(motion.objective_value - motion.energy_check) < abs(old.objective_value - old.energy_check)
+
+
+def test_null_space_form_same_optimum(motion: OptimalMotion, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The null-space form (forces ``F_p + n lambda``, no ``J^T F = tau`` constraints) reaches the reference's optimum:
+    its resampled energy within 0.5 % of the reference's, its forces on ``J^T F = tau`` at the force columns
+    (checked with the numeric model) and within the bounds between the nodes."""
+    monkeypatch.setitem(problem.ENERGY_FORM, "null", not problem.ENERGY_FORM["null"])
+    other = optimize("1R2T", START, END, **CASE)
+    assert other.energy_check is not None and motion.energy_check is not None
+    assert other.energy_check == pytest.approx(motion.energy_check, rel=5e-3)
+    assert other.max_violation <= 1e-9
+    ph, mech = other[0], rc.Mechanism("1R2T")
+    N = ph.intervals
+    q = np.vstack([ph.q[:-1], ph.q[1:]])
+    qd = np.vstack([ph.qd[:-1], ph.qd[1:]])
+    st = mech.state(q, qd, np.vstack([ph.qdd, ph.qdd]), base=False).batched()
+    residual = np.einsum("kij,ki->kj", np.asarray(st.J), ph.F) - np.asarray(st.tau)
+    assert ph.F.shape == (2 * N, 4)
+    assert np.max(np.abs(residual)) <= 1e-6 * max(1.0, float(np.max(np.abs(st.tau))))

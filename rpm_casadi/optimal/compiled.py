@@ -21,10 +21,10 @@ import casadi as ca
 from ..backend import compiled_functions, wants_compiled
 from ..description.parameters import Parameters
 from .drive_terms import midpoint_power_function
-from .problem import node_function
+from .problem import node_function, null_node_function
 
 __all__ = ["compiled_midpoint_function", "compiled_node_function", "optimiser_midpoint_function",
-           "optimiser_node_function"]
+           "optimiser_node_function", "optimiser_null_function"]
 
 
 def _derivatives(f: ca.Function) -> list[ca.Function]:
@@ -34,7 +34,8 @@ def _derivatives(f: ca.Function) -> list[ca.Function]:
 
 #: The functions the NLP can take compiled: (library kind, the SX graph's builder) by name.
 _FUNCTIONS: dict[str, tuple[str, Callable[[Parameters, str], ca.Function]]] = {
-    "node": ("optimal", node_function), "power_mid": ("optimal_mid", midpoint_power_function)}
+    "node": ("optimal", node_function), "power_mid": ("optimal_mid", midpoint_power_function),
+    "node_null": ("optimal_null", null_node_function)}
 
 
 @functools.lru_cache(maxsize=32)
@@ -73,3 +74,9 @@ def compiled_midpoint_function(params: Parameters, mode: str) -> ca.Function | N
 def optimiser_midpoint_function(params: Parameters, mode: str, compiled: bool | None = None) -> ca.Function:
     """The midpoint powers the NLP uses: compiled (cached) when wanted and possible, else the SX graph."""
     return _optimiser("power_mid", params, mode, compiled)
+
+
+def optimiser_null_function(params: Parameters, mode: str, compiled: bool | None = None) -> ca.Function:
+    """The null-space form's node function (:func:`~.problem.null_node_function`) the NLP uses: compiled (cached)
+    when wanted and possible, else the SX graph."""
+    return _optimiser("node_null", params, mode, compiled)

@@ -46,8 +46,10 @@ from numpy.typing import NDArray
 from ..description.modes import get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import LIMIT_NAMES, limit_bounds
+from ..distribution.nullspace import cofactor_null_sx, null_vectors
 from ..drives.model import Drives
 from ..errors import InputError, SolverError
+from ..model.batch import evaluate
 from ..model.dynamics import symbolic_model
 from .drive_terms import drive_function, midpoint_function, midpoint_power_function, scale_rows
 from .objectives import REGULARISATION, is_electrical
@@ -78,8 +80,10 @@ DEFAULT_LIMITS = {"theta": (-math.pi / 6, math.pi / 6), "phi": (-math.pi / 6, ma
 
 #: The formulation of the mechanical energy (an internal switch; the benchmark's baseline sets the one before issue 19):
 #: ``slacks`` 1 (``|p| = p + 2 s``, ``s >= max(0, -p)``) or 2 (``p = p+ - p-``, integrand ``p+ + p-``); ``simpson``
-#: Simpson's rule with the midpoints (one slack only) or the trapezoidal rule on the force columns.
-ENERGY_FORM: dict[str, Any] = {"slacks": 1, "simpson": True}
+#: Simpson's rule with the midpoints (one slack only) or the trapezoidal rule on the force columns; ``null`` the forces
+#: as ``F_p + n lam`` (:func:`null_node_function`, one variable per force column, no ``J^T F = tau`` constraints):
+#: measured, fewer iterations but each dearer (docs/optimal.md), so off.
+ENERGY_FORM: dict[str, Any] = {"slacks": 1, "simpson": True, "null": False}
 
 #: The value of an expression at the final iterate (``OptiSol.value``): a float for a scalar, else an array.
 Value = Callable[[ca.MX], "float | NDArray"]
@@ -103,6 +107,34 @@ def node_function(params: Parameters, mode: str) -> ca.Function:
     proj = params.L**2 - s.radicands[2]
     return ca.Function("node", [s.q, s.qd, s.qdd, F], [res, s.radicands, proj, v, F * v, s.limits],
                        ["q", "qd", "qdd", "F"], ["residual", "radicands", "projection", "v", "power", "limits"])
+
+
+@functools.lru_cache(maxsize=16)
+def null_node_function(params: Parameters, mode: str) -> ca.Function:
+    """The node function of the null-space form: the forces from one coordinate instead of four.
+
+    ``(q, qd, qdd, lam) -> (F, rad, proj, v, p, lim)``: ``F = J (J^T J)^-1 tau + n lam`` (4,) [N, N, N, N m]
+    with n the unit cofactor null vector of ``J^T`` (:func:`~rpm_casadi.distribution.nullspace.cofactor_null_sx`),
+    so ``J^T F = tau`` holds identically; the other outputs as :func:`node_function`.
+    """
+    s = symbolic_model(params, mode)
+    lam = ca.SX.sym("lam")
+    F = ca.mtimes(s.J, ca.solve(ca.mtimes(s.J.T, s.J), s.tau)) + cofactor_null_sx(s.J) * lam
+    v = ca.mtimes(s.J, s.qd)
+    proj = params.L**2 - s.radicands[2]
+    return ca.Function("node_null", [s.q, s.qd, s.qdd, lam], [F, s.radicands, proj, v, F * v, s.limits],
+                       ["q", "qd", "qdd", "lam"], ["F", "radicands", "projection", "v", "power", "limits"])
+
+
+@functools.lru_cache(maxsize=16)
+def _jacobian_function(params: Parameters, mode: str) -> ca.Function:
+    s = symbolic_model(params, mode)
+    return ca.Function("jacobian", [s.q], [ca.densify(s.J)])
+
+
+def jacobians(params: Parameters, mode: str, q: NDArray) -> NDArray:
+    """J (N, 4, n) at the poses q (N, n)."""
+    return evaluate(_jacobian_function(params, mode), len(q), q)[0]
 
 
 def limit_sides(params: Parameters) -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -201,6 +233,9 @@ class _Phase:
     b: NDArray
     view: PhaseVariables
     pscale: float = 1.0
+    #: The null-space form's force coordinates (1, 2N), scaled by ``lscale`` [N] (None: the forces are variables).
+    lam: ca.MX | None = None
+    lscale: float = 1.0
     slack: list[ca.MX] = field(default_factory=list)
     #: The electrical energy's epigraph slacks (4, 3N: the force columns, then the midpoints) and the powers
     #: they bound (scaled), in order.
@@ -255,9 +290,11 @@ class Transcription:
                  switch: tuple[float, float] | None, fscale: NDArray, vscale: NDArray,
                  scales: dict[str, float], limits: Mapping[str, tuple[float, float]] | None = None,
                  node_functions: dict[str, ca.Function] | None = None, drives: Drives | None = None,
-                 regen: bool = False, midpoint_functions: dict[str, ca.Function] | None = None) -> None:
+                 regen: bool = False, midpoint_functions: dict[str, ca.Function] | None = None,
+                 null_functions: dict[str, ca.Function] | None = None) -> None:
         self.opti = opti = ca.Opti()
         self._midpoint_functions = dict(midpoint_functions or {})
+        self._null_functions = dict(null_functions or {})
         self.params = params
         self.drives = drives
         self.regen = bool(regen)
@@ -341,7 +378,6 @@ class Transcription:
             A, b = np.eye(n), np.zeros(n)
         nz = A.shape[1]
         Z, Zd, U = opti.variable(nz, N + 1), opti.variable(nz, N + 1), opti.variable(nz, N)
-        Fh = opti.variable(4, 2 * N)
         T = opti.variable() if spec.duration is None else ca.MX(float(spec.duration))
         if spec.duration is None:
             opti.subject_to(opti.bounded(1e-3, T, 1e4))
@@ -356,21 +392,20 @@ class Transcription:
                 if lim is not None:
                     opti.subject_to(opti.bounded(lim[0], Q[i, :].T, lim[1]))
         Qd, Qdd = ca.mtimes(ca.DM(A), Zd), ca.mtimes(ca.DM(A), U)
-        F = ca.mtimes(ca.diag(ca.DM(self.fscale)), Fh)
-        res, rad, proj, v, p, mlim = fn.map(2 * N)(
-            ca.horzcat(Q[:, :N], Q[:, 1:]), ca.horzcat(Qd[:, :N], Qd[:, 1:]), ca.horzcat(Qdd, Qdd), F)
-        opti.subject_to(ca.vec(res) == 0)
+        cols = (ca.horzcat(Q[:, :N], Q[:, 1:]), ca.horzcat(Qd[:, :N], Qd[:, 1:]), ca.horzcat(Qdd, Qdd))
+        null = objective == "energy" and self.drives is None and bool(ENERGY_FORM["null"])
+        Fh, lam, lscale, (F, rad, proj, v, p, mlim) = self._force_columns(spec.mode, fn, cols, null)
         opti.subject_to(ca.vec(_nodes(rad, N)) >= self._rmin)
         opti.subject_to(ca.vec(_nodes(proj, N)) >= MIN_PROJECTION)
         self._range_limits(_nodes(mlim, N))
         self._bounds(Fh, _nodes(v, N), fmin, fmax, vmax)
         drive = None
         if self.drives is not None:
-            cols = (ca.horzcat(Q[:, :N], Q[:, 1:]), ca.horzcat(Qd[:, :N], Qd[:, 1:]), ca.horzcat(Qdd, Qdd))
             drive = self._drive_limits(spec.mode, cols, F, h)
         t0 = sum((p.T for p in self.phases), ca.MX(0.0))
         view = PhaseVariables(mode=spec.mode, intervals=N, q=Q, qd=Qd, qdd=Qdd, F=F, T=T, t0=t0)
-        ph = _Phase(spec=spec, n=n, Z=Z, Zd=Zd, U=U, Fh=Fh, T=T, A=A, b=b, view=view)
+        ph = _Phase(spec=spec, n=n, Z=Z, Zd=Zd, U=U, Fh=Fh, T=T, A=A, b=b, view=view, lam=lam,
+                    lscale=lscale)
         self.phases.append(ph)
         effort_hat = (h / 2) * ca.sum1(ca.mtimes(ca.DM(w * self.fscale**2).T, Fh * Fh).T)
         if objective == "time":
@@ -381,6 +416,26 @@ class Transcription:
         if self.electrical and drive is not None:
             return self._electrical_energy(ph, drive, h, pscale), effort_hat
         return self._mechanical_energy(ph, p, h, pscale), effort_hat
+
+    def _force_columns(self, mode: str, fn: ca.Function, cols: tuple[ca.MX, ca.MX, ca.MX],
+                       null: bool) -> tuple[ca.MX, ca.MX | None, float, tuple[ca.MX, ...]]:
+        """The forces at the 2N force columns and the node function's outputs there.
+
+        Returns ``Fh`` (4, 2N) the forces over ``fscale``, the null-space coordinates (None unless ``null``) and
+        their scale [N], and ``(F, radicands, projection, v, power, limits)``. The forces are decision variables
+        with ``J^T F = tau`` as constraints, or with ``null`` (``ENERGY_FORM["null"]``) ``F = F_p + n lam``, one
+        variable ``lam`` per column and ``J^T F = tau`` by construction (:func:`null_node_function`)."""
+        N2 = cols[0].shape[1]
+        if null:
+            lam, lscale = self.opti.variable(1, N2), float(np.max(self.fscale))
+            nfn = self._null_functions.get(mode) or null_node_function(self.params, mode)
+            out = nfn.map(N2)(*cols, lscale * lam)
+            return ca.mtimes(ca.diag(ca.DM(1.0 / self.fscale)), out[0]), lam, lscale, tuple(out)
+        Fh = self.opti.variable(4, N2)
+        F = ca.mtimes(ca.diag(ca.DM(self.fscale)), Fh)
+        res, *rest = fn.map(N2)(*cols, F)
+        self.opti.subject_to(ca.vec(res) == 0)
+        return Fh, None, 1.0, (F, *rest)
 
     def _mechanical_energy(self, ph: _Phase, p: ca.MX, h: ca.MX, pscale: float) -> ca.MX:
         """The mechanical energy of a phase [J], ``integral of sum_i |p_i| dt`` with ``|p| = p + 2 max(0, -p)`` and
@@ -539,7 +594,11 @@ class Transcription:
             opti.set_initial(ph.Z, z)
             opti.set_initial(ph.Zd, zd)
             opti.set_initial(ph.U, u)
-            opti.set_initial(ph.Fh, (ws.F / self.fscale).T)
+            if ph.lam is None:
+                opti.set_initial(ph.Fh, (ws.F / self.fscale).T)
+            else:  # (the guess's null-space coordinates n . F at its force columns)
+                J = jacobians(self.params, ph.spec.mode, np.vstack([ws.q[:-1], ws.q[1:]]))
+                opti.set_initial(ph.lam, np.sum(null_vectors(J) * ws.F, axis=1)[None, :] / ph.lscale)
             if ph.spec.duration is None:
                 opti.set_initial(ph.T, ws.duration)
             if ph.slack:

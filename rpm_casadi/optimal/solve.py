@@ -25,12 +25,13 @@ from ..topp import ActuatorSpeed, time_optimal
 from ..trajectories.motion import Motion
 from ..trajectories.paths import SegmentPath
 from ..trajectories.quintic import QuinticMotion
-from .compiled import optimiser_midpoint_function, optimiser_node_function
+from .compiled import optimiser_midpoint_function, optimiser_node_function, optimiser_null_function
 from .drive_terms import drive_excess, energy_check, rest_split, warm_vmax
 from .objectives import check_objective, check_regen, is_electrical
 from .options import VIOLATION_TOL, IpoptOptions, Refinement
 from .problem import (
     DEFAULT_LIMITS,
+    ENERGY_FORM,
     LIMIT_MARGIN,
     PhaseSpec,
     PhaseVariables,
@@ -492,9 +493,13 @@ class OptimalProblem:
         mechanical = name == "energy" and not is_electrical(name, fs.drives)
         mids = {mn: optimiser_midpoint_function(p, mn, False if jit else mc.compiled)
                 for mn, mc in zip(modes, mechs, strict=True)} if mechanical else {}
+        nulls = {mn: optimiser_null_function(p, mn, False if jit else mc.compiled)
+                 for mn, mc in zip(modes, mechs, strict=True)} if mechanical and fs.drives is None and \
+            ENERGY_FORM["null"] else {}
         tr = Transcription(specs, objective=name, params=p, intervals=N, fmin=fs.lower, fmax=fs.upper, vmax=vm,
                            margin=margin, weights=fs.w, switch=sw, fscale=fscale, vscale=vscale, scales=scales,
-                           limits=limits, node_functions=nodes, drives=fs.drives, regen=rg, midpoint_functions=mids)
+                           limits=limits, node_functions=nodes, drives=fs.drives, regen=rg, midpoint_functions=mids,
+                           null_functions=nulls)
         tr.set_initial(warm, sw if sw is not None else PAPER_SWITCH)
         self._tr, self._sw, self._vm, self._poses, self._modes = tr, sw, vm, poses, modes
         self._timings = {"warm_start": t_warm, "build": time.perf_counter() - t1}
