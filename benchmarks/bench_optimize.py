@@ -10,7 +10,9 @@ Every row is run twice in the same process: with the defaults, and with the sett
 ``energy`` the formulation then: two slacks per power and the trapezoidal rule; the energy rows also print both
 motions' energy resampled at 20 kHz, ``energy_check``); the
 ``base`` columns and the ratio (baseline time / new time, CPU) are the baseline's. Both run the same NLP
-(the constraints of the node poses once per node).
+(the constraints of the node poses once per node). ``--energy-forms`` measures the energy's alternatives at 100
+intervals against the reference (the defaults) and the baseline: the null-space form (``problem.ENERGY_FORM["null"]``)
+and a warm start from the effort optimum (the effort solve included).
 
 For each case (the paper's two poses of Eq. 37 in 1R2T and of Eq. 38 in 2R1T; with
 ``--reconfiguration`` also Eq. 37's start to Eq. 38's end through a free switch
@@ -52,6 +54,7 @@ import rpm_casadi.optimal.options as options  # noqa: E402
 import rpm_casadi.optimal.problem as problem  # noqa: E402
 from rpm_casadi.distribution import ForceSplit  # noqa: E402
 from rpm_casadi.optimal import IpoptOptions, Refinement, optimize  # noqa: E402
+from rpm_casadi.optimal.compiled import optimiser_null_function  # noqa: E402
 from rpm_casadi.trajectories import PAPER_DURATION, PAPER_POSES, QuinticMotion  # noqa: E402
 
 OBJECTIVES = (("time", None), ("effort", PAPER_DURATION), ("energy", PAPER_DURATION))
@@ -100,7 +103,8 @@ def _timed(mode, start, end, obj, duration, split, n, kw):
     saved, saved_opts = dict(problem.ENERGY_FORM), options.OBJECTIVE_OPTIONS.get("energy")
     if form is not None:
         problem.ENERGY_FORM.update(form)
-        options.OBJECTIVE_OPTIONS.pop("energy", None)
+        if form is OLD_ENERGY_FORM:  # (the baseline: IPOPT's own alpha_for_y too)
+            options.OBJECTIVE_OPTIONS.pop("energy", None)
     try:
         t0, c0 = time.perf_counter(), time.process_time()
         m = optimize(mode, start, end, objective=obj, duration=duration, split=split, intervals=n, **kw)
@@ -163,6 +167,50 @@ def targets(split, bound) -> None:
                note=f"target < {target:g} s: {'met' if cpu < target else 'missed'}; wall {wall:.2f} s")
 
 
+#: The energy's formulations ``--energy-forms`` measures against the reference (the defaults) and the baseline: the
+#: null-space form (``problem.ENERGY_FORM["null"]``) and the reference started from the effort optimum.
+NULL_FORM = {"null": True}
+
+
+def _effort_warm(mode, split, n):
+    """(motion, wall, CPU) of the energy started from the effort optimum of the same phase (its motion and forces;
+    the slacks at max(0, -p) by ``set_initial``), the effort solve included."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    e = optimize(mode, *PAPER_POSES[mode], objective="effort", duration=PAPER_DURATION, split=split, intervals=n)
+    prob = rc.OptimalProblem(mode, *PAPER_POSES[mode], objective="energy", duration=PAPER_DURATION, split=split,
+                             intervals=n, coarse=0)
+    ph = e[0]
+    prob._tr.set_initial([problem.WarmStart(q=ph.q, qd=ph.qd, qdd=ph.qdd, F=ph.F, duration=ph.duration)])
+    m = prob.solve()
+    return m, time.perf_counter() - t0, time.process_time() - c0
+
+
+def energy_forms(split) -> None:
+    """The energy at 100 intervals per mode: baseline, reference (the defaults), the null-space form, the effort warm
+    start; iterations, CPU, ratios against the reference and the baseline, the 20 kHz energies, target met."""
+    n, target = 100, TARGETS["energy"]
+    print(f"{'case':<12} {'form':<12} {'iters':>6} {'sol':>3} {'wall':>8} {'cpu':>8} {'ref/cpu':>7} {'base/cpu':>8} "
+          f"{'E [J]':>9} {'check [J]':>9} {'vs ref':>8}  target")
+    for mode, eq in (("1R2T", 37), ("2R1T", 38)):
+        label = f"{mode} Eq. {eq}"
+        base = _timed(mode, *PAPER_POSES[mode], "energy", PAPER_DURATION, split, n, BASELINE)
+        ref = _timed(mode, *PAPER_POSES[mode], "energy", PAPER_DURATION, split, n, {})
+        null = _timed(mode, *PAPER_POSES[mode], "energy", PAPER_DURATION, split, n, {"energy_form": NULL_FORM})
+        warm = _effort_warm(mode, split, n)
+        for form, (m, wall, cpu) in (("baseline", base), ("reference", ref), ("null space", null),
+                                     ("effort warm", warm)):
+            rel = m.energy_check / ref[0].energy_check - 1
+            print(f"{label:<12} {form:<12} {m.iterations:>6} {m.solves:>3} {wall:>8.3f} {cpu:>8.3f} "
+                  f"{ref[2] / cpu:>6.2f}x {base[2] / cpu:>7.2f}x {m.objective_value:>9.6f} {m.energy_check:>9.6f} "
+                  f"{rel:>+8.2%}  {'met' if cpu < target else 'missed'}", flush=True)
+            if form in ("null space", "effort warm"):
+                report(f"optimize {label}, energy, {form}, 100 intervals, compiled, per call (CPU)", cpu,
+                       baseline="the reference energy formulation (the defaults)", baseline_s=ref[2],
+                       note=f"iterations {m.iterations} vs {ref[0].iterations}; 20 kHz energy {rel:+.2%} vs the "
+                            f"reference; baseline {base[2]:.2f} s; target < {target:g} s "
+                            f"{'met' if cpu < target else 'missed'}")
+
+
 def _baseline_ipopt(kw) -> IpoptOptions:
     """The baseline's IPOPT options, with the row's jit."""
     ip = kw.get("ipopt", IpoptOptions())
@@ -206,6 +254,8 @@ def main() -> None:
     ap.add_argument("--objectives", nargs="+", default=[o for o, _ in OBJECTIVES])
     ap.add_argument("--no-baseline", action="store_true", help="leave out the baseline run of every row")
     ap.add_argument("--targets", action="store_true", help="only issue 19's target 4 (new against baseline)")
+    ap.add_argument("--energy-forms", action="store_true",
+                    help="only the energy at 100 intervals: baseline, reference, null-space form, effort warm start")
     add_quick(ap)
     args = ap.parse_args()
     if args.quick:
@@ -215,8 +265,13 @@ def main() -> None:
     split = ForceSplit("exact", fmin=-bound, fmax=bound)
     for m in ("1R2T", "2R1T"):  # build (or load) the compiled derivatives once, outside the timings
         optimize(m, *PAPER_POSES[m], objective="time", split=split, intervals=4)
+        if args.energy_forms:  # (and the null-space form's)
+            optimiser_null_function(rc.Mechanism(m).params, m)
     if args.targets:
         targets(split, bound)
+        return
+    if args.energy_forms:
+        energy_forms(split)
         return
     print(f"bounds -{bound:g}..{bound:g} on f1-f4; effort and energy over {PAPER_DURATION:g} s per phase; "
           "wall and CPU times of the whole optimize() call [s]")
