@@ -57,7 +57,7 @@ from .options import IpoptOptions
 from .switch import switch_poses
 
 __all__ = ["DEFAULT_LIMITS", "LIMIT_MARGIN", "MIN_PROJECTION", "MIN_RADICAND", "PhaseSpec", "PhaseVariables",
-           "Transcription", "WarmStart", "limit_sides", "node_function"]
+           "Transcription", "WarmStart", "limit_sides", "node_function", "null_node_function"]
 
 #: Smallest radicand of Eq. (6) allowed with margin 0 [m^2]: keeps each square root differentiable.
 MIN_RADICAND = 1e-8
@@ -132,7 +132,7 @@ def _jacobian_function(params: Parameters, mode: str) -> ca.Function:
     return ca.Function("jacobian", [s.q], [ca.densify(s.J)])
 
 
-def jacobians(params: Parameters, mode: str, q: NDArray) -> NDArray:
+def _jacobians(params: Parameters, mode: str, q: NDArray) -> NDArray:
     """J (N, 4, n) at the poses q (N, n)."""
     return evaluate(_jacobian_function(params, mode), len(q), q)[0]
 
@@ -597,7 +597,7 @@ class Transcription:
             if ph.lam is None:
                 opti.set_initial(ph.Fh, (ws.F / self.fscale).T)
             else:  # (the guess's null-space coordinates n . F at its force columns)
-                J = jacobians(self.params, ph.spec.mode, np.vstack([ws.q[:-1], ws.q[1:]]))
+                J = _jacobians(self.params, ph.spec.mode, np.vstack([ws.q[:-1], ws.q[1:]]))
                 opti.set_initial(ph.lam, np.sum(null_vectors(J) * ws.F, axis=1)[None, :] / ph.lscale)
             if ph.spec.duration is None:
                 opti.set_initial(ph.T, ws.duration)
