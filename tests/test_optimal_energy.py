@@ -79,6 +79,7 @@ def test_energy_no_larger_than_the_previous_formulation(motion: OptimalMotion, m
     assert abs(motion.objective_value - motion.energy_check) < abs(old.objective_value - old.energy_check)
 
 
+@pytest.mark.slow
 def test_null_space_form_same_optimum(motion: OptimalMotion, monkeypatch: pytest.MonkeyPatch) -> None:
     """The null-space form (forces ``F_p + n lambda``, no ``J^T F = tau`` constraints) reaches the reference's optimum:
     its resampled energy within 0.5 % of the reference's, its forces on ``J^T F = tau`` at the force columns
