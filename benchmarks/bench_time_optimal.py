@@ -29,7 +29,7 @@ either missing is said and skipped.
 Besides the human table, one ``BENCH`` row (:func:`common.report`) per case, grid and item: verified
 against the batch of 9 (K + 1), unverified against the batch of K + 1, and unverified against toppra
 and COPP on the rows precomputed and against COPP with our dynamics included (ratios of best wall
-times). ``--quick``: best of 5 (toppra of 1).
+times). ``--quick``: best of 100 (toppra of 5): the calls take milliseconds.
 """
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ def bench_case(name: str, mode: str, path, split: rc.ForceSplit, grids: list[int
             print("  toppra not installed (pip install .[bench]): skipped")
         else:
             T = tp()
-            r = max(1, repeat // 5)
+            r = max(1, min(repeat // 5, 5))
             t_tp = best_of(tp, r)
             row("toppra 0.6 seidel, rows precomputed", T, t_tp, best_cpu(tp, r), unv.duration)
             report(f"{item}, unverified, per call", t_unv, baseline="toppra 0.6 seidel, rows precomputed",
@@ -253,8 +253,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=20)
     add_quick(ap)
     args = ap.parse_args()
-    if args.quick:
-        args.repeat = min(args.repeat, 5)
+    if args.quick:  # the calls are short: best of many is cheap and less noisy; toppra is timed a few times
+        args.repeat = 100
     cc = find_compiler()
     print(f"machine: {machine()}")
     print(f"compiler: {compiler_identity(cc) if cc else 'none'}; flags {' '.join(CFLAGS)}; reachability kernel "
