@@ -69,10 +69,14 @@ def _compile_lib(src, so):
 
 
 def _parametric_lib(out):
-    """The parametric package (``codegen --parametric``) compiled at -O0 with -Werror; the library's path."""
-    from rpm_casadi.codegen.parametric import write_parametric_package
+    """The parametric package's source (``codegen --parametric``), 1R2T only (half the compile), compiled at -O0
+    with -Werror; the library's path."""
+    from rpm_casadi.codegen.parametric import generate_parametric_sources
 
-    write_parametric_package(out)
+    out.mkdir()
+    for name, text in zip(("rpm_casadi_gen.c", "rpm_casadi_gen.h"), generate_parametric_sources(("1R2T",)),
+                          strict=True):
+        (out / name).write_text(text)
     so = out / "librpm_casadi_gen_p.so"
     r = subprocess.run([CC, *QUICK_CFLAGS.split(), "-Werror", "-fPIC", "-shared", str(out / "rpm_casadi_gen.c"),
                         "-o", str(so), "-lm"], capture_output=True, text=True, timeout=300)

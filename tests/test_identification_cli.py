@@ -83,8 +83,9 @@ def test_encoder_file_gives_the_poses_by_forward_kinematics(tmp_path, rng, capsy
     assert np.max(np.abs(a.q - b.q)) < 1e-9 and np.max(np.abs(a.qdd - b.qdd)) < 1e-4
     ra, rb = identify("1R2T", a, compiled=False), identify("1R2T", b, compiled=False)
     np.testing.assert_allclose(rb.pi, ra.pi, rtol=1e-5, atol=1e-8)
-    assert main(["identify", str(enc), "--mode", "1R2T", "--out", str(tmp_path / "e.toml")]) == 0
-    assert main(["identify", str(poses), "--out", str(tmp_path / "p.toml")]) == 0  # the mode from the header
+    moded = tmp_path / "encoders-mode.csv"  # the mode from a mode column, no --mode
+    moded.write_text(table_text(["mode", *names], [np.array(["1R2T"] * len(cols["t"])), *(cols[h] for h in names)]))
+    assert main(["identify", str(moded), "--out", str(tmp_path / "e.toml")]) == 0
     assert main(["identify", str(enc), "--out", str(tmp_path / "n.toml")]) == 2  # d1..d4 alone: no mode
     assert "need the mode" in capsys.readouterr().err
     with pytest.raises(rc.InputError, match="need the mode"):
@@ -113,9 +114,10 @@ def test_excite_command_feeds_solve(tmp_path):
 
 @functools.lru_cache(maxsize=2)
 def _free_excitation(mode):
-    """The unbounded excitation of 3 s, 4 harmonics: one optimisation per mode for the tests below (they run on
-    one xdist worker, group "excitation")."""
-    return excitation(mode, duration=3.0, harmonics=4)
+    """The unbounded excitation of 3 s, 4 harmonics (40 instants, 25 SLSQP iterations: enough here, and a fifth
+    of the default's time): one optimisation per mode for the tests below (they run on one xdist worker, group
+    "excitation")."""
+    return excitation(mode, duration=3.0, harmonics=4, samples=40, maxiter=25)
 
 
 @pytest.mark.slow
@@ -166,7 +168,8 @@ def test_excitation_within_force_bounds():
     with the exact split, the forces of the result can be split within them at 1 kHz (a numpy
     null-space check), those of the free excitation cannot."""
     lo, hi = np.array([-2.3, -2.6, -2.6, -0.3]), np.array([-1.5, -1.5, -1.5, 0.6])
-    ex = excitation("1R2T", duration=3.0, harmonics=4, split=rc.ForceSplit("exact", fmin=lo, fmax=hi), samples=40)
+    ex = excitation("1R2T", duration=3.0, harmonics=4, split=rc.ForceSplit("exact", fmin=lo, fmax=hi), samples=40,
+                    maxiter=25)
     mech = rc.Mechanism("1R2T", compiled=False)
     assert _splittable(mech, ex.motion.sample(1000.0), lo, hi).all()
     assert not _splittable(mech, _free_excitation("1R2T").motion.sample(1000.0), lo, hi).all()

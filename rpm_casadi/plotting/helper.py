@@ -34,6 +34,7 @@ draw in one process do not each start an interpreter); ``1`` skips the CPU tests
 from __future__ import annotations
 
 import contextlib
+import gc
 import importlib
 import os
 import pickle
@@ -283,7 +284,13 @@ def _reader(stream: IO[bytes], jobs: queue.SimpleQueue[bytes | None]) -> None:
 
 
 def _serve(preload: Sequence[str]) -> None:
-    """The helper's loop: import, then run each job read from stdin and write its outcome to stdout."""
+    """The helper's loop: import, then run each job read from stdin and write its outcome to stdout.
+
+    The cyclic garbage collector is off: the process lives for one command and draws a figure or
+    two, and the collections it would run while matplotlib imports and draws cost about a tenth of
+    that time for nothing (reference counting still frees what the jobs drop).
+    """
+    gc.disable()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
     sys.stdout = sys.stderr  # a print in a job must not corrupt the replies
