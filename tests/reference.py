@@ -124,3 +124,19 @@ def random_poses(mode: str, rng: np.random.Generator, n: int) -> np.ndarray:
     else:
         lo, hi = [-15 * deg, -15 * deg, -0.05, 0.20], [15 * deg, 15 * deg, 0.05, 0.27]
     return rng.uniform(lo, hi, size=(n, len(lo)))
+
+
+def splittable(J: np.ndarray, tau: np.ndarray, lo, hi, tol: float = 1e-9) -> np.ndarray:
+    """Per sample: whether some F with J^T F = tau lies in [lo, hi]. J (N, 4, 3), tau (N, 3) -> (N,) bool.
+
+    Numpy alone: F = F0 + n lam with F0 the least-squares solution and n spanning the null space of J^T;
+    each bound leaves an interval of lam, and they must overlap (to ``tol``).
+    """
+    ok = np.zeros(len(tau), dtype=bool)
+    for k, (Jk, tk) in enumerate(zip(J, tau, strict=True)):
+        F0 = np.linalg.lstsq(Jk.T, tk, rcond=None)[0]
+        n = np.linalg.svd(Jk.T)[2][-1]
+        with np.errstate(divide="ignore"):
+            a, b = (lo - F0) / n, (hi - F0) / n
+        ok[k] = np.max(np.minimum(a, b)) <= np.min(np.maximum(a, b)) + tol
+    return ok

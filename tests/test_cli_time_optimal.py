@@ -13,6 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from reference import splittable
 from rpm_casadi.cli.main import main
 from rpm_casadi.io import read_forces_csv
 from rpm_casadi.trajectories import PAPER_POSES
@@ -327,13 +328,7 @@ def test_reserve_keeps_a_share_of_the_bounds_free(tmp_path):
     qd = np.column_stack([c[k] for k in ("dtheta", "dx", "dz")])
     qdd = np.column_stack([c[k] for k in ("ddtheta", "ddx", "ddz")])
     st = Mechanism("1R2T", compiled=False).state(q, qd, qdd)
-    lo, hi = -0.75 * 6, 0.75 * 6
-    for J, tau in zip(st.J, st.tau, strict=True):
-        F0 = np.linalg.lstsq(J.T, tau, rcond=None)[0]
-        n = np.linalg.svd(J.T)[2][-1]
-        with np.errstate(divide="ignore"):
-            a, b = (lo - F0) / n, (hi - F0) / n
-        assert np.max(np.minimum(a, b)) <= np.min(np.maximum(a, b)) + 1e-6
+    assert splittable(st.J, st.tau, -0.75 * 6, 0.75 * 6, tol=1e-6).all()
     one_line_error(run(["solve", "--reserve", "0.2", "--no-plot"], tmp_path), 2, "--reserve needs --time-optimal")
     one_line_error(run(["solve", "--time-optimal", *BOUNDS, "--reserve", "1", "--no-plot"], tmp_path), 2,
                    "--reserve", "[0, 1)")

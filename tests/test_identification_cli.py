@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import rpm_casadi as rc
+from reference import splittable
 from rpm_casadi.cli.main import main
 from rpm_casadi.identification import excitation, identify, inertial_vector, read_measurement, regressor
 from rpm_casadi.io.forces_csv import read_forces_csv
@@ -147,18 +148,9 @@ def test_excitation_conditions_better_than_paper_motion(mode):
 
 
 def _splittable(mech, tr, lo, hi):
-    """Per sample: whether some F with J^T F = tau lies in [lo, hi] (numpy: F = F0 + n lam, n spanning
-    the null space of J^T, and the interval of lam each bound leaves)."""
+    """Per sample of ``tr``: whether some split of its forces lies in [lo, hi] (:func:`reference.splittable`)."""
     st = mech.state(tr.q, tr.qd, tr.qdd)
-    ok = np.zeros(len(tr.t), dtype=bool)
-    for k in range(len(tr.t)):
-        Jt = st.J[k].T
-        F0 = np.linalg.lstsq(Jt, st.tau[k], rcond=None)[0]
-        n = np.linalg.svd(Jt)[2][-1]
-        with np.errstate(divide="ignore"):
-            a, b = (lo - F0) / n, (hi - F0) / n
-        ok[k] = np.max(np.minimum(a, b)) <= np.min(np.maximum(a, b)) + 1e-9
-    return ok
+    return splittable(st.J, st.tau, lo, hi)
 
 
 @pytest.mark.slow

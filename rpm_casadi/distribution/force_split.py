@@ -30,12 +30,15 @@ from .closed_form import DEFAULT_COND_MAX
 from .methods import SX_METHODS
 from .qp import available_qp_solvers, check_solver
 
-__all__ = ["UNWEIGHTED_METHODS", "ForceSplit", "SplitLike", "as_split", "check_reserve", "known_method"]
+__all__ = ["BOUND_BLIND_METHODS", "UNWEIGHTED_METHODS", "ForceSplit", "SplitLike", "as_split", "check_reserve",
+           "known_method"]
 
 #: Methods that need finite bounds on every actuator.
 _NEEDS_FINITE = ("max-margin",)
 #: Methods whose result does not depend on the weights (a ForceSplit refuses weights for them).
 UNWEIGHTED_METHODS = ("zero-reaction", "max-margin")
+#: Methods whose forces do not depend on the bounds (pinv's closed form, zero-reaction's unique split).
+BOUND_BLIND_METHODS = ("pinv", "zero-reaction")
 _UNWEIGHTED = UNWEIGHTED_METHODS
 
 
@@ -190,6 +193,11 @@ class ForceSplit:
     def finite(self) -> bool:
         """Whether every bound is finite (a zonotope of finite size)."""
         return bool(np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper)))
+
+    @property
+    def respects_bounds(self) -> bool:
+        """Whether the method's forces keep to the bounds when some split can (not :data:`BOUND_BLIND_METHODS`)."""
+        return self.method not in BOUND_BLIND_METHODS
 
     @property
     def is_qp(self) -> bool:

@@ -13,13 +13,18 @@ from .model import DriveOutputs, Drives, _check_drives
 __all__ = ["DriveSizing", "SizingTable", "sizing"]
 
 
+#: Ratios up to this pass (rounding: a time-optimal motion rides on the limits).
+_TOL = 1.0 + 1e-9
+
+
 @dataclass(frozen=True)
 class DriveSizing:
     """One drive over a motion (motor side).
 
     peak_torque, t_peak : largest |tm| [N m] and its time [s]; rms_torque [N m]; peak_speed [rad/s];
     envelope_ratio : largest |tm| / envelope(|w|) over the samples (> 1: beyond the torque-speed limit);
-    worst_index, worst_time : the sample of that largest ratio; passes : peak, RMS and speed all within.
+    worst_index, worst_time : the sample of that largest ratio; passes : peak, RMS and speed all within;
+    runs : peak and speed within (the RMS, a thermal rating, aside).
     """
 
     actuator: int
@@ -35,8 +40,12 @@ class DriveSizing:
 
     @property
     def passes(self) -> bool:
-        tol = 1.0 + 1e-9  # rounding: a time-optimal motion rides on the limits
-        return self.envelope_ratio <= tol and self.rms_ratio <= tol and self.speed_ratio <= tol
+        return self.runs and self.rms_ratio <= _TOL
+
+    @property
+    def runs(self) -> bool:
+        """Within the peak torque-speed envelope and the speed limit (the RMS, thermal, rating aside)."""
+        return self.envelope_ratio <= _TOL and self.speed_ratio <= _TOL
 
 
 @dataclass(frozen=True)
@@ -63,8 +72,7 @@ class SizingTable:
 
     def _why(self) -> str:
         """What fails: the peak envelope and speed (the motion cannot run) or only the RMS (thermal rating)."""
-        tol = 1.0 + 1e-9
-        if all(r.envelope_ratio <= tol and r.speed_ratio <= tol for r in self.rows):
+        if all(r.runs for r in self.rows):
             return (": only the RMS torque, against the rated (continuous) torque: within the peak envelope, but "
                     "run back to back over this duration the motion would overheat it")
         return ": beyond the peak torque-speed envelope or the speed limit (the drive cannot run this motion)"

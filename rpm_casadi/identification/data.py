@@ -206,13 +206,11 @@ def _encoder_measurement(name: str, cols: dict[str, NDArray[np.float64]], mode: 
         raise InputError(f"{name}: the actuator values d1..d4 must be finite")
     try:
         q = Mechanism(m, params=params, compiled=False).fk(D)
-    except WorkspaceError as exc:
-        where = f", line {exc.index + 2}" if exc.index is not None else ""
-        raise exc.reworded(f"{name}{where}: the actuator values are no pose of {m.name}: {exc}",
-                           index=exc.index) from None
-    except RpmError as exc:  # did not converge, or singular: the message names the sample
+    except RpmError as exc:  # out of reach, did not converge, singular: the line of the sample
         k = getattr(exc, "index", None)
-        where = f", line {k + 2}" if isinstance(k, int) else ""
-        raise InputError(f"{name}{where}: the actuator values are no pose of {m.name}: {exc}") from exc
+        text = f"{name}{'' if k is None else f', line {k + 2}'}: the actuator values are no pose of {m.name}: {exc}"
+        if isinstance(exc, WorkspaceError):
+            raise exc.reworded(text, index=k) from None
+        raise InputError(text) from exc
     F, tm = _measured_forces(cols, rows, drives, name)
     return measurement(m, cols["t"], q, F=F, source=name, tm=tm)

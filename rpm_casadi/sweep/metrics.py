@@ -134,9 +134,6 @@ def metric_columns(metrics: list[Metric]) -> list[str]:
 
 
 # -- peak-force ------------------------------------------------------------------------
-_UNBOUNDED = ("pinv", "zero-reaction")
-
-
 def _peak_force(ctx: MetricContext) -> dict[str, float]:
     peaks = np.zeros(4)
     for traj in ctx.trajectories():
@@ -146,7 +143,7 @@ def _peak_force(ctx: MetricContext) -> dict[str, float]:
         dist = distribute_state(st, split=split, compiled=mech.compiled)
         # A split that respects the bounds but finds none within them: the design fails (pinv and
         # zero-reaction ignore the bounds; their peaks are reported as they are).
-        if ctx.bounded and ctx.method not in _UNBOUNDED and not np.all(dist.feasible):
+        if ctx.bounded and split.respects_bounds and not np.all(dist.feasible):
             k = int(np.argmin(dist.feasible))
             raise InfeasibleError(f"the {ctx.method} forces leave fmin..fmax along the {traj.mode.name} motion "
                                   f"at t = {traj.t[k]:.6g} s", s=float(traj.t[k]), pose=traj.q[k], index=k)

@@ -619,13 +619,9 @@ def _constraints(constraints: Iterable[Constraint]) -> tuple[Constraint, ...]:
     return out
 
 
-#: Methods whose forces ignore the bounds: a motion planned for some split within them would leave them.
-_UNBOUNDED_METHODS = ("pinv", "zero-reaction")
-
-
 def _finite_split(split: SplitLike, constraints: Sequence[Constraint] = ()) -> ForceSplit:
     fs = as_split(split)
-    if fs.method in _UNBOUNDED_METHODS:
+    if not fs.respects_bounds:  # a motion planned for some split within the bounds would leave them
         raise InputError(f"split method {fs.method!r} ignores the force bounds: the motion is planned for some "
                          f"split within them, and {fs.method}'s forces would leave them; use "
                          "ForceSplit('exact', ...) (or max-margin, min-max, qp:<solver>)")

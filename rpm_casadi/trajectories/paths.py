@@ -149,22 +149,24 @@ class SegmentPath(Path):
         return f"SegmentPath({self.q0.tolist()}, {self.q1.tolist()}, mode={self.mode!r})"
 
     def derivative(self, s: ArrayLike, order: int = 0) -> NDArray:
-        ss, single = self._s(s)
-        if order == 0:
-            out = self.q0 + ss[:, None] * (self.q1 - self.q0)
-        elif order == 1:
-            out = np.broadcast_to(self.q1 - self.q0, (ss.size, self.dof)).copy()
-        elif order >= 2:
-            out = np.zeros((ss.size, self.dof))
-        else:
+        if order < 0:
             raise InputError(f"derivative order must be >= 0, got {order}")
+        ss, single = self._s(s)
+        out = self._at(ss, order)
         return out[0] if single else out
 
     def derivatives(self, s: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
         ss, single = self._s(s)  # s checked once for the three
-        step = self.q1 - self.q0
-        q, dq, ddq = self.q0 + ss[:, None] * step, np.tile(step, (ss.size, 1)), np.zeros((ss.size, self.dof))
+        q, dq, ddq = (self._at(ss, k) for k in range(3))
         return (q[0], dq[0], ddq[0]) if single else (q, dq, ddq)
+
+    def _at(self, ss: NDArray, order: int) -> NDArray:
+        """d^order q / ds^order at the checked positions ``ss`` (K,): (K, n)."""
+        if order == 0:
+            return self.q0 + ss[:, None] * (self.q1 - self.q0)
+        if order == 1:
+            return np.tile(self.q1 - self.q0, (ss.size, 1))
+        return np.zeros((ss.size, self.dof))
 
 
 class SplinePath(Path):
