@@ -10,7 +10,6 @@ import os
 import tempfile
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from ..control import (
     PlantSetup,
@@ -83,6 +82,8 @@ def track_csv_text(result: TrackResult | ScenarioTrackResult) -> str:
 
 
 def _render(result: TrackResult | ScenarioTrackResult, path: str, fmt: str) -> None:
+    from matplotlib.figure import Figure  # only when a figure is drawn: --no-plot runs without matplotlib
+
     phases = result.phases if isinstance(result, ScenarioTrackResult) else (result,)
     fig = Figure(figsize=(8, 7), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
