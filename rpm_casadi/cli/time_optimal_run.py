@@ -237,11 +237,8 @@ def switch_forces(paths: Sequence[Path], split: ForceSplit, *, params: Parameter
     q = paths[0].derivatives(np.array([1.0]))[0]
     zero = np.zeros_like(q)
     F = distribute_state(mech.state(q, zero, zero), split=ForceSplit("zero-reaction"), compiled=compiled).F[0]
-    lo, hi = split.lower, split.upper
-    if split.drives is not None:  # at rest the drives hold |F_i| <= r_i eta_i tm_peak_i (no Coulomb)
-        cap = split.drives.load_scale * split.drives.peak
-        lo, hi = np.maximum(lo, -cap), np.minimum(hi, cap)
-    return F if np.all(F >= lo) and np.all(F <= hi) else None
+    rest = split.at_rest()  # with drives: |F_i| <= r_i eta_i tm_peak_i at rest (no Coulomb term)
+    return F if np.all(F >= rest.lower) and np.all(F <= rest.upper) else None
 
 
 def size_time_optimal(motions: Sequence[TimeOptimalMotion | SmoothTimeOptimalMotion], rate: float) -> None:

@@ -194,6 +194,18 @@ class ForceSplit:
         """Whether every bound is finite (a zonotope of finite size)."""
         return bool(np.all(np.isfinite(self.lower)) and np.all(np.isfinite(self.upper)))
 
+    def at_rest(self) -> ForceSplit:
+        """The split without drives, its box cut to what the drives hold at rest (``|F_i| <= r_i eta_i tm_peak_i``).
+
+        At rest (``w = a = 0``, no Coulomb term) the drives' force box is exactly this, so static checks, warm
+        starts and scales use it; a motion is bounded by the full drive model. Without drives: the split itself.
+        """
+        dr = self.drives
+        if dr is None:
+            return self
+        box = dr.load_scale * dr.peak
+        return self.replace(fmin=np.maximum(self.lower, -box), fmax=np.minimum(self.upper, box), drives=None)
+
     @property
     def respects_bounds(self) -> bool:
         """Whether the method's forces keep to the bounds when some split can (not :data:`BOUND_BLIND_METHODS`)."""

@@ -86,7 +86,7 @@ from .result import OptimalPhase
 __all__ = ["CHECK_RATE", "DriveExcess", "ENERGY_TOLERANCE", "SIGN_EPS", "acceleration_function", "drive_excess",
            "drive_function", "electrical", "electrical_energy", "energy_check", "envelope_terms", "forces_between",
            "mechanical_energy", "midpoint_power_function", "projected_between", "projected_force",
-           "midpoint_function", "motor_power", "motor_torque", "rest_split", "scale_rows", "sign_widths", "warm_vmax"]
+           "midpoint_function", "motor_power", "motor_torque", "scale_rows", "sign_widths", "warm_vmax"]
 
 LOG = logging.getLogger(__name__)
 
@@ -257,19 +257,6 @@ def projected_force(J: Expr, tau: Expr, F: Expr) -> Expr:
     """``F`` (4,) moved onto ``J^T F = tau`` by the least-norm correction, ``F + J (J^T J)^-1 (tau - J^T F)``
     (J (4, n), tau (n,)): its null-space coordinate kept, ``J^T F = tau`` exact."""
     return F + ca.mtimes(J, ca.solve(ca.mtimes(J.T, J), tau - ca.mtimes(J.T, F)))
-
-
-def rest_split(split: ForceSplit) -> ForceSplit:
-    """``split`` without drives, its box cut to what the drives admit at rest (``|F_i| <= r_i eta_i tm_peak_i``).
-
-    At rest (``w = a = 0``) the drive box is exactly this, so the static checks of the end poses, the warm
-    start and the scaling use it; the motion itself is bounded by the full model. Without drives: ``split``.
-    """
-    dr = split.drives
-    if dr is None:
-        return split
-    box = dr.load_scale * dr.peak
-    return split.replace(fmin=np.maximum(split.lower, -box), fmax=np.minimum(split.upper, box), drives=None)
 
 
 def warm_vmax(split: ForceSplit, vmax: NDArray | None) -> NDArray | None:

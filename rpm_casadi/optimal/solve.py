@@ -26,7 +26,7 @@ from ..trajectories.motion import Motion
 from ..trajectories.paths import SegmentPath
 from ..trajectories.quintic import QuinticMotion
 from .compiled import optimiser_midpoint_function, optimiser_node_function, optimiser_null_function
-from .drive_terms import drive_excess, energy_check, rest_split, warm_vmax
+from .drive_terms import drive_excess, energy_check, warm_vmax
 from .objectives import check_objective, check_regen, is_electrical
 from .options import VIOLATION_TOL, IpoptOptions, Refinement
 from .problem import (
@@ -447,7 +447,7 @@ class OptimalProblem:
         fs = as_split("exact" if split is None else split).reserved(reserve)
         self.reserve = float(reserve)
         rg = check_regen(regen, name, fs.drives)
-        rest = rest_split(fs)  # (without drives: fs; with them the box they admit at rest)
+        rest = fs.at_rest()  # (without drives: fs; with them the box they admit at rest)
         vm = _check_vmax(vmax)
         _check_options(name, rest, margin, intervals)
         self._coarse = _coarse_intervals(coarse, int(intervals), name)

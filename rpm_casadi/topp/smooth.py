@@ -389,10 +389,8 @@ class _Program:
         d2 = actuator_accelerations(mech, dyn.q, qd=dyn.dq, qdd=dyn.ddq)
         self.d = (d1, d2, np.gradient(d2, s, axis=0, edge_order=2))
         self.drives: Drives | None = split.drives
-        lo, hi = split.lower, split.upper
-        if self.drives is not None:  # the forces the drives admit at rest bound the box (for scales, the start)
-            cap = self.drives.load_scale * self.drives.peak
-            lo, hi = np.clip(lo, -cap, cap), np.clip(hi, -cap, cap)
+        rest = split.at_rest()  # the forces the drives admit at rest bound the box (for scales, the start)
+        lo, hi = rest.lower, rest.upper
         #: centre and half-width of the forces' range (the box, within the drives' static forces)
         self.centre, self.half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         #: sigma fixed at gridpoints (the ends), by index: forces given at rest there.
