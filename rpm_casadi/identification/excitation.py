@@ -9,8 +9,9 @@ ends at rest at ``q0`` with zero acceleration (and can be repeated). The free co
 the logarithm of the condition number of the column-normalised base regressor stacked over
 ``samples`` instants (the base columns of the mode: :func:`~.base.base_parameters` at random states),
 subject to every limit of the mechanism (:mod:`rpm_casadi.description.workspace`), the reach, and
-the force bounds if given, at those instants with a margin (SLSQP, :func:`scipy.optimize.minimize`).
-The result is checked at 1 kHz without the margin, and shrunk towards ``q0`` (its coefficients
+the force bounds if given, at those instants with a share of each range kept free (``limit_reserve``; SLSQP,
+:func:`scipy.optimize.minimize`).
+The result is checked at 1 kHz without that reserve, and shrunk towards ``q0`` (its coefficients
 scaled by 0.95 at a time) until every limit and bound holds there.
 """
 
@@ -142,6 +143,14 @@ def _bounded(split: SplitLike) -> ForceSplit | None:
     return sp if sp.bounded else None
 
 
+def _check_limit_reserve(limit_reserve: object) -> float:
+    if isinstance(limit_reserve, bool) or not isinstance(limit_reserve, (int, float)) or \
+            not (math.isfinite(limit_reserve) and 0 <= limit_reserve < 0.5):
+        raise InputError(f"limit_reserve must be a fraction of each range limit's span from 0 to below 0.5, got "
+                         f"{limit_reserve!r}")
+    return float(limit_reserve)
+
+
 def _check_options(mode: str, duration: float, harmonics: int, samples: int) -> None:
     if mode not in DEFAULT_CENTRES:
         raise InputError(f"excitation needs an operation mode (1R2T or 2R1T), got {mode}")
@@ -157,7 +166,7 @@ class _Problem:
     """The optimisation of :func:`excitation`: coefficients x -> motion, objective, constraints."""
 
     def __init__(self, m: Mechanism, centre: NDArray[np.float64], *, duration: float, harmonics: int,
-                 samples: int, margin: float, split: ForceSplit | None, cols: list[int]) -> None:
+                 samples: int, limit_reserve: float, split: ForceSplit | None, cols: list[int]) -> None:
         self.m, self.centre, self.duration, self.H, self.samples = m, centre, duration, harmonics, samples
         self.split, self.cols = split, cols
         lo, hi = (split.lower, split.upper) if split is not None else (np.full(4, -np.inf), np.full(4, np.inf))
@@ -167,8 +176,8 @@ class _Problem:
         self.limits, self.reach = fn["limits"].map(samples), fn["reach"].map(samples)
         lo, hi = limit_bounds(m.params)
         self.span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-        self.lo = np.where(np.isfinite(lo), lo + margin * self.span, -np.inf)
-        self.hi = np.where(np.isfinite(hi), hi - margin * self.span, np.inf)
+        self.lo = np.where(np.isfinite(lo), lo + limit_reserve * self.span, -np.inf)
+        self.hi = np.where(np.isfinite(hi), hi - limit_reserve * self.span, np.inf)
         self.t = np.linspace(0.0, duration, samples, endpoint=False)
         self.unit = np.array([0.05 if c in ("theta", "phi") else 0.01 for c in m.mode.coordinates])
 
@@ -201,7 +210,7 @@ class _Problem:
 
 def excitation(mech: MechanismLike, *, duration: float, params: Parameters | None = None, harmonics: int = 5,
                q0: ArrayLike | None = None, split: SplitLike = None, samples: int = 80,
-               seed: int = 0, maxiter: int = 60, margin: float = 0.02) -> Excitation:
+               seed: int = 0, maxiter: int = 60, limit_reserve: float = 0.02) -> Excitation:
     """A finite-Fourier-series excitation motion that minimises the condition number of the base regressor.
 
     Parameters
@@ -227,14 +236,17 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
         Seed of the start coefficients.
     maxiter : int
         SLSQP iterations.
-    margin : float
-        Share of each limit's range kept free at the sampled instants.
+    limit_reserve : float
+        Fraction in [0, 0.5) of each range limit's span (pose limits and the mechanism's range limits) kept free at
+        the sampled instants, as ``reserve`` keeps a fraction of the force bounds free elsewhere; the 1 kHz check
+        after the fit uses the limits themselves.
 
     Raises
     ------
     InputError for bad options, WorkspaceError for a centre outside the limits, SolverError if
     no start motion inside the limits (and force bounds) is found.
     """
+    share = _check_limit_reserve(limit_reserve)
     m = as_mechanism(mech, params=params)
     mode = m.mode.name
     _check_options(mode, duration, harmonics, samples)
@@ -245,8 +257,8 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
     m.state(centre[None, :], np.zeros((1, n)), np.zeros((1, n)), base=False)  # WorkspaceError if outside
     rng = np.random.default_rng(seed)
     base = _structural_base(mode, centre, m.params, rng)
-    pb = _Problem(m, centre, duration=float(duration), harmonics=harmonics, samples=samples, margin=margin,
-                  split=_bounded(split), cols=list(base.independent))
+    pb = _Problem(m, centre, duration=float(duration), harmonics=harmonics, samples=samples,
+                  limit_reserve=share, split=_bounded(split), cols=list(base.independent))
     x0 = 0.1 * rng.standard_normal(n * 2 * (harmonics - 1))
     for _ in range(30):  # shrink the start into the limits
         if np.all(pb.constraints(x0) >= 0):
@@ -258,10 +270,10 @@ def excitation(mech: MechanismLike, *, duration: float, params: Parameters | Non
                                   constraints=[{"type": "ineq", "fun": pb.constraints}],
                                   options={"maxiter": maxiter, "ftol": 1e-6})
     x = sol.x if np.all(pb.constraints(sol.x) >= -1e-9) else x0
-    # Every limit (and force bound) at 1 kHz without the margin: shrink the motion towards q0 until it holds.
+    # Every limit (and force bound) at 1 kHz without the reserve: shrink the motion towards q0 until it holds.
     rate = max(1000.0, 4 * samples / duration)
     dense = _Problem(m, centre, duration=float(duration), harmonics=harmonics,
-                     samples=int(round(duration * rate)) + 1, margin=0.0, split=pb.split, cols=pb.cols)
+                     samples=int(round(duration * rate)) + 1, limit_reserve=0.0, split=pb.split, cols=pb.cols)
     dense.t = np.linspace(0.0, duration, dense.samples)
     for _ in range(60):
         if np.all(dense.constraints(x) >= 0):
