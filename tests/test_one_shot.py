@@ -77,7 +77,13 @@ def test_solve_with_an_unusable_cache_folder_runs_on_sx_with_one_line(tmp_path):
 
 @needs_cc
 @pytest.mark.slow
-def test_first_solve_does_not_wait_and_the_background_build_serves_the_next(tmp_path):
+def test_first_solve_does_not_wait_the_background_build_serves_the_next_and_a_compile_is_timed_apart(tmp_path):
+    """An empty cache: the first solve runs on SX and starts the detached build of both cores; the next
+    solve loads them (nothing said on stderr, the summary naming the load) and gives the same forces.
+    Then the split core's library is deleted (its index is then not trusted): a solve with the
+    background build off compiles it in the foreground, and the summary gives that compile's time apart
+    from the solve's. (One test: a foreground compile of both cores into a second empty cache would
+    compile the model core a second time, the most expensive compilation of the suite, for the same check.)"""
     cache = tmp_path / "cache"
     r = _solve(cache, "a.csv")
     assert r.returncode == 0, r.stderr
@@ -88,24 +94,20 @@ def test_first_solve_does_not_wait_and_the_background_build_serves_the_next(tmp_
         if (sum(n.endswith(".so") for n in names) == 2 and sum(n.endswith(".index") for n in names) == 2
                 and not [n for n in names if n.startswith(".") or n.endswith(".lock")]):
             break
-        time.sleep(1)
+        time.sleep(0.5)
     else:
         pytest.fail(f"the background build did not finish cleanly: {os.listdir(cache)}")
     assert sum(n.endswith(".sha256") for n in names) == 2
+    rows = (tmp_path / "a.csv").read_text().splitlines()[1:]
     r2 = _solve(cache, "b.csv")
     assert r2.returncode == 0 and r2.stderr == "", r2.stderr  # compiled now, nothing to say
-    assert (tmp_path / "a.csv").read_text().splitlines()[1:] == (tmp_path / "b.csv").read_text().splitlines()[1:]
-
-
-@needs_cc
-@pytest.mark.slow
-def test_summary_gives_the_compile_time_apart_from_the_solve(tmp_path):
-    cache = tmp_path / "cache"
-    r = _solve(cache, "a.csv", RPM_CASADI_BACKGROUND_BUILD="0")  # compiles in the foreground
-    assert r.returncode == 0, r.stderr
-    m = re.search(r"solved in ([0-9.]+) ms \(compiling the C core took ([0-9.]+) ms more\)", r.stdout)
-    assert m is not None, r.stdout
+    assert "(loading the C core took" in r2.stdout and "compiling" not in r2.stdout, r2.stdout
+    assert (tmp_path / "b.csv").read_text().splitlines()[1:] == rows
+    split_lib, = [n for n in names if n.startswith("rpm_split_") and n.endswith(".so")]
+    os.unlink(cache / split_lib)
+    r3 = _solve(cache, "c.csv", RPM_CASADI_BACKGROUND_BUILD="0")  # compiles the split core in the foreground
+    assert r3.returncode == 0, r3.stderr
+    m = re.search(r"solved in ([0-9.]+) ms \(compiling the C core took ([0-9.]+) ms more\)", r3.stdout)
+    assert m is not None, r3.stdout
     assert float(m.group(1)) < float(m.group(2))  # the solve of 2002 samples is far quicker than a compile
-    r = _solve(cache, "b.csv")  # built: loaded from the cache, no compile
-    assert r.returncode == 0, r.stderr
-    assert "(loading the C core took" in r.stdout and "compiling" not in r.stdout, r.stdout
+    assert (cache / split_lib).is_file() and (tmp_path / "c.csv").read_text().splitlines()[1:] == rows
