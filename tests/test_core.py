@@ -78,14 +78,15 @@ def test_compiled_mechanism_and_solve_equal_the_sx_path():
         assert np.allclose(ra.F, rb.F, rtol=1e-12, atol=1e-12) and np.array_equal(ra.feasible, rb.feasible)
 
 
-def _load_in_subprocess(cache, params_toml=None):
-    code = ("import sys; from rpm_casadi.codegen.core import model_core; "
-            "from rpm_casadi.description import load_parameters, DEFAULT_PARAMETERS; "
-            "p = load_parameters(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT_PARAMETERS; "
-            "c = model_core(p); print(c.path, c.compiled_now)")
+def _load_in_subprocess(cache):
+    """A new process loading the split core (compiling it if the cache lacks it): prints its path and whether
+    it compiled it. (The split core: the smaller of the two real cores, compiled in a third of the model
+    core's time through the same cache, lock and index.)"""
+    code = ("from rpm_casadi.codegen.core import split_core; "
+            "c = split_core(); print(c.path, c.compiled_now)")
     env = dict(os.environ, RPM_CASADI_CACHE=str(cache), RPM_CASADI_COMPILE="1")
-    args = [sys.executable, "-c", code] + ([str(params_toml)] if params_toml else [])
-    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
 
 
 @needs_cc
@@ -99,6 +100,8 @@ def test_cache_concurrent_build_reuse_and_rebuild(tmp_path):
     paths = {o[0].split()[0] for o in outs}
     assert len(paths) == 1
     path = paths.pop()
+    assert os.path.basename(path).startswith("rpm_split_")
+    assert sorted(o[0].split()[1] for o in outs) == ["False", "True"]  # one compiled it, the other waited
     mtime = os.stat(path).st_mtime_ns
     assert not [f for f in os.listdir(cache) if f.startswith(".")]  # no temporary left behind
     # A second start reuses it: no compilation.
