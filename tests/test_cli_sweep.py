@@ -190,8 +190,10 @@ def dask_scheduler(tmp_path_factory):
 
 @pytest.mark.slow
 def test_dask_cluster_equals_serial_row_for_row(tmp_path, dask_scheduler, run):
-    args = [*SMALL, "--vary", "m_links[3]=0.3,0.4", "--metrics", "peak-force,time-optimal", "--fmin", "-20",
-            "--fmax", "20", "--topp-grid", "50", "--no-plot"]
+    # Four designs (two per worker; an indexed key and a value with a unit among the varied): each costs a
+    # time-optimal solve on either side, and the row-for-row equality does not depend on their number.
+    args = ["--vary", "a=85mm,95mm", "--vary", "m_links[3]=0.3,0.4", "--rate", "20", "--metrics",
+            "peak-force,time-optimal", "--fmin", "-20", "--fmax", "20", "--topp-grid", "50", "--no-plot"]
     serial = run(args + ["--serial", "--out", "serial.csv"], tmp_path)
     assert serial.returncode == EXIT_OK, serial.stderr
     dist = run(args + ["--scheduler", dask_scheduler, "--out", "dask.csv"], tmp_path)
@@ -199,7 +201,7 @@ def test_dask_cluster_equals_serial_row_for_row(tmp_path, dask_scheduler, run):
     assert "Dask cluster at tcp://127.0.0.1" in dist.stdout and "(2 workers)" in dist.stdout
     h1, rows1 = read_sweep_csv(tmp_path / "serial.csv")
     h2, rows2 = read_sweep_csv(tmp_path / "dask.csv")
-    assert h1 == h2 and len(rows1) == 12
+    assert h1 == h2 and len(rows1) == 4
     for a, b in zip(rows1, rows2, strict=True):
         assert a[-1] == b[-1]
         np.testing.assert_array_equal(np.array(a[:-1]), np.array(b[:-1]))
