@@ -1,9 +1,9 @@
 """The C package: the generated code against the SX Functions, build files, example, CLI.
 
 Compiling the generated file takes several seconds, so every compilation starts at once in a
-thread pool when the module's first test asks for it (the shared library the numerical
-tests load, the cmake and make builds of the package, ``rpm-casadi codegen --build``);
-each test waits only for the job it checks.
+thread pool when the module's first test asks for it (``rpm-casadi codegen --build`` with the
+shipped flags and -Werror, whose shared library the numerical tests load; the cmake and make
+builds of the package; the parametric library); each test waits only for the job it checks.
 """
 
 import concurrent.futures
@@ -20,7 +20,6 @@ import pytest
 from reference import actuators, grad_potential, q4_of, random_poses
 from rpm_casadi import BuildError
 from rpm_casadi.codegen import CFLAGS, EXPORT_SPECS, export_function_names, export_functions, find_compiler
-from rpm_casadi.codegen.build import compile_shared
 from rpm_casadi.codegen.package import BUILD_PRODUCTS, OUT_OF_REACH_MARGIN, PACKAGE_FILES, write_package
 from rpm_casadi.description import DEFAULT_PARAMETERS as P
 from rpm_casadi.description import OPERATION_MODES
@@ -42,11 +41,11 @@ FUNCS = dict(zip(export_function_names(), export_functions(P), strict=True))
 
 
 # -- helpers --------------------------------------------------------------------------------
-def _steps(cmds, cwd):
+def _steps(cmds, cwd, env=None):
     """Run commands in order until one fails; returns [(cmd, CompletedProcess)]."""
     done = []
     for cmd in cmds:
-        r = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True, timeout=300)
+        r = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True, timeout=300, env=env)
         done.append((cmd, r))
         if r.returncode != 0:
             break
@@ -57,15 +56,6 @@ def _assert_steps_ok(done):
     for cmd, r in done:
         assert r.returncode == 0, (f"{' '.join(map(str, cmd))} failed ({r.returncode}):\n"
                                    f"{r.stdout[-2000:]}\n{r.stderr[-2000:]}")
-
-
-def _compile_lib(src, so):
-    """The shared library, with -Werror; if that fails, again without (so the numerical tests still run)."""
-    strict = subprocess.run([CC, *CFLAGS, "-Werror", "-fPIC", "-shared", str(src), "-o", str(so), "-lm"],
-                            capture_output=True, text=True, timeout=300)
-    if strict.returncode != 0:
-        compile_shared(str(src), str(so), CC)
-    return strict
 
 
 def _parametric_lib(out):
@@ -161,20 +151,20 @@ def builds(tmp_path_factory):
     shutil.copytree(pkg, make_dir)
     shutil.copytree(pkg, cmake_dir)
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=4)
-    jobs = {"pkg": pkg, "so": root / "lib" / "librpm_casadi_gen_test.so", "cli_dir": cli_dir,
-            "make_dir": make_dir, "cmake_dir": cmake_dir}
-    jobs["so"].parent.mkdir()
-    jobs["lib"] = pool.submit(_compile_lib, pkg / "rpm_casadi_gen.c", jobs["so"])
+    jobs = {"pkg": pkg, "cli_dir": cli_dir, "make_dir": make_dir, "cmake_dir": cmake_dir}
+    # The command line's build compiles with the shipped flags and -Werror (RPM_CASADI_CFLAGS): the one
+    # optimised compilation of the module, whose shared library the numerical tests load.
+    strict = dict(os.environ, RPM_CASADI_CFLAGS=" ".join([*CFLAGS, "-Werror"]))
+    jobs["cli"] = pool.submit(_steps, [[sys.executable, "-m", "rpm_casadi", "codegen", "--out", cli_dir, "--build"]],
+                              root, strict)
     if shutil.which("cmake"):
         # The build files are checked at -O0 (a build type without flags): the shipped flags are
-        # checked once, with -Werror, by the "lib" job; every optimised build costs about 4x as long.
+        # checked once, with -Werror, by the "cli" job; every optimised build costs about 4x as long.
         jobs["cmake"] = pool.submit(_steps, [["cmake", "-S", ".", "-B", "build", f"-DCMAKE_C_COMPILER={CC}",
                                               "-DCMAKE_BUILD_TYPE=Check"],
                                              ["cmake", "--build", "build"], ["./build/example"]], cmake_dir)
     if shutil.which("make"):
         jobs["make"] = pool.submit(_steps, [["make", f"CC={CC}", f"CFLAGS={QUICK_CFLAGS}"], ["./example"]], make_dir)
-    jobs["cli"] = pool.submit(_steps, [[sys.executable, "-m", "rpm_casadi", "codegen", "--out", cli_dir, "--build"]],
-                              root)
     jobs["plib"] = pool.submit(_parametric_lib, root / "pgen")
     yield jobs
     pool.shutdown(wait=True)
@@ -182,8 +172,10 @@ def builds(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def lib(builds):
-    builds["lib"].result()
-    return str(builds["so"])
+    """The shared library of ``rpm-casadi codegen --build`` (shipped flags, -Werror)."""
+    (_, r), = builds["cli"].result()
+    assert r.returncode == 0, f"codegen --build failed:\n{r.stdout[-2000:]}\n{r.stderr[-3000:]}"
+    return str(builds["cli_dir"] / "librpm_casadi_gen.so")
 
 
 # -- (1a) through casadi.external ------------------------------------------------------------
@@ -344,8 +336,9 @@ def test_c_program_matches_sx(samples, driver_run, name):
 
 # -- (2) warnings -----------------------------------------------------------------------------
 def test_generated_file_compiles_with_werror(builds):
-    strict = builds["lib"].result()
-    assert strict.returncode == 0 and "warning" not in strict.stderr, strict.stderr[-3000:]
+    """The generated file and the example compile with the shipped flags and -Werror (the CLI's build)."""
+    (_, r), = builds["cli"].result()
+    assert r.returncode == 0 and "warning" not in r.stderr, r.stderr[-3000:]
 
 
 # -- (5) out of reach -------------------------------------------------------------------------
