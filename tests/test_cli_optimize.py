@@ -29,7 +29,9 @@ def run(tmp_path, monkeypatch, capfd):
 
 @pytest.mark.slow
 def test_reconfiguration_through_a_fixed_switch(tmp_path, run):
-    r = run(["--objective", "effort", "--duration", "2", "--fmin=-5", "--fmax", "5", "--intervals", "20",
+    # (10 intervals per phase: the checks are of the output's structure, the switch and the bounds, none of the
+    # optimum's accuracy)
+    r = run(["--objective", "effort", "--duration", "2", "--fmin=-5", "--fmax", "5", "--intervals", "10",
              "--switch", "theta=0,z=230mm", "--rate", "200"], tmp_path)
     assert r.returncode == 0, r.stderr
     for name in ("optimal.csv", "optimal.png", "optimal-path.png"):

@@ -108,7 +108,10 @@ def test_identify_command_errors(tmp_path, capsys):
 
 def test_excite_command_feeds_solve(tmp_path):
     out = tmp_path / "excite.csv"
-    assert main(["excite", "--mode", "1R2T", "--duration", "2", "--harmonics", "3", "--out", str(out)]) == 0
+    # (1 s, 2 harmonics at 200 Hz: the optimisation converges in a third of the time of 2 s and 3 harmonics, which
+    # reach SLSQP's iteration limit; what is checked is that the command's file is one that solve reads.)
+    assert main(["excite", "--mode", "1R2T", "--duration", "1", "--harmonics", "2", "--rate", "200",
+                 "--out", str(out)]) == 0
     assert main(["solve", "--trajectory", str(out), "--mode", "1R2T", "--out", str(tmp_path / "s.csv"),
                  "--no-plot"]) == 0
 
