@@ -1,11 +1,18 @@
 import os
 import shutil
+import sys
 import tempfile
 
 import numpy as np
 import pytest
 
 from rpm_casadi import DEFAULT_PARAMETERS
+
+# The run's processes keep the bytecode of what they compile (pytest's rewritten test modules, the package's
+# modules), even where PYTHONDONTWRITEBYTECODE is set, in the __pycache__ folders git ignores: a later run in
+# the same checkout then collects in about half the time (each xdist worker imports and rewrites every test
+# module; the cached form is checked against the source's size and mtime, so an edit is never missed).
+sys.dont_write_bytecode = False
 
 _CACHE_ENV = "RPM_CASADI_CACHE"
 #: The session's cache folder and the value RPM_CASADI_CACHE had before (None: unset).
