@@ -76,8 +76,9 @@ def test_one_mode_time_to_stdout(tmp_path, run):
     (["--fmin", "5", "--fmax=-5"], 2, "greater than fmax"),
     (["--mode", "1R2T", "--start", "theta=0,x=0,z=500mm", "--end", "theta=0,x=0,z=230mm"], 1, "limb"),
     (["--fmin=-0.5", "--fmax", "0.5"], 3, "static load"),
-    pytest.param(["--mode", "1R2T", "--objective", "effort", "--duration", "0.02"], 3, "Infeasible_Problem_Detected",
-                 marks=pytest.mark.slow),
+    # (infeasible on any grid: on 4 intervals IPOPT proves it in a quarter of the time it takes on 10)
+    pytest.param(["--mode", "1R2T", "--objective", "effort", "--duration", "0.02", "--intervals", "4"], 3,
+                 "Infeasible_Problem_Detected", marks=pytest.mark.slow),
     (["--mode", "1R2T", "--switch", "theta=0,z=230mm"], 2, "reconfiguration"),
     (["--switch", "theta=0,x=10mm,z=230mm"], 2, "not a switch configuration"),
     (["--margin", "-1mm"], 2, "margin"),
@@ -88,7 +89,7 @@ def test_one_mode_time_to_stdout(tmp_path, run):
 ])
 def test_bad_input(tmp_path, run, args, status, text):
     base = [] if any(a.startswith("--fmin") for a in args) else ["--fmin=-5", "--fmax", "5"]
-    r = run([*base, *args, "--intervals", "10"], tmp_path)
+    r = run([*base, *args, *([] if "--intervals" in args else ["--intervals", "10"])], tmp_path)
     assert r.returncode == status, (r.stdout, r.stderr)
     err = [ln for ln in r.stderr.splitlines() if not ln.startswith("CasADi")]
     assert len(err) == 1 and text in err[0], r.stderr

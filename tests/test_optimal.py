@@ -331,9 +331,10 @@ def test_unreachable_and_infeasible():
 
 @pytest.mark.slow
 def test_too_short_is_infeasible():
-    # Feasible at rest, but 20 ms is too short for the bounds (the time objective finds about 90 ms).
+    # Feasible at rest, but 20 ms is too short for the bounds (the time objective finds about 90 ms) on any grid:
+    # on 4 intervals IPOPT proves it in a quarter of the time it takes on 10.
     with pytest.raises(InfeasibleError, match="Infeasible_Problem_Detected"):
-        optimize("1R2T", START, END, objective="effort", duration=0.02, split=SPLIT, intervals=10)
+        optimize("1R2T", START, END, objective="effort", duration=0.02, split=SPLIT, intervals=4)
 
 
 def test_not_converging_is_a_convergence_error():
