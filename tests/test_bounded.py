@@ -67,8 +67,9 @@ def _margin_on_line(F0, n, fmin, fmax, r):
     return _on_line(F0, n, lambda F: _margin(F, fmin, fmax, r))
 
 
-def _ternary(f, a, b, maximise=False, iters=200):
-    """Extremum of a unimodal function on [a, b] by ternary search (robust on kinks)."""
+def _ternary(f, a, b, maximise=False, iters=100):
+    """Extremum of a unimodal function on [a, b] by ternary search (robust on kinks). 100 steps shrink the
+    interval by (2/3)**100 = 2.5e-18: to rounding, on the intervals of these problems (|s| < 1e3)."""
     sign = -1.0 if maximise else 1.0
     for _ in range(iters):
         m1, m2 = a + (b - a) / 3, b - (b - a) / 3
@@ -87,6 +88,8 @@ def _feasible_interval(grid, phi, F0, n, fmin, fmax, r):
     def edge(a, b):  # a inside, b outside
         for _ in range(200):
             m = 0.5 * (a + b)
+            if m in (a, b):  # a and b adjacent doubles: later steps change nothing
+                break
             a, b = (m, b) if margin(m) >= 0 else (a, m)
         return a
 
