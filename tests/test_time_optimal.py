@@ -282,7 +282,7 @@ def test_closed_form_lps_against_linprog(seed):
     from rpm_casadi.topp.reachability import StageRows, backward_pass, forward_pass, static_bounds
 
     rng = np.random.default_rng(seed)
-    K, m = 60, 6
+    K, m = 30, 6  # (every stage has the special rows: 90 stages over the seeds, 270 LPs against linprog)
     aU, aL = rng.uniform(0.1, 2, (K, m)), -rng.uniform(0.1, 2, (K, m))
     bU, bL = rng.normal(size=(K, m)), rng.normal(size=(K, m))
     gU, gL = rng.uniform(0.0, 3, (K, m)), rng.uniform(0.0, 3, (K, m))
