@@ -137,9 +137,9 @@ def _motion(mode):
 
 def test_exact_plant_error_at_the_sample_and_hold_level():
     mo = _motion("1R2T")
-    errs = [track("1R2T", mo, rate=r, compare=False).figures.error_max for r in (500.0, 2000.0)]
+    errs = [track("1R2T", mo, rate=r, compare=False).figures.error_max for r in (500.0, 1000.0)]
     assert np.all(errs[1] < 1e-5)
-    assert np.all(errs[1] < errs[0] / 3)  # shrinks with the sample period (zero-order hold)
+    assert np.all(errs[1] < errs[0] / 1.5)  # halves with the sample period (zero-order hold: first order)
 
 
 @pytest.mark.parametrize("mode", ["1R2T", "2R1T"])
