@@ -147,7 +147,9 @@ def test_noise_estimate(rng):
 def test_rates_from_spline(rng):
     """Without rates, a smoothing spline of the poses: the fit stays within the noise."""
     mode = "1R2T"
-    d = _data(mode, *A1, rng)
+    # 600 samples over 4 s (the spline's smoothing choice costs O(N) Python work per trial): the residual RMS is
+    # then within about 3 % of the noise's, so 1.2 sigma is still a margin of several of its standard deviations.
+    d = _data(mode, *A1, rng, N=600)
     res = identify(mode, measurement(mode, d.t, d.q, F=d.F), compiled=False)
     assert np.all(res.fit.residual_rms < 1.2 * SIGMA)
 
