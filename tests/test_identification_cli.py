@@ -46,7 +46,7 @@ def _measured_csv(tmp_path, name, amp, w, rng, *, rates=True, N=1200):
 def test_identify_command(tmp_path, rng, capsys):
     fit, _ = _measured_csv(tmp_path, "fit", (0.1, 0.03, 0.02), (3.1, 4.3, 5.7), rng)
     held, held_true = _measured_csv(tmp_path, "held", (0.08, 0.04, 0.015), (2.3, 5.1, 3.7), rng, rates=False,
-                                    N=400)  # (the spline's smoothing choice costs O(N) Python work per trial)
+                                    N=250)  # (the spline's smoothing choice costs O(N) Python work per trial)
     out = tmp_path / "fitted.toml"
     capsys.readouterr()
     assert main(["identify", str(fit), "--mode", "1r2t", "--out", str(out), "--validate", str(held),
@@ -75,7 +75,7 @@ def test_encoder_file_gives_the_poses_by_forward_kinematics(tmp_path, rng, capsy
     """A file of t, d1..d4 (a machine's encoders) and f1..f4: the poses are those of the motion
     (1e-9), the fit equals the fit of the same file with poses, the command takes it, and a line whose
     d is out of reach is named."""
-    poses, _ = _measured_csv(tmp_path, "held", (0.08, 0.04, 0.015), (2.3, 5.1, 3.7), rng, rates=False, N=400)
+    poses, _ = _measured_csv(tmp_path, "held", (0.08, 0.04, 0.015), (2.3, 5.1, 3.7), rng, rates=False, N=250)
     cols = read_forces_csv(poses)
     names = ["t", "d1", "d2", "d3", "d4", "f1", "f2", "f3", "f4"]
     enc = tmp_path / "encoders.csv"
