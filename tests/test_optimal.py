@@ -57,7 +57,9 @@ def fastest():
 
 @pytest.fixture(scope="module")
 def reconfiguration():
-    return optimize(None, START, END2, objective="time", split=SPLIT, intervals=20)
+    # (10 intervals per phase: its tests check the switch's continuity, rest and bounds, which hold on any grid,
+    # and a duration 40 % shorter than the paper's switch gives, far more than the 1 % between 10 and 20 intervals)
+    return optimize(None, START, END2, objective="time", split=SPLIT, intervals=10)
 
 
 @pytest.mark.parametrize("which", ["effort", pytest.param("fastest", marks=pytest.mark.slow)])
@@ -171,9 +173,9 @@ def test_switch_configuration(reconfiguration):
 
 @pytest.mark.slow
 def test_free_switch_beats_the_papers(reconfiguration):
-    # (10 intervals: through the paper's switch the motion takes about 0.205 s, 40 % longer than the free one's 0.148 s
-    # at 20, far more than the 1 % between 10 and 20 intervals)
-    fixed = optimize(None, START, END2, objective="time", split=SPLIT, intervals=10, switch=(0.0, 0.230))
+    # (6 intervals per phase: through the paper's switch the motion takes about 0.21 s, 40 % longer than the free
+    # one's 0.148 s, far more than the 1 % between 6 and 10 intervals, or between 10 and 20)
+    fixed = optimize(None, START, END2, objective="time", split=SPLIT, intervals=6, switch=(0.0, 0.230))
     np.testing.assert_allclose(fixed.switch_pose, [0, 0, 0, 0.23], atol=1e-12)
     np.testing.assert_allclose(fixed.phases[0].q[-1], [0, 0, 0.23], atol=1e-9)
     assert reconfiguration.duration < fixed.duration
