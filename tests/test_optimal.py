@@ -107,7 +107,8 @@ def test_samples_follow_the_exact_chain(effort):
 
 @pytest.mark.slow
 def test_time_on_the_segment_is_the_time_optimal_law(fastest):
-    seg = optimize("1R2T", START, END, objective="time", split=SPLIT, intervals=40, segment=True)
+    # (25 intervals: 0.3 % above the law's duration on 1000 points, well within the 1 % checked)
+    seg = optimize("1R2T", START, END, objective="time", split=SPLIT, intervals=25, segment=True)
     topp = rc.time_optimal(SegmentPath(START, END, mode="1R2T"), "1R2T", split=SPLIT, grid=1000)
     assert seg.duration == pytest.approx(topp.duration, rel=1e-2)
     # The path stays on the segment.
