@@ -57,7 +57,9 @@ def fastest():
 
 @pytest.fixture(scope="module")
 def reconfiguration():
-    return optimize(None, START, END2, objective="time", split=SPLIT, intervals=20)
+    # (10 intervals per phase: its tests check the switch's continuity, rest and bounds, which hold on any grid,
+    # and a duration 40 % shorter than the paper's switch gives, far more than the 1 % between 10 and 20 intervals)
+    return optimize(None, START, END2, objective="time", split=SPLIT, intervals=10)
 
 
 @pytest.mark.parametrize("which", ["effort", pytest.param("fastest", marks=pytest.mark.slow)])
@@ -105,7 +107,8 @@ def test_samples_follow_the_exact_chain(effort):
 
 @pytest.mark.slow
 def test_time_on_the_segment_is_the_time_optimal_law(fastest):
-    seg = optimize("1R2T", START, END, objective="time", split=SPLIT, intervals=40, segment=True)
+    # (25 intervals: 0.3 % above the law's duration on 1000 points, well within the 1 % checked)
+    seg = optimize("1R2T", START, END, objective="time", split=SPLIT, intervals=25, segment=True)
     topp = rc.time_optimal(SegmentPath(START, END, mode="1R2T"), "1R2T", split=SPLIT, grid=1000)
     assert seg.duration == pytest.approx(topp.duration, rel=1e-2)
     # The path stays on the segment.
@@ -171,9 +174,9 @@ def test_switch_configuration(reconfiguration):
 
 @pytest.mark.slow
 def test_free_switch_beats_the_papers(reconfiguration):
-    # (10 intervals: through the paper's switch the motion takes about 0.205 s, 40 % longer than the free one's 0.148 s
-    # at 20, far more than the 1 % between 10 and 20 intervals)
-    fixed = optimize(None, START, END2, objective="time", split=SPLIT, intervals=10, switch=(0.0, 0.230))
+    # (6 intervals per phase: through the paper's switch the motion takes about 0.21 s, 40 % longer than the free
+    # one's 0.148 s, far more than the 1 % between 6 and 10 intervals, or between 10 and 20)
+    fixed = optimize(None, START, END2, objective="time", split=SPLIT, intervals=6, switch=(0.0, 0.230))
     np.testing.assert_allclose(fixed.switch_pose, [0, 0, 0, 0.23], atol=1e-12)
     np.testing.assert_allclose(fixed.phases[0].q[-1], [0, 0, 0.23], atol=1e-9)
     assert reconfiguration.duration < fixed.duration
@@ -331,9 +334,10 @@ def test_unreachable_and_infeasible():
 
 @pytest.mark.slow
 def test_too_short_is_infeasible():
-    # Feasible at rest, but 20 ms is too short for the bounds (the time objective finds about 90 ms).
+    # Feasible at rest, but 20 ms is too short for the bounds (the time objective finds about 90 ms) on any grid:
+    # on 4 intervals IPOPT proves it in a quarter of the time it takes on 10.
     with pytest.raises(InfeasibleError, match="Infeasible_Problem_Detected"):
-        optimize("1R2T", START, END, objective="effort", duration=0.02, split=SPLIT, intervals=10)
+        optimize("1R2T", START, END, objective="effort", duration=0.02, split=SPLIT, intervals=4)
 
 
 def test_not_converging_is_a_convergence_error():
