@@ -21,6 +21,10 @@ and with ``condition=True`` (inputs w and a threshold added)
 3. ``forces`` (pinv): 2 and the condition number of ``J^T W^-1 J`` (closed-form
    eigenvalues) at most the threshold (:func:`condition_function` alone). Every comparison with a NaN is
 false, so anything undecided screens out (0.0).
+
+:func:`fk_screen_function` screens a result of the exported forward kinematics ``rpm_fk_<m>``
+(:data:`FK_SCREEN_INPUTS`): it passes only where :func:`~rpm_casadi.model.forward_kinematics`
+would return the same pose, with a margin wherever that path's checks are decided near a bound.
 """
 
 from __future__ import annotations
@@ -36,9 +40,10 @@ import numpy as np
 from ..description.modes import get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import limit_bounds
+from ..model.forward_kinematics import BRANCH_TOL, COND_MAX, STEP_TOL, fk_reach_ok, fk_residual_function
 
-__all__ = ["MIN_PROJECTION", "SCREEN_INPUTS", "condition_function", "link3_projection", "screen_function",
-           "within_reach"]
+__all__ = ["FK_SCREEN_INPUTS", "MIN_PROJECTION", "SCREEN_INPUTS", "condition_function", "fk_screen_function",
+           "link3_projection", "screen_function", "within_reach"]
 
 #: Shortest accepted projection of link 3 on the x-z plane [m]; below it d4 is undefined.
 MIN_PROJECTION = 1e-12
@@ -46,6 +51,14 @@ MIN_PROJECTION = 1e-12
 #: (name, size) of the screen's inputs, in order.
 SCREEN_INPUTS = (("q", 3), ("qd", 3), ("qdd", 3), ("radicands", 3), ("q4", 4), ("J", 12), ("tau", 3),
                  ("limits", 11))
+
+#: (name, shape) of the forward kinematics screen's inputs, in order: the measured d, the start q0, the
+#: result q and residual of ``rpm_fk_<m>``, the caller's tolerance, and the kinematics at q.
+FK_SCREEN_INPUTS = (("d", (4, 1)), ("q0", (3, 1)), ("q", (3, 1)), ("residual", (1, 1)), ("tol", (1, 1)),
+                    ("radicands", (3, 1)), ("q4", (4, 1)), ("d_q", (4, 1)), ("J", (4, 3)), ("limits", (11, 1)))
+#: The forward kinematics screen passes cond(J) up to COND_MAX times this (the closed-form
+#: eigenvalues of J^T J are accurate there; the general path decides nearer the limit).
+_FK_COND_SAFETY = 1e-4
 
 #: The coordinates that are angles [rad]; they must lie in [-pi, pi].
 _ANGLES = ("theta", "phi")
@@ -141,3 +154,35 @@ def condition_function() -> ca.Function:
     J, w, thr = ca.SX.sym("J", 12), ca.SX.sym("w", 4), ca.SX.sym("cond_threshold")
     return ca.Function("rpm_screen_condition", [J, w, thr], [_condition_ok(J, w, thr)], ["J", "w", "cond_threshold"],
                        ["ok"])
+
+
+@functools.lru_cache(maxsize=32)
+def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
+    """The screen of a forward kinematics result (inputs :data:`FK_SCREEN_INPUTS`) -> ``ok``, 1.0 or 0.0.
+
+    ``ok`` is 1.0 when the start q0 is within reach and the result q
+
+    - has a residual (that of ``rpm_fk_<m>``, inf for another assembly) at most ``tol``;
+    - is converged: the next Gauss-Newton step at q is at most the general path's step tolerance;
+    - passes the ``jacobian`` screen (reach, angle range, range limits, finite, see the module doc);
+    - is of the paper's assembly (z > 0, angles below pi/2) and its angles moved less than pi/2
+      from the start (``rpm_fk_<m>`` wraps them; the general path does not);
+    - stays clear of both assembly modes (each link's slider-axis part at least twice the
+      ambiguity threshold) and of singularity (cond(J) at most ``COND_MAX`` / 10^4).
+    """
+    m = get_mode(mode)
+    d, q0, q, res, tol, rad, q4, dq, J, lim = (ca.SX.sym(n, *shape) for n, shape in FK_SCREEN_INPUTS)
+    zero = ca.SX.zeros(3)
+    ok_jac = screen_function(params, m.name)(q, zero, zero, rad, q4, ca.vec(J), zero, lim)[1]
+    e = dq - d
+    r = ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
+    step = ca.solve(ca.mtimes(J.T, J), ca.mtimes(J.T, r))
+    r0, _, rad0, reach0 = fk_residual_function(params, m.name)(q0, d)
+    angles = [i for i, c in enumerate(m.coordinates) if c in _ANGLES]
+    terms = [ok_jac, res <= tol, ca.mmax(ca.fabs(step)) <= STEP_TOL, fk_reach_ok(r0, rad0, reach0),
+             q[m.coordinates.index("z")] > 0,
+             *(ca.fabs(q[i]) < math.pi / 2 for i in angles), *(ca.fabs(q[i] - q0[i]) < math.pi / 2 for i in angles),
+             *(rad[i] > (2 * BRANCH_TOL) ** 2 for i in range(3)),
+             _condition_ok(ca.vec(J), ca.SX.ones(4), (_FK_COND_SAFETY * COND_MAX) ** 2)]
+    return ca.Function(f"rpm_screen_fk_{m.slug}", [d, q0, q, res, tol, rad, q4, dq, J, lim], [_all(terms)],
+                       [n for n, _ in FK_SCREEN_INPUTS], ["ok"])

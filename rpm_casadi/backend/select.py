@@ -38,17 +38,19 @@ from ..codegen.core import (
     split_core,
     split_core_ready,
 )
-from ..codegen.functions import export_functions
+from ..codegen.functions import export_functions, fk_function
 from ..description.modes import OPERATION_MODES, get_mode
 from ..description.parameters import Parameters
 from ..distribution.split import assess_function, method_function
-from ..model.dynamics import model_functions
+from ..model.dynamics import model_functions, symbolic_model
+from ..model.forward_kinematics import fk_start_function
 from .bound import BoundFunction
-from .screen import screen_function
+from .screen import fk_screen_function, screen_function
 
 __all__ = ["compile_enabled", "set_compile", "wants_compiled", "compiled_loaded", "kinematics_function",
-           "split_function", "export_function",
-           "single_functions", "single_functions_key", "SingleSet", "one_shot_compiled", "FOREGROUND_SAMPLES"]
+           "split_function", "export_function", "forward_kinematics_function",
+           "single_functions", "single_functions_key", "SingleSet", "FkSet", "one_shot_compiled",
+           "FOREGROUND_SAMPLES"]
 
 #: Samples from which a one-shot command compiles in the foreground: compiling both cores takes
 #: about 20 s and saves some 10 us a sample (SX virtual machine against compiled C), so only
@@ -101,6 +103,25 @@ def kinematics_function(params: Parameters, mode: str, base: bool, compiled: boo
         return sx
     core = model_core(params)
     return sx if core is None else core[core_kinematics_name(name, base)]
+
+
+def forward_kinematics_function(params: Parameters, mode: str, compiled: bool | None = None) -> ca.Function:
+    """The exported forward kinematics ``rpm_fk_<m>`` of an operation mode, ``(d, q0) -> (q, residual)``.
+
+    Compiled (built on first use) when wanted and a C compiler exists; else its SX graph, alone
+    (not the whole exported set, which takes far longer to build).
+    """
+    name = get_mode(mode).name
+    if wants_compiled(compiled):
+        core = model_core(params)
+        if core is not None:
+            return core[f"rpm_fk_{get_mode(name).slug}"]
+    return _fk_sx(params, name)
+
+
+@functools.lru_cache(maxsize=32)
+def _fk_sx(params: Parameters, mode: str) -> ca.Function:
+    return fk_function(symbolic_model(params, mode))
 
 
 def split_function(method: str, n: int, compiled: bool | None = None) -> ca.Function:
@@ -232,6 +253,47 @@ class SingleSet:
         self.split_of: object = None
         self.lock = kin.lock
         split.lock = screen.lock = forces.lock = kin.lock  # one lock for the set
+        self.params, self.mode, self.compiled = params, mode, compiled
+        self._fk: FkSet | None = None
+
+    @property
+    def fk(self) -> FkSet:
+        """The forward kinematics on this set's kinematics buffers (built on first use; hold :attr:`lock`)."""
+        if self._fk is None:
+            self._fk = FkSet(self)
+        return self._fk
+
+
+class FkSet:
+    """The bound Functions of one-sample forward kinematics, on the buffers of a :class:`SingleSet`.
+
+    ``start`` (:func:`~rpm_casadi.model.forward_kinematics.fk_start_function`) writes the
+    iteration's start :attr:`q0` from :attr:`d`; ``fk`` (:func:`forward_kinematics_function`, compiled
+    when the set is) reads d and q0 and writes its result into the set's kinematics input ``q`` and
+    :attr:`residual`; after the set's kinematics, ``screen``
+    (:func:`~rpm_casadi.backend.screen.fk_screen_function`) writes :attr:`ok`.
+
+    Attributes
+    ----------
+    d, q0, tol : array, shape (4,), (3,), (1,)
+        The measured actuator values, the start pose and the accepted residual.
+    residual : array, shape (1,)
+    ok : memoryview
+        The screen's flag (1.0 = the result in the set's ``q`` is accepted).
+    """
+
+    def __init__(self, s: SingleSet) -> None:
+        start = BoundFunction(fk_start_function(s.params, s.mode))
+        self.d, self.q0 = start.inputs[0], start.outputs[1]
+        fk = BoundFunction(forward_kinematics_function(s.params, s.mode, s.compiled), [self.d, self.q0],
+                           [s.q, np.zeros(1)])
+        self.residual, self.tol = fk.outputs[1], np.zeros(1)
+        k = s.kin.outputs  # radicands, q4, d, J, tau, limits at q
+        screen = BoundFunction(fk_screen_function(s.params, s.mode),
+                               [self.d, self.q0, s.q, self.residual, self.tol, k[0], k[1], k[2], k[3], k[5]])
+        self.start, self.fk, self.screen = start, fk, screen  # kept: they own the buffers' bindings
+        self.run_start, self.run_fk, self.run_screen = start.run, fk.run, screen.run
+        self.ok = screen.outputs[0].data
 
 
 @functools.lru_cache(maxsize=64)

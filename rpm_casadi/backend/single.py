@@ -1,7 +1,7 @@
 """The single-sample fast path: one sample's kinematics and pinv forces on buffers bound once.
 
 :class:`SingleSample` serves :class:`~rpm_casadi.mechanism.Mechanism`'s one-sample calls
-(``ik``, ``jacobian``, ``inverse_dynamics``, ``forces`` with ``pinv``): it takes plainly valid
+(``ik``, ``jacobian``, ``inverse_dynamics``, ``forces`` with ``pinv``, ``fk``): it takes plainly valid
 input (3 real numbers per argument as a list, tuple or 1-D array), copies it into the bound
 buffers of :func:`~rpm_casadi.backend.select.single_functions`, runs the kinematics and the
 screen (:mod:`.screen`: reach, range limits, angle range, finiteness, conditioning, one SX
@@ -36,11 +36,11 @@ _COND_SAFETY = 0.1
 
 
 def _put(buf: NDArray[np.float64], value: Any) -> bool:
-    """Copy ``value`` into ``buf`` (3,) if it plainly is 3 real numbers (list, tuple, 1-D array); else False.
+    """Copy ``value`` into ``buf`` (n,) if it plainly is n real numbers (list, tuple, 1-D array); else False.
 
     Finiteness is the screen's to check.
     """
-    if not _plain3(value):
+    if not _plain(value, buf.size):
         return False
     try:
         buf[:] = value
@@ -49,22 +49,22 @@ def _put(buf: NDArray[np.float64], value: Any) -> bool:
     return True
 
 
-def _plain3(value: Any) -> bool:
-    """Whether ``value`` plainly is 3 real numbers (list, tuple, 1-D array)."""
+def _plain(value: Any, n: int = 3) -> bool:
+    """Whether ``value`` plainly is n real numbers (list, tuple, 1-D array)."""
     t = type(value)
     if t is np.ndarray:
-        return bool(value.shape == (3,) and value.dtype.kind in "iuf")
-    if t is list or t is tuple:
-        if len(value) != 3:
-            return False
-        a, b, c = value
-        return type(a) in _PLAIN and type(b) in _PLAIN and type(c) in _PLAIN
+        return bool(value.shape == (n,) and value.dtype.kind in "iuf")
+    if (t is list or t is tuple) and len(value) == n:
+        for x in value:
+            if type(x) not in _PLAIN:
+                return False
+        return True
     return False
 
 
 def _put3(b: SingleSet, q: Any, qd: Any, qdd: Any) -> bool:
     """q, qd, qdd into the kinematics' input buffers if each plainly is 3 real numbers; else False."""
-    if not (_plain3(q) and _plain3(qd) and _plain3(qdd)):
+    if not (_plain(q) and _plain(qd) and _plain(qdd)):
         return False
     try:
         b.q[:], b.qd[:], b.qdd[:] = q, qd, qdd
@@ -123,6 +123,30 @@ class SingleSample:
             if b.ok[what] != 1.0:
                 return None
             return (b.d, b.J_rows, b.tau)[what].copy()
+
+    def fk(self, d: Any, guess: Any, tol: float) -> NDArray[np.float64] | None:
+        """The pose q (3,) [rad, m] of one sample of actuator values d (4,) [m, m, m, rad], or None.
+
+        ``guess`` (3,) or None (the closed-form start of the general path) starts ``rpm_fk_<m>``;
+        the result is returned only when the forward kinematics screen passes with the accepted
+        residual ``tol`` (see :func:`~rpm_casadi.backend.screen.fk_screen_function`).
+        """
+        b = self._bound()
+        with b.lock:
+            f = b.fk
+            if not _put(f.d, d):
+                return None
+            if guess is None:
+                f.run_start()
+            elif not _put(f.q0, guess):
+                return None
+            f.tol[0] = tol
+            f.run_fk()
+            b.run_kin()
+            f.run_screen()
+            if f.ok[0] != 1.0:
+                return None
+            return b.q.copy()
 
     def pinv_forces(self, q: Any, qd: Any, qdd: Any, split: Any) -> NDArray[np.float64] | None:
         """pinv forces F (4,) [N, N, N, N m] of one sample with a pinv ForceSplit ``split``, or None.

@@ -48,7 +48,7 @@ from ..distribution.methods import CLOSED_FORM_METHODS
 from ..distribution.split import method_sx
 from ..model.dynamics import Symbolic, symbolic_model
 
-__all__ = ["ExportSpec", "EXPORT_SPECS", "FK_STEPS", "export_functions", "export_functions_of",
+__all__ = ["ExportSpec", "EXPORT_SPECS", "FK_STEPS", "export_functions", "export_functions_of", "fk_function",
            "export_function_names"]
 
 #: Gauss-Newton steps of the exported forward kinematics ``rpm_fk_<m>``.
@@ -127,9 +127,7 @@ def export_functions_of(s: Symbolic) -> list[ca.Function]:
     reach_ok = ca.mmin(s.radicands) >= 0
     for spec in EXPORT_SPECS:
         if spec.base == "rpm_fk":
-            d, q0 = ca.SX.sym("d", 4), ca.SX.sym("q0", s.q.numel())
-            out.append(ca.Function(spec.name(mode), [d, q0, *extra], _fk_steps(s, d, q0, extra),
-                                   ["d", "q0"] + ["p"] * len(extra), ["q", "residual"]))
+            out.append(fk_function(s))
             continue
         ins = [syms[name] for name, *_ in spec.inputs]
         if spec.base == "rpm_ik":
@@ -150,6 +148,14 @@ def export_functions_of(s: Symbolic) -> list[ca.Function]:
         out.append(ca.Function(spec.name(mode), ins + extra, ca.cse(outs),
                                [n for n, *_ in spec.inputs] + ["p"] * len(extra), [n for n, *_ in spec.outputs]))
     return out
+
+
+def fk_function(s: Symbolic) -> ca.Function:
+    """``rpm_fk_<m>`` of one mode's model (see the module doc): ``(d (4,), q0 (3,)[, p]) -> (q (3,), residual)``."""
+    extra = [s.p] if s.p.numel() else []
+    d, q0 = ca.SX.sym("d", 4), ca.SX.sym("q0", s.q.numel())
+    return ca.Function(f"rpm_fk_{s.mode.slug}", [d, q0, *extra], _fk_steps(s, d, q0, extra),
+                       ["d", "q0"] + ["p"] * len(extra), ["q", "residual"])
 
 
 def _fk_steps(s: Symbolic, d: ca.SX, q0: ca.SX, extra: list[ca.SX]) -> list[ca.SX]:

@@ -23,6 +23,7 @@ from ..backend import (
     MIN_PROJECTION,
     SingleSample,
     compiled_loaded,
+    fk_batch,
     kinematics_function,
     link3_projection,
     wants_compiled,
@@ -32,11 +33,11 @@ from ..description.modes import OPERATION_MODES, Mode, get_mode
 from ..description.parameters import DEFAULT_PARAMETERS, Parameters
 from ..description.workspace import check_limits
 from ..distribution.force_split import SplitLike, as_split
-from ..errors import InputError, WorkspaceError
+from ..errors import InputError, RpmError, WorkspaceError
 from ..model.batch import FixedInputFunction, as_batch, evaluate
 from ..model.dynamics import Symbolic, model_functions, symbolic_model
 from ..model.forward_dynamics import forward_dynamics
-from ..model.forward_kinematics import forward_kinematics
+from ..model.forward_kinematics import DEFAULT_FK_ITER, DEFAULT_FK_TOL, forward_kinematics
 from .distribute import distribute_state
 from .drive_bounds import distribute_with_drives
 from .result import ForceDistribution
@@ -46,6 +47,9 @@ __all__ = ["Mechanism", "KinematicState"]
 
 #: The coordinates that are angles [rad]; they must lie in [-pi, pi].
 _ANGLES = ("theta", "phi")
+#: The fewest Gauss-Newton iterations (``max_iter``) for which fk takes the fast path: the general path
+#: then converges wherever the fixed steps of ``rpm_fk_<m>`` pass the screen (else the general path decides).
+_FK_FAST_ITER = 20
 #: The default split (``split=None``), resolved once.
 _PINV = as_split(None)
 
@@ -247,9 +251,42 @@ class Mechanism:
         arr, single = self._q(q)
         return self._out(evaluate(self._fn["ik"], len(arr), arr)[0], single)
 
-    def fk(self, d: ArrayLike, guess: ArrayLike | None = None, **kw: Any) -> NDArray[np.float64]:
-        """Pose q from actuator values d (4,) or (N, 4): see :func:`~rpm_casadi.model.forward_kinematics`."""
-        return forward_kinematics(self, d, guess, **kw)
+    def fk(self, d: ArrayLike, guess: ArrayLike | None = None, *, tol: float = DEFAULT_FK_TOL,
+           max_iter: int = DEFAULT_FK_ITER) -> NDArray[np.float64]:
+        """Pose q (n,) or (N, n) [rad, m] from actuator values d (4,) or (N, 4) [m, m, m, rad].
+
+        See :func:`~rpm_casadi.model.forward_kinematics` for ``guess`` (n,) or (N, n), ``tol``
+        [m or rad], ``max_iter``, the result and the errors. In the operation modes the fixed
+        Gauss-Newton steps of the exported ``rpm_fk_<m>`` (compiled with the core) run first, on
+        buffers bound once for one sample; their result is returned where it passes every check of
+        the general path with a margin (:func:`~rpm_casadi.backend.screen.fk_screen_function`),
+        and the general path decides the other samples and raises the errors.
+        """
+        fast = self._fast
+        if (fast is None or type(tol) is not float or not 0.0 < tol < math.inf
+                or type(max_iter) is not int or max_iter < _FK_FAST_ITER):
+            return forward_kinematics(self, d, guess, tol=tol, max_iter=max_iter)
+        if (q := fast.fk(d, guess, tol)) is not None:
+            return q
+        if np.ndim(d) != 2:
+            return forward_kinematics(self, d, guess, tol=tol, max_iter=max_iter)
+        try:
+            D, _ = as_batch(d, 4, "d")
+            G = None if guess is None else as_batch(guess, self.dof, "guess")[0]
+            if G is not None and len(G) not in (1, len(D)):
+                raise InputError("guess and d differ in length")
+        except InputError:  # the general path raises its error
+            return forward_kinematics(self, d, guess, tol=tol, max_iter=max_iter)
+        Q, ok = fk_batch(self.params, self.mode.name, D, guess=G, tol=tol, compiled=self.compiled)
+        if ok.all():
+            return Q
+        bad = ~ok
+        try:
+            Q[bad] = forward_kinematics(self, D[bad], G if G is None or len(G) == 1 else G[bad], tol=tol,
+                                        max_iter=max_iter)
+        except RpmError:  # the whole batch again, for the error the general path gives it (sample index)
+            return forward_kinematics(self, d, guess, tol=tol, max_iter=max_iter)
+        return Q
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """Actuator Jacobian J = dd/dq: shape (4, n) or (N, 4, n)."""

@@ -45,10 +45,13 @@ from ..errors import ConvergenceError, InputError, SingularityError, WorkspaceEr
 from .batch import as_batch, evaluate
 from .dynamics import model_functions, symbolic_model
 
-__all__ = ["DEFAULT_FK_TOL", "forward_kinematics", "fk_guess", "fk_residual_function"]
+__all__ = ["DEFAULT_FK_TOL", "DEFAULT_FK_ITER", "forward_kinematics", "fk_guess", "fk_reach_ok",
+           "fk_residual_function", "fk_start_function"]
 
 #: Largest accepted residual |d(q) - d| at the solution [m or rad].
 DEFAULT_FK_TOL = 1e-9
+#: Default largest number of Gauss-Newton iterations.
+DEFAULT_FK_ITER = 50
 #: The iteration stops when the step max |dq| is below this [m or rad].
 STEP_TOL = 1e-12
 #: Condition number of J above which the solution counts as singular.
@@ -84,31 +87,55 @@ def _switch(mode: Mode, n: int) -> NDArray:
     return q
 
 
+def fk_reach_ok(r: ca.SX, rad: ca.SX, reach: ca.SX) -> ca.SX:
+    """The iteration's reach test in SX, from :func:`fk_residual_function`'s outputs at a pose: 1 where
+    every radicand is positive, link 3 is not along y (``reach[2]`` above 1e-12 m) and r is finite, else 0."""
+    ok = (reach[2] > 1e-12) * (ca.fabs(ca.sum1(r)) < np.inf)
+    for i in range(rad.numel()):
+        ok = ok * (rad[i] > 0)
+    return ok
+
+
+@functools.lru_cache(maxsize=32)
+def fk_start_function(params: Parameters, mode: str) -> ca.Function:
+    """``d (4,) -> (guess (n,), start (n,))``: :func:`fk_guess` of one sample, and the iteration's start.
+
+    ``start`` is ``guess`` where it is within reach (every radicand of Eq. (6) positive, link 3 not
+    along y), else the switch configuration. An SX Function, cached per (params, mode): the batched
+    iteration and the one-sample fast path of :meth:`Mechanism.fk` start from the same pose.
+    """
+    m = get_mode(mode)
+    d = ca.SX.sym("d", 4)
+    switch = ca.DM(_switch(m, 1)[0])
+    a, L = params.a, params.L
+    rho = ca.sqrt(L * L - (d[2] - a) ** 2)
+    if m.name == "1R2T":
+        x, z = rho * ca.sin(d[3]), rho * ca.cos(d[3])
+        s = -(d[0] - d[1] + 2 * x) * ca.sqrt(L * L - z * z) / (2 * z * a)
+        s = ca.if_else(ca.fabs(s) <= np.inf, s, 0.0)  # NaN -> 0 as numpy's nan_to_num; +-inf is clipped below
+        est = ca.vertcat(ca.asin(ca.fmin(ca.fmax(s, -0.8), 0.8)), x, z)
+    elif m.name == "2R1T":
+        est = ca.vertcat(d[3], 0.0, ca.cos(d[3]) * rho)
+    else:
+        est = ca.SX(switch)
+    ok = (ca.fabs(ca.sum1(est)) < np.inf) * (est[-1] > 0)
+    guess = ca.if_else(ok, est, switch)
+    r, _, rad, reach = fk_residual_function(params, m.name)(guess, d)
+    start = ca.if_else(fk_reach_ok(r, rad, reach), guess, switch)
+    return ca.Function(f"fk_start_{m.slug}", [d], [ca.densify(guess), ca.densify(start)], ["d"], ["guess", "start"])
+
+
 def fk_guess(mode: str | Mode, params: Parameters, d: NDArray) -> NDArray:
-    """A closed-form starting pose for each row of ``d`` (N, 4) [m, m, m, rad]: (N, n).
+    """A closed-form starting pose for each row of ``d`` (N, 4) [m, m, m, rad]: (N, n) [rad, m].
 
     1R2T: link 3 spans ``(x, z)`` with ``x^2 + z^2 = L^2 - (d3 - a)^2`` at angle d4,
     theta from ``d1 - d2`` linearised in theta. 2R1T: ``theta = d4``, z from d3 with
-    phi = 0. Where that fails (or for 4DOF) the switch configuration.
+    phi = 0. Where that fails (or for 4DOF) the switch configuration. The graph is
+    :func:`fk_start_function`'s.
     """
     m = get_mode(mode)
-    d = np.asarray(d, dtype=float)
-    q = _switch(m, len(d))
-    a, L = params.a, params.L
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rho = np.sqrt(L * L - (d[:, 2] - a) ** 2)
-        if m.name == "1R2T":
-            x, z = rho * np.sin(d[:, 3]), rho * np.cos(d[:, 3])
-            s = -(d[:, 0] - d[:, 1] + 2 * x) * np.sqrt(L * L - z * z) / (2 * z * a)
-            theta = np.arcsin(np.clip(np.nan_to_num(s), -0.8, 0.8))
-            est = np.column_stack([theta, x, z])
-        elif m.name == "2R1T":
-            est = np.column_stack([d[:, 3], np.zeros(len(d)), np.cos(d[:, 3]) * rho])
-        else:
-            return q
-    ok = np.all(np.isfinite(est), axis=1) & (est[:, -1] > 0)
-    q[ok] = est[ok]
-    return q
+    D = np.asarray(d, dtype=float)
+    return evaluate(fk_start_function(params, m.name), len(D), D)[0]
 
 
 def _in_reach(rad: NDArray, reach: NDArray, r: NDArray) -> NDArray:
@@ -125,7 +152,7 @@ def _lstsq_steps(J: NDArray, r: NDArray) -> NDArray:
 
 
 def forward_kinematics(mechanism: _HasModel, d: ArrayLike, guess: ArrayLike | None = None, *,
-                       tol: float = DEFAULT_FK_TOL, max_iter: int = 50) -> NDArray:
+                       tol: float = DEFAULT_FK_TOL, max_iter: int = DEFAULT_FK_ITER) -> NDArray:
     """The pose q of ``mechanism``'s mode whose actuator values are ``d``.
 
     Parameters
@@ -186,10 +213,8 @@ class _Iteration:
         self.mode, self.params, self.D = mechanism.mode, mechanism.params, D
         N, n = len(D), self.mode.dof
         self.fn = fk_residual_function(self.params, self.mode.name)
-        if guess is None:
-            Q = fk_guess(self.mode, self.params, D)
-            bad = ~_in_reach(*self._eval(Q, D))
-            Q[bad] = _switch(self.mode, int(bad.sum()))  # the estimate is out of reach: start at the switch
+        if guess is None:  # the closed-form estimate, or the switch where it is out of reach
+            Q = evaluate(fk_start_function(self.params, self.mode.name), N, D)[1]
         else:
             G, _ = as_batch(guess, n, "guess")
             if len(G) not in (1, N):
@@ -210,10 +235,6 @@ class _Iteration:
         self.active = np.ones(N, dtype=bool)
         self.iterations = np.zeros(N, dtype=int)
         self.blocked = np.zeros(N, dtype=int)  # limb (1-3) whose reach stopped the last full step, 0 if none
-
-    def _eval(self, Q: NDArray, D: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        r, _, rad, reach = evaluate(self.fn, len(Q), Q, D)
-        return rad, reach, r
 
     def run(self, max_iter: int) -> None:
         for _ in range(max_iter):
