@@ -42,8 +42,8 @@ from ..description.parameters import Parameters
 from ..description.workspace import limit_bounds
 from ..model.forward_kinematics import BRANCH_TOL, COND_MAX, STEP_TOL, fk_reach_ok, fk_residual_function
 
-__all__ = ["FK_SCREEN_INPUTS", "MIN_PROJECTION", "SCREEN_INPUTS", "condition_function", "fk_screen_function",
-           "link3_projection", "screen_function", "within_reach"]
+__all__ = ["FK_SCREEN_INPUTS", "MIN_PROJECTION", "SCREEN_INPUTS", "condition_function",
+           "fk_screen_function", "link3_projection", "screen_function", "within_reach"]
 
 #: Shortest accepted projection of link 3 on the x-z plane [m]; below it d4 is undefined.
 MIN_PROJECTION = 1e-12
@@ -56,6 +56,9 @@ SCREEN_INPUTS = (("q", 3), ("qd", 3), ("qdd", 3), ("radicands", 3), ("q4", 4), (
 #: result q and residual of ``rpm_fk_<m>``, the caller's tolerance, and the kinematics at q.
 FK_SCREEN_INPUTS = (("d", (4, 1)), ("q0", (3, 1)), ("q", (3, 1)), ("residual", (1, 1)), ("tol", (1, 1)),
                     ("radicands", (3, 1)), ("q4", (4, 1)), ("d_q", (4, 1)), ("J", (4, 3)), ("limits", (11, 1)))
+#: Largest linear rate of convergence at an inconsistent d's least-squares pose the fk screen passes
+#: (the general path then converges in a few iterations).
+_FK_RATE = 0.05
 #: The forward kinematics screen passes cond(J) up to COND_MAX times this (the closed-form
 #: eigenvalues of J^T J are accurate there; the general path decides nearer the limit).
 _FK_COND_SAFETY = 1e-4
@@ -156,33 +159,65 @@ def condition_function() -> ca.Function:
                        ["ok"])
 
 
+def _gauss_newton_step(J: ca.SX, r: ca.SX) -> ca.SX:
+    """The Gauss-Newton step (J^T J)^-1 J^T r (NaN where J^T J is singular)."""
+    return ca.solve(ca.mtimes(J.T, J), ca.mtimes(J.T, r))
+
+
+def _wrapped_residual(dq: ca.SX, d: ca.SX) -> ca.SX:
+    e = dq - d
+    return ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
+
+
 @functools.lru_cache(maxsize=32)
 def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     """The screen of a forward kinematics result (inputs :data:`FK_SCREEN_INPUTS`) -> ``ok``, 1.0 or 0.0.
 
-    ``ok`` is 1.0 when the start q0 is within reach and the result q
+    ``rpm_fk_<m>`` takes full Gauss-Newton steps; the general path halves a step until it stays in
+    reach and lowers ``|r|``. They reach the same pose when the iteration from q0 contracts at once,
+    which the screen checks on the first two steps (q0 -> q1 = q0 - step0, then step1 at q1): ``ok``
+    is 1.0 when
 
-    - has a residual (that of ``rpm_fk_<m>``, inf for another assembly) at most ``tol``;
-    - is converged: the next Gauss-Newton step at q is at most the general path's step tolerance;
-    - passes the ``jacobian`` screen (reach, angle range, range limits, finite, see the module doc);
-    - is of the paper's assembly (z > 0, angles below pi/2) and its angles moved less than pi/2
-      from the start (``rpm_fk_<m>`` wraps them; the general path does not);
-    - stays clear of both assembly modes (each link's slider-axis part at least twice the
-      ambiguity threshold) and of singularity (cond(J) at most ``COND_MAX`` / 10^4).
+    - q0 and q1 are within reach (the reach test of the general path), ``|r(q1)| < |r(q0)|`` (the
+      general path takes the full first step) or q0 is converged already;
+    - ``|step1| <= |step0| / 2`` and ``|step1| <= 0.1`` (rad or m), and the result q lies within
+      ``2 |step1|`` of q1 (where a contracting iteration from q1 stays; so no angle has turned
+      by 2 pi: ``rpm_fk_<m>`` wraps them, the general path does not);
+    - the residual (that of ``rpm_fk_<m>``, inf for another assembly) is at most ``tol``, and where
+      it is not zero (``d`` no exact pose of the mode) the iteration converges fast at q, at a
+      linear rate (the norm of ``(J^T J)^-1 sum_i r_i d^2 d_i/dq^2``) at most 0.05;
+    - q is converged: the Gauss-Newton step at q at most the general path's step tolerance;
+    - q passes the ``jacobian`` screen (reach, angle range, range limits, finite, see the module
+      doc), is of the paper's assembly (z > 0, angles below pi/2), and stays clear of both assembly
+      modes (each link's slider-axis part at least twice the ambiguity threshold) and of singularity
+      (cond(J) at most ``COND_MAX`` / 10^4).
+
+    Everything else is left to the general path (which then also gives the error).
     """
     m = get_mode(mode)
     d, q0, q, res, tol, rad, q4, dq, J, lim = (ca.SX.sym(n, *shape) for n, shape in FK_SCREEN_INPUTS)
     zero = ca.SX.zeros(3)
     ok_jac = screen_function(params, m.name)(q, zero, zero, rad, q4, ca.vec(J), zero, lim)[1]
-    e = dq - d
-    r = ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
-    step = ca.solve(ca.mtimes(J.T, J), ca.mtimes(J.T, r))
-    r0, _, rad0, reach0 = fk_residual_function(params, m.name)(q0, d)
+    residual = fk_residual_function(params, m.name)
+    r0, J0, rad0, reach0 = residual(q0, d)
+    step0 = _gauss_newton_step(J0, r0)
+    q1 = q0 - step0
+    r1, J1, rad1, reach1 = residual(q1, d)
+    size0, size1 = ca.mmax(ca.fabs(step0)), ca.mmax(ca.fabs(_gauss_newton_step(J1, r1)))
+    # The rate of the iteration's linear convergence at q where d is inconsistent (r != 0): the norm of
+    # (J^T J)^-1 sum_i r_i H_i, the residual's curvature d(J^T r)/dq - J^T J (zero where r is).
+    qs = ca.SX.sym("q", m.dof)
+    rs, Js, _, _ = residual(qs, d)
+    curvature = ca.Function("curvature", [qs, d], [ca.jacobian(ca.mtimes(Js.T, rs), qs) - ca.mtimes(Js.T, Js)])
+    rate = ca.mmax(ca.sum2(ca.fabs(ca.solve(ca.mtimes(J.T, J), curvature(q, d)))))
     angles = [i for i, c in enumerate(m.coordinates) if c in _ANGLES]
-    terms = [ok_jac, res <= tol, ca.mmax(ca.fabs(step)) <= STEP_TOL, fk_reach_ok(r0, rad0, reach0),
-             q[m.coordinates.index("z")] > 0,
-             *(ca.fabs(q[i]) < math.pi / 2 for i in angles), *(ca.fabs(q[i] - q0[i]) < math.pi / 2 for i in angles),
+    terms = [fk_reach_ok(r0, rad0, reach0), fk_reach_ok(r1, rad1, reach1),
+             ca.logic_or(ca.norm_2(r1) < ca.norm_2(r0), size0 <= STEP_TOL),
+             size1 <= 0.5 * size0 + STEP_TOL, size1 <= 0.1, ca.mmax(ca.fabs(q - q1)) <= 2 * size1 + STEP_TOL,
+             res <= tol, rate <= _FK_RATE,
+             ca.mmax(ca.fabs(_gauss_newton_step(J, _wrapped_residual(dq, d)))) <= STEP_TOL,
+             ok_jac, q[m.coordinates.index("z")] > 0, *(ca.fabs(q[i]) < math.pi / 2 for i in angles),
              *(rad[i] > (2 * BRANCH_TOL) ** 2 for i in range(3)),
-             _condition_ok(ca.vec(J), ca.SX.ones(4), (_FK_COND_SAFETY * COND_MAX) ** 2)]
+             _condition_ok(ca.vec(J), ca.SX.ones(4), ca.SX((_FK_COND_SAFETY * COND_MAX) ** 2))]
     return ca.Function(f"rpm_screen_fk_{m.slug}", [d, q0, q, res, tol, rad, q4, dq, J, lim], [_all(terms)],
                        [n for n, _ in FK_SCREEN_INPUTS], ["ok"])

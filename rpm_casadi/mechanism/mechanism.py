@@ -13,7 +13,6 @@ are never wrapped) one naming the limit.
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import casadi as ca
 import numpy as np

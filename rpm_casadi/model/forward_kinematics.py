@@ -7,7 +7,7 @@ redundant), so each step is the least-squares (Gauss-Newton) step
 ``dq = -pinv(J) r``; for actuator values that some pose of the mode produces the
 residual at the solution is zero and the iteration converges quadratically, like
 Newton's method. A step is halved until it stays inside every limb's reach and
-lowers ``|r|``, so the iterate never leaves the "+" assembly mode of Eq. (6)
+lowers ``|r|`` (or raises it by no more than rounding), so the iterate never leaves the "+" assembly mode of Eq. (6)
 (the IK graph only has that branch: every square root stays real).
 
 All N samples iterate together (one batched CasADi evaluation per iteration,
@@ -54,6 +54,8 @@ DEFAULT_FK_TOL = 1e-9
 DEFAULT_FK_ITER = 50
 #: The iteration stops when the step max |dq| is below this [m or rad].
 STEP_TOL = 1e-12
+#: Relative rounding of |d(q) - d| a step may raise it by and still count as not uphill.
+ROUNDING = 16 * float(np.finfo(float).eps)
 #: Condition number of J above which the solution counts as singular.
 COND_MAX = 1e10
 #: Slider-axis component sqrt(radicand) of a link below which the assembly mode is ambiguous [m].
@@ -247,7 +249,10 @@ class _Iteration:
         """One Gauss-Newton step with step halving at the samples ``idx``."""
         step = _lstsq_steps(self.J[idx], self.r[idx])
         self.iterations[idx] += 1
-        norm0 = np.linalg.norm(self.r[idx], axis=1)
+        # |r| before the step, plus the rounding of d(q) - d: where d is no exact pose, |r| is flat at its
+        # least-squares minimum to within rounding, and a step that only rounding makes look uphill is taken
+        # (else the iteration crawls there by accident and may run out of iterations).
+        norm0 = np.linalg.norm(self.r[idx], axis=1) + ROUNDING * (1.0 + np.max(np.abs(self.D[idx]), axis=1))
         small = np.max(np.abs(step), axis=1) <= STEP_TOL
         alpha = np.ones(idx.size)
         pending = np.ones(idx.size, dtype=bool)
