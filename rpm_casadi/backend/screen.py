@@ -56,9 +56,6 @@ SCREEN_INPUTS = (("q", 3), ("qd", 3), ("qdd", 3), ("radicands", 3), ("q4", 4), (
 #: result q and residual of ``rpm_fk_<m>``, the caller's tolerance, and the kinematics at q.
 FK_SCREEN_INPUTS = (("d", (4, 1)), ("q0", (3, 1)), ("q", (3, 1)), ("residual", (1, 1)), ("tol", (1, 1)),
                     ("radicands", (3, 1)), ("q4", (4, 1)), ("d_q", (4, 1)), ("J", (4, 3)), ("limits", (11, 1)))
-#: Largest linear rate of convergence at an inconsistent d's least-squares pose the fk screen passes
-#: (the general path then converges in a few iterations).
-_FK_RATE = 0.05
 #: The forward kinematics screen passes cond(J) up to COND_MAX times this (the closed-form
 #: eigenvalues of J^T J are accurate there; the general path decides nearer the limit).
 _FK_COND_SAFETY = 1e-4
@@ -183,10 +180,10 @@ def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     - ``|step1| <= |step0| / 2`` and ``|step1| <= 0.1`` (rad or m), and the result q lies within
       ``2 |step1|`` of q1 (where a contracting iteration from q1 stays; so no angle has turned
       by 2 pi: ``rpm_fk_<m>`` wraps them, the general path does not);
-    - the residual (that of ``rpm_fk_<m>``, inf for another assembly) is at most ``tol``, and where
-      it is not zero (``d`` no exact pose of the mode) the iteration converges fast at q, at a
-      linear rate (the norm of ``(J^T J)^-1 sum_i r_i d^2 d_i/dq^2``) at most 0.05;
-    - q is converged: the Gauss-Newton step at q at most the general path's step tolerance;
+    - the residual (that of ``rpm_fk_<m>``, inf for another assembly) is at most ``tol``;
+    - q is converged: the Gauss-Newton step at q at most the general path's step tolerance (so the
+      fixed steps of ``rpm_fk_<m>`` converged, also where ``d`` is no exact pose and the
+      convergence is linear: the general path, taking the same steps, converges in as many);
     - q passes the ``jacobian`` screen (reach, angle range, range limits, finite, see the module
       doc), is of the paper's assembly (z > 0, angles below pi/2), and stays clear of both assembly
       modes (each link's slider-axis part at least twice the ambiguity threshold) and of singularity
@@ -204,17 +201,11 @@ def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     q1 = q0 - step0
     r1, J1, rad1, reach1 = residual(q1, d)
     size0, size1 = ca.mmax(ca.fabs(step0)), ca.mmax(ca.fabs(_gauss_newton_step(J1, r1)))
-    # The rate of the iteration's linear convergence at q where d is inconsistent (r != 0): the norm of
-    # (J^T J)^-1 sum_i r_i H_i, the residual's curvature d(J^T r)/dq - J^T J (zero where r is).
-    qs = ca.SX.sym("q", m.dof)
-    rs, Js, _, _ = residual(qs, d)
-    curvature = ca.Function("curvature", [qs, d], [ca.jacobian(ca.mtimes(Js.T, rs), qs) - ca.mtimes(Js.T, Js)])
-    rate = ca.mmax(ca.sum2(ca.fabs(ca.solve(ca.mtimes(J.T, J), curvature(q, d)))))
     angles = [i for i, c in enumerate(m.coordinates) if c in _ANGLES]
     terms = [fk_reach_ok(r0, rad0, reach0), fk_reach_ok(r1, rad1, reach1),
              ca.logic_or(ca.norm_2(r1) < ca.norm_2(r0), size0 <= STEP_TOL),
              size1 <= 0.5 * size0 + STEP_TOL, size1 <= 0.1, ca.mmax(ca.fabs(q - q1)) <= 2 * size1 + STEP_TOL,
-             res <= tol, rate <= _FK_RATE,
+             res <= tol,
              ca.mmax(ca.fabs(_gauss_newton_step(J, _wrapped_residual(dq, d)))) <= STEP_TOL,
              ok_jac, q[m.coordinates.index("z")] > 0, *(ca.fabs(q[i]) < math.pi / 2 for i in angles),
              *(rad[i] > (2 * BRANCH_TOL) ** 2 for i in range(3)),
