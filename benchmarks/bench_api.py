@@ -9,6 +9,10 @@ Run: ``python benchmarks/bench_api.py [--calls N] [--quick]``
   calls of a batch of one, on the SX graphs), on the fast path with the SX virtual machine,
   and on the fast path with the compiled core; the ratio to ``ForceController(...)(q, qd,
   qdd)`` on the compiled core, timed in the same process (issue 19's target: within 5x);
+- forward kinematics ``Mechanism.fk(d)`` of that pose, one sample and a batch of 1000, on the fast
+  path (``rpm_fk_1r2t`` compiled, screened) against the general path (the numpy Gauss-Newton over
+  batched CasADi calls) timed in the same process, and against ``ForceController`` (one sample) and
+  the C loop's ``rpm_fk_1r2t``;
 - batches of 1000 samples: ``Mechanism.inverse_dynamics``, ``ik``, ``forces`` and
   ``solve_trajectories`` on the paper scenario at 1 kHz, us per sample, against
   ``ForceController.batch`` per sample (target: within 2x), with the C loop's
@@ -40,6 +44,7 @@ from rpm_casadi import (  # noqa: E402
 )
 from rpm_casadi.codegen.build import CFLAGS, compiler_identity, find_compiler  # noqa: E402
 from rpm_casadi.codegen.source import generate_sources  # noqa: E402
+from rpm_casadi.model.forward_kinematics import forward_kinematics  # noqa: E402
 
 C_LOOP = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -55,11 +60,21 @@ static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t);
   t0 = now(); \
   for (k = 0; k < N; k++) { q[0] = q0 + 1e-9 * (k % 64); NAME(arg, res, iw, w, 0); acc += f[0]; } \
   printf("%s %.1f %g\n", #NAME, (now() - t0) / N * 1e9, acc); } while (0)
+#define BENCH_FK(NAME) do { \
+  casadi_int iw[64]; static casadi_real w[8192]; double acc = 0, t0; long k; \
+  const casadi_real* arg[8] = {D, g}; casadi_real* res[8] = {f, aux}; \
+  for (k = 0; k < 1000; k++) NAME(arg, res, iw, w, 0); \
+  t0 = now(); \
+  for (k = 0; k < N; k++) { g[0] = 0.09 + 1e-9 * (k % 64); NAME(arg, res, iw, w, 0); acc += f[0]; } \
+  printf("%s %.1f %g\n", #NAME, (now() - t0) / N * 1e9, acc); } while (0)
 int main(int argc, char** argv) {
   long N = argc > 1 ? atol(argv[1]) : 1000000;
   double q[3] = {0.1, -0.02, 0.25}, qd[3] = {0.1, 0.01, 0}, qdd[3] = {1, 0, 0}, W[4] = {1, 1, 1, 1};
-  double f[16], aux[16], q0 = 0.1;
+  double f[16], aux[16], q0 = 0.1, D[4], g[3] = {0.09, -0.02, 0.25};
+  { const casadi_real* arg[1] = {q}; casadi_real* res[1] = {D}; casadi_int iw[64]; static casadi_real w[8192];
+    rpm_ik_1r2t(arg, res, iw, w, 0); }
   BENCH(rpm_ik_1r2t); BENCH(rpm_jacobian_1r2t); BENCH(rpm_inverse_dynamics_1r2t); BENCH(rpm_forces_1r2t);
+  BENCH_FK(rpm_fk_1r2t);
   return 0;
 }
 """
@@ -142,6 +157,24 @@ def main() -> None:
     rng = np.random.default_rng(0)
     N = 1000
     Q = q + 0.01 * rng.standard_normal((N, 3))
+
+    # Forward kinematics: the fast path (rpm_fk_1r2t, screened) against the general path, same process.
+    d, D = fast_c.ik(q), fast_c.ik(Q)
+    assert np.max(np.abs(fast_c.fk(d) - q)) < 1e-12 and np.max(np.abs(fast_c.fk(D) - Q)) < 1e-12
+    tg = per_call(lambda: forward_kinematics(fast_c, d), int(2000 * scale), 3)
+    tc, t_ctrl = interleaved(lambda: fast_c.fk(d), lambda: ctrl(q, qd, qdd), int(20_000 * scale))
+    tb = best_of(lambda: fast_c.fk(D), 3 if args.quick else 7) / N
+    tbg = best_of(lambda: forward_kinematics(fast_c, D), 3) / N
+    print(f"\nforward kinematics Mechanism.fk(d), us (speed-up: general / fast): one sample general "
+          f"{tg * 1e6:.1f}, fast C {tc * 1e6:.2f} ({tg / tc:.0f}x; {tc / t_ctrl:.2f}x the ForceController call; "
+          f"C loop rpm_fk_1r2t {c['rpm_fk_1r2t']:.0f} ns); batch of {N} per sample: general {tbg * 1e6:.2f}, "
+          f"fast C {tb * 1e6:.2f} ({tbg / tb:.1f}x)")
+    report("Mechanism.fk, one sample, compiled", tc, baseline="ForceController call", baseline_s=t_ctrl,
+           note="target: ratio < 5")
+    report("Mechanism.fk, one sample, general path (numpy Gauss-Newton)", tg,
+           baseline="the same call on the fast path, compiled", baseline_s=tc)
+    report(f"Mechanism.fk, batch of {N}, per sample, compiled", tb,
+           baseline="the general path (numpy Gauss-Newton)", baseline_s=tbg)
     V, A = np.tile(qd, (N, 1)), np.tile(qdd, (N, 1))
     rep = 3 if args.quick else 7
     t_cb = best_of(lambda: ctrl.batch(Q, V, A), rep) / N

@@ -13,8 +13,8 @@ from numpy.typing import NDArray
 
 from ..description.parameters import Parameters
 from ..model.batch import evaluate
-from ..model.forward_kinematics import fk_start_function
-from .screen import fk_screen_function
+from ..model.forward_kinematics import fk_guess_function
+from .screen import fk_screen_function, fk_step_function
 from .select import forward_kinematics_function, kinematics_function
 
 __all__ = ["fk_batch"]
@@ -32,7 +32,8 @@ def fk_batch(params: Parameters, mode: str, D: NDArray[np.float64], *, guess: ND
     D : array, shape (N, 4) [m, m, m, rad]
         Finite actuator values.
     guess : array, shape (1, 3) or (N, 3) [rad, m], or None
-        Start poses; None: the general path's closed-form start.
+        Start poses; None: the closed-form estimate (where it is out of reach the general path, which
+        then starts elsewhere, decides).
     tol : float
         Largest accepted residual [m or rad].
     compiled : bool or None
@@ -46,12 +47,16 @@ def fk_batch(params: Parameters, mode: str, D: NDArray[np.float64], *, guess: ND
     """
     n = len(D)
     if guess is None:
-        Q0 = evaluate(fk_start_function(params, mode), n, D)[1]
+        Q0 = evaluate(fk_guess_function(params, mode), n, D)[0]
     else:
         Q0 = np.repeat(guess, n, axis=0) if len(guess) == 1 else guess
-    Q, res = evaluate(forward_kinematics_function(params, mode, compiled), n, D, Q0)
+    kin = kinematics_function(params, mode, False, compiled)
     zero = np.zeros(3)
-    rad, q4, dq, J, _, lim = evaluate(kinematics_function(params, mode, False, compiled), n, Q, zero, zero,
-                                      shared=(1, 2))
-    ok = evaluate(fk_screen_function(params, mode), n, D, Q0, Q, res, tol, rad, q4, dq, J, lim, shared=(4,))[0]
+    rad0, q40, dq0, J0, _, _ = evaluate(kin, n, Q0, zero, zero, shared=(1, 2))
+    Q1, step0 = evaluate(fk_step_function(params, mode), n, D, Q0, dq0, J0)
+    rad1, q41, dq1, J1, _, _ = evaluate(kin, n, Q1, zero, zero, shared=(1, 2))
+    Q, res = evaluate(forward_kinematics_function(params, mode, compiled), n, D, Q0)
+    rad, q4, dq, J, _, lim = evaluate(kin, n, Q, zero, zero, shared=(1, 2))
+    ok = evaluate(fk_screen_function(params, mode), n, D, Q0, rad0, q40, dq0, Q1, step0, rad1, q41, dq1, J1,
+                  Q, res, tol, rad, q4, dq, J, lim, shared=(13,))[0]
     return Q, ok == 1.0

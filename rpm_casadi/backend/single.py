@@ -127,7 +127,7 @@ class SingleSample:
     def fk(self, d: Any, guess: Any, tol: float) -> NDArray[np.float64] | None:
         """The pose q (3,) [rad, m] of one sample of actuator values d (4,) [m, m, m, rad], or None.
 
-        ``guess`` (3,) or None (the closed-form start of the general path) starts ``rpm_fk_<m>``;
+        ``guess`` (3,) or None (the closed-form estimate the general path starts from) starts ``rpm_fk_<m>``;
         the result is returned only when the forward kinematics screen passes with the accepted
         residual ``tol`` (see :func:`~rpm_casadi.backend.screen.fk_screen_function`).
         """
@@ -137,13 +137,11 @@ class SingleSample:
             if not _put(f.d, d):
                 return None
             if guess is None:
-                f.run_start()
+                f.run_guess()
             elif not _put(f.q0, guess):
                 return None
             f.tol[0] = tol
-            f.run_fk()
-            b.run_kin()
-            f.run_screen()
+            f.run()
             if f.ok[0] != 1.0:
                 return None
             return b.q.copy()

@@ -45,8 +45,8 @@ from ..errors import ConvergenceError, InputError, SingularityError, WorkspaceEr
 from .batch import as_batch, evaluate
 from .dynamics import model_functions, symbolic_model
 
-__all__ = ["DEFAULT_FK_TOL", "DEFAULT_FK_ITER", "forward_kinematics", "fk_guess", "fk_reach_ok",
-           "fk_residual_function", "fk_start_function"]
+__all__ = ["DEFAULT_FK_TOL", "DEFAULT_FK_ITER", "forward_kinematics", "fk_guess", "fk_guess_function",
+           "fk_reach_ok", "fk_residual_function", "fk_start_function"]
 
 #: Largest accepted residual |d(q) - d| at the solution [m or rad].
 DEFAULT_FK_TOL = 1e-9
@@ -89,23 +89,18 @@ def _switch(mode: Mode, n: int) -> NDArray:
     return q
 
 
-def fk_reach_ok(r: ca.SX, rad: ca.SX, reach: ca.SX) -> ca.SX:
-    """The iteration's reach test in SX, from :func:`fk_residual_function`'s outputs at a pose: 1 where
-    every radicand is positive, link 3 is not along y (``reach[2]`` above 1e-12 m) and r is finite, else 0."""
-    ok = (reach[2] > 1e-12) * (ca.fabs(ca.sum1(r)) < np.inf)
+def fk_reach_ok(r: ca.SX, rad: ca.SX, projection: ca.SX) -> ca.SX:
+    """The iteration's reach test in SX at a pose: 1 where every radicand ``rad`` of Eq. (6) is positive,
+    link 3's projection on the x-z plane is above 1e-12 m and the residual ``r`` is finite, else 0."""
+    ok = (projection > 1e-12) * (ca.fabs(ca.sum1(r)) < np.inf)
     for i in range(rad.numel()):
         ok = ok * (rad[i] > 0)
     return ok
 
 
 @functools.lru_cache(maxsize=32)
-def fk_start_function(params: Parameters, mode: str) -> ca.Function:
-    """``d (4,) -> (guess (n,), start (n,))``: :func:`fk_guess` of one sample, and the iteration's start.
-
-    ``start`` is ``guess`` where it is within reach (every radicand of Eq. (6) positive, link 3 not
-    along y), else the switch configuration. An SX Function, cached per (params, mode): the batched
-    iteration and the one-sample fast path of :meth:`Mechanism.fk` start from the same pose.
-    """
+def fk_guess_function(params: Parameters, mode: str) -> ca.Function:
+    """``d (4,) -> guess (n,)``: :func:`fk_guess` of one sample, an SX Function cached per (params, mode)."""
     m = get_mode(mode)
     d = ca.SX.sym("d", 4)
     switch = ca.DM(_switch(m, 1)[0])
@@ -121,10 +116,20 @@ def fk_start_function(params: Parameters, mode: str) -> ca.Function:
     else:
         est = ca.SX(switch)
     ok = (ca.fabs(ca.sum1(est)) < np.inf) * (est[-1] > 0)
-    guess = ca.if_else(ok, est, switch)
+    return ca.Function(f"fk_guess_{m.slug}", [d], [ca.densify(ca.if_else(ok, est, switch))], ["d"], ["guess"])
+
+
+@functools.lru_cache(maxsize=32)
+def fk_start_function(params: Parameters, mode: str) -> ca.Function:
+    """``d (4,) -> start (n,)``: where the iteration starts without a guess, an SX Function cached per
+    (params, mode): :func:`fk_guess_function` where that is within reach (every radicand of Eq. (6)
+    positive, link 3 not along y), else the switch configuration."""
+    m = get_mode(mode)
+    d = ca.SX.sym("d", 4)
+    guess = fk_guess_function(params, m.name)(d)
     r, _, rad, reach = fk_residual_function(params, m.name)(guess, d)
-    start = ca.if_else(fk_reach_ok(r, rad, reach), guess, switch)
-    return ca.Function(f"fk_start_{m.slug}", [d], [ca.densify(guess), ca.densify(start)], ["d"], ["guess", "start"])
+    start = ca.if_else(fk_reach_ok(r, rad, reach[2]), guess, ca.DM(_switch(m, 1)[0]))
+    return ca.Function(f"fk_start_{m.slug}", [d], [ca.densify(start)], ["d"], ["start"])
 
 
 def fk_guess(mode: str | Mode, params: Parameters, d: NDArray) -> NDArray:
@@ -133,11 +138,11 @@ def fk_guess(mode: str | Mode, params: Parameters, d: NDArray) -> NDArray:
     1R2T: link 3 spans ``(x, z)`` with ``x^2 + z^2 = L^2 - (d3 - a)^2`` at angle d4,
     theta from ``d1 - d2`` linearised in theta. 2R1T: ``theta = d4``, z from d3 with
     phi = 0. Where that fails (or for 4DOF) the switch configuration. The graph is
-    :func:`fk_start_function`'s.
+    :func:`fk_guess_function`'s.
     """
     m = get_mode(mode)
     D = np.asarray(d, dtype=float)
-    return evaluate(fk_start_function(params, m.name), len(D), D)[0]
+    return evaluate(fk_guess_function(params, m.name), len(D), D)[0]
 
 
 def _in_reach(rad: NDArray, reach: NDArray, r: NDArray) -> NDArray:
@@ -216,7 +221,7 @@ class _Iteration:
         N, n = len(D), self.mode.dof
         self.fn = fk_residual_function(self.params, self.mode.name)
         if guess is None:  # the closed-form estimate, or the switch where it is out of reach
-            Q = evaluate(fk_start_function(self.params, self.mode.name), N, D)[1]
+            Q = evaluate(fk_start_function(self.params, self.mode.name), N, D)[0]
         else:
             G, _ = as_batch(guess, n, "guess")
             if len(G) not in (1, N):
