@@ -59,8 +59,8 @@ FK_SCREEN_INPUTS = (("d", (4, 1)), ("q0", (3, 1)), ("radicands0", (3, 1)), ("q4_
                     ("q1", (3, 1)), ("step0", (1, 1)), ("radicands1", (3, 1)), ("q4_1", (4, 1)), ("d_q1", (4, 1)),
                     ("J1", (4, 3)), ("q", (3, 1)), ("residual", (1, 1)), ("tol", (1, 1)), ("radicands", (3, 1)),
                     ("q4", (4, 1)), ("d_q", (4, 1)), ("J", (4, 3)), ("limits", (11, 1)))
-#: The forward kinematics screen passes cond(J) up to COND_MAX times this (the closed-form
-#: eigenvalues of J^T J are accurate there; the general path decides nearer the limit).
+#: The forward kinematics screen passes cond(J) up to COND_MAX times this (its bound of the condition
+#: number of J^T J is accurate there; the general path decides nearer the limit).
 _FK_COND_SAFETY = 1e-4
 
 #: The coordinates that are angles [rad]; they must lie in [-pi, pi].
@@ -159,9 +159,11 @@ def condition_function() -> ca.Function:
                        ["ok"])
 
 
-def _gauss_newton_step(J: ca.SX, r: ca.SX) -> ca.SX:
-    """The Gauss-Newton step (J^T J)^-1 J^T r of a 4x3 J, by the adjugate of the symmetric 3x3 J^T J
-    (inf or NaN where it is singular)."""
+def _gauss_newton(J: ca.SX, r: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The Gauss-Newton step (J^T J)^-1 J^T r of a 4x3 J, by the adjugate of the symmetric G = J^T J
+    (inf or NaN where G is singular), and 1 where cond(G) is surely at most ``(COND_MAX / 10^4)^2``:
+    ``trace(G)^3 / (4 det G)`` bounds it from above (the smallest eigenvalue is at least
+    ``det / (trace / 2)^2``)."""
     G, b = ca.mtimes(J.T, J), ca.mtimes(J.T, r)
     c00 = G[1, 1] * G[2, 2] - G[1, 2] * G[1, 2]
     c01 = G[0, 2] * G[1, 2] - G[0, 1] * G[2, 2]
@@ -170,8 +172,15 @@ def _gauss_newton_step(J: ca.SX, r: ca.SX) -> ca.SX:
     c12 = G[0, 1] * G[0, 2] - G[0, 0] * G[1, 2]
     c22 = G[0, 0] * G[1, 1] - G[0, 1] * G[0, 1]
     det = G[0, 0] * c00 + G[0, 1] * c01 + G[0, 2] * c02
-    return ca.vertcat(c00 * b[0] + c01 * b[1] + c02 * b[2], c01 * b[0] + c11 * b[1] + c12 * b[2],
+    step = ca.vertcat(c00 * b[0] + c01 * b[1] + c02 * b[2], c01 * b[0] + c11 * b[1] + c12 * b[2],
                       c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
+    trace = G[0, 0] + G[1, 1] + G[2, 2]
+    return step, (det > 0) * (trace * trace * trace <= 4.0 * (_FK_COND_SAFETY * COND_MAX) ** 2 * det)
+
+
+def _gauss_newton_step(J: ca.SX, r: ca.SX) -> ca.SX:
+    """The Gauss-Newton step of :func:`_gauss_newton` alone."""
+    return _gauss_newton(J, r)[0]
 
 
 def _wrapped_residual(dq: ca.SX, d: ca.SX) -> ca.SX:
@@ -221,7 +230,7 @@ def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     - q passes the ``jacobian`` screen (reach, angle range, range limits, finite, see the module
       doc), is of the paper's assembly (z > 0, angles below pi/2), and stays clear of both assembly
       modes (each link's slider-axis part at least twice the ambiguity threshold) and of singularity
-      (cond(J) at most ``COND_MAX`` / 10^4).
+      (an upper bound of cond(J) at most ``COND_MAX`` / 10^4).
 
     Everything else is left to the general path (which then also gives the error).
     """
@@ -233,13 +242,13 @@ def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     r0, reach0 = _fk_reach(d, dq0, rad0, q40, params.a)
     r1, reach1 = _fk_reach(d, dq1, rad1, q41, params.a)
     size1 = ca.mmax(ca.fabs(_gauss_newton_step(J1, r1)))
+    step, well_conditioned = _gauss_newton(J, _wrapped_residual(dq, d))
     angles = [i for i, c in enumerate(m.coordinates) if c in _ANGLES]
     terms = [reach0, reach1, ca.logic_or(ca.norm_2(r1) < ca.norm_2(r0), size0 <= STEP_TOL),
              size1 <= 0.5 * size0 + STEP_TOL, size1 <= 0.1, ca.mmax(ca.fabs(q - q1)) <= 2 * size1 + STEP_TOL,
-             res <= tol, ca.mmax(ca.fabs(_gauss_newton_step(J, _wrapped_residual(dq, d)))) <= STEP_TOL,
+             res <= tol, ca.mmax(ca.fabs(step)) <= STEP_TOL, well_conditioned,
              ok_jac, q[m.coordinates.index("z")] > 0, *(ca.fabs(q[i]) < math.pi / 2 for i in angles),
-             *(rad[i] > (2 * BRANCH_TOL) ** 2 for i in range(3)),
-             _condition_ok(ca.vec(J), ca.SX.ones(4), ca.SX((_FK_COND_SAFETY * COND_MAX) ** 2))]
+             *(rad[i] > (2 * BRANCH_TOL) ** 2 for i in range(3))]
     ins = [d, q0, rad0, q40, dq0, q1, size0, rad1, q41, dq1, J1, q, res, tol, rad, q4, dq, J, lim]
     return ca.Function(f"rpm_screen_fk_{m.slug}", ins, [ca.cse(_all(terms))], [n for n, _ in FK_SCREEN_INPUTS],
                        ["ok"])

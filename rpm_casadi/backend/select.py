@@ -273,7 +273,7 @@ class FkSet:
     q1; ``kin1``, the kinematics at q1; ``fk`` (:func:`forward_kinematics_function`, compiled when the
     set is) writes its result into the set's kinematics input ``q`` and :attr:`residual`; then the
     set's kinematics at q; ``screen`` (:func:`~rpm_casadi.backend.screen.fk_screen_function`) writes
-    :attr:`ok`. :meth:`run` runs them.
+    :attr:`ok`. Each has its ``run_<name>``.
 
     Attributes
     ----------
@@ -298,14 +298,9 @@ class FkSet:
                                 k1[2], k1[3], s.q, fk.outputs[1], self.tol, k[0], k[1], k[2], k[3], k[5]])
         self.bound = (guess, kin0, step, kin1, fk, screen)  # kept: they own the buffers' bindings
         self.fk = fk
-        self.run_guess = guess.run
-        self._runs = (kin0.run, step.run, kin1.run, fk.run, s.run_kin, screen.run)
+        self.run_guess, self.run_kin0, self.run_step, self.run_kin1 = guess.run, kin0.run, step.run, kin1.run
+        self.run_fk, self.run_screen = fk.run, screen.run
         self.ok = screen.outputs[0].data
-
-    def run(self) -> None:
-        """From q0 (written) to :attr:`ok`: every function but ``guess``."""
-        for run in self._runs:
-            run()
 
 
 @functools.lru_cache(maxsize=64)

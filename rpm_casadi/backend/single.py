@@ -141,7 +141,12 @@ class SingleSample:
             elif not _put(f.q0, guess):
                 return None
             f.tol[0] = tol
-            f.run()
+            f.run_kin0()
+            f.run_step()
+            f.run_kin1()
+            f.run_fk()
+            b.run_kin()
+            f.run_screen()
             if f.ok[0] != 1.0:
                 return None
             return b.q.copy()
