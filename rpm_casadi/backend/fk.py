@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from ..description.parameters import Parameters
 from ..model.batch import evaluate
 from ..model.forward_kinematics import fk_guess_function
-from .screen import fk_screen_function, fk_step_function
+from .screen import fk_screen_function
 from .select import forward_kinematics_function, kinematics_function
 
 __all__ = ["fk_batch"]
@@ -50,13 +50,9 @@ def fk_batch(params: Parameters, mode: str, D: NDArray[np.float64], *, guess: ND
         Q0 = evaluate(fk_guess_function(params, mode), n, D)[0]
     else:
         Q0 = np.repeat(guess, n, axis=0) if len(guess) == 1 else guess
-    kin = kinematics_function(params, mode, False, compiled)
-    zero = np.zeros(3)
-    rad0, q40, dq0, J0, _, _ = evaluate(kin, n, Q0, zero, zero, shared=(1, 2))
-    Q1, step0 = evaluate(fk_step_function(params, mode), n, D, Q0, dq0, J0)
-    rad1, q41, dq1, J1, _, _ = evaluate(kin, n, Q1, zero, zero, shared=(1, 2))
     Q, res = evaluate(forward_kinematics_function(params, mode, compiled), n, D, Q0)
-    rad, q4, dq, J, _, lim = evaluate(kin, n, Q, zero, zero, shared=(1, 2))
-    ok = evaluate(fk_screen_function(params, mode), n, D, Q0, rad0, q40, dq0, Q1, step0, rad1, q41, dq1, J1,
-                  Q, res, tol, rad, q4, dq, J, lim, shared=(13,))[0]
+    zero = np.zeros(3)
+    rad, q4, dq, J, _, lim = evaluate(kinematics_function(params, mode, False, compiled), n, Q, zero, zero,
+                                      shared=(1, 2))
+    ok = evaluate(fk_screen_function(params, mode), n, D, Q0, Q, res, tol, rad, q4, dq, J, lim, shared=(4,))[0]
     return Q, ok == 1.0

@@ -40,10 +40,10 @@ import numpy as np
 from ..description.modes import get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import limit_bounds
-from ..model.forward_kinematics import BRANCH_TOL, COND_MAX, STEP_TOL, fk_reach_ok
+from ..model.forward_kinematics import BRANCH_TOL, COND_MAX, STEP_TOL, fk_reach_ok, fk_residual_function
 
 __all__ = ["FK_SCREEN_INPUTS", "MIN_PROJECTION", "SCREEN_INPUTS", "condition_function",
-           "fk_screen_function", "fk_step_function", "link3_projection", "screen_function", "within_reach"]
+           "fk_screen_function", "link3_projection", "screen_function", "within_reach"]
 
 #: Shortest accepted projection of link 3 on the x-z plane [m]; below it d4 is undefined.
 MIN_PROJECTION = 1e-12
@@ -52,13 +52,10 @@ MIN_PROJECTION = 1e-12
 SCREEN_INPUTS = (("q", 3), ("qd", 3), ("qdd", 3), ("radicands", 3), ("q4", 4), ("J", 12), ("tau", 3),
                  ("limits", 11))
 
-#: (name, shape) of the forward kinematics screen's inputs, in order: the measured d; the start q0 and
-#: the kinematics there; q1 and step0 (:func:`fk_step_function`) and the kinematics at q1; the result q and
-#: residual of ``rpm_fk_<m>``, the caller's tolerance, and the kinematics at q.
-FK_SCREEN_INPUTS = (("d", (4, 1)), ("q0", (3, 1)), ("radicands0", (3, 1)), ("q4_0", (4, 1)), ("d_q0", (4, 1)),
-                    ("q1", (3, 1)), ("step0", (1, 1)), ("radicands1", (3, 1)), ("q4_1", (4, 1)), ("d_q1", (4, 1)),
-                    ("J1", (4, 3)), ("q", (3, 1)), ("residual", (1, 1)), ("tol", (1, 1)), ("radicands", (3, 1)),
-                    ("q4", (4, 1)), ("d_q", (4, 1)), ("J", (4, 3)), ("limits", (11, 1)))
+#: (name, shape) of the forward kinematics screen's inputs, in order: the measured d, the start q0, the
+#: result q and residual of ``rpm_fk_<m>``, the caller's tolerance, and the kinematics at q.
+FK_SCREEN_INPUTS = (("d", (4, 1)), ("q0", (3, 1)), ("q", (3, 1)), ("residual", (1, 1)), ("tol", (1, 1)),
+                    ("radicands", (3, 1)), ("q4", (4, 1)), ("d_q", (4, 1)), ("J", (4, 3)), ("limits", (11, 1)))
 #: The forward kinematics screen passes cond(J) up to COND_MAX times this (its bound of the condition
 #: number of J^T J is accurate there; the general path decides nearer the limit).
 _FK_COND_SAFETY = 1e-4
@@ -188,35 +185,14 @@ def _wrapped_residual(dq: ca.SX, d: ca.SX) -> ca.SX:
     return ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
 
 
-def _fk_reach(d: ca.SX, d_q: ca.SX, rad: ca.SX, q4: ca.SX, a: float) -> tuple[ca.SX, ca.SX]:
-    """The residual r at a pose from the kinematics there, and the general path's reach test (1 or 0)."""
-    r = _wrapped_residual(d_q, d)
-    return r, fk_reach_ok(r, rad, link3_projection([q4[i] for i in range(4)], a=a, xp=ca))
-
-
-@functools.lru_cache(maxsize=32)
-def fk_step_function(params: Parameters, mode: str) -> ca.Function:
-    """``(d (4,), q0 (3,), d_q0 (4,), J0 (4, 3)) -> (q1 (3,), step0)``: the first Gauss-Newton step from q0.
-
-    ``d_q0`` and ``J0`` are the kinematics at q0; ``q1 = q0 - (J0^T J0)^-1 J0^T r0`` and ``step0`` its
-    largest entry in magnitude [rad or m] (NaN where J0^T J0 is singular).
-    """
-    m = get_mode(mode)
-    d, q0, dq0 = ca.SX.sym("d", 4), ca.SX.sym("q0", 3), ca.SX.sym("d_q0", 4)
-    J0 = ca.SX.sym("J0", 4, 3)
-    step = _gauss_newton_step(J0, _wrapped_residual(dq0, d))
-    return ca.Function(f"rpm_fk_step_{m.slug}", [d, q0, dq0, J0], [q0 - step, ca.mmax(ca.fabs(step))],
-                       ["d", "q0", "d_q0", "J0"], ["q1", "step0"])
-
-
 @functools.lru_cache(maxsize=32)
 def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     """The screen of a forward kinematics result (inputs :data:`FK_SCREEN_INPUTS`) -> ``ok``, 1.0 or 0.0.
 
     ``rpm_fk_<m>`` takes full Gauss-Newton steps; the general path halves a step until it stays in
     reach and lowers ``|r|``. They reach the same pose when the iteration from q0 contracts at once,
-    which the screen checks on the first two steps (q0 -> q1 = q0 - step0 by :func:`fk_step_function`,
-    then step1 at q1; the kinematics at q0, q1 and the result q are inputs): ``ok`` is 1.0 when
+    which the screen checks on the first two steps (q0 -> q1 = q0 - step0, then step1 at q1, on the SX
+    graph of :func:`~rpm_casadi.model.forward_kinematics.fk_residual_function`): ``ok`` is 1.0 when
 
     - q0 and q1 are within reach (the reach test of the general path), ``|r(q1)| < |r(q0)|`` (the
       general path takes the full first step) or q0 is converged already;
@@ -235,20 +211,23 @@ def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     Everything else is left to the general path (which then also gives the error).
     """
     m = get_mode(mode)
-    (d, q0, rad0, q40, dq0, q1, size0, rad1, q41, dq1, J1, q, res, tol, rad, q4, dq, J,
-     lim) = (ca.SX.sym(n, *shape) for n, shape in FK_SCREEN_INPUTS)
+    d, q0, q, res, tol, rad, q4, dq, J, lim = (ca.SX.sym(n, *shape) for n, shape in FK_SCREEN_INPUTS)
     zero = ca.SX.zeros(3)
     ok_jac = screen_function(params, m.name)(q, zero, zero, rad, q4, ca.vec(J), zero, lim)[1]
-    r0, reach0 = _fk_reach(d, dq0, rad0, q40, params.a)
-    r1, reach1 = _fk_reach(d, dq1, rad1, q41, params.a)
-    size1 = ca.mmax(ca.fabs(_gauss_newton_step(J1, r1)))
+    residual = fk_residual_function(params, m.name)
+    r0, J0, rad0, reach0 = residual(q0, d)
+    step0 = _gauss_newton_step(J0, r0)
+    q1 = q0 - step0
+    r1, J1, rad1, reach1 = residual(q1, d)
+    size0, size1 = ca.mmax(ca.fabs(step0)), ca.mmax(ca.fabs(_gauss_newton_step(J1, r1)))
     step, well_conditioned = _gauss_newton(J, _wrapped_residual(dq, d))
     angles = [i for i, c in enumerate(m.coordinates) if c in _ANGLES]
-    terms = [reach0, reach1, ca.logic_or(ca.norm_2(r1) < ca.norm_2(r0), size0 <= STEP_TOL),
+    terms = [fk_reach_ok(r0, rad0, reach0[2]), fk_reach_ok(r1, rad1, reach1[2]),
+             ca.logic_or(ca.norm_2(r1) < ca.norm_2(r0), size0 <= STEP_TOL),
              size1 <= 0.5 * size0 + STEP_TOL, size1 <= 0.1, ca.mmax(ca.fabs(q - q1)) <= 2 * size1 + STEP_TOL,
              res <= tol, ca.mmax(ca.fabs(step)) <= STEP_TOL, well_conditioned,
              ok_jac, q[m.coordinates.index("z")] > 0, *(ca.fabs(q[i]) < math.pi / 2 for i in angles),
              *(rad[i] > (2 * BRANCH_TOL) ** 2 for i in range(3))]
-    ins = [d, q0, rad0, q40, dq0, q1, size0, rad1, q41, dq1, J1, q, res, tol, rad, q4, dq, J, lim]
+    ins = [d, q0, q, res, tol, rad, q4, dq, J, lim]
     return ca.Function(f"rpm_screen_fk_{m.slug}", ins, [ca.cse(_all(terms))], [n for n, _ in FK_SCREEN_INPUTS],
                        ["ok"])

@@ -45,7 +45,7 @@ from ..distribution.split import assess_function, method_function
 from ..model.dynamics import model_functions, symbolic_model
 from ..model.forward_kinematics import fk_guess_function
 from .bound import BoundFunction
-from .screen import fk_screen_function, fk_step_function, screen_function
+from .screen import fk_screen_function, screen_function
 
 __all__ = ["compile_enabled", "set_compile", "wants_compiled", "compiled_loaded", "kinematics_function",
            "split_function", "export_function", "forward_kinematics_function",
@@ -268,12 +268,10 @@ class FkSet:
     """The bound Functions of one-sample forward kinematics, on the buffers of a :class:`SingleSet`.
 
     In the order they run: ``guess`` (:func:`~rpm_casadi.model.forward_kinematics.fk_guess_function`)
-    writes the start :attr:`q0` from :attr:`d` (unless the caller's guess is written there); ``kin0``,
-    the set's kinematics at q0; ``step`` (:func:`~rpm_casadi.backend.screen.fk_step_function`) writes
-    q1; ``kin1``, the kinematics at q1; ``fk`` (:func:`forward_kinematics_function`, compiled when the
-    set is) writes its result into the set's kinematics input ``q`` and :attr:`residual`; then the
-    set's kinematics at q; ``screen`` (:func:`~rpm_casadi.backend.screen.fk_screen_function`) writes
-    :attr:`ok`. Each has its ``run_<name>``.
+    writes the start :attr:`q0` from :attr:`d` (unless the caller's guess is written there); ``fk``
+    (:func:`forward_kinematics_function`, compiled when the set is) writes its result into the set's
+    kinematics input ``q``; then the set's kinematics at q; ``screen``
+    (:func:`~rpm_casadi.backend.screen.fk_screen_function`) writes :attr:`ok`. Each has its ``run_<name>``.
 
     Attributes
     ----------
@@ -286,20 +284,15 @@ class FkSet:
     def __init__(self, s: SingleSet) -> None:
         guess = BoundFunction(fk_guess_function(s.params, s.mode))
         self.d, self.q0 = guess.inputs[0], guess.outputs[0]
-        kin0 = BoundFunction(s.kin.fn, [self.q0, np.zeros(3), np.zeros(3)])
-        step = BoundFunction(fk_step_function(s.params, s.mode), [self.d, self.q0, kin0.outputs[2], kin0.outputs[3]])
-        kin1 = BoundFunction(s.kin.fn, [step.outputs[0], np.zeros(3), np.zeros(3)])
         fk = BoundFunction(forward_kinematics_function(s.params, s.mode, s.compiled), [self.d, self.q0],
                            [s.q, np.zeros(1)])
         self.tol = np.zeros(1)
-        k0, k1, k = kin0.outputs, kin1.outputs, s.kin.outputs  # radicands, q4, d, J, tau, limits
+        k = s.kin.outputs  # radicands, q4, d, J, tau, limits
         screen = BoundFunction(fk_screen_function(s.params, s.mode),
-                               [self.d, self.q0, k0[0], k0[1], k0[2], step.outputs[0], step.outputs[1], k1[0], k1[1],
-                                k1[2], k1[3], s.q, fk.outputs[1], self.tol, k[0], k[1], k[2], k[3], k[5]])
-        self.bound = (guess, kin0, step, kin1, fk, screen)  # kept: they own the buffers' bindings
+                               [self.d, self.q0, s.q, fk.outputs[1], self.tol, k[0], k[1], k[2], k[3], k[5]])
+        self.bound = (guess, fk, screen)  # kept: they own the buffers' bindings
         self.fk = fk
-        self.run_guess, self.run_kin0, self.run_step, self.run_kin1 = guess.run, kin0.run, step.run, kin1.run
-        self.run_fk, self.run_screen = fk.run, screen.run
+        self.run_guess, self.run_fk, self.run_screen = guess.run, fk.run, screen.run
         self.ok = screen.outputs[0].data
 
 

@@ -141,9 +141,6 @@ class SingleSample:
             elif not _put(f.q0, guess):
                 return None
             f.tol[0] = tol
-            f.run_kin0()
-            f.run_step()
-            f.run_kin1()
             f.run_fk()
             b.run_kin()
             f.run_screen()
