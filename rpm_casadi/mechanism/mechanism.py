@@ -83,9 +83,9 @@ class Mechanism:
 
     The CasADi graphs are built on first use and cached per (parameters, mode), so
     creating many Mechanism objects is cheap. One-sample calls of ``ik``, ``jacobian``,
-    ``inverse_dynamics`` and ``forces`` (pinv) run on buffers bound once
+    ``inverse_dynamics``, ``forces`` (pinv) and ``fk`` run on buffers bound once
     (:class:`~rpm_casadi.backend.SingleSample`: no environment read, no Python loop), with the
-    results and errors of a batch.
+    results and errors of a batch (of the general path for ``fk``).
 
     Examples
     --------
