@@ -21,6 +21,10 @@ and with ``condition=True`` (inputs w and a threshold added)
 3. ``forces`` (pinv): 2 and the condition number of ``J^T W^-1 J`` (closed-form
    eigenvalues) at most the threshold (:func:`condition_function` alone). Every comparison with a NaN is
 false, so anything undecided screens out (0.0).
+
+:func:`fk_screen_function` screens a result of the exported forward kinematics ``rpm_fk_<m>``
+(:data:`FK_SCREEN_INPUTS`): it passes only where :func:`~rpm_casadi.model.forward_kinematics`
+would return the same pose, with a margin wherever that path's checks are decided near a bound.
 """
 
 from __future__ import annotations
@@ -36,9 +40,10 @@ import numpy as np
 from ..description.modes import get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import limit_bounds
+from ..model.forward_kinematics import BRANCH_TOL, COND_MAX, STEP_TOL, fk_reach_ok, fk_residual_function
 
-__all__ = ["MIN_PROJECTION", "SCREEN_INPUTS", "condition_function", "link3_projection", "screen_function",
-           "within_reach"]
+__all__ = ["FK_SCREEN_INPUTS", "MIN_PROJECTION", "SCREEN_INPUTS", "condition_function",
+           "fk_screen_function", "link3_projection", "screen_function", "within_reach"]
 
 #: Shortest accepted projection of link 3 on the x-z plane [m]; below it d4 is undefined.
 MIN_PROJECTION = 1e-12
@@ -46,6 +51,14 @@ MIN_PROJECTION = 1e-12
 #: (name, size) of the screen's inputs, in order.
 SCREEN_INPUTS = (("q", 3), ("qd", 3), ("qdd", 3), ("radicands", 3), ("q4", 4), ("J", 12), ("tau", 3),
                  ("limits", 11))
+
+#: (name, shape) of the forward kinematics screen's inputs, in order: the measured d, the start q0, the
+#: result q and residual of ``rpm_fk_<m>``, the caller's tolerance, and the kinematics at q.
+FK_SCREEN_INPUTS = (("d", (4, 1)), ("q0", (3, 1)), ("q", (3, 1)), ("residual", (1, 1)), ("tol", (1, 1)),
+                    ("radicands", (3, 1)), ("q4", (4, 1)), ("d_q", (4, 1)), ("J", (4, 3)), ("limits", (11, 1)))
+#: The forward kinematics screen passes cond(J) up to COND_MAX times this (its bound of the condition
+#: number of J^T J is accurate there; the general path decides nearer the limit).
+_FK_COND_SAFETY = 1e-4
 
 #: The coordinates that are angles [rad]; they must lie in [-pi, pi].
 _ANGLES = ("theta", "phi")
@@ -140,4 +153,81 @@ def condition_function() -> ca.Function:
     ``screen_function(..., condition=True)`` adds."""
     J, w, thr = ca.SX.sym("J", 12), ca.SX.sym("w", 4), ca.SX.sym("cond_threshold")
     return ca.Function("rpm_screen_condition", [J, w, thr], [_condition_ok(J, w, thr)], ["J", "w", "cond_threshold"],
+                       ["ok"])
+
+
+def _gauss_newton(J: ca.SX, r: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The Gauss-Newton step (J^T J)^-1 J^T r of a 4x3 J, by the adjugate of the symmetric G = J^T J
+    (inf or NaN where G is singular), and 1 where cond(G) is surely at most ``(COND_MAX / 10^4)^2``:
+    ``trace(G)^3 / (4 det G)`` bounds it from above (the smallest eigenvalue is at least
+    ``det / (trace / 2)^2``)."""
+    G, b = ca.mtimes(J.T, J), ca.mtimes(J.T, r)
+    c00 = G[1, 1] * G[2, 2] - G[1, 2] * G[1, 2]
+    c01 = G[0, 2] * G[1, 2] - G[0, 1] * G[2, 2]
+    c02 = G[0, 1] * G[1, 2] - G[0, 2] * G[1, 1]
+    c11 = G[0, 0] * G[2, 2] - G[0, 2] * G[0, 2]
+    c12 = G[0, 1] * G[0, 2] - G[0, 0] * G[1, 2]
+    c22 = G[0, 0] * G[1, 1] - G[0, 1] * G[0, 1]
+    det = G[0, 0] * c00 + G[0, 1] * c01 + G[0, 2] * c02
+    step = ca.vertcat(c00 * b[0] + c01 * b[1] + c02 * b[2], c01 * b[0] + c11 * b[1] + c12 * b[2],
+                      c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
+    trace = G[0, 0] + G[1, 1] + G[2, 2]
+    return step, (det > 0) * (trace * trace * trace <= 4.0 * (_FK_COND_SAFETY * COND_MAX) ** 2 * det)
+
+
+def _gauss_newton_step(J: ca.SX, r: ca.SX) -> ca.SX:
+    """The Gauss-Newton step of :func:`_gauss_newton` alone."""
+    return _gauss_newton(J, r)[0]
+
+
+def _wrapped_residual(dq: ca.SX, d: ca.SX) -> ca.SX:
+    e = dq - d
+    return ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
+
+
+@functools.lru_cache(maxsize=32)
+def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
+    """The screen of a forward kinematics result (inputs :data:`FK_SCREEN_INPUTS`) -> ``ok``, 1.0 or 0.0.
+
+    ``rpm_fk_<m>`` takes full Gauss-Newton steps; the general path halves a step until it stays in
+    reach and lowers ``|r|``. They reach the same pose when the iteration from q0 contracts at once,
+    which the screen checks on the first two steps (q0 -> q1 = q0 - step0, then step1 at q1, on the SX
+    graph of :func:`~rpm_casadi.model.forward_kinematics.fk_residual_function`): ``ok`` is 1.0 when
+
+    - q0 and q1 are within reach (the reach test of the general path), ``|r(q1)| < |r(q0)|`` (the
+      general path takes the full first step) or q0 is converged already;
+    - ``|step1| <= |step0| / 2`` and ``|step1| <= 0.1`` (rad or m), and the result q lies within
+      ``2 |step1|`` of q1 (where a contracting iteration from q1 stays; so no angle has turned
+      by 2 pi: ``rpm_fk_<m>`` wraps them, the general path does not);
+    - the residual (that of ``rpm_fk_<m>``, inf for another assembly) is at most ``tol``;
+    - q is converged: the Gauss-Newton step at q at most the general path's step tolerance (so the
+      fixed steps of ``rpm_fk_<m>`` converged, also where ``d`` is no exact pose and the
+      convergence is linear: the general path, taking the same steps, converges in as many);
+    - q passes the ``jacobian`` screen (reach, angle range, range limits, finite, see the module
+      doc), is of the paper's assembly (z > 0, angles below pi/2), and stays clear of both assembly
+      modes (each link's slider-axis part at least twice the ambiguity threshold) and of singularity
+      (an upper bound of cond(J) at most ``COND_MAX`` / 10^4).
+
+    Everything else is left to the general path (which then also gives the error).
+    """
+    m = get_mode(mode)
+    d, q0, q, res, tol, rad, q4, dq, J, lim = (ca.SX.sym(n, *shape) for n, shape in FK_SCREEN_INPUTS)
+    zero = ca.SX.zeros(3)
+    ok_jac = screen_function(params, m.name)(q, zero, zero, rad, q4, ca.vec(J), zero, lim)[1]
+    residual = fk_residual_function(params, m.name)
+    r0, J0, rad0, reach0 = residual(q0, d)
+    step0 = _gauss_newton_step(J0, r0)
+    q1 = q0 - step0
+    r1, J1, rad1, reach1 = residual(q1, d)
+    size0, size1 = ca.mmax(ca.fabs(step0)), ca.mmax(ca.fabs(_gauss_newton_step(J1, r1)))
+    step, well_conditioned = _gauss_newton(J, _wrapped_residual(dq, d))
+    angles = [i for i, c in enumerate(m.coordinates) if c in _ANGLES]
+    terms = [fk_reach_ok(r0, rad0, reach0[2]), fk_reach_ok(r1, rad1, reach1[2]),
+             ca.logic_or(ca.norm_2(r1) < ca.norm_2(r0), size0 <= STEP_TOL),
+             size1 <= 0.5 * size0 + STEP_TOL, size1 <= 0.1, ca.mmax(ca.fabs(q - q1)) <= 2 * size1 + STEP_TOL,
+             res <= tol, ca.mmax(ca.fabs(step)) <= STEP_TOL, well_conditioned,
+             ok_jac, q[m.coordinates.index("z")] > 0, *(ca.fabs(q[i]) < math.pi / 2 for i in angles),
+             *(rad[i] > (2 * BRANCH_TOL) ** 2 for i in range(3))]
+    ins = [d, q0, q, res, tol, rad, q4, dq, J, lim]
+    return ca.Function(f"rpm_screen_fk_{m.slug}", ins, [ca.cse(_all(terms))], [n for n, _ in FK_SCREEN_INPUTS],
                        ["ok"])
