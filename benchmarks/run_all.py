@@ -116,8 +116,26 @@ def compiler_line() -> str:
     return "none found" if cc is None else f"{compiler_identity(cc)}; flags `{' '.join(CFLAGS)}`"
 
 
+#: The speed probe's work: a pure-Python loop of this many additions (no package code, so any two tables compare).
+PROBE_ADDITIONS = 3_000_000
+
+
+def speed_probe(repeat: int = 3) -> float:
+    """Best of ``repeat`` timings of a fixed pure-Python loop [s]: how fast this machine runs right now (a shared
+    or throttled machine can be twice as slow at one moment as at another, and the load average does not show
+    it)."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        total = 0
+        for i in range(PROBE_ADDITIONS):
+            total += i
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def render(results: list[Result], *, machine_line: str, compiler: str, date: str, command: str,
-           load: float | None = None) -> str:
+           load: float | None = None, probe: tuple[float, float] | None = None) -> str:
     """The text of ``benchmarks/README.md``."""
     lines = [
         "# Benchmark results",
@@ -135,6 +153,9 @@ def render(results: list[Result], *, machine_line: str, compiler: str, date: str
     ]
     if load is not None:
         lines.append(f"- load average at the start: {load:.2f}")
+    if probe is not None:
+        lines.append(f"- speed probe (a pure-Python loop of {PROBE_ADDITIONS:,} additions, best of 3) at the start "
+                     f"and the end: {probe[0]:.3f} s and {probe[1]:.3f} s; times scale with it")
     lines += ["", "## Results", "", "| benchmark | item | time | baseline | baseline time | ratio | note |",
               "| --- | --- | ---: | --- | ---: | ---: | --- |"]
     for res in results:
@@ -178,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         wanted = {n.removeprefix("bench_").removesuffix(".py") for n in args.only}
         scripts = [p for p in scripts if p.stem.removeprefix("bench_") in wanted]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    probe_start = speed_probe()
     results = []
     for path in scripts:
         print(f"running {path.name} ...", flush=True)
@@ -186,7 +208,9 @@ def main(argv: list[str] | None = None) -> int:
     command = "python benchmarks/run_all.py" + (" --quick" if args.quick else "") + (
         f" --only {' '.join(args.only)}" if args.only else "")
     date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    text = render(results, machine_line=machine(), compiler=compiler_line(), date=date, command=command, load=load)
+    probe = (probe_start, speed_probe())
+    text = render(results, machine_line=machine(), compiler=compiler_line(), date=date, command=command, load=load,
+                  probe=probe)
     write_atomic(args.output, text)
     print(f"\nwrote {args.output}: {sum(len(r.rows) for r in results)} rows from {len(results)} benchmarks")
     return 0 if all(r.status == "ok" for r in results) else 1

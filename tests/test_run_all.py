@@ -43,7 +43,9 @@ def _write(folder: pathlib.Path, name: str, text: str) -> None:
     (folder / name).write_text(text, encoding="utf-8")
 
 
-def test_rows_parse_and_the_table_is_written(run_all, tmp_path, capsys):
+def test_rows_parse_and_the_table_is_written(run_all, tmp_path, capsys, monkeypatch):
+    probes = iter([0.125, 0.25])  # the speed probe at the start and the end of the run
+    monkeypatch.setattr(run_all, "speed_probe", lambda: next(probes))
     _write(tmp_path, "bench_fake.py", FAKE)
     _write(tmp_path, "bench_old.py", "print('BENCH {\"what\": \"never\", \"time_s\": 1}')\n")  # no quick mode
     _write(tmp_path, "bench_broken.py", "import sys\n# --quick\nsys.exit('it broke')\n")
@@ -53,6 +55,8 @@ def test_rows_parse_and_the_table_is_written(run_all, tmp_path, capsys):
     text = out.read_text(encoding="utf-8")
     assert "old table" not in text and "## Machine" in text and "C compiler:" in text
     assert "run_all.py --quick" in text
+    assert "speed probe (a pure-Python loop of 3,000,000 additions, best of 3) at the start and the end: 0.125 s " \
+           "and 0.250 s" in text
     lines = text.splitlines()
     fast = next(line for line in lines if "fast thing" in line)
     cells = [c.strip() for c in fast.strip("|").split("|")]
@@ -64,6 +68,13 @@ def test_rows_parse_and_the_table_is_written(run_all, tmp_path, capsys):
     assert not any("never" in line for line in lines)
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []  # no temporary left
     assert "a human line | with a bar" in capsys.readouterr().out  # the benchmark's own output is kept
+
+
+def test_speed_probe_times_its_loop(run_all, monkeypatch):
+    """The probe is the best of its repeats of a loop that takes real time (a smaller loop here, for speed)."""
+    monkeypatch.setattr(run_all, "PROBE_ADDITIONS", 10_000)
+    t = run_all.speed_probe(repeat=2)
+    assert 0.0 < t < 1.0
 
 
 def test_parse_rows_skips_what_is_not_a_row(run_all):
