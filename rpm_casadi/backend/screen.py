@@ -40,13 +40,19 @@ import numpy as np
 from ..description.modes import get_mode
 from ..description.parameters import Parameters
 from ..description.workspace import limit_bounds
-from ..model.forward_kinematics import BRANCH_TOL, COND_MAX, STEP_TOL, fk_reach_ok, fk_residual_function
+from ..model.forward_kinematics import (
+    BRANCH_TOL,
+    COND_MAX,
+    MIN_PROJECTION,
+    STEP_TOL,
+    fk_reach_ok,
+    fk_residual_function,
+    wrapped_residual,
+)
 
 __all__ = ["FK_SCREEN_INPUTS", "MIN_PROJECTION", "SCREEN_INPUTS", "condition_function",
            "fk_screen_function", "link3_projection", "screen_function", "within_reach"]
 
-#: Shortest accepted projection of link 3 on the x-z plane [m]; below it d4 is undefined.
-MIN_PROJECTION = 1e-12
 
 #: (name, size) of the screen's inputs, in order.
 SCREEN_INPUTS = (("q", 3), ("qd", 3), ("qdd", 3), ("radicands", 3), ("q4", 4), ("J", 12), ("tau", 3),
@@ -180,11 +186,6 @@ def _gauss_newton_step(J: ca.SX, r: ca.SX) -> ca.SX:
     return _gauss_newton(J, r)[0]
 
 
-def _wrapped_residual(dq: ca.SX, d: ca.SX) -> ca.SX:
-    e = dq - d
-    return ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
-
-
 @functools.lru_cache(maxsize=32)
 def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     """The screen of a forward kinematics result (inputs :data:`FK_SCREEN_INPUTS`) -> ``ok``, 1.0 or 0.0.
@@ -220,7 +221,7 @@ def fk_screen_function(params: Parameters, mode: str) -> ca.Function:
     q1 = q0 - step0
     r1, J1, rad1, reach1 = residual(q1, d)
     size0, size1 = ca.mmax(ca.fabs(step0)), ca.mmax(ca.fabs(_gauss_newton_step(J1, r1)))
-    step, well_conditioned = _gauss_newton(J, _wrapped_residual(dq, d))
+    step, well_conditioned = _gauss_newton(J, wrapped_residual(dq, d))
     angles = [i for i, c in enumerate(m.coordinates) if c in _ANGLES]
     terms = [fk_reach_ok(r0, rad0, reach0[2]), fk_reach_ok(r1, rad1, reach1[2]),
              ca.logic_or(ca.norm_2(r1) < ca.norm_2(r0), size0 <= STEP_TOL),

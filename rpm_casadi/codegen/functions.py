@@ -47,6 +47,7 @@ from ..description.parameters import Parameters
 from ..distribution.methods import CLOSED_FORM_METHODS
 from ..distribution.split import method_sx
 from ..model.dynamics import Symbolic, symbolic_model
+from ..model.forward_kinematics import wrapped_residual
 
 __all__ = ["ExportSpec", "EXPORT_SPECS", "FK_STEPS", "export_functions", "export_functions_of", "fk_function",
            "export_function_names"]
@@ -164,8 +165,7 @@ def _fk_steps(s: Symbolic, d: ca.SX, q0: ca.SX, extra: list[ca.SX]) -> list[ca.S
 
     def residual(q: ca.SX) -> tuple[ca.SX, ca.SX]:
         dq, J = dj(q, *extra)
-        e = dq - d
-        return ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3]))), J
+        return wrapped_residual(dq, d), J
 
     q = q0
     for _ in range(FK_STEPS):

@@ -272,9 +272,9 @@ class Mechanism:
         try:
             D, _ = as_batch(d, 4, "d")
             G = None if guess is None else as_batch(guess, self.dof, "guess")[0]
-            if G is not None and len(G) not in (1, len(D)):
-                raise InputError("guess and d differ in length")
         except InputError:  # the general path raises its error
+            return forward_kinematics(self, d, guess, tol=tol, max_iter=max_iter)
+        if G is not None and len(G) not in (1, len(D)):  # (as well)
             return forward_kinematics(self, d, guess, tol=tol, max_iter=max_iter)
         Q, ok = fk_batch(self.params, self.mode.name, D, guess=G, tol=tol, compiled=self.compiled)
         if ok.all():

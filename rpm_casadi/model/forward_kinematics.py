@@ -45,8 +45,8 @@ from ..errors import ConvergenceError, InputError, SingularityError, WorkspaceEr
 from .batch import as_batch, evaluate
 from .dynamics import model_functions, symbolic_model
 
-__all__ = ["DEFAULT_FK_TOL", "DEFAULT_FK_ITER", "forward_kinematics", "fk_guess", "fk_guess_function",
-           "fk_reach_ok", "fk_residual_function", "fk_start_function"]
+__all__ = ["DEFAULT_FK_TOL", "DEFAULT_FK_ITER", "MIN_PROJECTION", "forward_kinematics", "fk_guess_function",
+           "fk_reach_ok", "fk_residual_function", "fk_start_function", "wrapped_residual"]
 
 #: Largest accepted residual |d(q) - d| at the solution [m or rad].
 DEFAULT_FK_TOL = 1e-9
@@ -54,6 +54,9 @@ DEFAULT_FK_TOL = 1e-9
 DEFAULT_FK_ITER = 50
 #: The iteration stops when the step max |dq| is below this [m or rad].
 STEP_TOL = 1e-12
+#: Shortest projection of link 3 on the x-z plane [m] at which a pose counts as within reach (d4 is undefined at 0);
+#: the iteration's reach test and the fast path's screens use it.
+MIN_PROJECTION = 1e-12
 #: Relative rounding of |d(q) - d| a step may raise it by and still count as not uphill.
 ROUNDING = 16 * float(np.finfo(float).eps)
 #: Condition number of J above which the solution counts as singular.
@@ -69,6 +72,13 @@ class _HasModel(Protocol):
     params: Parameters
 
 
+def wrapped_residual(d_q: ca.SX, d: ca.SX) -> ca.SX:
+    """``d(q) - d`` (4,) [m, m, m, rad] of the actuator values ``d_q`` of a pose and the measured ``d``, with the
+    angle d4's difference wrapped to (-pi, pi] (d is 2 pi periodic in it)."""
+    e = d_q - d
+    return ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
+
+
 @functools.lru_cache(maxsize=32)
 def fk_residual_function(params: Parameters, mode: str) -> ca.Function:
     """``(q (n,), d (4,)) -> (r (4,), J (4, n), radicands (3,), reach (3,))``, cached per (params, mode).
@@ -77,9 +87,7 @@ def fk_residual_function(params: Parameters, mode: str) -> ca.Function:
     """
     s = symbolic_model(params, get_mode(mode).name)
     d = ca.SX.sym("d", 4)
-    e = s.d - d
-    r = ca.vertcat(e[0], e[1], e[2], ca.atan2(ca.sin(e[3]), ca.cos(e[3])))
-    outs = [ca.densify(o) for o in ca.cse([r, s.J, s.radicands, s.reach])]
+    outs = [ca.densify(o) for o in ca.cse([wrapped_residual(s.d, d), s.J, s.radicands, s.reach])]
     return ca.Function("fk_residual", [s.q, d], outs, ["q", "d"], ["r", "J", "radicands", "reach"])
 
 
@@ -91,8 +99,8 @@ def _switch(mode: Mode, n: int) -> NDArray:
 
 def fk_reach_ok(r: ca.SX, rad: ca.SX, projection: ca.SX) -> ca.SX:
     """The iteration's reach test in SX at a pose: 1 where every radicand ``rad`` of Eq. (6) is positive,
-    link 3's projection on the x-z plane is above 1e-12 m and the residual ``r`` is finite, else 0."""
-    ok = (projection > 1e-12) * (ca.fabs(ca.sum1(r)) < np.inf)
+    link 3's projection on the x-z plane is above :data:`MIN_PROJECTION` and the residual ``r`` is finite, else 0."""
+    ok = (projection > MIN_PROJECTION) * (ca.fabs(ca.sum1(r)) < np.inf)
     for i in range(rad.numel()):
         ok = ok * (rad[i] > 0)
     return ok
@@ -100,7 +108,12 @@ def fk_reach_ok(r: ca.SX, rad: ca.SX, projection: ca.SX) -> ca.SX:
 
 @functools.lru_cache(maxsize=32)
 def fk_guess_function(params: Parameters, mode: str) -> ca.Function:
-    """``d (4,) -> guess (n,)``: :func:`fk_guess` of one sample, an SX Function cached per (params, mode)."""
+    """``d (4,) -> guess (n,) [rad, m]``: a closed-form starting pose, an SX Function cached per (params, mode).
+
+    1R2T: link 3 spans ``(x, z)`` with ``x^2 + z^2 = L^2 - (d3 - a)^2`` at angle d4,
+    theta from ``d1 - d2`` linearised in theta. 2R1T: ``theta = d4``, z from d3 with
+    phi = 0. Where that fails (or for 4DOF) the switch configuration.
+    """
     m = get_mode(mode)
     d = ca.SX.sym("d", 4)
     switch = ca.DM(_switch(m, 1)[0])
@@ -132,21 +145,8 @@ def fk_start_function(params: Parameters, mode: str) -> ca.Function:
     return ca.Function(f"fk_start_{m.slug}", [d], [ca.densify(start)], ["d"], ["start"])
 
 
-def fk_guess(mode: str | Mode, params: Parameters, d: NDArray) -> NDArray:
-    """A closed-form starting pose for each row of ``d`` (N, 4) [m, m, m, rad]: (N, n) [rad, m].
-
-    1R2T: link 3 spans ``(x, z)`` with ``x^2 + z^2 = L^2 - (d3 - a)^2`` at angle d4,
-    theta from ``d1 - d2`` linearised in theta. 2R1T: ``theta = d4``, z from d3 with
-    phi = 0. Where that fails (or for 4DOF) the switch configuration. The graph is
-    :func:`fk_guess_function`'s.
-    """
-    m = get_mode(mode)
-    D = np.asarray(d, dtype=float)
-    return evaluate(fk_guess_function(params, m.name), len(D), D)[0]
-
-
 def _in_reach(rad: NDArray, reach: NDArray, r: NDArray) -> NDArray:
-    return np.all(rad > 0, axis=1) & (reach[:, 2] > 1e-12) & np.all(np.isfinite(r), axis=1)
+    return np.all(rad > 0, axis=1) & (reach[:, 2] > MIN_PROJECTION) & np.all(np.isfinite(r), axis=1)
 
 
 def _lstsq_steps(J: NDArray, r: NDArray) -> NDArray:
@@ -170,7 +170,7 @@ def forward_kinematics(mechanism: _HasModel, d: ArrayLike, guess: ArrayLike | No
         Actuator values (d1, d2, d3, d4), as :meth:`Mechanism.ik` returns them.
     guess : array, shape (n,) or (N, n), optional
         Starting pose(s) [rad, m]; default a closed-form estimate from ``d`` (see
-        :func:`fk_guess`). The iteration finds the solution nearest the guess; the
+        :func:`fk_start_function`). The iteration finds the solution nearest the guess; the
         guess must be within reach.
     tol : float
         Largest accepted residual ``max |d(q) - d|`` at the solution [m or rad].
@@ -219,6 +219,10 @@ class _Iteration:
     def __init__(self, mechanism: _HasModel, D: NDArray, guess: ArrayLike | None):
         self.mode, self.params, self.D = mechanism.mode, mechanism.params, D
         N, n = len(D), self.mode.dof
+        # The rounding of d(q) - d per sample: where d is no exact pose, |r| is flat at its least-squares minimum to
+        # within it, and a step that only rounding makes look uphill is taken (else the iteration crawls there by
+        # accident and may run out of iterations).
+        self.rounding = ROUNDING * (1.0 + np.max(np.abs(D), axis=1))
         self.fn = fk_residual_function(self.params, self.mode.name)
         if guess is None:  # the closed-form estimate, or the switch where it is out of reach
             Q = evaluate(fk_start_function(self.params, self.mode.name), N, D)[0]
@@ -254,10 +258,7 @@ class _Iteration:
         """One Gauss-Newton step with step halving at the samples ``idx``."""
         step = _lstsq_steps(self.J[idx], self.r[idx])
         self.iterations[idx] += 1
-        # |r| before the step, plus the rounding of d(q) - d: where d is no exact pose, |r| is flat at its
-        # least-squares minimum to within rounding, and a step that only rounding makes look uphill is taken
-        # (else the iteration crawls there by accident and may run out of iterations).
-        norm0 = np.linalg.norm(self.r[idx], axis=1) + ROUNDING * (1.0 + np.max(np.abs(self.D[idx]), axis=1))
+        norm0 = np.linalg.norm(self.r[idx], axis=1) + self.rounding[idx]  # |r| before the step, plus its rounding
         small = np.max(np.abs(step), axis=1) <= STEP_TOL
         alpha = np.ones(idx.size)
         pending = np.ones(idx.size, dtype=bool)
