@@ -23,7 +23,7 @@ from ..distribution.force_split import ForceSplit, check_reserve
 from ..distribution.split import FEAS_TOL
 from ..errors import InfeasibleError, InputError
 from ..mechanism import ForceSolution
-from ..mechanism.drive_bounds import actuator_accelerations
+from ..mechanism.drive_bounds import drive_bounds
 from ..topp import (
     BYTES_PER_GRIDPOINT,
     DEFAULT_GRID,
@@ -335,8 +335,7 @@ def smooth_solutions(motions: Sequence[SmoothTimeOptimalMotion], solutions: Sequ
         st = m.mechanism.state(tr.q, tr.qd, tr.qdd)
         lo, hi = m.split.lower, m.split.upper
         if m.split.drives is not None:  # the drive envelope's box at each sample as well
-            lo, hi = m.split.bounds_at(np.einsum("nij,nj->ni", st.J, tr.qd),
-                                       actuator_accelerations(m.mechanism, tr.q, qd=tr.qd, qdd=tr.qdd))
+            lo, hi = drive_bounds(m.mechanism, m.split, st.J, q=tr.q, qd=tr.qd, qdd=tr.qdd)
         tol = FEAS_TOL * (1 + np.abs(F))
         feasible = np.all((F >= lo - tol) & (F <= hi + tol), axis=1)
         margin = np.min(np.minimum(F - lo, hi - F), axis=1)

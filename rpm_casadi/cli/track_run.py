@@ -27,7 +27,7 @@ from ..drives import load_drives
 from ..errors import InputError
 from ..io.inputs import MOTION_FILE_LIMIT, read_input_bytes
 from ..mechanism import Mechanism
-from ..plotting.backend import save_figure
+from ..plotting.backend import new_figure, save_figure
 from ..trajectories.protocol import Scenario
 from ..trajectories.trajectory import Trajectory
 from .checks import check_rate
@@ -82,10 +82,8 @@ def track_csv_text(result: TrackResult | ScenarioTrackResult) -> str:
 
 
 def _render(result: TrackResult | ScenarioTrackResult, path: str, fmt: str) -> None:
-    from matplotlib.figure import Figure  # only when a figure is drawn: --no-plot runs without matplotlib
-
     phases = result.phases if isinstance(result, ScenarioTrackResult) else (result,)
-    fig = Figure(figsize=(8, 7), layout="constrained")
+    fig = new_figure(figsize=(8, 7), layout="constrained")  # (matplotlib imported only here: --no-plot runs without)
     axes = fig.subplots(2, 1, sharex=True)
     colours: dict[str, str] = {}
     for r in phases:

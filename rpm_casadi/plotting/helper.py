@@ -59,9 +59,14 @@ class HelperLost(Exception):
     """The helper process cannot do the drawing (not started, gone, or the arguments do not pickle)."""
 
 
-def _send(stream: IO[bytes], obj: object) -> None:
+def _frame(obj: object) -> bytes:
+    """One message: ``obj`` pickled, after its length."""
     data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    stream.write(_HEADER.pack(len(data)) + data)
+    return _HEADER.pack(len(data)) + data
+
+
+def _send(stream: IO[bytes], obj: object) -> None:
+    stream.write(_frame(obj))
     stream.flush()
 
 
@@ -149,11 +154,11 @@ class FigureHelper:
             raise RuntimeError("the figure helper has a job already: wait for its result first")
         assert process.stdin is not None
         try:
-            job = pickle.dumps((target, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+            job = _frame((target, args, kwargs))
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
             raise HelperLost(f"the job's arguments do not pickle: {exc}") from None
         try:
-            process.stdin.write(_HEADER.pack(len(job)) + job)
+            process.stdin.write(job)
             process.stdin.flush()
         except (OSError, ValueError) as exc:
             self.close()
@@ -218,14 +223,8 @@ def figure_helper(preload: Sequence[str] = (), *, enabled: bool = True) -> Itera
 
 def draw(helper: FigureHelper | None, target: str, *args: Any, **kwargs: Any) -> None:
     """``target(*args, **kwargs)`` (``target``: ``"module:function"``) in the helper, or here if there is
-    none or it cannot (:class:`HelperLost`)."""
-    if helper is not None:
-        try:
-            helper.call(target, *args, **kwargs)
-            return
-        except HelperLost:
-            pass
-    _function(target)(*args, **kwargs)
+    none or it cannot (:class:`HelperLost`): :func:`started`, waited for at once."""
+    started(helper, target, *args, **kwargs)()
 
 
 def started(helper: FigureHelper | None, target: str, *args: Any, **kwargs: Any) -> Callable[[], Any]:
