@@ -551,9 +551,9 @@ def track(mech: MechanismLike | None, motion: MotionLike | Trajectory | Scenario
     SolverError
         The closed loop left the workspace.
     """
+    first = motion[0] if isinstance(motion, Scenario) else motion
     if mech is None:
-        lead = motion[0] if isinstance(motion, Scenario) else motion
-        lead_mode = getattr(lead, "mode", None)
+        lead_mode = getattr(first, "mode", None)
         if lead_mode is None:
             raise InputError("mech=None takes the motion's mode, but the motion has none: give the mode")
         mech = get_mode(lead_mode).name
@@ -561,7 +561,6 @@ def track(mech: MechanismLike | None, motion: MotionLike | Trajectory | Scenario
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise InputError(f"rate must be a positive number [Hz], got {rate!r}")
     if reserve is None:
-        first = motion[0] if isinstance(motion, Scenario) else motion
         reserve = getattr(motion, "reserve", getattr(first, "reserve", 0.0))
     res = check_reserve(reserve if reserve is not None else 0.0)
     setup = plant if plant is not None else PlantSetup()
