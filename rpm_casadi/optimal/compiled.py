@@ -23,7 +23,7 @@ from ..description.parameters import Parameters
 from .drive_terms import midpoint_power_function
 from .problem import node_function, null_node_function
 
-__all__ = ["compiled_midpoint_function", "compiled_node_function", "optimiser_midpoint_function",
+__all__ = ["compiled_node_function", "optimiser_midpoint_function",
            "optimiser_node_function", "optimiser_null_function"]
 
 
@@ -63,12 +63,6 @@ def compiled_node_function(params: Parameters, mode: str) -> ca.Function | None:
 def optimiser_node_function(params: Parameters, mode: str, compiled: bool | None = None) -> ca.Function:
     """The node function the NLP uses: compiled (cached) when wanted and possible, else the SX graph."""
     return _optimiser("node", params, mode, compiled)
-
-
-def compiled_midpoint_function(params: Parameters, mode: str) -> ca.Function | None:
-    """The mechanical energy's midpoint powers (:func:`~.drive_terms.midpoint_power_function`) as a compiled external
-    with its derivatives, as the node function; None without a C compiler."""
-    return _compiled("power_mid", params, mode)
 
 
 def optimiser_midpoint_function(params: Parameters, mode: str, compiled: bool | None = None) -> ca.Function:

@@ -81,6 +81,7 @@ from ..mechanism import Mechanism
 from ..mechanism.drive_bounds import actuator_accelerations
 from ..model.dynamics import symbolic_model
 from ..trajectories.trajectory import Trajectory
+from .objectives import is_electrical
 from .result import OptimalPhase
 
 __all__ = ["CHECK_RATE", "DriveExcess", "ENERGY_TOLERANCE", "SIGN_EPS", "acceleration_function", "drive_excess",
@@ -307,12 +308,23 @@ def forces_between(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[T
     return tr, F
 
 
-def _carried(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[Trajectory, NDArray, NDArray]:
-    """:func:`forces_between` and the Jacobians J (K, 4, 3) at its samples."""
+def _fine_state(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[Trajectory, NDArray, NDArray, NDArray]:
+    """A phase at ``points + 1`` samples an interval (:meth:`~.result.OptimalPhase.fine`): the samples, J (K, 4, 3),
+    tau (K, 3) and ``J^T J`` (K, 3, 3) there."""
     _, tr = phase.fine(points)
     st = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched()
     J, tau = np.asarray(st.J, dtype=float), np.asarray(st.tau, dtype=float)
-    JTJ = np.einsum("kij,kil->kjl", J, J)
+    return tr, J, tau, np.einsum("kij,kil->kjl", J, J)
+
+
+def _check_points(phase: OptimalPhase, rate: float) -> int:
+    """Samples an interval of ``phase`` (after the first) for a resampling at ``rate`` [Hz]: ``ceil(rate h)``."""
+    return max(int(np.ceil(rate * phase.duration / phase.intervals - 1e-9)), 1)
+
+
+def _carried(phase: OptimalPhase, mech: Mechanism, points: int) -> tuple[Trajectory, NDArray, NDArray]:
+    """:func:`forces_between` and the Jacobians J (K, 4, 3) at its samples."""
+    tr, J, tau, JTJ = _fine_state(phase, mech, points)
     F0 = np.einsum("kij,kj->ki", J, np.linalg.solve(JTJ, tau[:, :, None])[:, :, 0])
     n = _null_vectors(J)
     N, m = phase.intervals, int(points)
@@ -385,7 +397,7 @@ def electrical_energy(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism]
         raise ValueError("electrical_energy needs torque_constant and resistance on every drive")
     total = 0.0
     for ph, mech in zip(phases, mechs, strict=True):
-        points = max(int(np.ceil(rate * ph.duration / ph.intervals - 1e-9)), 1)
+        points = _check_points(ph, rate)
         tr, F, J = _carried(ph, mech, points)
         v = np.einsum("nij,nj->ni", J, tr.qd)
         out = drive_outputs(drives, v, actuator_accelerations(mech, tr.q, qd=tr.qd, qdd=tr.qdd), F=F)
@@ -400,13 +412,10 @@ def projected_between(phase: OptimalPhase, mech: Mechanism, points: int) -> tupl
     an interval (:meth:`~.result.OptimalPhase.fine`), at each the end forces interpolated linearly in time and
     projected onto ``J^T F = tau`` (:func:`projected_force`); returns the samples, their forces (K, 4) and
     Jacobians (K, 4, 3). The end forces themselves at both ends."""
-    _, tr = phase.fine(points)
-    st = mech.state(tr.q, tr.qd, tr.qdd, base=False).batched()
-    J, tau = np.asarray(st.J, dtype=float), np.asarray(st.tau, dtype=float)
+    tr, J, tau, JTJ = _fine_state(phase, mech, points)
     N, m = phase.intervals, int(points)
     frac = np.arange(m + 1) / m
     Fl = (phase.F[:N, None, :] * (1 - frac)[None, :, None] + phase.F[N:, None, :] * frac[None, :, None]).reshape(-1, 4)
-    JTJ = np.einsum("kij,kil->kjl", J, J)
     r = tau - np.einsum("kij,ki->kj", J, Fl)
     F = Fl + np.einsum("kij,kj->ki", J, np.linalg.solve(JTJ, r[:, :, None])[:, :, 0])
     return tr, F, J
@@ -419,7 +428,7 @@ def mechanical_energy(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism]
     :func:`projected_between`, the trapezoidal rule (the independent check of the optimiser's Simpson rule)."""
     total = 0.0
     for ph, mech in zip(phases, mechs, strict=True):
-        points = max(int(np.ceil(rate * ph.duration / ph.intervals - 1e-9)), 1)
+        points = _check_points(ph, rate)
         tr, F, J = projected_between(ph, mech, points)
         total += float(np.sum(_trapezoid(np.abs(F * np.einsum("nij,nj->ni", J, tr.qd)), ph, points)))
     return total
@@ -431,7 +440,7 @@ def energy_check(phases: Sequence[OptimalPhase], mechs: Sequence[Mechanism], dri
     have kt and R, else :func:`mechanical_energy`; logs a warning when it differs from the optimiser's ``objective``
     [J] by more than :data:`ENERGY_TOLERANCE` of the larger magnitude (too few intervals for the motion: refine the
     grid)."""
-    elec = drives is not None and drives.kt is not None and drives.R is not None
+    elec = is_electrical("energy", drives)
     exact = electrical_energy(phases, mechs, drives, regen=regen) if elec and drives is not None else \
         mechanical_energy(phases, mechs)
     diff = abs(exact - objective)

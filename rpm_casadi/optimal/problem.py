@@ -50,14 +50,14 @@ from ..distribution.nullspace import cofactor_null_sx, null_vectors
 from ..drives.model import Drives
 from ..errors import InputError, SolverError
 from ..model.batch import evaluate
-from ..model.dynamics import symbolic_model
+from ..model.dynamics import model_functions, symbolic_model
 from .drive_terms import drive_function, midpoint_function, midpoint_power_function, scale_rows
 from .objectives import REGULARISATION, is_electrical
 from .options import IpoptOptions
 from .switch import switch_poses
 
 __all__ = ["DEFAULT_LIMITS", "LIMIT_MARGIN", "MIN_PROJECTION", "MIN_RADICAND", "PhaseSpec", "PhaseVariables",
-           "Transcription", "WarmStart", "limit_sides", "node_function", "null_node_function"]
+           "Transcription", "WarmStart", "limit_sides", "node_function", "null_node_function", "uses_null_form"]
 
 #: Smallest radicand of Eq. (6) allowed with margin 0 [m^2]: keeps each square root differentiable.
 MIN_RADICAND = 1e-8
@@ -84,6 +84,12 @@ DEFAULT_LIMITS = {"theta": (-math.pi / 6, math.pi / 6), "phi": (-math.pi / 6, ma
 #: as ``F_p + n lam`` (:func:`null_node_function`, one variable per force column, no ``J^T F = tau`` constraints):
 #: measured, fewer iterations but each dearer (docs/optimal.md), so off.
 ENERGY_FORM: dict[str, Any] = {"slacks": 1, "simpson": True, "null": False}
+
+def uses_null_form(objective: str, drives: Drives | None) -> bool:
+    """Whether the forces are written in the null-space form (:data:`ENERGY_FORM` ``null``: the mechanical energy,
+    no drives)."""
+    return objective == "energy" and drives is None and bool(ENERGY_FORM["null"])
+
 
 #: The value of an expression at the final iterate (``OptiSol.value``): a float for a scalar, else an array.
 Value = Callable[[ca.MX], "float | NDArray"]
@@ -126,15 +132,9 @@ def null_node_function(params: Parameters, mode: str) -> ca.Function:
                        ["q", "qd", "qdd", "lam"], ["F", "radicands", "projection", "v", "power", "limits"])
 
 
-@functools.lru_cache(maxsize=16)
-def _jacobian_function(params: Parameters, mode: str) -> ca.Function:
-    s = symbolic_model(params, mode)
-    return ca.Function("jacobian", [s.q], [ca.densify(s.J)])
-
-
 def _jacobians(params: Parameters, mode: str, q: NDArray) -> NDArray:
     """J (N, 4, n) at the poses q (N, n)."""
-    return evaluate(_jacobian_function(params, mode), len(q), q)[0]
+    return evaluate(model_functions(params, mode)["jacobian"], len(q), q)[0]
 
 
 def limit_sides(params: Parameters) -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -241,6 +241,16 @@ class _Phase:
     #: they bound (scaled), in order.
     drive_slack: list[tuple[ca.MX, ca.MX]] = field(default_factory=list)
 
+
+
+def _simpson(v: PhaseVariables, h: ca.MX) -> tuple[ca.MX, ca.MX, ca.DM]:
+    """Simpson's rule on the intervals of a phase (N of length ``h``): the pose and velocity at their midpoints
+    (n, N), the transcription's own motion there (``q + h/2 qd + h^2/8 qdd``), and the weights (1, 3N) of the
+    columns ``[2N force columns, N midpoints]``, times h."""
+    N, half = v.intervals, h / 2
+    qm = v.q[:, :N] + half * v.qd[:, :N] + (half**2 / 2) * v.qdd
+    qdm = v.qd[:, :N] + half * v.qdd
+    return qm, qdm, ca.DM(np.r_[np.full(2 * N, 1.0 / 6.0), np.full(N, 4.0 / 6.0)]).T
 
 
 def _nodes(x: ca.MX, N: int) -> ca.MX:
@@ -393,7 +403,7 @@ class Transcription:
                     opti.subject_to(opti.bounded(lim[0], Q[i, :].T, lim[1]))
         Qd, Qdd = ca.mtimes(ca.DM(A), Zd), ca.mtimes(ca.DM(A), U)
         cols = (ca.horzcat(Q[:, :N], Q[:, 1:]), ca.horzcat(Qd[:, :N], Qd[:, 1:]), ca.horzcat(Qdd, Qdd))
-        null = objective == "energy" and self.drives is None and bool(ENERGY_FORM["null"])
+        null = uses_null_form(objective, self.drives)
         Fh, lam, lscale, (F, rad, proj, v, p, mlim) = self._force_columns(spec.mode, fn, cols, null)
         opti.subject_to(ca.vec(_nodes(rad, N)) >= self._rmin)
         opti.subject_to(ca.vec(_nodes(proj, N)) >= MIN_PROJECTION)
@@ -461,13 +471,10 @@ class Transcription:
             ph.slack, ph.pscale = [s], pscale
             return (h / 2) * ca.sum1(ca.sum2(p + 2 * pscale * s))
         v, N = ph.view, self.N
-        half = h / 2
-        qm = v.q[:, :N] + half * v.qd[:, :N] + (half**2 / 2) * v.qdd
-        qdm = v.qd[:, :N] + half * v.qdd
+        qm, qdm, weights = _simpson(v, h)
         fn = self._midpoint_functions.get(ph.spec.mode) or midpoint_power_function(self.params, ph.spec.mode)
         pmid = fn.map(N)(qm, qdm, v.qdd, v.F[:, :N], v.F[:, N:])
         power = ca.horzcat(p, pmid)  # (4, 3N): the force columns, then the midpoints
-        weights = ca.DM(np.r_[np.full(2 * N, 1.0 / 6.0), np.full(N, 4.0 / 6.0)]).T  # (1, 3N), times h
         opti = self.opti
         s = opti.variable(4, 3 * N)
         opti.subject_to(ca.vec(s) >= 0)
@@ -498,13 +505,10 @@ class Transcription:
         dr = self.drives
         assert dr is not None
         v, N = ph.view, self.N
-        half = h / 2
-        qm = v.q[:, :N] + half * v.qd[:, :N] + (half**2 / 2) * v.qdd
-        qdm = v.qd[:, :N] + half * v.qdd
+        qm, qdm, weights = _simpson(v, h)
         mid = midpoint_function(self.params, ph.spec.mode, dr).map(N)(
             v.q[:, :N], v.q[:, 1:], qm, qdm, v.qdd, v.F[:, :N], v.F[:, N:])
         mech, copper, load = (ca.horzcat(e, m) for e, m in zip(drive, mid, strict=True))
-        weights = ca.DM(np.r_[np.full(2 * N, 1.0 / 6.0), np.full(N, 4.0 / 6.0)]).T  # (1, 3N), times h
         opti = self.opti
         u = opti.variable(4, mech.shape[1])  # max(0, P) / pscale
         opti.subject_to(ca.vec(u) >= 0)

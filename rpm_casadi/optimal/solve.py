@@ -31,7 +31,6 @@ from .objectives import check_objective, check_regen, is_electrical
 from .options import VIOLATION_TOL, IpoptOptions, Refinement
 from .problem import (
     DEFAULT_LIMITS,
-    ENERGY_FORM,
     LIMIT_MARGIN,
     PhaseSpec,
     PhaseVariables,
@@ -39,6 +38,7 @@ from .problem import (
     Value,
     WarmStart,
     limit_sides,
+    uses_null_form,
 )
 from .result import OptimalMotion, OptimalPhase
 from .switch import PAPER_SWITCH, check_switch, switch_poses, switch_q4
@@ -488,14 +488,12 @@ class OptimalProblem:
         t_warm = time.perf_counter() - t_setup
         t1 = time.perf_counter()
         jit = self.ipopt.jit
-        nodes = {mn: optimiser_node_function(p, mn, False if jit else mc.compiled)
-                 for mn, mc in zip(modes, mechs, strict=True)}
+        wish = {mn: False if jit else mc.compiled for mn, mc in zip(modes, mechs, strict=True)}  # (jit: the SX graphs)
+        nodes = {mn: optimiser_node_function(p, mn, c) for mn, c in wish.items()}
         mechanical = name == "energy" and not is_electrical(name, fs.drives)
-        mids = {mn: optimiser_midpoint_function(p, mn, False if jit else mc.compiled)
-                for mn, mc in zip(modes, mechs, strict=True)} if mechanical else {}
-        nulls = {mn: optimiser_null_function(p, mn, False if jit else mc.compiled)
-                 for mn, mc in zip(modes, mechs, strict=True)} if mechanical and fs.drives is None and \
-            ENERGY_FORM["null"] else {}
+        mids = {mn: optimiser_midpoint_function(p, mn, c) for mn, c in wish.items()} if mechanical else {}
+        nulls = {mn: optimiser_null_function(p, mn, c) for mn, c in wish.items()} if uses_null_form(name, fs.drives) \
+            else {}
         tr = Transcription(specs, objective=name, params=p, intervals=N, fmin=fs.lower, fmax=fs.upper, vmax=vm,
                            margin=margin, weights=fs.w, switch=sw, fscale=fscale, vscale=vscale, scales=scales,
                            limits=limits, node_functions=nodes, drives=fs.drives, regen=rg, midpoint_functions=mids,
