@@ -53,20 +53,16 @@ C_LOOP = r"""
 #include <time.h>
 #include "rpm_casadi_gen.h"
 static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
-#define BENCH(NAME) do { \
+/* NAME on the inputs A0, A1, ... (arg), nudging *X to X0 + 1e-9 (k % 64) each call so nothing is hoisted. */
+#define BENCH_ON(NAME, X, X0, ...) do { \
   casadi_int iw[64]; static casadi_real w[8192]; double acc = 0, t0; long k; \
-  const casadi_real* arg[8] = {q, qd, qdd, W}; casadi_real* res[8] = {f, aux}; \
+  const casadi_real* arg[8] = {__VA_ARGS__}; casadi_real* res[8] = {f, aux}; \
   for (k = 0; k < 1000; k++) NAME(arg, res, iw, w, 0); \
   t0 = now(); \
-  for (k = 0; k < N; k++) { q[0] = q0 + 1e-9 * (k % 64); NAME(arg, res, iw, w, 0); acc += f[0]; } \
+  for (k = 0; k < N; k++) { *(X) = (X0) + 1e-9 * (k % 64); NAME(arg, res, iw, w, 0); acc += f[0]; } \
   printf("%s %.1f %g\n", #NAME, (now() - t0) / N * 1e9, acc); } while (0)
-#define BENCH_FK(NAME) do { \
-  casadi_int iw[64]; static casadi_real w[8192]; double acc = 0, t0; long k; \
-  const casadi_real* arg[8] = {D, g}; casadi_real* res[8] = {f, aux}; \
-  for (k = 0; k < 1000; k++) NAME(arg, res, iw, w, 0); \
-  t0 = now(); \
-  for (k = 0; k < N; k++) { g[0] = 0.09 + 1e-9 * (k % 64); NAME(arg, res, iw, w, 0); acc += f[0]; } \
-  printf("%s %.1f %g\n", #NAME, (now() - t0) / N * 1e9, acc); } while (0)
+#define BENCH(NAME) BENCH_ON(NAME, &q[0], q0, q, qd, qdd, W)
+#define BENCH_FK(NAME) BENCH_ON(NAME, &g[0], 0.09, D, g)
 int main(int argc, char** argv) {
   long N = argc > 1 ? atol(argv[1]) : 1000000;
   double q[3] = {0.1, -0.02, 0.25}, qd[3] = {0.1, 0.01, 0}, qdd[3] = {1, 0, 0}, W[4] = {1, 1, 1, 1};

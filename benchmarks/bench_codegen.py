@@ -104,7 +104,7 @@ def main() -> None:
     d0 = mech.ik(np.array([0.1, -0.02, 0.25]))
     guess = np.array([0.101, -0.019, 0.249])
     t_fk = per_call(lambda: mech.fk(d0, guess), 200)
-    print(f"  Mechanism.fk one sample (Python, line search, every check): {t_fk * 1e6:.1f} us; rpm_fk_1r2t in C is "
+    print(f"  Mechanism.fk one sample (its compiled fast path, screened): {t_fk * 1e6:.1f} us; rpm_fk_1r2t in C is "
           f"{t_fk / (loop['rpm_fk_1r2t'] * 1e-9):.0f}x faster, {loop['rpm_fk_1r2t'] / loop['rpm_ik_1r2t']:.1f}x "
           "rpm_ik_1r2t")
     report("rpm_fk_1r2t in a C loop (6 Gauss-Newton steps), per call", loop["rpm_fk_1r2t"] * 1e-9,
